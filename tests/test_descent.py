@@ -1,7 +1,8 @@
 """Descent models of Su, Xu and Inalhan (2022) against numerical integration of their equations.
 
 Every reference number comes from a fixture whose name ends in ``ode_reference``: the equations
-of motion integrated by scipy's ``solve_ivp`` (DOP853, rtol 1e-10) up to a ground event.
+of motion integrated by scipy's ``solve_ivp`` (DOP853) up to a ground event, with an error
+estimate from a second run at a looser tolerance (``_ode_reference``).
 """
 
 from __future__ import annotations
@@ -19,11 +20,32 @@ from core.vehicles import VEHICLES, Vehicle
 G = ds.STANDARD_GRAVITY
 RHO = ds.AIR_DENSITY
 
-# Observed worst relative errors vs solve_ivp: 2.7e-9 ballistic (the vertical speed of the
-# 1000 m fall, pinned at v_T where the integrator's absolute tolerance dominates; ≤ 1e-11
-# elsewhere) and 1.4e-10 glide; asserted with margin, far inside the brief's 0.5 %.
-BALLISTIC_RTOL = 1e-8
-GLIDE_RTOL = 1e-9
+# Each ODE reference is integrated twice, at REFERENCE_RTOL and at ten times it; the change
+# between the two runs estimates the error of the looser one, which bounds the tighter one's
+# (about ten times smaller). A model value must agree with the tighter run within
+# ERROR_MARGIN × that estimate, floored at FLOOR_RTOL of the value (the closed forms' own
+# rounding, and the estimate's when both runs happen to agree). Observed: the closed forms
+# agree with the tighter runs to ≤ 2e-13, while one run at rtol 1e-10 is off by up to 4e-9 on
+# the vertical speed (the glide with a separate drag area), which a fixed 1e-9 did not allow.
+REFERENCE_RTOL = 1e-13
+ERROR_MARGIN = 4.0
+FLOOR_RTOL = 1e-12
+BALLISTIC_RTOL = 1e-8  # the catalogue check, against a single integration at rtol 1e-10
+
+
+def _ode_reference(integrate) -> dict:
+    """``{name: (value, estimated error)}`` from ``integrate(rtol) -> {name: value}``."""
+    tight = integrate(REFERENCE_RTOL)
+    loose = integrate(10.0 * REFERENCE_RTOL)
+    return {name: (value, abs(value - loose[name])) for name, value in tight.items()}
+
+
+def _assert_matches_ode(got: dict, reference: dict) -> None:
+    for name, (ref, err) in reference.items():
+        tol = ERROR_MARGIN * max(err, FLOOR_RTOL * abs(ref))
+        assert abs(got[name] - ref) <= tol, (
+            f"{name}: model {got[name]!r}, ODE {ref!r} ± {tol:.2e} (estimated ODE error {err:.2e})"
+        )
 
 
 def _ground(t, y):
@@ -61,18 +83,21 @@ def ballistic_ode_reference(ballistic_case):
     def rhs(t, y):
         return [-y[1], G - k * y[1] ** 2, v_h]
 
-    sol = solve_ivp(rhs, (0.0, 1e5), [h, 0.0, 0.0], method="DOP853", rtol=1e-10, atol=1e-12, events=_ground)
-    assert sol.status == 1
-    t = sol.t_events[0][0]
-    _, w, x = sol.y_events[0][0]
-    return {"fall_time_s": t, "impact_speed_vertical_m_s": w, "impact_energy_j": 0.5 * m * (w * w + v_h * v_h), "threat_distance_m": x}
+    def integrate(rtol):
+        sol = solve_ivp(rhs, (0.0, 1e5), [h, 0.0, 0.0], method="DOP853", rtol=rtol, atol=1e-2 * rtol, events=_ground)
+        assert sol.status == 1
+        t = sol.t_events[0][0]
+        _, w, x = sol.y_events[0][0]
+        return {"fall_time_s": t, "impact_speed_vertical_m_s": w, "impact_energy_j": 0.5 * m * (w * w + v_h * v_h),
+                "threat_distance_m": x}
+
+    return _ode_reference(integrate)
 
 
 def test_ballistic_matches_ode(ballistic_case, ballistic_ode_reference):
     _, m, area, cd, h, v_h = ballistic_case
     got = ds.descent_from_parameters(m, area, cd, v_h, h).as_dict()
-    for name, ref in ballistic_ode_reference.items():
-        assert got[name] == pytest.approx(ref, rel=BALLISTIC_RTOL, abs=1e-12), name
+    _assert_matches_ode(got, ballistic_ode_reference)
 
 
 @pytest.mark.parametrize("name", ["delivery_drone", "heavy_multirotor", "air_taxi"])
@@ -203,26 +228,29 @@ def glide_ode_reference(glide_case):
     k = cy * s / (cd * a)
     gamma = math.atan(1.0 / k)
     v0 = math.sqrt(2 * m * G * math.cos(gamma) / (RHO * cy * s))
-    sol = solve_ivp(
-        _glide_rhs(m, cy, s, cd, a), (0.0, 1e6), [0.0, h, v0 * math.cos(gamma), -v0 * math.sin(gamma)],
-        method="DOP853", rtol=1e-10, atol=1e-12, events=_ground_2d,
-    )
-    assert sol.status == 1
-    x, _, u, w = sol.y_events[0][0]
-    return {
-        "fall_time_s": sol.t_events[0][0],
-        "threat_distance_m": x,
-        "impact_speed_m_s": math.hypot(u, w),
-        "impact_speed_vertical_m_s": -w,
-        "impact_energy_j": 0.5 * m * (u * u + w * w),
-    }
+
+    def integrate(rtol):
+        sol = solve_ivp(
+            _glide_rhs(m, cy, s, cd, a), (0.0, 1e6), [0.0, h, v0 * math.cos(gamma), -v0 * math.sin(gamma)],
+            method="DOP853", rtol=rtol, atol=1e-2 * rtol, events=_ground_2d,
+        )
+        assert sol.status == 1
+        x, _, u, w = sol.y_events[0][0]
+        return {
+            "fall_time_s": sol.t_events[0][0],
+            "threat_distance_m": x,
+            "impact_speed_m_s": math.hypot(u, w),
+            "impact_speed_vertical_m_s": -w,
+            "impact_energy_j": 0.5 * m * (u * u + w * w),
+        }
+
+    return _ode_reference(integrate)
 
 
 def test_glide_matches_ode(glide_case, glide_ode_reference):
     _, m, cy, s, cd, a, h = glide_case
     got = ds.glide_from_parameters(m, cy, s, cd, h, drag_area=a).as_dict()
-    for name, ref in glide_ode_reference.items():
-        assert got[name] == pytest.approx(ref, rel=GLIDE_RTOL), name
+    _assert_matches_ode(got, glide_ode_reference)
     assert got["threat_distance_m"] == pytest.approx(h * cy * s / (cd * a), rel=1e-14)
 
 
