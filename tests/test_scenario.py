@@ -3,8 +3,6 @@ and the SCB grids load from ../shared/data when it is there."""
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 from shapely.geometry import Point, box
@@ -75,12 +73,10 @@ def test_scenarios_table():
 # --- the synthetic city's layers --------------------------------------------------------------
 
 
-def test_city_builds_fast_and_deterministically():
-    sc._synthetic_city_scenario(0)  # warm the imports
+def test_city_builds_deterministically():
+    # How fast it builds is measured by benchmarks/scenario_load.py, not asserted here.
     sc._synthetic_city_scenario.cache_clear()
-    t = time.perf_counter()
     a = sc._synthetic_city_scenario(0)
-    assert time.perf_counter() - t < 1.0
     sc._synthetic_city_scenario.cache_clear()
     b = sc._synthetic_city_scenario(0)
     assert a is not b
