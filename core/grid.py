@@ -14,37 +14,63 @@ Loaders for files live in :mod:`core.loaders`; seeded synthetic grids in :mod:`c
 from __future__ import annotations
 
 import functools
+import logging
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .validate import finite_scalar, positive_scalar
+from .validate import finite_scalar, positive_scalar, real_array
 
-__all__ = ["PopulationGrid", "check_metric_crs", "utm_epsg_for"]
+__all__ = ["MAX_SCALE_ERROR", "PopulationGrid", "check_crs_scale", "check_metric_crs", "utm_epsg_for"]
+
+logger = logging.getLogger(__name__)
+
+MAX_SCALE_ERROR = 0.01
+"""Largest point-scale error |k − 1| of a CRS where a grid or a plan lies [-] (1 %).
+
+Computation takes one CRS metre for one metre on the ground, so the CRS's scale must be close to
+1 wherever the data lie. A UTM zone stays within 0.1 % inside its zone, national transverse
+Mercator grids (SWEREF99 TM, ETRS-TM35FIN) within 0.4 % over their countries and ETRS89-LAEA
+within 1 % up to about 1,800 km from 52° N 10° E; Web Mercator is off by 1/cos(latitude) − 1
+(+100 % at 60° N), World Mercator likewise."""
+
+_WEB_MERCATOR_METHODS = {
+    "1024": "Popular Visualisation Pseudo Mercator",
+    "1026": "Mercator (Spherical)",
+    "9841": "Mercator (1SP) (Spherical)",
+}
+"""EPSG codes of the Web Mercator projection methods: spherical Mercator formulas applied to
+ellipsoidal coordinates, neither conformal nor true to scale; refused for computation anywhere."""
 
 
 @functools.lru_cache(maxsize=64)
 def check_metric_crs(crs) -> int | None:
-    """Return ``crs`` as an EPSG code if it is a projected CRS in metres.
+    """Return ``crs`` as an EPSG code if it is a projected CRS in metres that is fit to compute in.
 
     ``None`` stands for a local, unreferenced metric frame (e.g. a scanned map with no
-    georeference); it is returned as it is.
+    georeference); it is returned as it is. Web Mercator (EPSG:3857 and the other CRSs of
+    :data:`_WEB_MERCATOR_METHODS`) is refused: a map-display projection whose lengths are too
+    long by 1/cos(latitude). Where a CRS is used, :func:`check_crs_scale` checks its scale
+    there (``PopulationGrid`` and ``FlightPlan.to_metric`` do).
 
     Raises
     ------
     ValueError
-        If the code is unknown, geographic (degrees), or projected in a unit other than metres.
+        If ``crs`` is not an integer EPSG code (booleans and strings are refused), the code is
+        unknown, geographic (degrees), projected in a unit other than metres, or Web Mercator.
     """
     if crs is None:
         return None
     import pyproj
 
+    if isinstance(crs, (bool, np.bool_)) or not isinstance(crs, (int, np.integer)):
+        raise ValueError(f"crs must be an integer EPSG code of a projected metric CRS, got {crs!r}")
+    code = int(crs)
     try:
-        code = int(crs)
         obj = pyproj.CRS.from_epsg(code)
-    except (TypeError, ValueError, pyproj.exceptions.CRSError):
-        raise ValueError(f"crs must be an EPSG code of a projected metric CRS, got {crs!r}") from None
+    except (TypeError, ValueError, OverflowError, pyproj.exceptions.CRSError):
+        raise ValueError(f"crs must be an EPSG code of a projected metric CRS, got {crs!r} (not in the EPSG database)") from None
     if not obj.is_projected:
         raise ValueError(
             f"crs must be a projected CRS in metres; EPSG:{code} ({obj.name}) is geographic. "
@@ -55,7 +81,98 @@ def check_metric_crs(crs) -> int | None:
         raise ValueError(
             f"crs must be a projected CRS in metres; EPSG:{code} ({obj.name}) uses {sorted(units)}"
         )
+    op = obj.coordinate_operation
+    if op is not None and op.method_code in _WEB_MERCATOR_METHODS:
+        raise ValueError(
+            f"crs: EPSG:{code} ({obj.name}) is Web Mercator, a map-display projection whose metres "
+            "are not ground metres (lengths come out 1/cos(latitude) too long: ×2 at 60° N). "
+            "Compute in the local UTM zone (utm_epsg_for(lon, lat)); the loaders reproject Web "
+            "Mercator files there, as they do lon/lat"
+        )
     return code
+
+
+@functools.lru_cache(maxsize=16)
+def _proj(code: int):
+    import pyproj
+
+    return pyproj.Proj(pyproj.CRS.from_epsg(code))
+
+
+@functools.lru_cache(maxsize=256)
+def _worst_scale(code: int, xs: tuple, ys: tuple) -> tuple[float, int]:
+    """The point scale of EPSG:code farthest from 1 at the points (xs, ys), and its point's index.
+
+    The meridional and parallel scales both count (they differ in a projection that is not
+    conformal). NaN when a point lies outside the projection's domain; 1.0 when pyproj cannot
+    compute scale factors for the CRS (then nothing is checked).
+    """
+    import pyproj
+
+    x = np.array(xs, dtype=np.float64)
+    y = np.array(ys, dtype=np.float64)
+    try:
+        proj = _proj(code)
+        with np.errstate(all="ignore"):
+            lon, lat = proj(x, y, inverse=True)
+            factors = proj.get_factors(lon, lat, errcheck=False)
+    except (pyproj.exceptions.ProjError, pyproj.exceptions.CRSError, ValueError, TypeError) as exc:
+        logger.debug("no scale check for EPSG:%d (%s)", code, exc)
+        return 1.0, 0
+    ok = np.isfinite(np.asarray(lon, dtype=np.float64)) & np.isfinite(np.asarray(lat, dtype=np.float64))
+    scales = np.stack([np.asarray(factors.meridional_scale, dtype=np.float64),
+                       np.asarray(factors.parallel_scale, dtype=np.float64)])
+    ok &= np.isfinite(scales).all(axis=0)
+    if not ok.all():
+        return math.nan, int(np.flatnonzero(~ok)[0])
+    dev = np.abs(scales - 1.0)
+    which, i = np.unravel_index(int(np.argmax(dev)), dev.shape)
+    return float(scales[which, i]), int(i)
+
+
+def check_crs_scale(crs, x, y, what: str = "the data") -> None:
+    """Raise unless EPSG:``crs`` is true to scale within :data:`MAX_SCALE_ERROR` at (x, y).
+
+    Parameters
+    ----------
+    crs : int or None
+        EPSG code of a projected metric CRS (already checked by :func:`check_metric_crs`);
+        ``None`` (a local frame) is not checked.
+    x, y : array_like
+        Points in ``crs`` [m]: a grid's corners, edge midpoints and centre, a plan's vertices.
+    what : str
+        What the points are, for the message ("the grid", "the flight plan").
+
+    Raises
+    ------
+    ValueError
+        If a point lies outside the CRS's domain, or the CRS's meridional or parallel scale at
+        a point differs from 1 by more than :data:`MAX_SCALE_ERROR`; the message names the
+        local UTM zone to use instead.
+    """
+    if crs is None:
+        return
+    code = int(crs)
+    xs = tuple(float(v) for v in np.ravel(x))
+    ys = tuple(float(v) for v in np.ravel(y))
+    scale, i = _worst_scale(code, xs, ys)
+    if abs(scale - 1.0) <= MAX_SCALE_ERROR:
+        return
+    if math.isnan(scale):
+        raise ValueError(
+            f"crs: {what} at ({xs[i]:.6g}, {ys[i]:.6g}) m lies outside the domain of EPSG:{code}"
+        )
+    lon, lat = _proj(code)(xs[i], ys[i], inverse=True)
+    try:
+        hint = f"; use the local UTM zone, EPSG:{utm_epsg_for(lon, lat)}"
+    except ValueError:
+        hint = ""
+    raise ValueError(
+        f"crs: EPSG:{code} ({_proj(code).crs.name}) is not true to scale where {what} lies: its "
+        f"point scale at ({xs[i]:.6g}, {ys[i]:.6g}) m (lon {lon:.4f}°, lat {lat:.4f}°) is "
+        f"{scale:.4g}, so lengths computed in it would be off by {abs(scale - 1.0):.1%}, beyond "
+        f"the {MAX_SCALE_ERROR:.0%} allowed{hint}"
+    )
 
 
 def utm_epsg_for(lon: float, lat: float) -> int:
@@ -83,13 +200,17 @@ class PopulationGrid:
     cell_size : float
         Side δ of the square cells [m], > 0.
     crs : int or None
-        EPSG code of a projected CRS in metres, or ``None`` for a local unreferenced frame.
+        EPSG code of a projected CRS in metres, true to scale within :data:`MAX_SCALE_ERROR`
+        over the grid (not Web Mercator: see :func:`check_metric_crs`), or ``None`` for a local
+        unreferenced frame.
 
     Raises
     ------
     ValueError
-        On a non-2-D, empty, negative, NaN or infinite ``people`` array, a non-positive cell size
-        or a geographic CRS.
+        On a non-2-D, empty, negative, NaN or infinite ``people`` array, an array of anything but
+        real numbers (booleans, complex numbers, strings), a non-positive cell size or one that
+        is not a real number (``True``, ``"13"``), a geographic or Web Mercator CRS, or a CRS
+        whose scale strays from 1 by more than :data:`MAX_SCALE_ERROR` on the grid.
     """
 
     people: np.ndarray
@@ -99,7 +220,7 @@ class PopulationGrid:
     crs: int | None = None
 
     def __post_init__(self):
-        people = np.array(self.people, dtype=np.float64, copy=True)
+        people = np.array(real_array("people", self.people), dtype=np.float64, copy=True)
         if people.ndim != 2 or people.size == 0:
             raise ValueError(
                 f"people must be a non-empty 2-D array (rows × columns), got shape {people.shape}"
@@ -117,6 +238,10 @@ class PopulationGrid:
         object.__setattr__(self, "y0", finite_scalar("y0", self.y0))
         object.__setattr__(self, "cell_size", positive_scalar("cell_size", self.cell_size, "m"))
         object.__setattr__(self, "crs", check_metric_crs(self.crs))
+        if self.crs is not None:
+            xmin, ymin, xmax, ymax = self.bounds
+            xm, ym = 0.5 * (xmin + xmax), 0.5 * (ymin + ymax)
+            check_crs_scale(self.crs, (xmin, xm, xmax) * 3, (ymin,) * 3 + (ym,) * 3 + (ymax,) * 3, "the grid")
 
     # --- geometry ------------------------------------------------------------------------
     @property
