@@ -78,7 +78,8 @@ def _cmd_exposure(args) -> int:
         ("vertices", f"{len(vertices)}"),
         ("impact half-width r", f"{args.r:g} m"),
         ("length", f"{result.length_m:,.1f} m"),
-        ("people (additive)", f"{result.people_additive:,.2f}"),
+        ("people (paper's rectangles)", f"{result.people_additive:,.2f}"),
+        ("people (buffer bound)", f"{result.people_buffer:,.2f}"),
         ("people (union)", f"{result.people_union:,.2f}"),
         ("EFR", f"{result.efr_per_flight_hour:.3e} fatalities per flight hour"),
     ]
@@ -132,7 +133,7 @@ def _cmd_pareto(args) -> int:
     from .smoothing import smooth_route
 
     grid = _grid_and_defaults(args, ("r", "sigma", "start", "goal"))
-    graph = build_graph(grid, args.r, args.sigma, no_fly=getattr(args, "no_fly", None) or None)
+    graph = build_graph(grid, args.r, args.sigma, no_fly=getattr(args, "no_fly", None) or None, weight=args.weight)
     frontier = pareto_frontier(graph, tuple(args.start), tuple(args.goal), method=args.method,
                                tolerance=args.tolerance, relative_tolerance=args.relative_tolerance,
                                length_tolerance=args.length_tolerance, length_range=args.length_range,
@@ -155,19 +156,20 @@ def _cmd_pareto(args) -> int:
             "vertices": route.vertices.tolist(),
         }
         if args.smooth:
-            sm = smooth_route(grid, route.vertices, args.r, no_fly=graph.no_fly)
+            sm = smooth_route(grid, route.vertices, args.r, no_fly=graph.no_fly, weight=graph.weight)
             item["smoothed"] = {"length_m": sm.length_after_m, "people": sm.people_after, "vertices": sm.vertices.tolist()}
         routes.append(item)
     if args.geojson:
         with open(args.geojson, "w", encoding="utf-8") as fh:
             json.dump(_routes_geojson(grid, frontier), fh)
     if args.json:
-        print(json.dumps({"method": frontier.method, "seconds": frontier.seconds,
+        print(json.dumps({"method": frontier.method, "weight": graph.weight, "seconds": frontier.seconds,
                           "start_snap_m": frontier.start_snap_m, "goal_snap_m": frontier.goal_snap_m,
                           "routes": routes}))
         return 0
+    counted = "buffer bound" if graph.weight == "buffer" else "the paper's no-cap rectangles"
     print(f"{frontier.method} frontier: {len(routes)} routes in {frontier.seconds:.2f} s "
-          f"(start snapped {frontier.start_snap_m:.1f} m, goal {frontier.goal_snap_m:.1f} m)")
+          f"(start snapped {frontier.start_snap_m:.1f} m, goal {frontier.goal_snap_m:.1f} m); people: {counted}")
     header = f"{'#':>4}  {'length m':>10}  {'people':>10}  {'union':>10}  {'EFR /fh':>9}  hull  family"
     print(header)
     for k, r in enumerate(routes):
@@ -315,6 +317,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--r", type=float, metavar="METRES", help="impact half-width r [m]")
     p.add_argument("--sigma", type=float, metavar="METRES", help="neighbourhood radius σ of G_σ [m]")
     p.add_argument("--method", choices=("hull", "exact"), default="hull", help="lower convex hull (default) or exact frontier")
+    p.add_argument("--weight", choices=("buffer", "rectangle"), default="buffer",
+                   help="people counted per edge: the buffer bound (default; never below the people under a route) "
+                        "or the paper's no-cap rectangles")
     p.add_argument("--tolerance", type=float, default=0.0, metavar="PEOPLE",
                    help="with --method exact: cover the frontier within this many people (δ)")
     p.add_argument("--relative-tolerance", type=float, default=0.0, metavar="FRACTION",

@@ -1,18 +1,34 @@
 """People under the impact strip of a flight path.
 
 A cell's people are spread uniformly over its square, so a region's exposure is
-``Σ_c people_c · area(cell_c ∩ region) / δ²`` (DESIGN.md). Three regions matter:
+``Σ_c people_c · area(cell_c ∩ region) / δ²`` (DESIGN.md). These regions matter:
 
-* the **edge weight** of a segment: the width-2r rectangle having the segment as its midline,
-  without end caps (w_ij in Sedov et al.); additive along a path, and what the Pareto engine
-  optimises;
-* the **additive path weight**: the sum of a path's edge weights;
 * the **union exposure**: the round-capped buffer of half-width r around the whole path, each
-  person counted once (what someone drawing a path wants to know).
+  person counted once (what someone drawing a path wants to know: the people under it);
+* the paper's **rectangle edge weight** of a segment: the width-2r rectangle having the segment
+  as its midline, without end caps (w_ij in Sedov et al.); its sum along a path is the
+  **additive path weight**. It misses the outer wedge of the strip at every turn and counts the
+  inner overlap twice, so it is no bound of the union, and a search that minimises it learns to
+  turn where the uncounted wedges lie over people. Kept to reproduce the paper;
+* the **buffer edge weight** (the default of the Pareto engine):
+  ``c(u, v) = people(capsule(u, v)) − ½·(people(disc(u)) + people(disc(v)))``, with capsule the
+  segment's round-capped buffer and disc(x) the disc of radius r at x. Its facts:
 
-Every grid edge with the same offset (di, dj) has the same rectangle relative to the cell
-lattice, so the weights of all edges of one offset are one correlation of the population
-raster with a fixed area-fraction kernel (:func:`offset_edge_weights`).
+  - c ≥ 0, cell by cell: the capsule contains both discs, so its area in any cell is at least
+    the larger, hence at least the mean, of theirs;
+  - symmetric in u, v, and the same for every lattice edge of one offset relative to the cells;
+  - for a path v0 … vk, the **buffer bound** ``Σ c + ½(disc(v0) + disc(vk))`` equals
+    ``Σ people(capsules) − Σ people(interior discs)``, which is never below the union exposure
+    (a point of the buffer lies in a run of m ≥ 1 consecutive capsules and in at most m − 1 of
+    the interior discs between them), equals it on a straight run, and exceeds it only by the
+    people in the inner overlap of two consecutive capsules beyond the disc at their joint
+    (area r²·(tan(θ/2) − θ/2) at a turn of θ) and where non-adjacent segments overlap. So a
+    sharp turn costs more, and the bound is an honest count the optimiser cannot game.
+
+Every grid edge with the same offset (di, dj) has the same rectangle (and capsule, and end discs)
+relative to the cell lattice, so the weights of all edges of one offset are one correlation of
+the population raster with a fixed area-fraction kernel (:func:`offset_kernel`,
+:func:`offset_edge_weights`); the discs at the vertices are one more (:func:`vertex_disc_people`).
 
 All areas are exact up to floating-point rounding (see :mod:`core.geometry` and
 :mod:`core.buffer_area`).
@@ -30,19 +46,28 @@ from . import efr as _efr
 from .buffer_area import buffer_cell_areas
 from .geometry import _convex_cells, _rectangle, convex_cell_areas
 from .grid import PopulationGrid
-from .validate import positive_scalar, vertices_array
+from .validate import choice, positive_scalar, vertices_array
 
 __all__ = [
+    "WEIGHTS",
     "PathExposure",
     "segment_lengths",
     "path_length",
     "edge_weights",
     "path_weight",
+    "buffer_edge_weights",
+    "buffer_bound",
     "union_exposure",
     "path_exposure",
     "offset_kernel",
     "offset_edge_weights",
+    "disc_kernel",
+    "vertex_disc_people",
 ]
+
+WEIGHTS = ("buffer", "rectangle")
+"""The additive edge weights: the buffer weight (default, never undercounts) and the paper's
+no-cap rectangle."""
 
 
 def _grid_arg(grid) -> PopulationGrid:
@@ -134,6 +159,65 @@ def path_weight(grid: PopulationGrid, vertices, r: float) -> float:
     return float(edge_weights(grid, vertices, r).sum())
 
 
+def _people_in(grid, vertices, r) -> float:
+    """People in the round-capped buffer of a polyline relative to the grid's corner."""
+    rows, cols, areas, _ = buffer_cell_areas(vertices, r, 0.0, 0.0, grid.cell_size, grid.shape)
+    return float((grid.people[rows, cols] * areas).sum() / grid.cell_size**2)
+
+
+def _buffer_parts(grid, vertices, r):
+    """People in each segment's capsule (n − 1,) and in each vertex's disc (n,) [persons]."""
+    v = vertices_array("vertices", vertices)
+    r = positive_scalar("r", r, "m")
+    # Relative to the grid's corner, as buffer_cell_areas does for its sweep.
+    local = v - (grid.x0, grid.y0)
+    discs = np.array([_people_in(grid, local[k: k + 1], r) for k in range(len(local))])
+    capsules = np.array([
+        discs[k] if local[k, 0] == local[k + 1, 0] and local[k, 1] == local[k + 1, 1]
+        else _people_in(grid, local[k: k + 2], r)
+        for k in range(len(local) - 1)
+    ])
+    return capsules, discs
+
+
+def buffer_edge_weights(grid: PopulationGrid, vertices, r: float) -> np.ndarray:
+    """Buffer edge weight of each segment: people in its capsule minus half of each end disc.
+
+    ``c_k = people(capsule(v_k, v_k+1)) − ½·(people(disc(v_k)) + people(disc(v_k+1)))``, the
+    additive weight that never undercounts (see the module docstring); ≥ 0, and 0 for a
+    zero-length segment.
+
+    Parameters
+    ----------
+    grid : PopulationGrid
+    vertices : array_like, shape (n, 2)
+        Polyline in the grid's CRS [m], n ≥ 2.
+    r : float
+        Impact half-width [m], > 0.
+
+    Returns
+    -------
+    ndarray, shape (n − 1,)
+        c_k [persons]. Parts of a capsule or disc outside the grid count zero people.
+    """
+    capsules, discs = _buffer_parts(_grid_arg(grid), vertices, r)
+    return np.maximum(capsules - 0.5 * (discs[:-1] + discs[1:]), 0.0)
+
+
+def buffer_bound(grid: PopulationGrid, vertices, r: float) -> float:
+    """The buffer bound of a path: ``Σ_k c_k + ½·(disc(v_0) + disc(v_n))`` [persons].
+
+    Equal to ``Σ people(capsules) − Σ people(interior discs)``: never below
+    :func:`union_exposure` (up to rounding), equal to it on a straight path, above it only by
+    the inner overlaps at turns and where non-adjacent segments overlap (module docstring).
+    What the Pareto engine's default weight sums to for a whole route (``Route.people``), and
+    ``people_buffer`` of ``skyrisk exposure --json``.
+    """
+    capsules, discs = _buffer_parts(_grid_arg(grid), vertices, r)
+    c = np.maximum(capsules - 0.5 * (discs[:-1] + discs[1:]), 0.0)
+    return float(c.sum() + 0.5 * (discs[0] + discs[-1]))
+
+
 def _union(grid, vertices, r):
     v = vertices_array("vertices", vertices, min_vertices=1)
     r = positive_scalar("r", r, "m")
@@ -172,6 +256,7 @@ class PathExposure:
 
     length_m: float
     people_additive: float
+    people_buffer: float
     people_union: float
     efr_per_flight_hour: float
     outside_fraction: float
@@ -182,6 +267,7 @@ class PathExposure:
         return {
             "length_m": self.length_m,
             "people_additive": self.people_additive,
+            "people_buffer": self.people_buffer,
             "people_union": self.people_union,
             "efr_per_flight_hour": self.efr_per_flight_hour,
             "outside_fraction": self.outside_fraction,
@@ -196,7 +282,7 @@ def path_exposure(
     fatality_probability: float = _efr.DEFAULT_FATALITY_PROBABILITY,
     mtbf_hours: float = _efr.DEFAULT_MTBF_HOURS,
 ) -> PathExposure:
-    """Length, additive and union exposure and expected fatality rate of a path.
+    """Length, additive (rectangle), buffer-bound and union exposure and the EFR of a path.
 
     Parameters
     ----------
@@ -211,6 +297,8 @@ def path_exposure(
     Returns
     -------
     PathExposure
+        ``people_additive`` sums the paper's rectangle edge weights, ``people_buffer`` is the
+        :func:`buffer_bound` (≥ ``people_union``), ``people_union`` the people under the buffer;
         ``efr_per_flight_hour`` uses the union exposure as N_tot (each person once);
         ``outside_fraction`` is the fraction of the buffer's area outside the grid [-], where
         people count zero.
@@ -232,6 +320,7 @@ def path_exposure(
     return PathExposure(
         length_m=length,
         people_additive=float(segment_people.sum()),
+        people_buffer=buffer_bound(grid, v, r),
         people_union=people_union,
         efr_per_flight_hour=efr,
         outside_fraction=outside,
@@ -242,29 +331,66 @@ def path_exposure(
 # --- all edges of one lattice offset at once ---------------------------------------------
 
 
-def offset_kernel(di: int, dj: int, r: float, cell_size: float):
-    """Area-fraction kernel of the rectangle of a lattice edge with offset (di, dj).
+def _local_lattice(reach: float, d: float) -> int:
+    """Half-size a (in cells) of a local lattice of (2a + 1)² cells whose cell (a, a) is centred
+    on the origin and which holds every shape within ``reach`` [m] of it."""
+    return math.ceil(reach / d) + 1
+
+
+def _local_buffer_areas(points, r: float, d: float, a: int) -> np.ndarray:
+    """Dense (2a + 1)² array of the areas [m²] of the buffer of ``points`` in the local lattice."""
+    rows, cols, areas, _ = buffer_cell_areas(points, r, -(a + 0.5) * d, (a + 0.5) * d, d, (2 * a + 1, 2 * a + 1))
+    out = np.zeros((2 * a + 1, 2 * a + 1))
+    out[rows, cols] = areas
+    return out
+
+
+def offset_kernel(di: int, dj: int, r: float, cell_size: float, weight: str = "rectangle"):
+    """Area-fraction kernel of the edge weight of a lattice edge with offset (di, dj).
 
     The edge runs from the centre of a cell (i, j) to the centre of cell (i + di, j + dj)
-    (di rows south, dj columns east). Its width-2r no-cap rectangle covers the fraction
-    ``frac[k]`` of cell (i + rows[k], j + cols[k]), the same for every (i, j).
+    (di rows south, dj columns east). Its weight region covers the fraction ``frac[k]`` of cell
+    (i + rows[k], j + cols[k]), the same for every (i, j).
+
+    Parameters
+    ----------
+    di, dj : int
+        The offset, not both 0.
+    r : float
+        Impact half-width [m], > 0.
+    cell_size : float
+        δ [m], > 0.
+    weight : {"rectangle", "buffer"}
+        "rectangle": the width-2r no-cap rectangle (Sedov et al.); "buffer": the capsule minus
+        half of each end disc, ``area(capsule ∩ cell) − ½·(area(disc(u) ∩ cell) +
+        area(disc(v) ∩ cell))`` per cell (see the module docstring).
 
     Returns
     -------
     rows, cols : ndarray of int64
-        Cell offsets relative to the edge's start cell.
+        Cell offsets relative to the edge's start cell: the cells the rectangle (or capsule)
+        overlaps, which are also the cells a no-fly area must not touch.
     frac : ndarray of float64
-        area(rectangle ∩ cell) / δ² [-], each in (0, 1].
+        Weight per cell / δ² [-], each in (0, 1] for the rectangle and in [0, 1] for the buffer
+        (a cell inside both end discs weighs 0).
     """
     di, dj = int(di), int(dj)
     if di == 0 and dj == 0:
         raise ValueError("(di, dj) must be a non-zero offset, got (0, 0)")
     r = positive_scalar("r", r, "m")
     d = positive_scalar("cell_size", cell_size, "m")
-    # A local lattice whose cell (a, a) has its centre at the origin.
-    a = math.ceil((r + math.hypot(di, dj) * d) / d) + 1
+    choice("weight", weight, WEIGHTS)
+    a = _local_lattice(r + math.hypot(di, dj) * d, d)
     start = (0.0, 0.0)
     end = (dj * d, -di * d)
+    if weight == "buffer":
+        capsule = _local_buffer_areas(np.array([start, end]), r, d, a)
+        discs = _local_buffer_areas(np.array([start]), r, d, a) + _local_buffer_areas(np.array([end]), r, d, a)
+        rows, cols = np.nonzero(capsule)
+        frac = capsule[rows, cols] - 0.5 * discs[rows, cols]
+        # ≥ 0 exactly (the capsule holds both discs); rounding may leave −1e-16 · δ².
+        assert frac.min(initial=0.0) > -1e-9 * d * d
+        return rows - a, cols - a, np.maximum(frac, 0.0) / (d * d)
     rect = np.empty((4, 2))
     ok = _rectangle(start[0], start[1], end[0], end[1], r, rect[:, 0], rect[:, 1])
     assert ok
@@ -272,6 +398,24 @@ def offset_kernel(di: int, dj: int, r: float, cell_size: float):
         rect, -(a + 0.5) * d, (a + 0.5) * d, d, (2 * a + 1, 2 * a + 1)
     )
     return rows - a, cols - a, areas / (d * d)
+
+
+def disc_kernel(r: float, cell_size: float):
+    """Area-fraction kernel of the disc of radius r centred on a cell's centre.
+
+    Returns
+    -------
+    rows, cols : ndarray of int64
+        Cell offsets relative to the centre cell.
+    frac : ndarray of float64
+        area(disc ∩ cell) / δ² [-], each in (0, 1].
+    """
+    r = positive_scalar("r", r, "m")
+    d = positive_scalar("cell_size", cell_size, "m")
+    a = _local_lattice(r, d)
+    disc = _local_buffer_areas(np.zeros((1, 2)), r, d, a)
+    rows, cols = np.nonzero(disc)
+    return rows - a, cols - a, disc[rows, cols] / (d * d)
 
 
 @numba.njit(cache=True, parallel=True)
@@ -293,7 +437,7 @@ def _correlate(people, rows, cols, frac, di, dj, out):
             out[i, j] = s
 
 
-def offset_edge_weights(grid: PopulationGrid, di: int, dj: int, r: float) -> np.ndarray:
+def offset_edge_weights(grid: PopulationGrid, di: int, dj: int, r: float, weight: str = "rectangle") -> np.ndarray:
     """Edge weights of every lattice edge with offset (di, dj), as a raster.
 
     Parameters
@@ -303,22 +447,38 @@ def offset_edge_weights(grid: PopulationGrid, di: int, dj: int, r: float) -> np.
         Rows south and columns east from an edge's start cell to its end cell; not both 0.
     r : float
         Impact half-width [m], > 0.
+    weight : {"rectangle", "buffer"}
+        The weight (:func:`offset_kernel`).
 
     Returns
     -------
     ndarray, shape grid.shape
-        ``w[i, j]`` = people in the width-2r no-cap rectangle of the edge from the centre of
-        cell (i, j) to the centre of cell (i + di, j + dj) [persons]; NaN where the end cell
-        lies outside the grid.
+        ``w[i, j]`` = the weight of the edge from the centre of cell (i, j) to the centre of
+        cell (i + di, j + dj) [persons]: people in its width-2r no-cap rectangle, or its buffer
+        weight; NaN where the end cell lies outside the grid.
 
     Notes
     -----
     One correlation of the population raster with :func:`offset_kernel`:
     O(nrows · ncols · kernel size), parallel over rows. Equal, up to rounding, to
-    :func:`edge_weights` of each edge.
+    :func:`edge_weights` (or :func:`buffer_edge_weights`) of each edge.
     """
     grid = _grid_arg(grid)
-    rows, cols, frac = offset_kernel(di, dj, r, grid.cell_size)
+    rows, cols, frac = offset_kernel(di, dj, r, grid.cell_size, weight)
     out = np.empty(grid.shape)
     _correlate(grid.people, rows, cols, frac, int(di), int(dj), out)
+    return out
+
+
+def vertex_disc_people(grid: PopulationGrid, r: float) -> np.ndarray:
+    """People in the disc of radius r around every cell centre, as a raster [persons].
+
+    One correlation with :func:`disc_kernel`; parts of a disc outside the grid count zero.
+    The buffer bound of a G_σ route from s to t is its summed buffer edge weights plus
+    ``½·(disc[s] + disc[t])``.
+    """
+    grid = _grid_arg(grid)
+    rows, cols, frac = disc_kernel(r, grid.cell_size)
+    out = np.empty(grid.shape)
+    _correlate(grid.people, rows, cols, frac, 0, 0, out)
     return out

@@ -2,13 +2,21 @@
 
 Vertices are the cell centres of a :class:`~core.grid.PopulationGrid`; vertex ``(i, j)`` has the
 id ``i·ncols + j``. Every pair of centres within distance σ (inclusive) is an edge with its
-Euclidean length and its weight: the people inside the width-2r rectangle having the edge as
-its midline (:func:`core.exposure.offset_edge_weights`).
+Euclidean length and its weight (:func:`core.exposure.offset_edge_weights`), one of
+:data:`core.exposure.WEIGHTS`:
+
+* ``"buffer"`` (default): ``c(u, v) = people(capsule(u, v)) − ½·(people(disc(u)) +
+  people(disc(v)))``. With the constant ``½·(disc(s) + disc(t))`` (:meth:`Graph.end_people`),
+  a route's summed weight is its buffer bound: never below the people under its round-capped
+  buffer, equal to them on a straight route (see :mod:`core.exposure`);
+* ``"rectangle"``: the people inside the width-2r no-cap rectangle having the edge as its
+  midline (Sedov et al.'s w_ij), which undercounts at turns; kept to reproduce the paper.
 
 Only *primitive* offsets (gcd(|di|, |dj|) = 1) are kept: a longer collinear edge is the chain of
-shorter ones and has exactly their summed length, and — since the no-cap rectangles of a chain
-tile the long rectangle — their summed weight too. So G_σ's shortest paths are those of the full
-graph.
+shorter ones and has exactly their summed length, and their summed weight too (the no-cap
+rectangles of a chain tile the long rectangle; the capsules of a chain minus its interior discs
+are the long capsule, since on a straight line consecutive capsules overlap in exactly the disc
+at their joint). So G_σ's shortest paths are those of the full graph.
 
 Length error (Lemma 2 of the paper): a G_σ path can be longer than the straight segment between
 its ends because it may only turn between the offsets' directions. The worst ratio of the
@@ -17,7 +25,7 @@ consecutive primitive directions: measured here (:func:`length_error_bound`) 1.0
 cells, 1.0275 at 3, 1.0131 at 4, 1.0075 at 5 (σ = 1 cell: 4-connectivity, √2).
 
 No-fly areas are cells (or polygons rasterised to cells): with ``no_fly_mode="touch"`` no edge
-whose rectangle overlaps such a cell exists, with ``"cross"`` no edge whose segment passes
+whose rectangle (buffer weight: capsule) overlaps such a cell exists, with ``"cross"`` no edge whose segment passes
 through one. Start and goal are snapped to the nearest vertex that is not in a no-fly cell;
 the snap distance is reported (:meth:`Graph.snap`).
 """
@@ -25,23 +33,28 @@ the snap distance is reported (:meth:`Graph.snap`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numba
 import numpy as np
 
-from .exposure import _correlate, offset_kernel
+from .exposure import WEIGHTS, _correlate, offset_kernel, vertex_disc_people
 from .grid import PopulationGrid
 from .validate import choice, finite_scalar, positive_scalar
 
 __all__ = [
     "Graph",
+    "WEIGHTS",
+    "DEFAULT_WEIGHT",
     "NO_FLY_MODES",
     "build_graph",
     "primitive_offsets",
     "length_error_bound",
     "rasterise_no_fly",
 ]
+
+DEFAULT_WEIGHT = "buffer"
+"""The edge weight :func:`build_graph` uses unless told otherwise."""
 
 NO_FLY_MODES = ("touch", "cross")
 """How a no-fly cell removes edges: if their rectangle touches it, or if their segment crosses it."""
@@ -195,6 +208,12 @@ class Graph:
         contiguous, which is what the searches read.
     no_fly : ndarray of bool, shape (nrows, ncols)
     no_fly_mode : str
+    weight : str
+        Which edge weight ``weights`` holds ("buffer" or "rectangle"; a graph built by hand
+        with other weights is "rectangle": no end term).
+    vertex_people : ndarray, shape (nrows, ncols), or None
+        With the buffer weight, the people in the disc of radius r around each vertex
+        [persons], for :meth:`end_people`; None otherwise.
     """
 
     grid: PopulationGrid
@@ -205,6 +224,20 @@ class Graph:
     weights: np.ndarray
     no_fly: np.ndarray
     no_fly_mode: str = "touch"
+    weight: str = "rectangle"
+    vertex_people: np.ndarray | None = None
+
+    def end_people(self, s: int, t: int) -> float:
+        """The constant a route from vertex s to vertex t adds to its summed edge weights [persons].
+
+        ``½·(disc(s) + disc(t))`` for the buffer weight, so that a route's ``people`` is its
+        buffer bound; 0 for the rectangle weight. Adding the same constant to every route from
+        s to t changes neither the frontier nor its hull.
+        """
+        if self.vertex_people is None:
+            return 0.0
+        flat = self.vertex_people.reshape(-1)
+        return 0.5 * (float(flat[int(s)]) + float(flat[int(t)]))
 
     @property
     def n_vertices(self) -> int:
@@ -258,7 +291,7 @@ class Graph:
             if self.no_fly_mode == "cross":
                 rows, cols = _segment_cells(int(di), int(dj))
             else:
-                rows, cols, _ = offset_kernel(di, dj, self.r, d)
+                rows, cols, _ = offset_kernel(di, dj, self.r, d, self.weight)
             # Only edges whose kernel reaches a new cell change: those starting in the new
             # cells' bounding box widened by the kernel's reach.
             # (the box itself included: its cells lose their outgoing edges).
@@ -274,22 +307,23 @@ class Graph:
                 if ia < ib and ja < jb:
                     blocked[ia - i0 : ib - i0, ja - j0 : jb - j0] |= new[ia + a : ib + a, ja + b : jb + b]
             weights[i0:i1, j0:j1, k][blocked] = np.inf
-        return Graph(self.grid, self.r, self.sigma, self.offsets, self.lengths, weights,
-                     np.ascontiguousarray(self.no_fly | new), self.no_fly_mode)
+        return replace(self, weights=weights, no_fly=np.ascontiguousarray(self.no_fly | new))
 
     def with_r(self, r: float) -> "Graph":
-        """The same graph for another impact half-width; reuses the offsets and no-fly masks."""
-        return _build(self.grid, positive_scalar("r", r, "m"), self.sigma, self.offsets, self.no_fly, self.no_fly_mode)
+        """The same graph for another impact half-width; reuses the offsets, no-fly masks and
+        weight kind."""
+        return _build(self.grid, positive_scalar("r", r, "m"), self.sigma, self.offsets, self.no_fly, self.no_fly_mode,
+                      self.weight)
 
 
-def _build(grid, r, sigma, offsets, no_fly, no_fly_mode) -> Graph:
+def _build(grid, r, sigma, offsets, no_fly, no_fly_mode, weight) -> Graph:
     nrows, ncols = grid.shape
     d = grid.cell_size
     weights = np.empty((nrows, ncols, len(offsets)))
     lengths = d * np.hypot(offsets[:, 0], offsets[:, 1]).astype(float)
     any_no_fly = bool(no_fly.any())
     for k, (di, dj) in enumerate(offsets):
-        rows, cols, frac = offset_kernel(di, dj, r, d)
+        rows, cols, frac = offset_kernel(di, dj, r, d, weight)
         wk = np.empty((nrows, ncols))
         _correlate(grid.people, rows, cols, frac, int(di), int(dj), wk)
         blocked = np.isnan(wk)
@@ -300,7 +334,8 @@ def _build(grid, r, sigma, offsets, no_fly, no_fly_mode) -> Graph:
             blocked |= no_fly  # no edge leaves a no-fly vertex
         wk[blocked] = np.inf
         weights[:, :, k] = wk
-    return Graph(grid, r, sigma, offsets, lengths, weights, no_fly, no_fly_mode)
+    discs = vertex_disc_people(grid, r) if weight == "buffer" else None
+    return Graph(grid, r, sigma, offsets, lengths, weights, no_fly, no_fly_mode, weight, discs)
 
 
 def build_graph(
@@ -309,6 +344,7 @@ def build_graph(
     sigma: float,
     no_fly=None,
     no_fly_mode: str = "touch",
+    weight: str = DEFAULT_WEIGHT,
 ) -> Graph:
     """Build G_σ with edge lengths and weights for impact half-width r.
 
@@ -323,8 +359,11 @@ def build_graph(
         Cells (or polygons in the grid's CRS, rasterised to the cells they overlap) where no
         edge may go.
     no_fly_mode : {"touch", "cross"}
-        "touch": no edge's rectangle may overlap a no-fly cell; "cross": no edge's segment may
-        pass through one.
+        "touch": no edge's rectangle (buffer weight: capsule) may overlap a no-fly cell;
+        "cross": no edge's segment may pass through one.
+    weight : {"buffer", "rectangle"}, default "buffer"
+        The edge weight (module docstring): the buffer weight, whose route sums bound the people
+        under a route from above, or the paper's no-cap rectangle.
 
     Returns
     -------
@@ -332,8 +371,8 @@ def build_graph(
 
     Notes
     -----
-    Cost: one correlation per offset, O(K · nrows · ncols · kernel size); 0.1 s for the 48
-    offsets of σ = 5 cells on 250×250 cells at r = 120 m.
+    Cost: one correlation per offset, O(K · nrows · ncols · kernel size), plus one for the
+    vertices' discs with the buffer weight (whose kernels are larger by the end caps).
     """
     if not isinstance(grid, PopulationGrid):
         raise ValueError(f"grid must be a core.grid.PopulationGrid, got {type(grid).__name__}")
@@ -345,6 +384,7 @@ def build_graph(
             f"{2 * math.sqrt(2) * grid.cell_size:g} m), got {sigma:g} m"
         )
     choice("no_fly_mode", no_fly_mode, NO_FLY_MODES)
+    choice("weight", weight, WEIGHTS)
     mask = _no_fly_mask(grid, no_fly)
     offsets = primitive_offsets(sigma / grid.cell_size)
-    return _build(grid, r, sigma, offsets, mask, no_fly_mode)
+    return _build(grid, r, sigma, offsets, mask, no_fly_mode, weight)

@@ -507,7 +507,10 @@ class Route:
     length_m : float
         Length along G_σ edges [m].
     people : float
-        Additive weight: Σ of the edges' rectangle people [persons].
+        The route's value of the graph's additive weight [persons]: with the buffer weight its
+        buffer bound (Σ of the edges' weights plus :meth:`Graph.end_people`), never below the
+        people under the route's buffer; with the rectangle weight the Σ of the edges' no-cap
+        rectangle people.
     vertices : ndarray, shape (n, 2)
         Turning points in the grid's CRS [m] (collinear runs merged); first and last are the
         snapped start and goal.
@@ -547,8 +550,15 @@ class Frontier:
 
 
 def _route(graph: Graph, path: list[int], length: float, people: float, on_hull: bool) -> Route:
+    """A Route from a search's (length, summed edge weights, path): ``people`` gains the end term."""
     xy = merge_collinear(graph.vertex_xy(path))
-    return Route(float(length), float(people), xy, tuple(path), on_hull)
+    return Route(float(length), float(people) + graph.end_people(path[0], path[-1]), xy, tuple(path), on_hull)
+
+
+def _searched(graph: Graph, route) -> tuple:
+    """A Route back as the searches see it: (length, summed edge weights, path)."""
+    path = list(route.path)
+    return route.length_m, route.people - graph.end_people(path[0], path[-1]), path
 
 
 def _endpoints(graph: Graph, start, goal):
@@ -888,16 +898,17 @@ def _reused_hull(graph: Graph, hull, start, goal) -> list:
     for r in hull.routes:
         if not _costs_match(graph, r):
             raise ValueError("hull was computed on another graph (its routes' costs differ on this one)")
-    return [(r.length_m, r.people, list(r.path)) for r in hull.routes]
+    return [_searched(graph, r) for r in hull.routes]
 
 
 def _costs_match(graph: Graph, route) -> bool:
     """Whether a Route's length and people are its path's on ``graph`` (within 1e-9)."""
+    path = list(route.path)
     try:
-        length, people = _path_cost(graph, list(route.path))
+        length, people = _path_cost(graph, path)
     except (KeyError, IndexError):  # an offset or a vertex this graph does not have
         return False
-    return _same(length, route.length_m) and _same(people, route.people)
+    return _same(length, route.length_m) and _same(people + graph.end_people(path[0], path[-1]), route.people)
 
 
 def _upper_bound_set(graph: Graph, hull: list, routes, s: int, t: int) -> list:
@@ -910,7 +921,7 @@ def _upper_bound_set(graph: Graph, hull: list, routes, s: int, t: int) -> list:
         if not _costs_match(graph, r):
             raise ValueError(f"known_routes[{k}]: its length and people differ on this graph")
         if _in_range(r.length_m, hull[0][0], hull[-1][0]):
-            points.append((r.length_m, r.people, path))
+            points.append(_searched(graph, r))
     return [points[k] for k in _nondominated(points)]
 
 

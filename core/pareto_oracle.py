@@ -13,6 +13,10 @@ instances of a few hundred vertices:
 * :func:`lower_convex_hull` — the extreme supported points of a frontier (monotone chain).
 * :func:`path_cost` — a vertex-id path's (length, weight), recomputed from the graph arrays.
 
+A route's weight is the sum of its edges' weights plus, when the graph carries the discs of the
+buffer weight (``graph.vertex_people``), ``½·(disc(source) + disc(target))``: the same constant
+for every route between two vertices, read here straight from the array.
+
 Tolerance convention (shared with :mod:`core.pareto`): two values ``a``, ``b`` are one value when
 ``abs(a − b) <= 1e-9 · max(abs(a), abs(b))`` (exact for zeros), since path lengths that are
 mathematically equal differ in their last bits. A point (l, w) *dominates* (l', w') when
@@ -107,6 +111,15 @@ def _check_vertex(name: str, vertex, n_vertices: int) -> int:
     return v
 
 
+def _end_term(graph: Graph, source: int, target: int) -> float:
+    """½·(disc(source) + disc(target)) [persons] for a buffer-weight graph, else 0."""
+    discs = getattr(graph, "vertex_people", None)
+    if discs is None:
+        return 0.0
+    flat = np.asarray(discs, dtype=float).ravel()
+    return 0.5 * (float(flat[source]) + float(flat[target]))
+
+
 def _edge_list(graph: Graph):
     """Every existing edge as (u, v, length [m], weight [persons]), in vertex then offset order."""
     nrows, ncols = graph.grid.shape
@@ -149,7 +162,7 @@ def path_cost(graph: Graph, path) -> tuple[float, float]:
     length : float
         Σ edge lengths [m], summed in path order from 0.
     weight : float
-        Σ edge weights [persons], summed in path order from 0.
+        Σ edge weights [persons], summed in path order from the end term (module docstring).
 
     Raises
     ------
@@ -165,7 +178,7 @@ def path_cost(graph: Graph, path) -> tuple[float, float]:
     ids = [_check_vertex(f"path[{p}]", v, n) for p, v in enumerate(path)]
     index = {tuple(o): k for k, o in enumerate(np.asarray(graph.offsets).tolist())}
     length = 0.0
-    weight = 0.0
+    weight = _end_term(graph, ids[0], ids[-1])
     for p in range(len(ids) - 1):
         i, j = divmod(ids[p], ncols)
         a, b = divmod(ids[p + 1], ncols)
@@ -234,8 +247,8 @@ def frontier_label_correcting(graph: Graph, source, target) -> list[tuple[float,
     list of (length, weight, path)
         The non-dominated points, by increasing length [m] (and so decreasing weight
         [persons]), each with one vertex-id path from ``source`` to ``target`` of exactly that
-        cost (summed in path order). Empty if ``target`` cannot be reached;
-        ``[(0.0, 0.0, [source])]`` if ``source == target``.
+        cost (summed in path order from the end term). Empty if ``target`` cannot be reached;
+        ``[(0.0, end term, [source])]`` if ``source == target``.
 
     Raises
     ------
@@ -254,7 +267,7 @@ def frontier_label_correcting(graph: Graph, source, target) -> list[tuple[float,
     adj = _adjacency(graph)
 
     sets: list[list[_Label]] = [[] for _ in range(n)]
-    start = _Label(0.0, 0.0, s, None)
+    start = _Label(0.0, _end_term(graph, s, t), s, None)
     sets[s].append(start)
     queue = deque([start])
     while queue:
@@ -335,7 +348,8 @@ def frontier_integer_budget(graph: Graph, source, target) -> list[tuple[float, i
     Raises
     ------
     ValueError
-        If a finite weight is not a non-negative integer, on a vertex id out of range, or if
+        If a finite weight is not a non-negative integer, if the graph has an end term
+        (``vertex_people``, the buffer weight's), on a vertex id out of range, or if
         the (B + 1) × vertices table would exceed 10⁷ entries (160 MB).
 
     Notes
@@ -349,6 +363,12 @@ def frontier_integer_budget(graph: Graph, source, target) -> list[tuple[float, i
     n = nrows * ncols
     s = _check_vertex("source", source, n)
     t = _check_vertex("target", target, n)
+    if getattr(graph, "vertex_people", None) is not None:
+        raise ValueError(
+            "frontier_integer_budget needs integer weights without an end term; this graph has the "
+            "buffer weight's discs (graph.vertex_people). Build it with weight='rectangle' or give "
+            "it integer weights by hand."
+        )
     weights = np.asarray(graph.weights, dtype=float)
     finite = np.isfinite(weights)
     fractional = finite & (weights != np.round(weights))

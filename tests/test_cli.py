@@ -54,9 +54,10 @@ def test_exposure_json_matches_the_library(grid_file, tmp_path, capsys):
     assert status == 0, err
     got = json.loads(out)
     want = path_exposure(grid, coords, 40.0)
-    for key in ("length_m", "people_additive", "people_union", "efr_per_flight_hour"):
+    for key in ("length_m", "people_additive", "people_buffer", "people_union", "efr_per_flight_hour"):
         assert got[key] == pytest.approx(getattr(want, key), rel=1e-12)
     assert got["outside_fraction"] == 0.0
+    assert got["people_buffer"] >= got["people_union"]
 
 
 def test_exposure_reads_lon_lat_when_no_crs(grid_file, tmp_path, capsys):
@@ -122,7 +123,7 @@ def test_pareto_json(grid_file, capsys, tmp_path):
                            "--sigma", 3 * D, "--method", "exact", "--json", "--geojson", out_geojson, "--smooth")
     assert status == 0, err
     got = json.loads(out)
-    assert got["method"] == "exact" and got["seconds"] > 0
+    assert got["method"] == "exact" and got["seconds"] > 0 and got["weight"] == "buffer"
     routes = got["routes"]
     assert len(routes) >= 2
     lengths = [r["length_m"] for r in routes]
@@ -135,11 +136,32 @@ def test_pareto_json(grid_file, capsys, tmp_path):
         assert isinstance(r["family"], str) and r["family"]
         assert r["smoothed"]["length_m"] <= r["length_m"] * (1 + 1e-12)
         assert r["smoothed"]["people"] <= r["people"] * (1 + 1e-9)
-        assert r["people_union"] == pytest.approx(path_exposure(grid, v, 30.0).people_union, rel=1e-9)
+        e = path_exposure(grid, v, 30.0)
+        assert r["people_union"] == pytest.approx(e.people_union, rel=1e-9)
+        assert r["people"] == pytest.approx(e.people_buffer, rel=1e-9)  # the buffer bound, ≥ the union
+        assert r["people"] >= r["people_union"] * (1 - 1e-9)
     features = json.loads(out_geojson.read_text())["features"]
     assert len(features) == len(routes)
     lon, lat = np.array(features[0]["geometry"]["coordinates"]).T
     assert (15 < lon).all() and (lon < 18).all() and (58 < lat).all() and (lat < 59).all()
+
+
+def test_pareto_weight_rectangle_reproduces_the_paper(grid_file, capsys):
+    path, grid = grid_file
+    start, goal = (X0 + 20, Y0 - 260), (X0 + 500, Y0 - 260)
+    argv = ["pareto", "--grid", path, "--start", *start, "--goal", *goal, "--r", 30, "--sigma", 3 * D, "--json"]
+    status, out, err = run(capsys, *argv, "--weight", "rectangle")
+    assert status == 0, err
+    got = json.loads(out)
+    assert got["weight"] == "rectangle"
+    for r in got["routes"]:
+        assert r["people"] == pytest.approx(path_exposure(grid, np.array(r["vertices"]), 30.0).people_additive, rel=1e-9)
+    status, out, err = run(capsys, *argv[:-1], "--weight", "rectangle")
+    assert status == 0 and "people: the paper's no-cap rectangles" in out, err
+    with pytest.raises(SystemExit) as exit_:
+        main(list(map(str, argv)) + ["--weight", "box"])
+    assert exit_.value.code == 2
+    assert "--weight: invalid choice: 'box' (choose from 'buffer', 'rectangle')" in capsys.readouterr().err
 
 
 def test_pareto_length_range_and_tolerances(grid_file, capsys):

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from core.exposure import path_weight
+from core.exposure import buffer_bound, path_weight
 from core.families import dense_areas, route_families, winding_numbers
 from core.graph import build_graph
 from core.grid import PopulationGrid
@@ -108,25 +108,28 @@ def test_smoothing_respects_no_fly_cells():
     no_fly = np.zeros((10, 10), bool)
     no_fly[4:6, 4:6] = True
     route = np.array([[0.5, 5.0], [5.0, 8.5], [9.5, 5.0]])
-    assert len(smooth_route(grid, route, 0.5).vertices) == 2
-    assert len(smooth_route(grid, route, 0.5, no_fly=no_fly).vertices) == 3
+    for weight in ("buffer", "rectangle"):
+        assert len(smooth_route(grid, route, 0.5, weight=weight).vertices) == 2
+        assert len(smooth_route(grid, route, 0.5, no_fly=no_fly, weight=weight).vertices) == 3
 
 
+@pytest.mark.parametrize("weight", ["buffer", "rectangle"])
 @pytest.mark.parametrize("seed", range(8))
-def test_smoothing_never_adds_length_or_people_on_frontier_routes(seed):
+def test_smoothing_never_adds_length_or_people_on_frontier_routes(seed, weight):
     rng = np.random.default_rng(seed)
     people = rng.gamma(0.5, 20.0, (24, 24)) * (rng.random((24, 24)) > 0.3)
     grid = PopulationGrid(people, 565_000.0, 6_496_000.0, 13.0, 3006)
-    graph = build_graph(grid, float(rng.uniform(5, 40)), 3 * 13.0)
+    graph = build_graph(grid, float(rng.uniform(5, 40)), 3 * 13.0, weight=weight)
     xmin, ymin, xmax, ymax = grid.bounds
     hull = lower_hull(graph, (xmin + 10, ymax - 10), (xmax - 10, ymin + 10))
+    value = buffer_bound if weight == "buffer" else path_weight
     for route in hull.routes:
-        s = smooth_route(grid, route.vertices, graph.r)
+        s = smooth_route(grid, route.vertices, graph.r, weight=weight)
         assert s.vertices[0].tolist() == route.vertices[0].tolist() and s.vertices[-1].tolist() == route.vertices[-1].tolist()
         assert s.length_after_m <= s.length_before_m * (1 + 1e-12)
         assert s.people_after <= s.people_before * (1 + 1e-9) + 1e-9
         assert s.people_before == pytest.approx(route.people, rel=1e-9, abs=1e-9)
-        assert s.people_after == pytest.approx(path_weight(grid, s.vertices, graph.r), rel=1e-12, abs=1e-12)
+        assert s.people_after == pytest.approx(value(grid, s.vertices, graph.r), rel=1e-12, abs=1e-12)
 
 
 def test_smoothing_bad_input():
@@ -137,3 +140,5 @@ def test_smoothing_bad_input():
         smooth_route(grid, [[0.5, 0.5], [3.5, 3.5]], 0.0)
     with pytest.raises(ValueError, match="no_fly"):
         smooth_route(grid, [[0.5, 0.5], [3.5, 3.5]], 1.0, no_fly=np.zeros((2, 2), bool))
+    with pytest.raises(ValueError, match="weight must be one of 'buffer', 'rectangle'"):
+        smooth_route(grid, [[0.5, 0.5], [3.5, 3.5]], 1.0, weight="box")

@@ -55,25 +55,30 @@ def test_rasterise_no_fly_against_every_cell():
     assert rasterise_no_fly(grid, [everywhere]).all()
 
 
+@pytest.mark.parametrize("weight", ["buffer", "rectangle"])
 @pytest.mark.parametrize("mode", NO_FLY_MODES)
-def test_with_no_fly_equals_building_with_both(mode):
+def test_with_no_fly_equals_building_with_both(mode, weight):
     grid = _grid(1)
     rng = np.random.default_rng(2)
     first = rng.random(SHAPE) < 0.03
     second = rng.random(SHAPE) < 0.03
     r, sigma = 7.5, 3 * D
-    base = build_graph(grid, r, sigma, no_fly_mode=mode)
-    both = build_graph(grid, r, sigma, no_fly=first | second, no_fly_mode=mode)
-    for graph in (base.with_no_fly(first | second), build_graph(grid, r, sigma, no_fly=first, no_fly_mode=mode).with_no_fly(second)):
-        assert graph.no_fly_mode == mode
+    base = build_graph(grid, r, sigma, no_fly_mode=mode, weight=weight)
+    both = build_graph(grid, r, sigma, no_fly=first | second, no_fly_mode=mode, weight=weight)
+    for graph in (base.with_no_fly(first | second),
+                  build_graph(grid, r, sigma, no_fly=first, no_fly_mode=mode, weight=weight).with_no_fly(second)):
+        assert graph.no_fly_mode == mode and graph.weight == weight
+        assert graph.vertex_people is base.vertex_people
         assert np.array_equal(graph.no_fly, both.no_fly)
         assert np.array_equal(graph.weights, both.weights)
         assert np.array_equal(graph.lengths, both.lengths)
     # polygons, as build_graph takes them
     polygons = _polygons()
-    assert np.array_equal(base.with_no_fly(polygons).weights, build_graph(grid, r, sigma, no_fly=polygons, no_fly_mode=mode).weights)
+    assert np.array_equal(base.with_no_fly(polygons).weights,
+                          build_graph(grid, r, sigma, no_fly=polygons, no_fly_mode=mode, weight=weight).weights)
     # the graph it starts from is left as it was
-    assert not base.no_fly.any() and np.isfinite(base.weights).sum() == np.isfinite(build_graph(grid, r, sigma).weights).sum()
+    assert not base.no_fly.any() and np.isfinite(base.weights).sum() == np.isfinite(
+        build_graph(grid, r, sigma, weight=weight).weights).sum()
     assert base.with_no_fly(np.zeros(SHAPE, bool)) is base
     with pytest.raises(ValueError, match="no_fly mask must have the grid's shape"):
         base.with_no_fly(np.zeros((3, 3), bool))

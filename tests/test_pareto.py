@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 import core.pareto_oracle as oracle
-from core.exposure import path_length, path_weight
+from core.exposure import buffer_bound, path_length, path_weight, union_exposure
 from core.graph import build_graph
 from core.grid import PopulationGrid
 from core.pareto import (
@@ -108,6 +108,14 @@ def assert_frontier_shape(front: Frontier):
         assert w1 < w0 and not same(w1, w0), (k, pts[k - 1], pts[k])
 
 
+def polyline_people(graph, grid, xy) -> float:
+    """A polyline's value of the graph's weight, by core.exposure's polyline geometry: the buffer
+    bound (capsules minus interior discs, swept exactly) or the sum of no-cap rectangles."""
+    if graph.weight == "buffer":
+        return buffer_bound(grid, xy, graph.r)
+    return path_weight(grid, xy, graph.r)
+
+
 def assert_valid_route(graph, route: Route, s: int, t: int):
     """The path runs s → t along graph edges at the reported cost, and the merged turning points
     reproduce length and people through the polyline geometry of core.exposure."""
@@ -144,14 +152,14 @@ def assert_valid_route(graph, route: Route, s: int, t: int):
     local = PopulationGrid(g.people, 0.0, 0.0, g.cell_size)
     rel = xy - np.array([g.x0, g.y0])
     assert same(path_length(rel), route.length_m), (path_length(rel), route.length_m)
-    weight = path_weight(local, rel, graph.r)
+    weight = polyline_people(graph, local, rel)
     assert same(weight, route.people), (weight, route.people, xy.tolist())
     # ... and in world coordinates [m] as returned, where core.exposure's clipping works on
     # coordinates up to 6.5e6 m: its rounding is then ~ε·|x|/δ relative (1.4e-9 for 1 m cells
     # at SWEREF99 northings), so the bound grows by that much.
     slack = 1e-9 + 8 * np.finfo(float).eps * float(np.abs(xy).max()) / g.cell_size
     length = path_length(xy)
-    weight = path_weight(g, xy, graph.r)
+    weight = polyline_people(graph, g, xy)
     assert abs(length - route.length_m) <= slack * route.length_m, (length, route.length_m)
     assert abs(weight - route.people) <= slack * route.people, (weight, route.people, xy.tolist())
 
@@ -159,7 +167,7 @@ def assert_valid_route(graph, route: Route, s: int, t: int):
 # --- random instances --------------------------------------------------------------------
 
 
-def random_instance(seed: int, tiny: bool = False):
+def random_instance(seed: int, tiny: bool = False, weight: str = "buffer"):
     """A seeded small instance with a non-trivial frontier, and its oracle frontier.
 
     Patchy heavy-tailed population (half the cells empty, some with a dense block), σ from 1 to
@@ -167,13 +175,16 @@ def random_instance(seed: int, tiny: bool = False):
     the instances, start in the west third and goal in the east third (reachable from the
     start), both jittered inside their cells so that snapping is exercised.
 
+    ``weight`` is the graph's edge weight (core.graph.WEIGHTS); the same seed gives the same grid,
+    start and goal with either.
+
     Returns (graph, start, goal, s, t, oracle_frontier), cached.
     """
-    return _random_instance(int(seed), bool(tiny))
+    return _random_instance(int(seed), bool(tiny), weight)
 
 
 @functools.lru_cache(maxsize=None)
-def _random_instance(seed: int, tiny: bool):
+def _random_instance(seed: int, tiny: bool, weight: str):
     rng = np.random.default_rng((7919 if tiny else 1_000_003) + seed)
     if tiny:
         nrows, ncols = int(rng.integers(3, 7)), int(rng.integers(4, 7))
@@ -197,7 +208,7 @@ def _random_instance(seed: int, tiny: bool):
     no_fly = None
     if seed % 3 == 0:
         no_fly = rng.random((nrows, ncols)) < float(rng.choice([0.05, 0.1, 0.15]))
-    graph = build_graph(grid, r, sigma_cells * d, no_fly=no_fly, no_fly_mode=mode)
+    graph = build_graph(grid, r, sigma_cells * d, no_fly=no_fly, no_fly_mode=mode, weight=weight)
 
     col = np.arange(ncols)[None, :].repeat(nrows, 0)
     free = ~graph.no_fly
@@ -206,7 +217,7 @@ def _random_instance(seed: int, tiny: bool):
     for attempt in range(60):
         if attempt == 30 and no_fly is not None:  # no-fly cells cut west from east: thin them
             no_fly = no_fly & (rng.random((nrows, ncols)) < 0.3)
-            graph = build_graph(grid, r, sigma_cells * d, no_fly=no_fly, no_fly_mode=mode)
+            graph = build_graph(grid, r, sigma_cells * d, no_fly=no_fly, no_fly_mode=mode, weight=weight)
             free = ~graph.no_fly
             west = np.flatnonzero((free & (col <= ncols // 3)).ravel())
             east_mask = (free & (col >= ncols - 1 - ncols // 3)).ravel()
@@ -229,8 +240,9 @@ def _random_instance(seed: int, tiny: bool):
     return graph, start, goal, s, t, want
 
 
-def check_against_oracle(seed: int, tiny: bool = False):
-    graph, start, goal, s, t, want = random_instance(seed, tiny)
+def check_against_oracle(seed: int, tiny: bool = False, weight: str = "buffer"):
+    graph, start, goal, s, t, want = random_instance(seed, tiny, weight)
+    assert graph.weight == weight
     want_pts = [(p[0], p[1]) for p in want]
     hull_want = lower_convex_hull(want_pts)
 
@@ -257,17 +269,19 @@ def check_against_oracle(seed: int, tiny: bool = False):
     return exact
 
 
+@pytest.mark.parametrize("weight", ["buffer", "rectangle"])
 @pytest.mark.parametrize("seed", range(N_RANDOM))
-def test_exact_and_hull_match_the_oracle(seed):
-    check_against_oracle(seed)
+def test_exact_and_hull_match_the_oracle(seed, weight):
+    check_against_oracle(seed, weight=weight)
 
 
 @pytest.mark.small_oracle
+@pytest.mark.parametrize("weight", ["buffer", "rectangle"])
 @pytest.mark.parametrize("seed", TINY_SEEDS)
-def test_exact_and_hull_match_the_oracle_tiny(seed):
-    graph = random_instance(seed, tiny=True)[0]
+def test_exact_and_hull_match_the_oracle_tiny(seed, weight):
+    graph = random_instance(seed, tiny=True, weight=weight)[0]
     assert max(graph.grid.shape) <= 6
-    check_against_oracle(seed, tiny=True)
+    check_against_oracle(seed, tiny=True, weight=weight)
 
 
 def test_random_instances_are_not_trivial():
@@ -410,13 +424,17 @@ def test_known_routes_prune_but_do_not_change_the_frontier(seed):
 
 
 def test_known_routes_save_labels():
-    # Guard for the test above: knowing the answer saves labels on most instances.
-    fewer = 0
-    for seed in range(N_RANDOM):
-        graph, start, goal, *_ = random_instance(seed)
-        plain = exact_frontier(graph, start, goal)
-        fewer += exact_frontier(graph, start, goal, known_routes=plain.routes).stats["labels"] < plain.stats["labels"]
-    assert fewer >= N_RANDOM // 2, fewer
+    # Guard for the test above: knowing the answer saves labels on many instances (on most with
+    # the rectangle weight, whose frontiers are larger).
+    fewer = {}
+    for weight in ("buffer", "rectangle"):
+        fewer[weight] = 0
+        for seed in range(N_RANDOM):
+            graph, start, goal, *_ = random_instance(seed, weight=weight)
+            plain = exact_frontier(graph, start, goal)
+            known = exact_frontier(graph, start, goal, known_routes=plain.routes)
+            fewer[weight] += known.stats["labels"] < plain.stats["labels"]
+    assert fewer["rectangle"] >= N_RANDOM // 2 and fewer["buffer"] >= N_RANDOM // 3, fewer
 
 
 @pytest.mark.parametrize("seed", range(1, N_RANDOM, 2))
@@ -475,8 +493,8 @@ def test_split_halves_an_edge_too_large_even_warm_started(monkeypatch):
 
     monkeypatch.setattr(core.pareto, "_label_search", spy)
     halved = 0
-    for seed in range(N_RANDOM):
-        graph, start, goal, s, t, want = random_instance(seed)
+    for seed, weight in [(k, w) for k in range(N_RANDOM) for w in ("buffer", "rectangle")]:
+        graph, start, goal, s, t, want = random_instance(seed, weight=weight)
         hull = [p[0] for p in lower_hull(graph, start, goal).points]
         searched.clear()
         try:
@@ -633,15 +651,17 @@ def test_empty_grid_one_straight_route(method, a, b, sigma_cells):
     assert_valid_route(graph, route, vid(grid, *a), vid(grid, *b))
 
 
+@pytest.mark.parametrize("weight", ["buffer", "rectangle"])
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("sigma_cells", [1.0, 2.0, 2.0 * SQ2, 3.0])
-def test_uniform_density_one_shortest_route(method, sigma_cells):
-    # With r < half a cell every rectangle lies inside the grid, so people ∝ length: the
-    # shortest routes are the least exposed, and the frontier is one point.
+def test_uniform_density_one_shortest_route(method, sigma_cells, weight):
+    # With r < half a cell every rectangle (and the discs at start and goal) lies inside the
+    # grid, so rectangle people ∝ length, and the buffer bound is ρ·(2rL + πr²) plus what the
+    # turns add: the shortest routes are the least exposed, and the frontier is one point.
     d = 13.0
     grid = PopulationGrid(np.full((7, 12), 5.0), 0.0, 7 * d, d)
     r = 0.3 * d
-    graph = build_graph(grid, r, sigma_cells * d)
+    graph = build_graph(grid, r, sigma_cells * d, weight=weight)
     s, t = vid(grid, 1, 1), vid(grid, 5, 10)
     front = pareto_frontier(graph, centre(grid, 1, 1), centre(grid, 5, 10), method=method)
     want = frontier_label_correcting(graph, s, t)
@@ -649,18 +669,23 @@ def test_uniform_density_one_shortest_route(method, sigma_cells):
     assert len(front.routes) == 1
     route = front.routes[0]
     assert_same_points(front.points, [want[0][:2]])
-    assert same(route.people, 5.0 / d**2 * 2 * r * route.length_m)
+    rho = 5.0 / d**2
+    if weight == "rectangle":
+        assert same(route.people, rho * 2 * r * route.length_m)
+    else:
+        assert route.people >= rho * (2 * r * route.length_m + math.pi * r * r) * (1 - 1e-12)
     assert route.on_hull
     assert_valid_route(graph, route, s, t)
 
 
+@pytest.mark.parametrize("weight", ["buffer", "rectangle"])
 @pytest.mark.parametrize("method", METHODS)
-def test_dense_block_between_start_and_goal(method):
+def test_dense_block_between_start_and_goal(method, weight):
     d = 10.0
     people = np.full((11, 21), 0.2)
     people[3:8, 8:13] = 100.0
     grid = PopulationGrid(people, 0.0, 11 * d, d)
-    graph = build_graph(grid, 0.5 * d, 2 * SQ2 * d)
+    graph = build_graph(grid, 0.5 * d, 2 * SQ2 * d, weight=weight)
     s, t = vid(grid, 5, 0), vid(grid, 5, 20)
     front = pareto_frontier(graph, centre(grid, 5, 0), centre(grid, 5, 20), method=method)
     assert_frontier_shape(front)
@@ -671,8 +696,15 @@ def test_dense_block_between_start_and_goal(method):
     straight = front.routes[0]
     assert len(straight.vertices) == 2 and same(straight.length_m, 200.0)
     assert straight.on_hull
-    assert same(straight.people, path_weight(grid, [centre(grid, 5, 0), centre(grid, 5, 20)], graph.r))
-    assert same(straight.people, 0.2 * 15 + 100.0 * 5)  # 1 cell wide: 15 light cells, 5 dense ones
+    ends = [centre(grid, 5, 0), centre(grid, 5, 20)]
+    if weight == "rectangle":
+        assert same(straight.people, path_weight(grid, ends, graph.r))
+        assert same(straight.people, 0.2 * 15 + 100.0 * 5)  # 1 cell wide: 15 light cells, 5 dense ones
+    else:
+        # A straight route's bound is the people under its buffer: 1 cell wide, 14 light cells
+        # whole, the two end cells covered half by the strip and by a half disc (r²π/2), 5 dense.
+        assert same(straight.people, union_exposure(grid, ends, graph.r))
+        assert same(straight.people, 0.2 * (14 + 2 * (50.0 + 12.5 * math.pi) / 100.0) + 100.0 * 5)
     # ... and routes around the block exist: the least exposed keeps off every block cell.
     around = front.routes[-1]
     rows, cols = np.divmod(np.asarray(around.path), 21)

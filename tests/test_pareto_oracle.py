@@ -83,7 +83,8 @@ def assert_valid_frontier(graph: Graph, frontier, source: int, target: int):
 
 
 def brute_force_frontier(graph: Graph, source: int, target: int):
-    """The frontier of every simple source→target path, enumerated by depth-first search."""
+    """The frontier of every simple source→target path, enumerated by depth-first search; a path's
+    weight is its edges' plus, with the buffer weight, half the discs at both ends."""
     nrows, ncols = graph.grid.shape
     adj = [[] for _ in range(nrows * ncols)]
     for i, j, k in zip(*np.nonzero(np.isfinite(graph.weights))):
@@ -104,9 +105,13 @@ def brute_force_frontier(graph: Graph, source: int, target: int):
                 dfs(v, length + el, weight + ew)
         on_path[u] = False
 
-    dfs(source, 0.0, 0.0)
+    end = 0.0
+    if graph.vertex_people is not None:
+        discs = graph.vertex_people.ravel()
+        end = 0.5 * (float(discs[source]) + float(discs[target]))
+    dfs(source, 0.0, end)
     if source == target:
-        costs = [(0.0, 0.0)]
+        costs = [(0.0, end)]
 
     def covers(p, q):
         return (p[0] <= q[0] or same(p[0], q[0])) and (p[1] <= q[1] or same(p[1], q[1]))
@@ -130,8 +135,8 @@ def integer_graph(rng: np.random.Generator, max_cells: int = 10):
     sigma_cells = float(rng.choice([1.0, SQ2, 2.0, math.sqrt(5.0), 3.0]))
     no_fly = rng.random(grid.shape) < rng.choice([0.0, 0.0, 0.05, 0.1])
     r = d * float(rng.choice([0.1, 0.3, 0.5, 1.0, 2.0])) * float(rng.uniform(0.8, 1.2))
-    graph = build_graph(grid, r, sigma_cells * d,
-                        no_fly=no_fly, no_fly_mode=str(rng.choice(["touch", "cross"])))
+    graph = build_graph(grid, r, sigma_cells * d, no_fly=no_fly,
+                        no_fly_mode=str(rng.choice(["touch", "cross"])), weight="rectangle")
     w = graph.weights
     finite = np.isfinite(w)
     top = float(w[finite].max()) if finite.any() else 0.0
@@ -158,7 +163,7 @@ def free_vertices(graph: Graph, rng: np.random.Generator):
 @pytest.mark.parametrize("oracle", [frontier_label_correcting, frontier_integer_budget])
 def test_empty_grid_gives_the_one_straight_route(oracle):
     grid = PopulationGrid(np.zeros((3, 6)), 0.0, 30.0, 10.0)
-    graph = build_graph(grid, 3.0, 10.0)  # 4-connectivity
+    graph = build_graph(grid, 3.0, 10.0, weight="rectangle")  # 4-connectivity
     s, t = vid(graph, 1, 0), vid(graph, 1, 5)
     frontier = oracle(graph, s, t)
     assert points(frontier) == [(50.0, 0.0)]
@@ -167,7 +172,7 @@ def test_empty_grid_gives_the_one_straight_route(oracle):
 
 def test_empty_grid_diagonal_route():
     grid = PopulationGrid(np.zeros((4, 4)), 0.0, 40.0, 10.0)
-    graph = build_graph(grid, 3.0, 20.0)  # 8-connectivity
+    graph = build_graph(grid, 3.0, 20.0, weight="rectangle")  # 8-connectivity
     for oracle in (frontier_label_correcting, frontier_integer_budget):
         frontier = oracle(graph, 0, 15)
         assert len(frontier) == 1
@@ -179,7 +184,7 @@ def test_uniform_density_weight_is_proportional_to_length():
     # r < δ/2: every edge rectangle lies inside the grid, so weight = 2r·ρ·length on every path
     # and the shortest route alone is Pareto-optimal.
     grid = PopulationGrid(np.ones((5, 6)), 0.0, 50.0, 10.0)
-    graph = build_graph(grid, 2.0, 10.0)
+    graph = build_graph(grid, 2.0, 10.0, weight="rectangle")
     frontier = frontier_label_correcting(graph, vid(graph, 2, 0), vid(graph, 2, 5))
     assert len(frontier) == 1
     length, weight, path = frontier[0]
@@ -347,15 +352,16 @@ def test_path_cost_recomputes_and_checks_edges():
 # --- brute force and cross-checks --------------------------------------------------------
 
 
+@pytest.mark.parametrize("weight", ["buffer", "rectangle"])
 @pytest.mark.parametrize("seed", range(25))
-def test_label_correcting_matches_brute_force_on_tiny_graphs(seed):
+def test_label_correcting_matches_brute_force_on_tiny_graphs(seed, weight):
     rng = np.random.default_rng(1000 + seed)
     shape, sigma_cells = [((3, 3), 1.0), ((3, 3), 2.0), ((3, 4), 1.0), ((3, 4), 2.0), ((4, 4), 1.0),
                           ((2, 5), 2.0), ((3, 3), math.sqrt(5.0))][seed % 7]
     people = rng.gamma(0.6, 20.0, shape) * (rng.random(shape) > 0.2)
     grid = PopulationGrid(people, 0.0, shape[0] * 10.0, 10.0)
     no_fly = rng.random(shape) < (0.15 if seed % 3 == 0 else 0.0)
-    graph = build_graph(grid, random_r(rng, 10.0), sigma_cells * 10.0, no_fly=no_fly)
+    graph = build_graph(grid, random_r(rng, 10.0), sigma_cells * 10.0, no_fly=no_fly, weight=weight)
     s, t = free_vertices(graph, rng)
     frontier = frontier_label_correcting(graph, s, t)
     assert_same_frontier(points(frontier), brute_force_frontier(graph, s, t))
