@@ -70,8 +70,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .geojson import LONLAT, crs_of_geojson
-from .grid import check_metric_crs, utm_epsg_for
+from .geojson import LONLAT, crs_of_geojson, parse_json
+from .grid import check_crs_scale, check_metric_crs, utm_epsg_for
 from .validate import vertices_array
 
 __all__ = [
@@ -115,7 +115,12 @@ def _number(name: str, value, unit: str = "") -> float:
                 "e.g. datetime.fromisoformat(s).timestamp()"
             )
         raise ValueError(f"{name} must be a finite number{suffix}, got {value!r}{hint}")
-    out = float(value)
+    try:
+        out = float(value)
+    except OverflowError:
+        raise ValueError(
+            f"{name} must be a finite number{suffix}, got an integer beyond the float range (about ±1.8e308)"
+        ) from None
     if not math.isfinite(out):
         raise ValueError(f"{name} must be a finite number{suffix}, got {value!r}")
     return out
@@ -567,8 +572,9 @@ class FlightPlan:
         Raises
         ------
         ValueError
-            If ``epsg`` is not a projected metric CRS, or it is omitted and the take-off point
-            lies outside the UTM zones (latitude beyond [-80, 84] deg).
+            If ``epsg`` is not a projected metric CRS, is Web Mercator, or is off scale by more
+            than :data:`core.grid.MAX_SCALE_ERROR` at a point of the plan; or it is omitted and
+            the take-off point lies outside the UTM zones (latitude beyond [-80, 84] deg).
         """
         if epsg is None:
             try:
@@ -588,6 +594,11 @@ class FlightPlan:
             raise ValueError(
                 f"epsg: {_label(k, len(lon))} at ({lon[k]!r}, {lat[k]!r}) deg lies outside the domain of EPSG:{code}"
             )
+        if epsg is not None:  # the default UTM zone is true to scale near the take-off point
+            try:
+                check_crs_scale(code, xy[:, 0], xy[:, 1], "the flight plan")
+            except ValueError as exc:
+                raise ValueError(f"epsg: {exc}") from None
         return MetricPlan(xy, alt, code)
 
     # --- GeoJSON ---------------------------------------------------------------------------
@@ -704,8 +715,11 @@ class FlightPlan:
                     f"path: {where} is {size:,} bytes, more than max_bytes={limit:,}; "
                     "a flight plan is a few kB, raise max_bytes if this one really is bigger"
                 )
-            with p.open("rb") as fh:
-                data = fh.read(limit + 1)
+            try:
+                with p.open("rb") as fh:
+                    data = fh.read(limit + 1)
+            except OSError as exc:
+                raise ValueError(f"path: {where} cannot be read ({exc.strerror or exc})") from None
             if len(data) > limit:
                 raise ValueError(f"path: {where} holds more than max_bytes={limit:,} bytes")
             obj = _parse(data, where)
@@ -724,13 +738,15 @@ class FlightPlan:
         if not isinstance(obj, dict):
             raise ValueError(f"{where}: expected a GeoJSON object, got {type(obj).__name__}")
         try:
-            crs = crs_of_geojson(obj)
-        except (ValueError, AttributeError):
+            crs = crs_of_geojson(obj, where)
+        except ValueError:
             crs = obj.get("crs")
         if crs != LONLAT:
+            shown = f"EPSG:{crs}" if isinstance(crs, int) and not isinstance(crs, bool) else repr(crs)
+            shown = shown if len(shown) <= 80 else shown[:77] + "..."
             raise ValueError(
                 f"{where}: a flight plan's positions must be lon/lat (RFC 7946), but the 'crs' member "
-                f"declares {crs!r}; reproject it, or build the plan with FlightPlan.from_vertices"
+                f"declares {shown}; reproject it, or build the plan with FlightPlan.from_vertices"
             )
         coords, props = _feature(obj, where)
         return _from_parts(coords, props, where, default_altitude, default_speed, name, vehicle)
@@ -739,19 +755,8 @@ class FlightPlan:
 # --- GeoJSON reading helpers ---------------------------------------------------------------
 
 
-def _reject_constant(token):
-    raise ValueError(f"{token} is not a JSON number")
-
-
 def _parse(data: bytes, where: str):
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"{where} is not UTF-8 text ({exc})") from None
-    try:
-        return json.loads(text, parse_constant=_reject_constant)
-    except (json.JSONDecodeError, ValueError, RecursionError) as exc:
-        raise ValueError(f"{where} is not valid JSON ({exc})") from None
+    return parse_json(data, where)
 
 
 def _feature(obj: dict, where: str):
@@ -866,7 +871,10 @@ def _from_parts(coords, props, where, default_altitude, default_speed, name, veh
             if expected is None or got is None or isinstance(got, bool) or not isinstance(got, (int, float)):
                 agree = got is None and expected is None
             else:
-                agree = float(got) == expected
+                try:
+                    agree = float(got) == expected
+                except OverflowError:  # an integer beyond the float range agrees with no time
+                    agree = False
             if not agree:
                 raise ValueError(
                     f"{where}: properties.{key} is {got!r} but times_s gives {expected!r}; they must agree"

@@ -427,7 +427,7 @@ def test_not_a_flight_plan_geojson(tmp_path):
         FlightPlan.from_geojson({"type": "FeatureCollection", "features": []})
     with pytest.raises(ValueError, match=r"expected a LineString geometry, Feature or FeatureCollection, got type 'Point'"):
         FlightPlan.from_geojson({"type": "Point", "coordinates": [0, 0]})
-    with pytest.raises(ValueError, match=r"'crs' member declares 3006; reproject it, or build the plan with FlightPlan.from_vertices"):
+    with pytest.raises(ValueError, match=r"'crs' member declares EPSG:3006; reproject it, or build the plan with FlightPlan.from_vertices"):
         FlightPlan.from_geojson(
             {"type": "LineString", "coordinates": [[565_000, 6_495_000], [566_000, 6_495_000]],
              "crs": {"type": "name", "properties": {"name": "urn:ogc:def:crs:EPSG::3006"}}},
@@ -578,7 +578,13 @@ def test_to_metric_validation():
     polar = FlightPlan(wp(10.0, 85.0, 0.0), [], wp(10.0, 85.01, 0.0), 5.0)
     with pytest.raises(ValueError, match=r"epsg: no default UTM zone for the take-off point .*; pass epsg"):
         polar.to_metric()
-    xy, _, epsg = polar.to_metric(3413)  # NSIDC polar stereographic north works
-    assert epsg == 3413 and np.isfinite(xy).all()
+    xy, _, epsg = polar.to_metric(5041)  # UPS North works
+    assert epsg == 5041 and np.isfinite(xy).all()
+    # NSIDC's polar stereographic is true to scale at 70° N only: 2.8 % off at 85° N
+    with pytest.raises(ValueError, match=r"epsg: crs: EPSG:3413 .* is not true to scale where the flight plan lies: "
+                                         r"its point scale .* is 0.9717.*; use WGS 84 / UPS North, EPSG:5041"):
+        polar.to_metric(3413)
+    with pytest.raises(ValueError, match=r"EPSG:3857 \(WGS 84 / Pseudo-Mercator\) is Web Mercator"):
+        FlightPlan(wp(18.0, 59.3, 0.0), [], wp(18.01, 59.3, 0.0), 5.0).to_metric(3857)
     with pytest.raises(ValueError, match=r"crs must be a projected CRS in metres; EPSG:4326"):
         polar.to_metric(4326)
