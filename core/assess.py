@@ -33,9 +33,18 @@ project's, stated in the modules cited):
   the vehicles on the roads inside the area (:func:`core.roads.road_overlaps`: density ×
   overlap area), ``occupancy`` persons each.
 * **P_fatality** (:func:`core.fatality.fatality_probability`, [1] Eq. 3): with the impact
-  energy E and each zone's shelter factor (:data:`core.zones.SHELTER_FACTORS`, assumed); for
+  energy E and each zone's shelter factor from the zone preset (``zones_preset``: the paper's
+  Table II for ``"su2022"``, :data:`core.zones.SU2022_SHELTER_FACTORS`, used as published, where
+  a larger factor is more shelter, so a business district is sheltered less than a high street;
+  this project's :data:`core.zones.SKYRISK_SHELTER_FACTORS` for ``"skyrisk"``); for
   vehicles with the energy relative to the car, per direction of travel ([1] Eq. 27–28,
-  :func:`core.roads.relative_impact_speed`), shelter 0.5.
+  :func:`core.roads.relative_impact_speed`), shelter 0.5 ([1] Table II, "Ground vehicles").
+* **Models** chosen by name: ``critical_area_model`` (the exposed area A_exp of a person,
+  :data:`core.ground_risk.CRITICAL_AREA_MODELS`: this project's formula by default, or the JARUS
+  model of SORA Annex F by casex), ``descent_model`` (a rotorcraft's fall,
+  :data:`core.descent.DESCENT_MODELS`: [1] Eq. 11–16 by default, or casex's with drag on the
+  whole velocity), ``fatality_model`` and, for dasymetric densities, ``weight_reading``
+  (:data:`core.zones.WEIGHT_READINGS`). The table's ``attrs`` name the ones used.
 * **Air risk**: :func:`core.airspace.air_risk` ([1] Eq. 29–31) and
   :func:`core.airspace.tfr_risk` ([1] Eq. 32) on the segment's ground risk area, at its
   altitude, speed and duration (their own readings, documented there).
@@ -67,7 +76,8 @@ from .fatality import FATALITY_MODELS, fatality_probability
 from .flightplan import FlightPlan
 from .geometry import convex_cell_areas, rectangle_corners
 from .grid import PopulationGrid, check_metric_crs
-from .ground_risk import GroundRiskParameters, drift_offset, ground_risk_parameters
+from .descent import DESCENT_MODELS
+from .ground_risk import CRITICAL_AREA_MODELS, GroundRiskParameters, drift_offset, ground_risk_parameters
 from .roads import (
     DEFAULT_OCCUPANCY,
     ROAD_SHELTER_FACTOR,
@@ -80,6 +90,7 @@ from .validate import choice, finite_scalar, nonnegative_scalar, positive_scalar
 from .vehicles import Vehicle, get_vehicle
 from .zones import (
     DEFAULT_SHELTER_FACTOR,
+    WEIGHT_READINGS,
     ZONE_CLASS_COLUMN,
     cell_overlaps,
     check_shelter,
@@ -88,6 +99,7 @@ from .zones import (
     resolved_shelter_factors,
     validate_zones,
     zone_densities,
+    zone_preset,
 )
 
 __all__ = [
@@ -219,13 +231,14 @@ def _to_epsg(frame, code, label):
 class _People:
     """Where the people and their shelter come from, set up once for a plan or a raster."""
 
-    def __init__(self, grid, zones, regional_total, density_weights, shelter_factors, shelter_default):
+    def __init__(self, grid, zones, regional_total, density_weights, shelter_factors, shelter_default,
+                 preset, reading):
         import shapely
 
         self.grid = grid
         self.zones = zones
         self.shelter_default = shelter_default
-        self.shelters = resolved_shelter_factors(shelter_factors)
+        self.shelters = resolved_shelter_factors(shelter_factors, preset)
         self.source = "none"
         if zones is not None:
             self.zone_c = np.array([self.shelters[k] for k in zones[ZONE_CLASS_COLUMN]], dtype=np.float64)
@@ -240,7 +253,7 @@ class _People:
                 self.tree = shapely.STRtree(self.zone_local)
         elif zones is not None:
             self.source = "zones"
-            self.rho = zone_densities(zones, regional_total, density_weights)
+            self.rho = zone_densities(zones, regional_total, density_weights, preset=preset, reading=reading)
 
     def pieces(self, corners_local, polygon):
         """(people, shelter factor) of the pieces of an area; corners relative to the grid."""
@@ -334,6 +347,10 @@ def assess(
     fatality_model: str = "dalamagkidis",
     air_options: dict | None = None,
     tfr_options: dict | None = None,
+    zones_preset=None,
+    weight_reading: str = "relative_density",
+    critical_area_model: str = "dalamagkidis",
+    descent_model: str = "su2022",
 ):
     """Ground and air risk of each segment of a flight plan ([1]; see the module docstring).
 
@@ -374,8 +391,8 @@ def assess(
     shelter_factor : float, default 0.5
         Shelter factor of people outside every zone (or of all people without zones), (0, 1].
     density_weights, shelter_factors : mapping, optional
-        Overrides of :data:`core.zones.DENSITY_WEIGHTS` (only with ``regional_total``) and
-        :data:`core.zones.SHELTER_FACTORS`.
+        Overrides of the zone preset's density weights (only with ``regional_total``) and
+        shelter factors, for some or all of its classes (user tables).
     occupancy : float, default 1
         Persons exposed per vehicle struck, ≥ 0 (:data:`core.roads.DEFAULT_OCCUPANCY`).
     fatality_model : str, default "dalamagkidis"
@@ -383,6 +400,21 @@ def assess(
     air_options, tfr_options : dict, optional
         Extra keywords for :func:`core.airspace.air_risk` / :func:`core.airspace.tfr_risk`
         (e.g. ``aircraft_density``).
+    zones_preset : str or core.zones.ZonePreset, optional
+        The zone classes' preset, whose Tables I–II give the density weights and shelter
+        factors: ``"su2022"`` (the paper's, as published), ``"skyrisk"`` (this project's) or a
+        user's :class:`core.zones.ZonePreset`; the zones' classes must be its. Default: the
+        built-in preset of the zones' classes (:func:`core.zones.preset_of_zones`).
+    weight_reading : str, default "relative_density"
+        How density weights become densities with ``regional_total``
+        (:data:`core.zones.WEIGHT_READINGS`, :func:`core.zones.dasymetric_densities`).
+    critical_area_model : str, default "dalamagkidis"
+        A person's exposed area: :data:`core.ground_risk.CRITICAL_AREA_MODELS`
+        (``"dalamagkidis"``, this project's :func:`core.ground_risk.exposed_area`; ``"jarus"`` /
+        ``"jarus_no_obstacles"``, SORA Annex F's model by casex).
+    descent_model : str, default "su2022"
+        A rotorcraft's descent: :data:`core.descent.DESCENT_MODELS` (``"su2022"``, [1] Eq.
+        11–16; ``"casex"``, casex's ballistic descent with horizontal drag; rotorcraft only).
 
     Returns
     -------
@@ -390,7 +422,10 @@ def assess(
         One row per segment, columns :data:`ASSESSMENT_COLUMNS`, geometry the ground risk area
         (an empty polygon for a segment on the ground, both ends at altitude 0, whose risks are
         0), CRS the assessment's. ``attrs`` holds ``threshold_per_fh``, ``epsg``,
-        ``people_source`` (``"grid"``, ``"zones"`` or ``"none"``) and ``vehicle``.
+        ``people_source`` (``"grid"``, ``"zones"`` or ``"none"``), ``vehicle``, and the models
+        used: ``zones_preset`` (its name; None without zones), ``weight_reading`` (None unless
+        the densities come from ``regional_total``), ``critical_area_model``,
+        ``descent_model`` and ``fatality_model``.
 
     Raises
     ------
@@ -413,6 +448,10 @@ def assess(
     shelter_default = check_shelter("shelter_factor", shelter_factor)
     occupancy = nonnegative_scalar("occupancy", occupancy, "persons per vehicle")
     choice("fatality_model", fatality_model, FATALITY_MODELS)
+    choice("weight_reading", weight_reading, WEIGHT_READINGS)
+    choice("critical_area_model", critical_area_model, CRITICAL_AREA_MODELS)
+    choice("descent_model", descent_model, DESCENT_MODELS)
+    preset = zone_preset(zones_preset, zones)
     if half_width is not None:
         half_width = positive_scalar("half_width", half_width, "m")
     if regional_total is not None:
@@ -430,7 +469,8 @@ def assess(
             "grid); pass regional_total or drop density_weights"
         )
     if zones is not None:
-        zones = validate_zones(zones)
+        zones = validate_zones(zones, preset=preset)
+    resolved_shelter_factors(shelter_factors, preset)  # fail early on a bad user table
     if roads is not None:
         roads = validate_roads(roads)
 
@@ -440,7 +480,7 @@ def assess(
     if zones is not None:
         zones = _to_epsg(zones, code, "zones.crs")
         if regional_total is not None:
-            dasymetric_densities(zones, regional_total, density_weights)  # fail early
+            dasymetric_densities(zones, regional_total, density_weights, preset=preset, reading=weight_reading)
     if roads is not None and roads.crs is not None and metric_epsg(roads.crs, "roads.crs") != code:
         roads = reproject_roads(roads, code)
 
@@ -466,7 +506,8 @@ def assess(
     air_kw = dict(air_options or {})
     tfr_kw = dict(tfr_options or {})
 
-    people = _People(grid, zones, regional_total, density_weights, shelter_factors, shelter_default)
+    people = _People(grid, zones, regional_total, density_weights, shelter_factors, shelter_default,
+                     preset, weight_reading)
     origin = np.array([grid.x0, grid.y0]) if grid is not None else metric.xy[0].copy()
     xy_local = metric.xy - origin
     lam = v.crash_rate
@@ -494,7 +535,8 @@ def assess(
             continue
         a_loc, b_loc = xy_local[k], xy_local[k + 1]
         horizontal = seg.speed_m_s * (seg.length_m / seg.length3d_m) if seg.length3d_m > 0 else 0.0
-        p = ground_risk_parameters(v, alt, wind_speed, horizontal, half_width=half_width)
+        p = ground_risk_parameters(v, alt, wind_speed, horizontal, half_width=half_width,
+                                   critical_area_model=critical_area_model, descent_model=descent_model)
         zero = bool(np.array_equal(a_loc, b_loc))
         r = p.area_half_width(zero)
         corners, area = _area_corners(a_loc, b_loc, r, p.drift_m, wind_from, zero)
@@ -555,7 +597,17 @@ def assess(
     table = gpd.GeoDataFrame(columns, geometry=geoms, crs=f"EPSG:{code}")
     table["segment"] = table["segment"].astype(np.int64)
     table["over_threshold"] = table["over_threshold"].astype(bool)
-    table.attrs.update(threshold_per_fh=limit, epsg=code, people_source=people.source, vehicle=v.name)
+    table.attrs.update(
+        threshold_per_fh=limit,
+        epsg=code,
+        people_source=people.source,
+        vehicle=v.name,
+        zones_preset=None if zones is None else preset.name,
+        weight_reading=weight_reading if people.source == "zones" and regional_total is not None else None,
+        critical_area_model=critical_area_model,
+        descent_model=descent_model,
+        fatality_model=fatality_model,
+    )
     return table
 
 
@@ -690,6 +742,10 @@ def risk_raster(
     density_weights=None,
     shelter_factors=None,
     fatality_model: str = "dalamagkidis",
+    zones_preset=None,
+    weight_reading: str = "relative_density",
+    critical_area_model: str = "dalamagkidis",
+    descent_model: str = "su2022",
 ) -> np.ndarray:
     """Ground risk to people per cell, additive over a route's rectangles: the Pareto weight grid.
 
@@ -753,6 +809,9 @@ def risk_raster(
     density_weights, shelter_factors : mapping, optional
         As :func:`assess`.
     fatality_model : str, default "dalamagkidis"
+    zones_preset, weight_reading, critical_area_model, descent_model
+        As :func:`assess` (the zone preset's shelter factors and weights, the reading of the
+        weights with ``regional_total``, a person's exposed area, a rotorcraft's descent).
 
     Returns
     -------
@@ -769,13 +828,18 @@ def risk_raster(
     vg = v.cruise_speed if speed is None else positive_scalar("speed", speed, "m/s")
     shelter_default = check_shelter("shelter_factor", shelter_factor)
     choice("fatality_model", fatality_model, FATALITY_MODELS)
-    p = ground_risk_parameters(v, h, wind_speed, vg, half_width=half_width)
+    choice("weight_reading", weight_reading, WEIGHT_READINGS)
+    choice("critical_area_model", critical_area_model, CRITICAL_AREA_MODELS)
+    choice("descent_model", descent_model, DESCENT_MODELS)
+    preset = zone_preset(zones_preset, zones)
+    p = ground_risk_parameters(v, h, wind_speed, vg, half_width=half_width,
+                               critical_area_model=critical_area_model, descent_model=descent_model)
     if p.half_width_m <= 0:
         raise ValueError("half_width: the vehicle's threat distance is 0; pass half_width > 0")
     d = grid.cell_size
     d2 = d * d
     if zones is not None:
-        zones = validate_zones(zones)
+        zones = validate_zones(zones, preset=preset)
         if zones.crs is not None and grid.crs is not None and metric_epsg(zones.crs, "zones.crs") != grid.crs:
             zones = zones.to_crs(epsg=grid.crs)
     if regional_total is not None and zones is None:
@@ -786,7 +850,7 @@ def risk_raster(
             "regional_total or drop density_weights"
         )
 
-    shelters = resolved_shelter_factors(shelter_factors)
+    shelters = resolved_shelter_factors(shelter_factors, preset)
     pf_default = fatality_probability(p.impact_energy_j, shelter_default, fatality_model)
     if zones is None:
         weighted = grid.people * pf_default
@@ -795,7 +859,7 @@ def risk_raster(
         rho = None
         if regional_total is not None:
             total = nonnegative_scalar("regional_total", regional_total, "persons")
-            rho = dasymetric_densities(zones, total, density_weights)
+            rho = dasymetric_densities(zones, total, density_weights, preset=preset, reading=weight_reading)
         weighted = np.zeros(grid.shape)
         covered = np.zeros(grid.shape)
         for geom, cls in zip(zones.geometry.values, classes):

@@ -13,6 +13,15 @@ On top of either, a horizontal wind v_w pushes on the plan area with the constan
 Eq. 1, ``F = ½·ρ·C_D·A_h·v_w²``, and drifts the vehicle ``a_x·t²/2`` ([1] Eq. 16),
 ``a_x = F/m``. The wind speed is a magnitude (≥ 0): the caller lays the drift along the wind.
 
+A second rotorcraft model, ``descent_model="casex"`` (:data:`DESCENT_MODELS`,
+:func:`casex_descent_from_parameters`), is the ballistic descent of the PyPI package casex [3]
+(JARUS WG-6's casualty-expectation toolbox, the model behind SORA Annex F [4]): quadratic drag
+on the whole velocity, so that the horizontal speed decays during the fall (La Cour-Harbo's
+second-order drag approximation [5]). It shortens the threat distance and lowers the impact
+energy: Table III's drone at 50 m lands 19.9 m on with 587 J instead of 21.4 m and 597 J. The
+fall time of a vertical fall from rest is the same closed form in both (``tests/test_descent.py``
+checks them against each other). The wind drift is [1] Eq. 16 on the model's fall time in both.
+
 :func:`impact_radius` turns a descent into the impact half-width r of :mod:`core.efr` and the
 Pareto engine, by the descent (threat distance + drift) or by the EASA 1:1 rule (r = H).
 
@@ -26,10 +35,20 @@ References
    optimization method considering air and ground risk of UAM", DASC 2022.
 .. [2] JARUS SORA v2.0, as adopted in EASA AMC1 to Article 11 of Regulation (EU) 2019/947,
    Step #2: a ground risk buffer at least as wide as the flight height (the "1:1 rule").
+.. [3] casex, "Casualty expectation toolbox" (la Cour-Harbo et al., PyPI, CC BY 4.0), version
+   1.2.3: ``casex.BallisticDescent2ndOrderDragApproximation``.
+.. [4] JARUS, SORA 2.5 Annex F, "Theoretical basis for ground risk classification and
+   mitigation".
+.. [5] la Cour-Harbo, A. "Ground impact probability distribution for small unmanned aircraft in
+   ballistic descent", ICUAS 2020 (the approximation casex implements).
 """
 
 from __future__ import annotations
 
+import contextlib
+import math
+import threading
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,7 +72,10 @@ __all__ = [
     "glide_speed",
     "glide_fall_time",
     "kinetic_energy",
+    "DESCENT_MODELS",
     "descent_from_parameters",
+    "casex_descent_from_parameters",
+    "casex_constants",
     "glide_from_parameters",
     "descent",
     "impact_radius",
@@ -74,6 +96,12 @@ DESCENT_FIELDS = (
     "wind_drift_m",
 )
 """Names of the quantities of a :class:`DescentResult`, in order."""
+
+DESCENT_MODELS = ("su2022", "casex")
+"""Rotorcraft descent models: ``"su2022"``, [1] Eq. 11–16 (no horizontal drag,
+:func:`descent_from_parameters`), and ``"casex"``, casex's ballistic descent with drag on the
+whole velocity [3] (:func:`casex_descent_from_parameters`). A fixed-wing glides ([1] Eq. 17–25)
+under ``"su2022"`` only."""
 
 IMPACT_RADIUS_RULES = ("descent", "easa_1to1")
 """Rules of :func:`impact_radius`: threat distance + wind drift, or the EASA 1:1 rule (r = H)."""
@@ -502,6 +530,147 @@ def descent_from_parameters(
     )
 
 
+# --- casex's ballistic descent ([3]) -------------------------------------------------------------
+
+_CASEX_LOCK = threading.Lock()
+
+# casex evaluates exp(g·H/v_T²) in its fall time; beyond this it overflows to inf.
+_CASEX_MAX_EXPONENT = 700.0
+
+
+@contextlib.contextmanager
+def casex_constants(gravity=STANDARD_GRAVITY, air_density=AIR_DENSITY):
+    """Run casex with this project's g and ρ, restoring casex's own afterwards.
+
+    casex [3] reads its module constants ``casex.constants.GRAVITY`` (9.81 m/s²) and
+    ``AIR_DENSITY`` (1.225 kg/m³) at call time; this sets them to ``gravity`` [m/s²] and
+    ``air_density`` [kg/m³] for the block, under one lock so that concurrent calls (the
+    dashboard's worker thread) cannot see each other's values. Yields the ``casex`` module.
+    """
+    g = float(_values("gravity", gravity, "m/s²"))
+    rho = float(_values("air_density", air_density, "kg/m³"))
+    import casex
+    from casex import constants
+
+    with _CASEX_LOCK:
+        saved = constants.GRAVITY, constants.AIR_DENSITY
+        constants.GRAVITY, constants.AIR_DENSITY = g, rho
+        try:
+            yield casex
+        finally:
+            constants.GRAVITY, constants.AIR_DENSITY = saved
+
+
+def _casex_fall(m, a, cd, v, h, rho, g):
+    """(fall time, v_x, v_z, distance) of casex's ballistic descent for scalars; lock held."""
+    import casex
+
+    vt2 = 2.0 * m * g / (rho * cd * a)
+    if g * h / vt2 > _CASEX_MAX_EXPONENT:
+        raise ValueError(
+            f"altitude: casex's ballistic descent overflows (exp(g·H/v_T²) with g·H/v_T² = {g * h / vt2:.4g} > "
+            f"{_CASEX_MAX_EXPONENT:g}) for H = {h:g} m and v_T = {math.sqrt(vt2):.4g} m/s; use descent_model='su2022'"
+        )
+    with warnings.catch_warnings():
+        # casex warns that its critical-area models are not designed below 1 kg or 0.1 m; the
+        # ballistic descent itself has no such limit, and the width is not used here.
+        warnings.filterwarnings("ignore", message="This package is not designed", category=UserWarning)
+        aircraft = casex.AircraftSpecs(casex.enums.AircraftType.MULTI_ROTOR, 1.0, m)
+    aircraft.set_ballistic_frontal_area(a)
+    aircraft.set_ballistic_drag_coefficient(cd)
+    model = casex.BallisticDescent2ndOrderDragApproximation()
+    model.set_aircraft(aircraft)
+    distance, _, _, t = model.compute_ballistic_distance(h, v, 0.0)
+    return float(t), float(model.velocity_x), float(model.velocity_y), float(distance)
+
+
+def casex_descent_from_parameters(
+    mass,
+    area,
+    drag_coefficient,
+    speed,
+    altitude,
+    wind_speed=0.0,
+    horizontal_area=None,
+    *,
+    air_density=AIR_DENSITY,
+    gravity=STANDARD_GRAVITY,
+) -> DescentResult:
+    """Ballistic descent of a rotorcraft by casex's model, drag on the whole velocity ([3], [5]).
+
+    The vehicle loses lift at altitude H moving horizontally at v_cruise; from there
+    ``m·dv/dt = m·g − ½·ρ·C_D·A_v·|v|·v`` acts on both components (casex's
+    ``BallisticDescent2ndOrderDragApproximation``, la Cour-Harbo's approximation of the coupled
+    equations [5]), so the horizontal speed decays during the fall, unlike [1]'s reading
+    (:func:`descent_from_parameters`). casex is run with this project's g and ρ
+    (:func:`casex_constants`).
+
+    * fall time, threat distance (casex's impact distance), horizontal and vertical impact
+      speeds from casex; impact energy ``½·m·(v_x² + v_z²)``;
+    * wind drift ``a_x·t²/2`` ([1] Eq. 1 and 16, :func:`wind_acceleration`) on casex's fall time.
+
+    For a vertical fall from rest (v_cruise = 0) casex's fall time is
+    ``(v_T/g)·arccosh(exp(g·H/v_T²))``, the closed form of :func:`ballistic_fall_time`.
+
+    Parameters
+    ----------
+    mass : float or array_like
+        m [kg], > 0.
+    area : float or array_like
+        Drag area of the fall A_v [m²], > 0 (casex's "ballistic frontal area").
+    drag_coefficient : float or array_like
+        C_D [-], > 0, for the fall and for the wind.
+    speed : float or array_like
+        Horizontal speed at the failure v_cruise [m/s], ≥ 0.
+    altitude : float or array_like
+        H [m], > 0, with g·H/v_T² ≤ 700 (casex evaluates exp of it).
+    wind_speed : float or array_like, default 0
+        v_w [m/s], ≥ 0.
+    horizontal_area : float or array_like, optional
+        Area the wind acts on A_h [m²], > 0; ``None`` means ``area``.
+    air_density : float or array_like, default 1.225
+        ρ [kg/m³], > 0.
+    gravity : float or array_like, default 9.80665
+        g [m/s²], > 0.
+
+    Returns
+    -------
+    DescentResult
+
+    Raises
+    ------
+    ValueError
+        On an argument that is not finite and > 0 (≥ 0 for the speeds; the message names it),
+        or an altitude at which casex's exponential overflows.
+    """
+    m = _values("mass", mass, "kg")
+    a = _values("area", area, "m²")
+    cd = _values("drag_coefficient", drag_coefficient)
+    v_h = _values("speed", speed, "m/s", allow_zero=True)
+    h = _values("altitude", altitude, "m")
+    rho = _values("air_density", air_density, "kg/m³")
+    g = _values("gravity", gravity, "m/s²")
+    a_h = a if horizontal_area is None else horizontal_area
+    ax = wind_acceleration(wind_speed, m, a_h, cd, rho)
+    arrays = np.broadcast_arrays(*(np.asarray(x, dtype=np.float64) for x in (m, a, cd, v_h, h, rho, g)))
+    shape = arrays[0].shape
+    out = np.empty((4,) + shape)
+    for index in np.ndindex(shape):
+        mi, ai, cdi, vi, hi, rhoi, gi = (float(x[index]) for x in arrays)
+        with casex_constants(gi, rhoi):
+            out[(slice(None),) + index] = _casex_fall(mi, ai, cdi, vi, hi, rhoi, gi)
+    t, vx, vz, dist = out
+    speed_sq = vx * vx + vz * vz
+    return DescentResult(
+        fall_time_s=_out(t),
+        impact_speed_vertical_m_s=_out(vz),
+        impact_speed_m_s=_out(np.sqrt(speed_sq)),
+        impact_energy_j=_out(0.5 * arrays[0] * speed_sq),
+        threat_distance_m=_out(dist),
+        wind_drift_m=wind_drift(_out(t), ax),
+    )
+
+
 def glide_from_parameters(
     mass,
     lift_coefficient,
@@ -581,6 +750,16 @@ def _vehicle(vehicle) -> Vehicle:
     raise ValueError(f"vehicle must be a Vehicle or a vehicle name, got {vehicle!r}")
 
 
+def _check_descent_model(descent_model, v: Vehicle) -> str:
+    choice("descent_model", descent_model, DESCENT_MODELS)
+    if descent_model == "casex" and v.kind == "fixed_wing":
+        raise ValueError(
+            f"descent_model 'casex' is a ballistic descent for rotorcraft; the fixed-wing {v.name!r} glides "
+            "([1] Eq. 17–25): use descent_model='su2022'"
+        )
+    return descent_model
+
+
 def descent(
     vehicle: Vehicle | str,
     altitude=None,
@@ -588,13 +767,17 @@ def descent(
     *,
     air_density=AIR_DENSITY,
     gravity=STANDARD_GRAVITY,
+    descent_model: str = "su2022",
+    speed=None,
 ) -> DescentResult:
     """Descent of a catalogue vehicle after a failure at ``altitude``: ballistic or glide by kind.
 
-    A ``"rotorcraft"`` falls ballistically (:func:`descent_from_parameters` with its vertical
-    area, horizontal area, C_D and cruise speed, [1] Eq. 11–16); a ``"fixed_wing"`` glides
-    (:func:`glide_from_parameters` with its C_y, wing area, C_D, drag reference area and
-    horizontal area, [1] Eq. 17–25). Wind drift by [1] Eq. 1 and 16 in both.
+    A ``"rotorcraft"`` falls ballistically, by [1] Eq. 11–16 (:func:`descent_from_parameters`,
+    ``descent_model="su2022"``) or by casex's model with drag on the whole velocity
+    (:func:`casex_descent_from_parameters`, ``"casex"``), with its vertical area, horizontal
+    area, C_D and cruise speed; a ``"fixed_wing"`` glides (:func:`glide_from_parameters` with
+    its C_y, wing area, C_D, drag reference area and horizontal area, [1] Eq. 17–25). Wind drift
+    by [1] Eq. 1 and 16 in all.
 
     Parameters
     ----------
@@ -608,13 +791,25 @@ def descent(
         ρ [kg/m³], > 0.
     gravity : float or array_like, default 9.80665
         g [m/s²], > 0.
+    descent_model : str, default "su2022"
+        One of :data:`DESCENT_MODELS`; ``"casex"`` for rotorcraft only.
+    speed : float or array_like, optional
+        A rotorcraft's horizontal speed at the failure [m/s], ≥ 0; default its cruise speed
+        (a fixed-wing glides at its glide speed whatever it flew at).
 
     Returns
     -------
     DescentResult
+
+    Raises
+    ------
+    ValueError
+        On a bad argument (the message names it), an unknown descent model, or ``"casex"`` for
+        a fixed-wing.
     """
     v = _vehicle(vehicle)
     h = v.altitude if altitude is None else altitude
+    model = _check_descent_model(descent_model, v)
     if v.kind == "fixed_wing":
         return glide_from_parameters(
             v.mass,
@@ -628,11 +823,12 @@ def descent(
             air_density=air_density,
             gravity=gravity,
         )
-    return descent_from_parameters(
+    ballistic = casex_descent_from_parameters if model == "casex" else descent_from_parameters
+    return ballistic(
         v.mass,
         v.vertical_area,
         v.drag_coefficient,
-        v.cruise_speed,
+        v.cruise_speed if speed is None else speed,
         h,
         wind_speed,
         horizontal_area=v.horizontal_area,
@@ -649,6 +845,7 @@ def impact_radius(
     *,
     air_density=AIR_DENSITY,
     gravity=STANDARD_GRAVITY,
+    descent_model: str = "su2022",
 ):
     """Impact half-width r for the exposure and Pareto models [m].
 
@@ -670,6 +867,8 @@ def impact_radius(
         ρ [kg/m³], > 0.
     gravity : float or array_like, default 9.80665
         g [m/s²], > 0.
+    descent_model : str, default "su2022"
+        One of :data:`DESCENT_MODELS`, for ``rule="descent"`` (as :func:`descent`).
 
     Returns
     -------
@@ -679,8 +878,9 @@ def impact_radius(
     choice("rule", rule, IMPACT_RADIUS_RULES)
     v = _vehicle(vehicle)
     h = v.altitude if altitude is None else altitude
+    _check_descent_model(descent_model, v)
     if rule == "easa_1to1":
         _values("wind_speed", wind_speed, "m/s", allow_zero=True)
         return _values("altitude", h, "m")
-    d = descent(v, h, wind_speed, air_density=air_density, gravity=gravity)
+    d = descent(v, h, wind_speed, air_density=air_density, gravity=gravity, descent_model=descent_model)
     return _out(np.asarray(d.threat_distance_m) + np.asarray(d.wind_drift_m))

@@ -42,6 +42,19 @@ with tan γ = v_z / v_h from the descent (the vertical and horizontal speeds at 
 excluded), r_v half the vehicle's characteristic dimension, and the target dimensions of
 :data:`PERSON_DIMENSIONS` for people and :data:`CAR_DIMENSIONS` for cars (both assumed).
 
+**Critical-area models** (:data:`CRITICAL_AREA_MODELS`, the ``critical_area_model`` of
+:func:`ground_risk_parameters`, :func:`core.assess.assess` and :func:`core.assess.risk_raster`).
+The exposed area of a person can come instead from the JARUS model of SORA Annex F [3],
+Appendix B, as the PyPI package casex [4] implements it (:func:`jarus_critical_area`): the same
+glide strip 2·(r_p + w/2)·h_p / tan γ, with w the characteristic dimension, plus a half disc of
+radius r_p + w/2 at its end, plus, for w > 1 m, the slide of the aircraft on the ground while
+its kinetic energy is above the lethal 290 J (and a second half disc), times the obstacle
+reduction 0.6 for 1 m < w < 40 m. Where both model the same thing they agree exactly: for
+w > 1 m with a non-lethal slide and no obstacle reduction casex's area is
+:func:`exposed_area`'s; for w ≤ 1 m (no slide) it is :func:`exposed_area` minus a half disc
+(``tests/test_ground_risk.py``). The car's exposed area keeps :func:`exposed_area` under every
+model (the JARUS model's lethal-energy slide and obstacle reduction are about people).
+
 References
 ----------
 .. [1] Su, Y., Xu, Y., Inalhan, G. "A comprehensive flight plan risk assessment and
@@ -49,18 +62,24 @@ References
 .. [2] Dalamagkidis, K., Valavanis, K. P., Piegl, L. A. "Evaluating the risk of unmanned
    aircraft ground impacts", 16th Mediterranean Conference on Control and Automation (2008):
    the exposed area of a gliding impact.
+.. [3] JARUS, SORA 2.5 Annex F, "Theoretical basis for ground risk classification and
+   mitigation", Appendix A (lethal energy, coefficient of restitution, obstacles) and
+   Appendix B (the critical-area model).
+.. [4] casex, "Casualty expectation toolbox" (la Cour-Harbo et al., PyPI, CC BY 4.0), version
+   1.2.3: ``casex.CriticalAreaModels.critical_area`` and ``casex.AnnexFParms``.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import descent as _descent
 from .geometry import rectangle_corners
-from .validate import finite_scalar, positive_scalar
+from .validate import choice, finite_scalar, positive_scalar
 from .vehicles import Vehicle, get_vehicle
 
 __all__ = [
@@ -73,9 +92,17 @@ __all__ = [
     "ground_risk_rectangle",
     "ground_risk_parameters",
     "ground_risk_area",
+    "CRITICAL_AREA_MODELS",
     "exposed_area",
+    "jarus_critical_area",
     "c_linear",
 ]
+
+CRITICAL_AREA_MODELS = ("dalamagkidis", "jarus", "jarus_no_obstacles")
+"""Models of a person's exposed (critical) area of one impact: ``"dalamagkidis"`` (the default,
+this project's :func:`exposed_area`, the form of Dalamagkidis et al. [2]); ``"jarus"``, the JARUS
+model of SORA Annex F [3] by casex [4] with Annex F's obstacle reduction; ``"jarus_no_obstacles"``,
+the same without it (:func:`jarus_critical_area`). casex 1.2.3 holds the JARUS model only."""
 
 PERSON_DIMENSIONS: dict[str, float] = {"radius": 0.3, "height": 1.8}
 """Radius r_p [m] and height h_p [m] of a standing person as an impact target — assumed.
@@ -225,6 +252,108 @@ def exposed_area(vehicle_radius, target_radius, target_height, tan_impact_angle)
     return math.pi * reach * reach + 2.0 * reach * values["target_height"] / t
 
 
+def jarus_critical_area(
+    characteristic_dimension,
+    mass,
+    impact_speed,
+    impact_angle_deg,
+    *,
+    person_radius: float = PERSON_DIMENSIONS["radius"],
+    person_height: float = PERSON_DIMENSIONS["height"],
+    obstacle_reduction: bool = True,
+    friction_coefficient: float | None = None,
+    coefficient_of_restitution: float | None = None,
+    lethal_kinetic_energy: float | None = None,
+    gravity: float = _descent.STANDARD_GRAVITY,
+) -> float:
+    """Critical area of one impact by the JARUS model of SORA Annex F ([3] Appendix B), by casex [4].
+
+    casex's ``CriticalAreaModels.critical_area`` for an inert (battery-powered, no deflagration)
+    aircraft of width w and mass m hitting the ground at speed v and angle γ:
+
+        A_c = F_obs · [2·(r_p + w/2)·h_p / tan γ + π·(r_p + w/2)²/2 + A_slide]
+
+    with A_slide = d_slide·(2·r_p + w) + π·(r_p + w/2)²/2, d_slide the distance the aircraft
+    slides after the impact (horizontal speed × the coefficient of restitution, decelerated by
+    friction μ·g) until its kinetic energy falls to the lethal energy, A_slide = 0 for
+    w ≤ 1 m, and F_obs the obstacle reduction (0.6 for 1 m < w < 40 m, else 1). Annex F's
+    nominal parameters are the defaults (:class:`casex.AnnexFParms`): μ = 0.65, the
+    coefficient of restitution of the impact angle (0.8 at 10°, 0.6 at 90°, linear), and the
+    lethal energy 290 J (casex doubles it for w ≤ 1 m). casex is run with this project's g
+    (:func:`core.descent.casex_constants`). casex 1.2.3 computes the glide with the angle given,
+    also below the 35° its documentation names for w ≤ 1 m.
+
+    Parameters
+    ----------
+    characteristic_dimension : float
+        w, the aircraft's width (span, rotor tip to tip) [m], > 0.
+    mass : float
+        m [kg], > 0.
+    impact_speed : float
+        v, speed along the velocity at impact [m/s], > 0.
+    impact_angle_deg : float
+        γ, below the horizontal [deg], in [1, 90] (casex's glide is not defined below 1°).
+    person_radius, person_height : float
+        r_p and h_p of a standing person [m], ≥ 0 (default :data:`PERSON_DIMENSIONS`, which
+        are also Annex F's 0.3 m and 1.8 m).
+    obstacle_reduction : bool, default True
+        Apply Annex F's obstacle reduction F_obs.
+    friction_coefficient : float, optional
+        μ [-], > 0; default Annex F's 0.65.
+    coefficient_of_restitution : float, optional
+        [-], > 0; default Annex F's function of the impact angle.
+    lethal_kinetic_energy : float, optional
+        [J], > 0, used as given; default Annex F's 290 J (doubled for w ≤ 1 m).
+    gravity : float, default 9.80665
+        g [m/s²], > 0 (friction deceleration μ·g).
+
+    Returns
+    -------
+    float
+        A_c [m²].
+
+    Raises
+    ------
+    ValueError
+        On an argument outside the ranges above (the message names it and the value).
+    """
+    w = positive_scalar("characteristic_dimension", characteristic_dimension, "m")
+    m = positive_scalar("mass", mass, "kg")
+    v = positive_scalar("impact_speed", impact_speed, "m/s")
+    angle = finite_scalar("impact_angle_deg", impact_angle_deg)
+    if not 1.0 <= angle <= 90.0:
+        raise ValueError(
+            f"impact_angle_deg must lie in [1, 90] degrees for the JARUS critical area (casex's glide "
+            f"needs at least 1°), got {impact_angle_deg!r}"
+        )
+    rp = finite_scalar("person_radius", person_radius)
+    hp = finite_scalar("person_height", person_height)
+    for name, value, given in (("person_radius", rp, person_radius), ("person_height", hp, person_height)):
+        if value < 0:
+            raise ValueError(f"{name} must be ≥ 0 m, got {given!r}")
+    if not isinstance(obstacle_reduction, (bool, np.bool_)):
+        raise ValueError(f"obstacle_reduction must be True or False, got {obstacle_reduction!r}")
+    with _descent.casex_constants(gravity) as casex:
+        parms = casex.AnnexFParms
+        mu = parms.friction_coefficient if friction_coefficient is None else positive_scalar(
+            "friction_coefficient", friction_coefficient, "")
+        cor = float(parms.CoR_from_impact_angle(angle)) if coefficient_of_restitution is None else positive_scalar(
+            "coefficient_of_restitution", coefficient_of_restitution, "")
+        lethal = -1 if lethal_kinetic_energy is None else positive_scalar("lethal_kinetic_energy", lethal_kinetic_energy, "J")
+        with warnings.catch_warnings():
+            # casex warns below 1 kg and 0.1 m ("not designed for"); the numbers are kept as
+            # casex computes them and the range is documented in the README.
+            warnings.filterwarnings("ignore", message="This package is not designed", category=UserWarning)
+            aircraft = casex.AircraftSpecs(casex.enums.AircraftType.GENERIC, w, m)
+        aircraft.set_friction_coefficient(mu)
+        aircraft.set_coefficient_of_restitution(cor)
+        aircraft.set_fuel_quantity(0)
+        model = casex.CriticalAreaModels(buffer=rp, height=hp)
+        area = model.critical_area(aircraft, v, angle, critical_areas_overlap=0,
+                                   lethal_kinetic_energy=lethal, use_obstacle_reduction=bool(obstacle_reduction))[0]
+    return float(area)
+
+
 def c_linear(exposed_area_m2: float, ground_risk_area_m2: float) -> float:
     """C_linear of [1] Eq. 26 as read here: ``A_exp / A_GRA`` [-] (see the module docstring).
 
@@ -259,11 +388,16 @@ class GroundRiskParameters:
     tan_impact_angle : float
         v_z / v_h [-] (inf for a vertical impact).
     person_exposed_area_m2, car_exposed_area_m2 : float
-        A_exp of :func:`exposed_area` on a person and on a car [m²].
+        A_exp on a person (by ``critical_area_model``) and on a car (:func:`exposed_area`) [m²].
     mass_kg : float
         The vehicle's mass [kg] (for energies relative to a car).
     crash_rate_per_fh : float
         P_crash, crashes per flight hour of the vehicle's class [1/h].
+    critical_area_model : str
+        The model of ``person_exposed_area_m2`` (:data:`CRITICAL_AREA_MODELS`).
+    descent_model : str
+        The descent model (:data:`core.descent.DESCENT_MODELS`; a fixed-wing's glide is
+        ``"su2022"``).
     """
 
     half_width_m: float
@@ -276,6 +410,8 @@ class GroundRiskParameters:
     car_exposed_area_m2: float
     mass_kg: float
     crash_rate_per_fh: float
+    critical_area_model: str = "dalamagkidis"
+    descent_model: str = "su2022"
 
     def area_half_width(self, zero_length: bool) -> float:
         """Half-side of the ground risk area actually drawn [m]: L_threat, or ½·√A_exp for a
@@ -298,6 +434,8 @@ def ground_risk_parameters(
     car_dimensions: dict | None = None,
     air_density: float = _descent.AIR_DENSITY,
     gravity: float = _descent.STANDARD_GRAVITY,
+    critical_area_model: str = "dalamagkidis",
+    descent_model: str = "su2022",
 ) -> GroundRiskParameters:
     """Threat distance, drift, impact energy and exposed areas of a vehicle failing at a height.
 
@@ -319,30 +457,34 @@ def ground_risk_parameters(
         :data:`CAR_DIMENSIONS`.
     air_density, gravity : float
         As for :func:`core.descent.descent`.
+    critical_area_model : str, default "dalamagkidis"
+        The person's exposed area: one of :data:`CRITICAL_AREA_MODELS` (see the module
+        docstring); the car's is always :func:`exposed_area`.
+    descent_model : str, default "su2022"
+        A rotorcraft's descent: one of :data:`core.descent.DESCENT_MODELS` (``"casex"``: drag on
+        the whole velocity; rotorcraft only).
 
     Returns
     -------
     GroundRiskParameters
+
+    Raises
+    ------
+    ValueError
+        On a bad argument (the message names it), an unknown model, ``descent_model="casex"``
+        for a fixed-wing, or an impact angle below 1° with a JARUS critical area.
     """
     v = _vehicle(vehicle)
     h = v.altitude if altitude is None else positive_scalar("altitude", altitude, "m")
+    choice("critical_area_model", critical_area_model, CRITICAL_AREA_MODELS)
     if v.kind == "fixed_wing":
-        d = _descent.descent(v, h, wind_speed, air_density=air_density, gravity=gravity)
+        d = _descent.descent(v, h, wind_speed, air_density=air_density, gravity=gravity, descent_model=descent_model)
     else:
         s = v.cruise_speed if speed is None else finite_scalar("speed", speed)
         if s < 0:
             raise ValueError(f"speed must be ≥ 0 m/s, got {speed!r}")
-        d = _descent.descent_from_parameters(
-            v.mass,
-            v.vertical_area,
-            v.drag_coefficient,
-            s,
-            h,
-            wind_speed,
-            horizontal_area=v.horizontal_area,
-            air_density=air_density,
-            gravity=gravity,
-        )
+        d = _descent.descent(v, h, wind_speed, air_density=air_density, gravity=gravity,
+                             descent_model=descent_model, speed=s)
     vz = float(d.impact_speed_vertical_m_s)
     vh = math.sqrt(max(float(d.impact_speed_m_s) ** 2 - vz * vz, 0.0))
     tan_gamma = math.inf if vh == 0.0 else vz / vh
@@ -352,6 +494,20 @@ def ground_risk_parameters(
     lt = float(d.threat_distance_m)
     if half_width is not None:
         lt = positive_scalar("half_width", half_width, "m")
+    if critical_area_model == "dalamagkidis":
+        person_area = exposed_area(rv, person["radius"], person["height"], tan_gamma)
+    else:
+        angle = 90.0 if vh == 0.0 else math.degrees(math.atan2(vz, vh))
+        if angle < 1.0:
+            raise ValueError(
+                f"critical_area_model {critical_area_model!r}: the impact angle of {v.name!r} is {angle:.3g}°, "
+                "below the 1° casex's JARUS model needs; use critical_area_model='dalamagkidis'"
+            )
+        person_area = jarus_critical_area(
+            v.characteristic_dimension, v.mass, float(d.impact_speed_m_s), angle,
+            person_radius=person["radius"], person_height=person["height"],
+            obstacle_reduction=critical_area_model == "jarus", gravity=gravity,
+        )
     return GroundRiskParameters(
         half_width_m=lt,
         drift_m=float(d.wind_drift_m),
@@ -359,10 +515,12 @@ def ground_risk_parameters(
         vertical_speed_m_s=vz,
         horizontal_speed_m_s=vh,
         tan_impact_angle=tan_gamma,
-        person_exposed_area_m2=exposed_area(rv, person["radius"], person["height"], tan_gamma),
+        person_exposed_area_m2=person_area,
         car_exposed_area_m2=exposed_area(rv, car["radius"], car["height"], tan_gamma),
         mass_kg=v.mass,
         crash_rate_per_fh=v.crash_rate,
+        critical_area_model=critical_area_model,
+        descent_model=descent_model,
     )
 
 
@@ -390,6 +548,7 @@ def ground_risk_area(
     *,
     speed: float | None = None,
     half_width: float | None = None,
+    descent_model: str = "su2022",
 ):
     """The ground risk area of a segment flown by a vehicle ([1] Fig. 3), a shapely Polygon [m].
 
@@ -412,12 +571,15 @@ def ground_risk_area(
         Horizontal speed at the failure [m/s]; default the vehicle's cruise speed.
     half_width : float, optional
         Override of L_threat [m], > 0.
+    descent_model : str, default "su2022"
+        One of :data:`core.descent.DESCENT_MODELS`.
 
     Returns
     -------
     shapely.geometry.Polygon
     """
-    p = ground_risk_parameters(vehicle, altitude, wind_speed, speed, half_width=half_width)
+    p = ground_risk_parameters(vehicle, altitude, wind_speed, speed, half_width=half_width,
+                               descent_model=descent_model)
     a, b = _point("start", start), _point("end", end)
     r = p.area_half_width(a == b)
     return ground_risk_rectangle(a, b, r, p.drift_m, wind_from)

@@ -10,7 +10,10 @@ What :func:`helsinki_parts` builds, all in ETRS89 / GK25FIN (EPSG:3879), clipped
 :data:`EXTRACT_BBOX`:
 
 * **zones** — land use, natural, leisure, amenity (POI polygons) and the use of buildings that
-  say it, classed by :func:`core.zones.zones_from_osm` (overlaps resolved, smallest wins);
+  say it, classed by :func:`core.zones.zones_from_osm` into this project's ``"skyrisk"`` classes
+  (overlaps resolved, smallest wins), with the ``osm_tag`` that decided each class, so that
+  :meth:`core.scenario.Scenario.zones_for` gives the same polygons in the paper's ``"su2022"``
+  classes (:data:`core.zones.SU2022_OSM_ZONE_TAGS`);
 * **roads** — the driving network with its ``maxspeed`` tags (30 and 40 km/h here), by
   :func:`core.roads.roads_from_osm`;
 * **buildings** — footprints with ``levels`` (``building:levels``, else ``height`` / 3 m, else
@@ -21,7 +24,7 @@ What :func:`helsinki_parts` builds, all in ETRS89 / GK25FIN (EPSG:3879), clipped
 
   ``"landuse"``
       The regional total T is shared over the zones by the class weights
-      (:func:`core.zones.dasymetric_densities`, :data:`core.zones.DENSITY_WEIGHTS`):
+      (:func:`core.zones.dasymetric_densities`, :data:`core.zones.SKYRISK_DENSITY_WEIGHTS`):
       ρ_k = w_k·T / Σ_j w_j·A_j. Ground outside every zone (streets, untagged yards) holds nobody.
   ``"floor_area"`` (the default: it fits the HSY grid better, see :func:`validate_against_hsy`)
       Residential floor area carries the people. A building is housing when its ``building`` tag
@@ -109,7 +112,7 @@ STOREY_HEIGHT = 3.0
 
 FLOOR_WEIGHT = 1.0
 """Weight of a square metre of residential floor relative to a square metre of ground of class
-``residential`` (weight 1 in :data:`core.zones.DENSITY_WEIGHTS`) [-]: an assumption."""
+``residential`` (weight 1 in :data:`core.zones.SKYRISK_DENSITY_WEIGHTS`) [-]: an assumption."""
 
 RESIDENTIAL_BUILDING_TAGS = frozenset(
     {"apartments", "residential", "house", "detached", "semidetached_house", "terrace", "dormitory"}
@@ -217,7 +220,10 @@ def _parts_cached(path: str, method: str):
     from .zones import dasymetric_densities, make_zones, validate_zones, zones_from_osm
 
     features, bld, network = _read_osm(path)
-    zones = _clip_polygons(zones_from_osm(features, crs=CRS))
+    # This project's land-use classes carry the population (their weights are the ones validated
+    # against HSY); the paper's classes come from the same polygons by their osm_tag
+    # (core.zones.reclassify_zones, Scenario.zones_for).
+    zones = _clip_polygons(zones_from_osm(features, crs=CRS, preset="skyrisk"))
     zones = validate_zones(zones)
     roads = roads_from_osm(network, crs=CRS)
 
@@ -244,7 +250,7 @@ def _parts_cached(path: str, method: str):
     elif method == "floor_area":
         from .zones import resolved_density_weights
 
-        w = resolved_density_weights(None)
+        w = resolved_density_weights(None, "skyrisk")
         housing = buildings[buildings["residential"]]
         footprint = shapely.union_all(housing.geometry.values)
         rest = [shapely.difference(g, footprint) for g in zones.geometry.values]
@@ -260,8 +266,10 @@ def _parts_cached(path: str, method: str):
     people = _rasterise(pieces, dens, template)
     people *= total / people.sum()
     grid = template.with_people(people)
+    tags = zones["osm_tag"].to_numpy()
     zones = make_zones(list(zones.geometry.values), list(zones["zone_class"]), crs=CRS,
                        density=_zone_density_from(method, zones, buildings, dens, total))
+    zones.insert(1, "osm_tag", tags)
     return {"grid": grid, "zones": zones, "roads": roads, "buildings": buildings, "method": method, "source": path}
 
 

@@ -316,7 +316,8 @@ class _Setting:
         self.airports = airports
         self.tfrs = tfrs
         p = ground_risk_parameters(
-            v, self.altitude, self.wind_speed, self.speed, half_width=self.assess_options.get("half_width")
+            v, self.altitude, self.wind_speed, self.speed, half_width=self.assess_options.get("half_width"),
+            descent_model=self.assess_options.get("descent_model", "su2022"),
         )
         self.threat_distance = p.half_width_m
         self.reach = p.half_width_m + p.drift_m
@@ -770,7 +771,8 @@ def replan_obstacles(
 
 # --- Pareto replanning --------------------------------------------------------------------------
 
-_RASTER_KEYS = ("half_width", "shelter_factor", "density_weights", "shelter_factors", "fatality_model")
+_RASTER_KEYS = ("half_width", "shelter_factor", "density_weights", "shelter_factors", "fatality_model",
+                "zones_preset", "weight_reading", "critical_area_model", "descent_model")
 
 
 def replan_pareto(
@@ -812,7 +814,8 @@ def replan_pareto(
         As for :func:`replan_obstacles`; the raster is computed at ``altitude`` and ``speed``
         (the detour's), and with the ``assess_options`` it shares with
         :func:`core.assess.risk_raster` (``half_width``, ``shelter_factor``,
-        ``density_weights``, ``shelter_factors``, ``fatality_model``).
+        ``density_weights``, ``shelter_factors``, ``fatality_model``, ``zones_preset``,
+        ``weight_reading``, ``critical_area_model``, ``descent_model``).
     max_candidates : int, optional
         Most hull routes re-assessed per run, ≥ 1; default all.
     workers : int, optional

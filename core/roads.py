@@ -32,12 +32,13 @@ Model, as this project reads it:
   car meeting it head-on sees v_h + v_c horizontally. On a two-way road half the vehicles drive
   each way (with the default flows, equal per direction) and each half gets its own speed.
 * **shelter.** The occupants of a vehicle have the shelter factor :data:`ROAD_SHELTER_FACTOR`
-  = 0.5 ([1]); each vehicle struck exposes :data:`DEFAULT_OCCUPANCY` persons (assumed).
+  = 0.5 ([1] Table II, "Ground vehicles"); each vehicle struck exposes
+  :data:`DEFAULT_OCCUPANCY` persons (assumed).
 
 References
 ----------
 .. [1] Su, Y., Xu, Y., Inalhan, G. "A comprehensive flight plan risk assessment and
-   optimization method considering air and ground risk of UAM", DASC 2022, Eq. 27–28.
+   optimization method considering air and ground risk of UAM", DASC 2022, Eq. 27–28, Table II.
 .. [2] OpenStreetMap wiki: ``Key:highway``, ``Key:maxspeed``, ``Key:oneway``, ``Key:lanes``,
    ``Key:width``.
 .. [3] Transportation Research Board, Highway Capacity Manual: the capacity of a freeway lane
@@ -160,7 +161,8 @@ LANE_WIDTH = 3.5
 3.5 m is the usual European standard for main roads)."""
 
 ROAD_SHELTER_FACTOR = 0.5
-"""Shelter factor of the occupants of a vehicle [-], as [1] takes it."""
+"""Shelter factor of the occupants of a road vehicle [-]: [1] Table II, "Ground vehicles" = 0.5
+(:data:`core.zones.SU2022_GROUND_VEHICLE_SHELTER`), the same under every zone preset."""
 
 DEFAULT_OCCUPANCY = 1.0
 """Persons exposed per vehicle struck — ASSUMED: the person under the impact point; the

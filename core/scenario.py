@@ -66,7 +66,9 @@ class Scenario:
     vehicle : str
         Default vehicle name (see :mod:`core.vehicles`).
     zones : geopandas.GeoDataFrame or None
-        Functional zones (:func:`core.zones.make_zones`) in the grid's CRS, for ``assess(zones=)``.
+        Functional zones (:func:`core.zones.make_zones`) in the grid's CRS, for ``assess(zones=)``,
+        in the classes of one preset (the built-in scenarios: ``"skyrisk"``);
+        :meth:`zones_for` gives them in another preset's.
     roads : geopandas.GeoDataFrame or None
         Road pieces (:func:`core.roads.make_roads`) in the grid's CRS, for ``assess(roads=)``.
     airports : tuple of core.airspace.AirportZones
@@ -75,6 +77,10 @@ class Scenario:
         TFRs in the grid's CRS, for ``assess(tfrs=)``; empty when none.
     source : str or None
         Where the grid came from: a file path, or None for a grid built by code.
+    preset_zones : mapping of str to geopandas.GeoDataFrame, optional
+        The same zones in the classes of other built-in presets, when the scenario classes them
+        itself (preset name → zones); :meth:`zones_for` derives any other by
+        :func:`core.zones.reclassify_zones`.
     """
 
     name: str
@@ -90,16 +96,69 @@ class Scenario:
     airports: tuple = ()
     tfrs: tuple = ()
     source: str | None = None
+    preset_zones: object = None
 
     def __post_init__(self):
         object.__setattr__(self, "airports", tuple(self.airports or ()))
         object.__setattr__(self, "tfrs", tuple(self.tfrs or ()))
+        object.__setattr__(self, "preset_zones", dict(self.preset_zones or {}))
+        object.__setattr__(self, "_zones_cache", {})
 
-    def assess_layers(self) -> dict:
-        """Keywords for :func:`core.assess.assess`: ``grid``, ``zones``, ``roads``, ``airports``, ``tfrs``."""
+    def zones_for(self, preset=None):
+        """The scenario's zones in the classes of a zone preset, or None when it has no zones.
+
+        Parameters
+        ----------
+        preset : str or core.zones.ZonePreset, optional
+            A name of :data:`core.zones.ZONE_PRESETS` or a user's preset; default
+            :data:`core.zones.DEFAULT_ZONE_PRESET` (``"su2022"``, the paper's classes).
+
+        Returns
+        -------
+        geopandas.GeoDataFrame or None
+            :attr:`zones` when they are in that preset already; else :attr:`preset_zones`'
+            entry for it, or :attr:`zones` reclassified by :func:`core.zones.reclassify_zones`
+            (same geometries; computed once). Treat it as read-only.
+
+        Raises
+        ------
+        ValueError
+            On an unknown preset, or one the zones cannot be reclassified into (a user's preset
+            whose classes the zones do not use).
+        """
+        from .zones import ZONE_PRESETS, preset_of_zones, reclassify_zones, zone_preset
+
+        target = zone_preset(preset)
+        if self.zones is None:
+            return None
+        builtin = ZONE_PRESETS.get(target.name) is target
+        if builtin and target.name in self.preset_zones:
+            return self.preset_zones[target.name]
+        if not builtin:
+            from .zones import validate_zones
+
+            validate_zones(self.zones, check_overlaps=False, preset=target)
+            return self.zones
+        if preset_of_zones(self.zones) is target:
+            return self.zones
+        if target.name not in self._zones_cache:
+            self._zones_cache[target.name] = reclassify_zones(self.zones, target.name)
+        return self._zones_cache[target.name]
+
+    def assess_layers(self, zones_preset=None) -> dict:
+        """Keywords for :func:`core.assess.assess`: ``grid``, ``zones``, ``roads``, ``airports``, ``tfrs``.
+
+        Parameters
+        ----------
+        zones_preset : str or core.zones.ZonePreset, optional
+            The preset the zones are given in (:meth:`zones_for`); default
+            :data:`core.zones.DEFAULT_ZONE_PRESET` (``"su2022"``, the paper's Tables I–II).
+            :func:`core.assess.assess` tells a built-in preset from the zones' classes; pass a
+            user's preset to it as ``zones_preset`` too.
+        """
         return {
             "grid": self.grid,
-            "zones": self.zones,
+            "zones": self.zones_for(zones_preset),
             "roads": self.roads,
             "airports": list(self.airports) or None,
             "tfrs": list(self.tfrs) or None,
@@ -181,6 +240,33 @@ def _zones_from_layers(layers: CityLayers, grid: PopulationGrid):
     zones = make_zones(geoms, zone_class, crs=grid.crs, density=density)
     zones.insert(1, "district", np.asarray(district, dtype=np.int64))
     return zones
+
+
+# Residential districts of these density levels (12,000 and 6,000 residents/km²) are the dense
+# terraced type of the paper's classes; the others (3,000 and 1,000) suburban.
+_TERRACE_LEVELS = (1, 2)
+
+
+def _su2022_city_zones(zones, layers: CityLayers):
+    """The synthetic city's zones in the paper's classes (``"su2022"``), same geometries.
+
+    This project's own mapping, by the district's class and density level: the centre
+    (``commercial``) → Central Business District; ``residential`` districts of 12,000 and 6,000
+    residents/km² → Victorian Terraces, of 3,000 and 1,000 → Suburban Landscapes; the other
+    classes by :data:`core.zones.SKYRISK_TO_SU2022` (education, medical and industrial →
+    Suburban Landscapes, green and parks → Countryside Sceneries, water → ``none``).
+    """
+    from .zones import SKYRISK_TO_SU2022, validate_zones
+
+    classes = []
+    for cls, k in zip(zones["zone_class"], zones["district"]):
+        if cls == "residential" and k >= 0 and int(layers.level[k]) in _TERRACE_LEVELS:
+            classes.append("victorian_terraces")
+        else:
+            classes.append(SKYRISK_TO_SU2022[cls])
+    out = zones.copy()
+    out["zone_class"] = classes
+    return validate_zones(out, check_overlaps=False, preset="su2022")
 
 
 def _city_roads(layers: CityLayers, grid: PopulationGrid):
@@ -274,6 +360,7 @@ def _synthetic_city_scenario(seed: int = 0) -> Scenario:
     grid = synthetic_city(seed=seed)
     layers = synthetic_city_layers(seed, grid.shape)
     zones = _zones_from_layers(layers, grid)
+    su2022_zones = _su2022_city_zones(zones, layers)
     roads = _city_roads(layers, grid)
     _, airport = _city_airport(grid)
     tfr = _city_tfr(zones, grid)
@@ -292,6 +379,7 @@ def _synthetic_city_scenario(seed: int = 0) -> Scenario:
         roads=roads,
         airports=(airport,),
         tfrs=(tfr,),
+        preset_zones={"su2022": su2022_zones},
     )
 
 

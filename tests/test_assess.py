@@ -383,7 +383,7 @@ def test_bad_input():
     import geopandas as gpd
 
     zones = gpd.GeoDataFrame({"zone_class": ["swamp"]}, geometry=[box(X0, Y0 - 10, X0 + 10, Y0)], crs=f"EPSG:{EPSG}")
-    with pytest.raises(ValueError, match="zone classes.*residential.*got 'swamp'"):
+    with pytest.raises(ValueError, match="class of a zone preset.*residential.*got 'swamp'"):
         assess(plan, "delivery_drone", grid=grid, zones=zones)
     with pytest.raises(ValueError, match="regional_total needs zones"):
         risk_raster(grid, "delivery_drone", regional_total=10.0)

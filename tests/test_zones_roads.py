@@ -42,7 +42,17 @@ from core.roads import (
     vehicles_in,
 )
 from core.zones import (
+    DEFAULT_ZONE_PRESET,
     DENSITY_WEIGHTS,
+    SKYRISK_TO_SU2022,
+    SU2022_DENSITY_WEIGHTS,
+    SU2022_GROUND_VEHICLE_SHELTER,
+    SU2022_OSM_ZONE_TAGS,
+    SU2022_PRESET,
+    SU2022_ZONE_CLASSES,
+    ZonePreset,
+    preset_of_zones,
+    zone_preset,
     OSM_TAG_PRECEDENCE,
     OSM_ZONE_TAGS,
     SHELTER_FACTORS,
@@ -65,6 +75,7 @@ from core.zones import (
     zone_overlaps,
     zone_people_from_grid,
     zones_from_osm,
+    reclassify_zones,
 )
 
 EPSG = 32633  # WGS 84 / UTM 33N
@@ -84,6 +95,119 @@ def test_eight_classes_with_a_weight_and_a_shelter_each():
     assert {c for table in OSM_ZONE_TAGS.values() for c in table.values()} <= set(ZONE_CLASSES)
     assert density_weight("residential") == 1.0
     assert shelter_factor("green") == SHELTER_FACTORS["green"]
+
+
+def test_the_papers_preset_tables_i_and_ii():
+    """Su, Xu and Inalhan (DASC 2022) Tables I–II as entered in core.zones (the CSV check is in
+    tests/test_published_tables.py)."""
+    p = zone_preset("su2022")
+    assert p is SU2022_PRESET and zone_preset() is SU2022_PRESET and DEFAULT_ZONE_PRESET == "su2022"
+    assert len(SU2022_ZONE_CLASSES) == 9 and SU2022_ZONE_CLASSES[0] == "none"
+    assert math.fsum(SU2022_DENSITY_WEIGHTS.values()) == pytest.approx(1.0, abs=1e-15)
+    assert p.labels["central_business_district"] == "Central Business District"
+    assert density_weight("central_business_district") == 0.3 and shelter_factor("high_street_and_promenades") == 0.8
+    assert SU2022_GROUND_VEHICLE_SHELTER == ROAD_SHELTER_FACTOR == 0.5
+    # Table II as published, read with the cited fatality form (larger c, more shelter): a
+    # business district is sheltered less than a high street, so its fatality is higher.
+    from core.fatality import fatality_probability
+
+    cbd = fatality_probability(597.0, shelter_factor("central_business_district"))
+    street = fatality_probability(597.0, shelter_factor("high_street_and_promenades"))
+    assert cbd > street and cbd == pytest.approx(0.0563, abs=1e-4) and street == pytest.approx(0.0172, abs=1e-4)
+    # the classes of the two presets are disjoint, so zones tell their preset
+    assert not set(SU2022_ZONE_CLASSES) & set(ZONE_CLASSES)
+    assert zone_preset("skyrisk").classes == ZONE_CLASSES
+    with pytest.raises(ValueError, match="zones_preset must be one of 'su2022', 'skyrisk'.*got 'modum'"):
+        zone_preset("modum")
+    # every OSM tag the project maps is mapped in both presets, to classes of the preset
+    assert {(k, v) for k, t in SU2022_OSM_ZONE_TAGS.items() for v in t} == {
+        (k, v) for k, t in OSM_ZONE_TAGS.items() for v in t}
+    assert {c for t in SU2022_OSM_ZONE_TAGS.values() for c in t.values()} == set(SU2022_ZONE_CLASSES)
+    assert set(SKYRISK_TO_SU2022) == set(ZONE_CLASSES) and set(SKYRISK_TO_SU2022.values()) <= set(SU2022_ZONE_CLASSES)
+
+
+def test_user_presets_and_mixed_zones():
+    mine = ZonePreset("mine", ("busy", "quiet"), {"busy": 3.0, "quiet": 1.0}, {"busy": 0.2, "quiet": 0.9})
+    zones = make_zones([box(0, 0, 100, 100), box(100, 0, 400, 100)], ["busy", "quiet"], preset=mine)
+    rho = dasymetric_densities(zones, 600.0, preset=mine)
+    # Σ w·A = 3·1e4 + 1·3e4 = 6e4 → busy 3·600/6e4 = 0.03 /m², quiet 0.01 /m²
+    assert rho == {"busy": pytest.approx(0.03, rel=1e-14), "quiet": pytest.approx(0.01, rel=1e-14)}
+    assert shelter_factor("busy", preset=mine) == 0.2
+    assert resolved_shelter_factors({"quiet": 0.5}, mine) == {"busy": 0.2, "quiet": 0.5}
+    with pytest.raises(ValueError, match=r"zones.zone_class\[0\] must be a class of a zone preset.*got 'busy'"):
+        validate_zones(zones)  # not a built-in preset's class
+    with pytest.raises(ValueError, match=r"shelter_factors must give exactly the classes.*missing \['quiet'\]"):
+        ZonePreset("bad", ("busy", "quiet"), {"busy": 1.0, "quiet": 1.0}, {"busy": 0.5})
+    with pytest.raises(ValueError, match=r"density_weights\['busy'\] must be ≥ 0, got -1"):
+        ZonePreset("bad", ("busy",), {"busy": -1}, {"busy": 0.5})
+    with pytest.raises(ValueError, match=r"shelter_factors\['busy'\] must be in \(0, 1\], got 1.5"):
+        ZonePreset("bad", ("busy",), {"busy": 1}, {"busy": 1.5})
+    with pytest.raises(ValueError, match="at least one weight > 0"):
+        ZonePreset("bad", ("busy",), {"busy": 0}, {"busy": 0.5})
+    with pytest.raises(ValueError, match="unique"):
+        ZonePreset("bad", ("busy", "busy"), {"busy": 1}, {"busy": 0.5})
+    # zones of the two built-in presets cannot be mixed; the message says so
+    with pytest.raises(ValueError, match=r"zone_class\[1\].*'skyrisk' preset's classes.*'su2022' preset: zones of two"):
+        make_zones([box(0, 0, 1, 1), box(2, 0, 3, 1)], ["green", "victorian_terraces"])
+    with pytest.raises(ValueError, match=r"zone_class\[0\] must be one of the 'su2022' preset's classes.*got 'green'"):
+        make_zones([box(0, 0, 1, 1)], "green", preset="su2022")
+    assert preset_of_zones(make_zones([box(0, 0, 1, 1)], "none")) is SU2022_PRESET
+    paper = make_zones([box(0, 0, 1, 1)], "none")
+    with pytest.raises(ValueError, match="only 'skyrisk' → 'su2022' has a mapping"):
+        reclassify_zones(paper, "skyrisk")
+    assert reclassify_zones(paper, "su2022")["zone_class"].tolist() == ["none"]
+
+
+def test_population_share_reading_by_hand():
+    # skyrisk weights residential 1, green 0.1; areas 1e4 and 3e4 m², T = 1100
+    zones = make_zones([box(0, 0, 100, 100), box(100, 0, 400, 100)], ["residential", "green"])
+    rel = dasymetric_densities(zones, 1100.0)
+    share = dasymetric_densities(zones, 1100.0, reading="population_share")
+    # relative: Σ w·A = 1e4 + 3e3 → 1100/1.3e4 and a tenth of it
+    assert rel["residential"] == pytest.approx(1100 / 1.3e4, rel=1e-14) and rel["green"] == pytest.approx(110 / 1.3e4)
+    # share: residential holds 1/1.1 of the people on 1e4 m², green 0.1/1.1 on 3e4 m²
+    assert share["residential"] == pytest.approx(0.1, rel=1e-14)
+    assert share["green"] == pytest.approx(100 / 3e4, rel=1e-14)
+    assert share["water"] == 0.0  # absent
+    with pytest.raises(ValueError, match="reading must be one of 'relative_density', 'population_share'"):
+        dasymetric_densities(zones, 1.0, reading="share")
+    # the paper's weights with every class present: exactly w_k·T / A_k
+    geoms = [box(100 * k, 0, 100 * k + 10 * (k + 1), 100) for k in range(len(SU2022_ZONE_CLASSES))]
+    paper = make_zones(geoms, list(SU2022_ZONE_CLASSES))
+    share = dasymetric_densities(paper, 5000.0, reading="population_share")
+    for cls, geom in zip(paper["zone_class"], paper.geometry):
+        assert share[cls] == pytest.approx(SU2022_DENSITY_WEIGHTS[cls] * 5000.0 / geom.area, rel=1e-13)
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("reading", ["relative_density", "population_share"])
+def test_both_readings_conserve_the_total_in_both_presets(seed, reading):
+    rng = np.random.default_rng(seed)
+    for preset in ("skyrisk", "su2022"):
+        zones = _random_zones(rng, zone_preset(preset).classes)
+        total = float(rng.uniform(10, 1e6))
+        rho = dasymetric_densities(zones, total, reading=reading)
+        people = math.fsum(rho[k] * a for k, a in zip(zones["zone_class"], zones.geometry.area))
+        assert people == pytest.approx(total, rel=1e-12)
+        dens = zone_densities(zones, total, reading=reading)
+        assert float((dens * zones.geometry.area).sum()) == pytest.approx(total, rel=1e-12)
+
+
+def test_synthetic_city_in_the_papers_classes():
+    from core.scenario import get_scenario
+
+    city = get_scenario("synthetic-city")
+    paper = city.zones_for("su2022")
+    assert city.zones_for() is paper and city.zones_for("skyrisk") is city.zones
+    assert preset_of_zones(paper) is SU2022_PRESET and paper.geom_equals(city.zones).all()
+    assert set(paper["zone_class"]) == {"central_business_district", "victorian_terraces", "suburban_landscapes",
+                                        "countryside_sceneries", "none"}
+    # the documented readings of Table I on it (core.zones.dasymetric_densities)
+    rel = dasymetric_densities(paper, city.grid.total)
+    share = dasymetric_densities(paper, city.grid.total, reading="population_share")
+    assert rel["central_business_district"] * 1e6 == pytest.approx(11_187, abs=1)
+    assert share["central_business_district"] * 1e6 == pytest.approx(20_177, abs=1)
+    assert city.assess_layers()["zones"] is paper and city.assess_layers("skyrisk")["zones"] is city.zones
 
 
 def test_unknown_zone_class_lists_the_valid_ones():
@@ -150,17 +274,17 @@ def test_impact_probability_eq26_by_hand():
         impact_probability(0.1, 1.0, math.nan)
 
 
-def _random_zones(rng, n_side=6, cell=37.0):
+def _random_zones(rng, classes=ZONE_CLASSES, n_side=6, cell=37.0):
     """Non-overlapping zones: a lattice of boxes with random insets, merged at random."""
-    geoms, classes = [], []
+    geoms, chosen = [], []
     for i in range(n_side):
         for j in range(n_side):
             if rng.random() < 0.15:
                 continue
             inset = rng.uniform(0, 0.3) * cell
             geoms.append(box(X0 + j * cell + inset, Y0 - (i + 1) * cell + inset, X0 + (j + 1) * cell, Y0 - i * cell))
-            classes.append(str(rng.choice(ZONE_CLASSES)))
-    return make_zones(geoms, classes, crs=EPSG)
+            chosen.append(str(rng.choice(classes)))
+    return make_zones(geoms, chosen, crs=EPSG)
 
 
 @pytest.mark.parametrize("seed", range(8))
@@ -193,7 +317,7 @@ def test_dasymetric_by_hand_and_bad_totals():
     assert rho["green"] == pytest.approx(0.01, rel=1e-14)
     with pytest.raises(ValueError, match="regional_total must be ≥ 0"):
         dasymetric_densities(zones, -5)
-    with pytest.raises(ValueError, match="weighted area"):
+    with pytest.raises(ValueError, match="every class present in the zones has weight 0"):
         dasymetric_densities(make_zones([box(0, 0, 1, 1)], "water"), 10.0)
     assert dasymetric_densities(make_zones([box(0, 0, 1, 1)], "water"), 0.0)["water"] == 0.0
     with pytest.raises(ValueError, match="regional_total is required"):
@@ -234,12 +358,13 @@ def test_shared_zone_helpers_by_hand():
     assert sorted(zip(rows.tolist(), cols.tolist(), areas.tolist())) == [(1, 0, 50.0), (1, 1, 100.0), (2, 0, 25.0),
                                                                          (2, 1, 50.0)]
     assert cell_overlaps(box(X0 + 100, Y0, X0 + 110, Y0 + 10), grid)[2].size == 0  # outside the grid
-    assert resolved_density_weights() == DENSITY_WEIGHTS and resolved_shelter_factors() == SHELTER_FACTORS
-    w = resolved_density_weights({"green": 7.0})
+    assert resolved_density_weights(preset="skyrisk") == DENSITY_WEIGHTS
+    assert resolved_shelter_factors(preset="skyrisk") == SHELTER_FACTORS
+    w = resolved_density_weights({"green": 7.0}, "skyrisk")
     assert w["green"] == 7.0 and all(w[k] == DENSITY_WEIGHTS[k] for k in ZONE_CLASSES if k != "green")
     assert w is not DENSITY_WEIGHTS and DENSITY_WEIGHTS["green"] != 7.0
     with pytest.raises(ValueError, match="must lie in"):
-        resolved_shelter_factors({"green": 0.0})
+        resolved_shelter_factors({"green": 0.0}, "skyrisk")
     assert metric_epsg(None) is None and metric_epsg(EPSG) == EPSG and metric_epsg(f"EPSG:{EPSG}") == EPSG
     with pytest.raises(ValueError, match="^zones.crs: "):
         metric_epsg(4326, "zones.crs")
@@ -267,19 +392,35 @@ def test_resolve_overlaps_smallest_wins():
 
 
 def test_osm_tag_mapping():
-    assert osm_zone_class({"landuse": "residential"}) == "residential"
-    assert osm_zone_class({"landuse": "retail"}) == "commercial"
-    assert osm_zone_class({"amenity": "hospital", "landuse": "residential"}) == "medical"
-    assert osm_zone_class({"building": "yes", "landuse": "industrial"}) == "industrial"  # yes says nothing
-    assert osm_zone_class({"building": "apartments", "landuse": "commercial"}) == "residential"
-    assert osm_zone_class({"leisure": "park"}) == "green"
-    assert osm_zone_class({"natural": "water"}) == "water"
-    assert osm_zone_class({"amenity": "school;kindergarten"}) == "education"
-    assert osm_zone_class({"amenity": " Parking "}) == "transport"
-    assert osm_zone_class({"amenity": float("nan"), "natural": "wood"}) == "green"
+    def sky(tags):
+        return osm_zone_class(tags, "skyrisk")
+
+    assert sky({"landuse": "residential"}) == "residential"
+    assert sky({"landuse": "retail"}) == "commercial"
+    assert sky({"amenity": "hospital", "landuse": "residential"}) == "medical"
+    assert sky({"building": "yes", "landuse": "industrial"}) == "industrial"  # yes says nothing
+    assert sky({"building": "apartments", "landuse": "commercial"}) == "residential"
+    assert sky({"leisure": "park"}) == "green"
+    assert sky({"natural": "water"}) == "water"
+    assert sky({"amenity": "school;kindergarten"}) == "education"
+    assert sky({"amenity": " Parking "}) == "transport"
+    assert sky({"amenity": float("nan"), "natural": "wood"}) == "green"
+    assert sky({"landuse": "military"}) is None
+    assert sky({"highway": "primary"}) is None
+    assert sky({}) is None
+    # the paper's classes (the default), by this project's mapping
+    assert osm_zone_class({"landuse": "residential"}) == "suburban_landscapes"
+    assert osm_zone_class({"building": "apartments", "landuse": "commercial"}) == "victorian_terraces"
+    assert osm_zone_class({"building": "office"}) == "central_business_district"
+    assert osm_zone_class({"landuse": "retail"}) == "high_street_and_promenades"
+    assert osm_zone_class({"amenity": "place_of_worship"}) == "the_old_town"
+    assert osm_zone_class({"railway": "station"}) == "railway_buzz"
+    assert osm_zone_class({"leisure": "marina"}) == "waterside_settings"
+    assert osm_zone_class({"leisure": "park"}) == "countryside_sceneries"
+    assert osm_zone_class({"natural": "water"}) == "none"
     assert osm_zone_class({"landuse": "military"}) is None
-    assert osm_zone_class({"highway": "primary"}) is None
-    assert osm_zone_class({}) is None
+    with pytest.raises(ValueError, match="preset must be one of 'su2022', 'skyrisk'.*got 'modum'"):
+        osm_zone_class({"landuse": "residential"}, "modum")
 
 
 def _lonlat_box(lon, lat, dlon, dlat):
@@ -305,7 +446,7 @@ def test_zones_from_osm_extract():
         ],
         crs="EPSG:4326",
     )
-    zones = zones_from_osm(features)
+    zones = zones_from_osm(features, preset="skyrisk")
     assert zones.crs.to_epsg() == 32633
     assert sorted(zones["zone_class"]) == ["education", "green", "residential", "water"]
     assert dict(zip(zones["zone_class"], zones["osm_tag"]))["education"] == "amenity=school"
@@ -317,6 +458,13 @@ def test_zones_from_osm_extract():
     assert green == pytest.approx(proj.geometry.area[2] - proj.geometry.area[4], rel=1e-9)
     with pytest.raises(ValueError, match="no polygon carries a tag"):
         zones_from_osm(features.iloc[[3]])
+    # the paper's classes: the same polygons, classed by SU2022_OSM_ZONE_TAGS, and the same as
+    # reclassifying this project's zones by their osm_tag
+    paper = zones_from_osm(features)
+    assert sorted(paper["zone_class"]) == ["countryside_sceneries", "none", "suburban_landscapes", "suburban_landscapes"]
+    assert paper.geom_equals(zones).all() and list(paper["osm_tag"]) == list(zones["osm_tag"])
+    again = reclassify_zones(zones, "su2022")
+    assert list(again["zone_class"]) == list(paper["zone_class"]) and again.geom_equals(paper).all()
 
 
 def test_roads_from_osm_tags():
