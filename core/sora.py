@@ -12,7 +12,12 @@ intrinsic ground risk of an operation (Step #2, main body Table 2) from two thin
 
 A UA of MTOM ≤ 250 g and maximum speed ≤ 25 m/s has iGRC 1 whatever the population (the
 "250 g rule"). Annex F [2] gives the quantitative basis (critical areas and population
-densities behind each cell); it is not used here.
+densities behind each cell); the classes here are the table's, and ``tests/test_casex.py``
+checks them against Annex F's model as the PyPI package casex [3] implements it: in every cell
+of the density rows casex's iGRC at the band's representative density (2.5, 25, 250, 2,500,
+25,000 and 250,000 people/km²) is the table's; the controlled-ground-area row and the grey cells
+are not derived from a density (casex gives 1, 2, 3, 4, 5 at 0.25 people/km² against the table's
+1, 1, 2, 3, 3, and 9, 10, 11 where the table is grey).
 
 How this module reads it:
 
@@ -44,6 +49,8 @@ References
    main body (JAR-DEL-SRM-SORA-MB-2.5), Step #2, Table 2 (intrinsic UA ground risk class).
 .. [2] JARUS, SORA 2.5 Annex F, "Theoretical basis for ground risk classification and
    mitigation".
+.. [3] casex, "Casualty expectation toolbox" (la Cour-Harbo et al., PyPI, CC BY 4.0), version
+   1.2.3: ``casex.AnnexFParms.iGRC`` and ``casex.AnnexFTables``.
 """
 
 from __future__ import annotations
@@ -129,11 +136,10 @@ IGRC_TABLE = np.array(
 (:data:`DIMENSION_LIMITS_M`, :data:`SPEED_LIMITS_M_S`); :data:`NOT_APPLICABLE` in the grey
 cells.
 
-Source: JARUS, SORA edition 2.5 (JAR-DEL-SRM-SORA-MB-2.5), Table 2. **The numbers were entered
-by hand from the published table, which could not be downloaded where this module was written;
-they must be re-checked against the published document before any use in an actual SORA.**
-Their pattern (one class more per density band down, one per column across) is the one of
-the published table; Annex F [2] gives their quantitative basis."""
+Source: JARUS, SORA edition 2.5 (JAR-DEL-SRM-SORA-MB-2.5), Step #2, Table 2. Checked cell by
+cell, grey cells included, against a transcription of the published table
+(``tests/test_published_tables.py``); Annex F [2] gives their quantitative basis, checked
+against casex [3] in ``tests/test_casex.py``."""
 IGRC_TABLE.setflags(write=False)
 
 NOT_APPLICABLE_MODES = ("sentinel", "raise")
