@@ -538,3 +538,103 @@ def test_cell_aligned_zones_need_no_cell_intersections(monkeypatch):
     # Only the cut zone's boundary cells (seen from it and from the zone around it) are
     # intersected, plus one zone ∩ area per such zone.
     assert sum(intersected) <= 2 * cut_cells + 2 * len(table)
+
+
+# --- zone presets and the named models (issue 11) ---------------------------------------------------
+
+
+def test_the_papers_preset_by_hand_and_the_models_named():
+    """Table II's shelter (Su, Xu, Inalhan 2022) on the paper's classes, by hand; the table
+    names the preset and models it used."""
+    from core.zones import SU2022_SHELTER_FACTORS
+
+    grid = _uniform_grid()
+    zones = make_zones([box(X0, Y0 - 1500, X0 + 1500, Y0)], "central_business_district", crs=EPSG)
+    hand = _drone_by_hand()
+    table = assess(_plan(ROUTE[:2]), "delivery_drone", grid=grid, zones=zones)
+    expected = 1e-3 * (5 / 625) * hand["a_exp"] * _pf(hand["e"], SU2022_SHELTER_FACTORS["central_business_district"])
+    assert table["ground_people_per_fh"][0] == pytest.approx(expected, rel=1e-9)
+    assert {k: table.attrs[k] for k in ("zones_preset", "weight_reading", "critical_area_model", "descent_model",
+                                        "fatality_model")} == {
+        "zones_preset": "su2022", "weight_reading": None, "critical_area_model": "dalamagkidis",
+        "descent_model": "su2022", "fatality_model": "dalamagkidis"}
+    bare = assess(_plan(ROUTE[:2]), "delivery_drone", grid=grid)
+    assert bare.attrs["zones_preset"] is None
+    # the preset named must be the zones'
+    with pytest.raises(ValueError, match=r"zones.zone_class\[0\] must be one of the 'skyrisk' preset's classes"):
+        assess(_plan(ROUTE[:2]), "delivery_drone", grid=grid, zones=zones, zones_preset="skyrisk")
+    with pytest.raises(ValueError, match="zones_preset must be one of 'su2022', 'skyrisk'"):
+        assess(_plan(ROUTE[:2]), "delivery_drone", grid=grid, zones=zones, zones_preset="modum")
+    # a user's table on top of the paper's: one class overridden
+    mine = assess(_plan(ROUTE[:2]), "delivery_drone", grid=grid, zones=zones,
+                  shelter_factors={"central_business_district": 0.6})
+    assert mine["ground_people_per_fh"][0] == pytest.approx(expected * _pf(hand["e"], 0.6) / _pf(hand["e"], 0.25))
+    with pytest.raises(ValueError, match="shelter_factors key must be one of the 'su2022' preset's zone classes"):
+        assess(_plan(ROUTE[:2]), "delivery_drone", grid=grid, zones=zones, shelter_factors={"green": 0.6})
+
+
+def test_a_users_preset_and_the_population_share_reading():
+    from core.zones import ZonePreset
+
+    mine = ZonePreset("mine", ("busy", "quiet"), {"busy": 3.0, "quiet": 1.0}, {"busy": 0.2, "quiet": 0.9})
+    zones = make_zones([box(X0, Y0 - 2000, X0 + 600, Y0), box(X0 + 600, Y0 - 2000, X0 + 2000, Y0)],
+                       ["busy", "quiet"], crs=EPSG, preset=mine)
+    total = 32_000.0
+    hand = _drone_by_hand()
+    for reading, rho in (("relative_density", {"busy": 3 * total / (3 * 1.2e6 + 2.8e6), "quiet": total / (3 * 1.2e6 + 2.8e6)}),
+                         ("population_share", {"busy": 0.75 * total / 1.2e6, "quiet": 0.25 * total / 2.8e6})):
+        one = assess(_plan(ROUTE[:2]), "delivery_drone", zones=zones, regional_total=total, zones_preset=mine,
+                     weight_reading=reading)
+        area = one.geometry.iloc[0]
+        by_hand = 1e-3 * hand["a_exp"] / area.area * sum(
+            rho[k] * area.intersection(g).area * _pf(hand["e"], mine.shelter_factors[k])
+            for k, g in zip(zones["zone_class"], zones.geometry))
+        assert one["ground_people_per_fh"][0] == pytest.approx(by_hand, rel=1e-9)
+        assert one.attrs["zones_preset"] == "mine" and one.attrs["weight_reading"] == reading
+    with pytest.raises(ValueError, match="weight_reading must be one of"):
+        assess(_plan(ROUTE[:2]), "delivery_drone", zones=zones, regional_total=total, zones_preset=mine,
+               weight_reading="share")
+
+
+def test_critical_area_and_descent_models_in_assess():
+    """The people's risk scales with the person's exposed area; the car's does not; casex's
+    descent gives its threat distance and impact energy."""
+    grid = _uniform_grid()
+    roads = make_roads([LineString([(X0, Y0 - 500.0), (X0 + 1500.0, Y0 - 520.0)])], "primary", crs=EPSG)
+    plan = _plan(ROUTE)
+    base = assess(plan, "delivery_drone", grid=grid, roads=roads)
+    p0 = ground_risk_parameters("delivery_drone", 50.0)
+    for model in ("jarus", "jarus_no_obstacles"):
+        table = assess(plan, "delivery_drone", grid=grid, roads=roads, critical_area_model=model)
+        p = ground_risk_parameters("delivery_drone", 50.0, critical_area_model=model)
+        np.testing.assert_allclose(table["ground_people_per_fh"],
+                                   base["ground_people_per_fh"] * p.person_exposed_area_m2 / p0.person_exposed_area_m2,
+                                   rtol=1e-12)
+        np.testing.assert_allclose(table["ground_vehicles_per_fh"], base["ground_vehicles_per_fh"], rtol=1e-12)
+        assert table.attrs["critical_area_model"] == model
+    cas = assess(plan, "delivery_drone", grid=grid, descent_model="casex")
+    d = core.descent.descent("delivery_drone", 50.0, descent_model="casex")
+    np.testing.assert_allclose(cas["half_width_m"], d.threat_distance_m, rtol=1e-12)
+    np.testing.assert_allclose(cas["impact_energy_j"], d.impact_energy_j, rtol=1e-12)
+    assert cas.attrs["descent_model"] == "casex"
+    assert (cas["ground_people_per_fh"] < base["ground_people_per_fh"]).all()  # softer, smaller strip
+    with pytest.raises(ValueError, match="critical_area_model must be one of"):
+        assess(plan, "delivery_drone", grid=grid, critical_area_model="rcc")
+    with pytest.raises(ValueError, match="descent_model must be one of"):
+        assess(plan, "delivery_drone", grid=grid, descent_model="ode")
+    with pytest.raises(ValueError, match="'casex' is a ballistic descent for rotorcraft"):
+        assess(plan, "small_fixed_wing", grid=grid, descent_model="casex")
+
+
+def test_risk_raster_follows_the_models_and_the_preset():
+    rng = np.random.default_rng(11)
+    grid = PopulationGrid(rng.gamma(1.0, 6.0, (60, 60)), X0, Y0, 25.0, EPSG)
+    zones = make_zones([box(X0, Y0 - 500, X0 + 750, Y0), box(X0 + 750, Y0 - 1500, X0 + 1500, Y0 - 250)],
+                       ["central_business_district", "high_street_and_promenades"], crs=EPSG)
+    plan = _plan(ROUTE, timed=True)
+    kw = {"critical_area_model": "jarus", "descent_model": "casex"}
+    table = assess(plan, "delivery_drone", grid=grid, zones=zones, **kw)
+    raster = risk_raster(grid, "delivery_drone", 50.0, zones=zones, **kw)
+    r = ground_risk_parameters("delivery_drone", 50.0, descent_model="casex").half_width_m
+    w = edge_weights(grid.with_people(raster), plan.to_metric(EPSG).xy, r)
+    np.testing.assert_allclose(w, table["ground_people_per_flight"], rtol=1e-9)
