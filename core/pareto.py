@@ -51,6 +51,7 @@ __all__ = [
     "REL_TOL",
     "Cancelled",
     "NoRouteError",
+    "LabelBudgetExceeded",
     "Route",
     "Frontier",
     "METHODS",
@@ -59,6 +60,7 @@ __all__ = [
     "lower_hull",
     "exact_frontier",
     "pareto_frontier",
+    "merged_frontier",
 ]
 
 REL_TOL = 1e-9
@@ -73,6 +75,11 @@ class Cancelled(Exception):
 
 class NoRouteError(ValueError):
     """Start and goal are not connected in G_σ (no-fly areas or the grid's edges separate them)."""
+
+
+class LabelBudgetExceeded(ValueError):
+    """The exact search would need more labels than ``max_labels`` allows (its message says how
+    to go on: raise the guard or give a tolerance)."""
 
 
 # --- a binary min-heap on (key1, key2) in plain arrays -----------------------------------
@@ -1123,13 +1130,10 @@ def _split_search(graph: Graph, s: int, t: int, hl, hw, hull: list, upper, tol, 
             found, _, passes, _ = _passes(graph, s, t, hl, hw, list(ends), known, tol, steps, cap, stopped, None, 1)
             return found, max(q["labels"] for q in passes)
 
-        def too_large(exc) -> bool:
-            return str(exc).startswith("max_labels")
-
         try:
             return search([tol[2]], direct)
-        except ValueError as exc:
-            if not too_large(exc) or direct == budget:
+        except LabelBudgetExceeded:
+            if direct == budget:
                 raise
         # Too large to search at once: passes of decreasing length tolerance, each one's routes
         # known to the next (a warm start); if even that is too large, the part is halved at a
@@ -1137,9 +1141,8 @@ def _split_search(graph: Graph, s: int, t: int, hl, hw, hull: list, upper, tol, 
         # them in length lies below the first in people) and each half is searched alike.
         try:
             return search([e for e in warm_start if e > tol[2]] + [tol[2]], budget)
-        except ValueError as exc:
-            if not too_large(exc):
-                raise
+        except LabelBudgetExceeded:
+            pass
         found = known[given:]  # the routes of the passes that succeeded
         most = 0
         # A split point must be strictly between the ends in both length and people (a tolerance
@@ -1149,7 +1152,7 @@ def _split_search(graph: Graph, s: int, t: int, hl, hw, hull: list, upper, tol, 
                   and w_lo + REL_TOL * abs(w_lo) < q[1] < w_hi - REL_TOL * abs(w_hi)]
         inside = [inside[j] for j in _nondominated(inside)]
         if not inside:
-            raise ValueError(f"max_labels: the search between routes of {lo:,.1f} m and {hi:,.1f} m needs more "
+            raise LabelBudgetExceeded(f"max_labels: the search between routes of {lo:,.1f} m and {hi:,.1f} m needs more "
                              f"than {budget:,} labels and no route inside was found to split it at; raise "
                              "max_labels or give a tolerance")
         middle = inside[len(inside) // 2]
@@ -1210,7 +1213,7 @@ def _label_search(graph: Graph, s: int, t: int, hl, hw, tol, cut_arrays, max_lab
             if nlab + graph.offsets.shape[0] > lab_a1.shape[0]:
                 limit = _MAX_LABEL_ID if max_labels is None else min(int(max_labels), _MAX_LABEL_ID)
                 if lab_a1.shape[0] >= limit:
-                    raise ValueError(
+                    raise LabelBudgetExceeded(
                         f"max_labels: the search needs more than {limit:,} labels; raise "
                         "max_labels or give a tolerance"
                     )
@@ -1284,6 +1287,18 @@ def _passes(graph: Graph, s: int, t: int, hl, hw, hull: list, known: list, tol, 
         passes.append({"length_tolerance": eps_l, "routes": len(more), "labels": int(state[1]),
                        "seconds": time.perf_counter() - tic})
     return found, state, passes, cut_c
+
+
+def merged_frontier(graph: Graph, hull: Frontier, parts) -> Frontier:
+    """The hull's routes and those of frontiers ``parts`` (same graph, start and goal), as one
+    frontier: the non-dominated ones (of equal points the hull's), sorted by length, ``on_hull``
+    for the hull's routes. Method and stats are the hull's."""
+    candidates = [(r.length_m, r.people, r) for r in hull.routes]
+    candidates += [(r.length_m, r.people, r) for part in parts for r in part.routes]
+    on_hull = {r.path for r in hull.routes}
+    routes = tuple(replace(candidates[k][2], on_hull=candidates[k][2].path in on_hull)
+                   for k in _nondominated(candidates))
+    return replace(hull, routes=routes)
 
 
 def pareto_frontier(graph: Graph, start, goal, method: str = "hull", tolerance: float = 0.0,
