@@ -17,9 +17,9 @@ A second rotorcraft model, ``descent_model="casex"`` (:data:`DESCENT_MODELS`,
 :func:`casex_descent_from_parameters`), is the ballistic descent of the PyPI package casex [3]
 (JARUS WG-6's casualty-expectation toolbox, the model behind SORA Annex F [4]): quadratic drag
 on the whole velocity, so that the horizontal speed decays during the fall (La Cour-Harbo's
-second-order drag approximation [5]). It shortens the threat distance and lowers the impact
+second-order-drag approximation [5]). It shortens the threat distance and lowers the impact
 energy: Table III's drone at 50 m lands 19.9 m on with 587 J instead of 21.4 m and 597 J. The
-fall time of a vertical fall from rest is the same closed form in both (``tests/test_descent.py``
+fall time of a vertical fall from rest is the same closed form in both (``tests/test_casex.py``
 checks them against each other). The wind drift is [1] Eq. 16 on the model's fall time in both.
 
 :func:`impact_radius` turns a descent into the impact half-width r of :mod:`core.efr` and the
@@ -39,8 +39,8 @@ References
    1.2.3: ``casex.BallisticDescent2ndOrderDragApproximation``.
 .. [4] JARUS, SORA 2.5 Annex F, "Theoretical basis for ground risk classification and
    mitigation".
-.. [5] la Cour-Harbo, A. "Ground impact probability distribution for small unmanned aircraft in
-   ballistic descent", ICUAS 2020 (the approximation casex implements).
+.. [5] la Cour-Harbo, A., the second-order-drag approximation of the ballistic descent that
+   casex implements (cited in casex's documentation as ``lacour2021``).
 """
 
 from __future__ import annotations

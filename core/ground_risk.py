@@ -52,7 +52,7 @@ its kinetic energy is above the lethal 290 J (and a second half disc), times the
 reduction 0.6 for 1 m < w < 40 m. Where both model the same thing they agree exactly: for
 w > 1 m with a non-lethal slide and no obstacle reduction casex's area is
 :func:`exposed_area`'s; for w ≤ 1 m (no slide) it is :func:`exposed_area` minus a half disc
-(``tests/test_ground_risk.py``). The car's exposed area keeps :func:`exposed_area` under every
+(``tests/test_casex.py``). The car's exposed area keeps :func:`exposed_area` under every
 model (the JARUS model's lethal-energy slide and obstacle reduction are about people).
 
 References

@@ -69,8 +69,8 @@ References
    parameter in (0, 1], α defined at the value 0.5.
 .. [3] OpenStreetMap wiki, "Map features": the keys ``landuse``, ``amenity``, ``leisure``,
    ``natural``, ``building`` and their documented values.
-.. [4] MODUM (Models for Optimising Dynamic Urban Mobility), the urban-morphology types of
-   English towns that [1] uses for Milton Keynes.
+.. [4] MODUM, the urban-morphology classification of English towns whose types [1] uses for
+   its Milton Keynes case study (class maps exist for England only).
 """
 
 from __future__ import annotations
