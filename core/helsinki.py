@@ -13,7 +13,11 @@ What :func:`helsinki_parts` builds, all in ETRS89 / GK25FIN (EPSG:3879), clipped
   say it, classed by :func:`core.zones.zones_from_osm` into this project's ``"skyrisk"`` classes
   (overlaps resolved, smallest wins), with the ``osm_tag`` that decided each class, so that
   :meth:`core.scenario.Scenario.zones_for` gives the same polygons in the paper's ``"su2022"``
-  classes (:data:`core.zones.SU2022_OSM_ZONE_TAGS`);
+  classes (:data:`core.zones.SU2022_OSM_ZONE_TAGS`). The people are spread by this project's
+  class weights, not by the paper's Table I: against the HSY grid's residents (15 cells fully
+  inside the bbox, land-use method) Table I's weights correlate less (Pearson r = 0.277 as relative
+  densities, 0.235 as population shares) than this project's (0.357; 0.630 as population
+  shares), Table I putting most people in business districts where few reside;
 * **roads** — the driving network with its ``maxspeed`` tags (30 and 40 km/h here), by
   :func:`core.roads.roads_from_osm`;
 * **buildings** — footprints with ``levels`` (``building:levels``, else ``height`` / 3 m, else
