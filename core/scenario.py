@@ -103,6 +103,19 @@ class Scenario:
         object.__setattr__(self, "tfrs", tuple(self.tfrs or ()))
         object.__setattr__(self, "preset_zones", dict(self.preset_zones or {}))
         object.__setattr__(self, "_zones_cache", {})
+        if self.preset_zones:
+            from .zones import ZONE_PRESETS, preset_of_zones
+
+            for name, frame in self.preset_zones.items():
+                if name not in ZONE_PRESETS:
+                    raise ValueError(f"preset_zones keys must be among {', '.join(map(repr, ZONE_PRESETS))}; got {name!r}")
+                if self.zones is None or len(frame) != len(self.zones):
+                    raise ValueError(
+                        f"preset_zones[{name!r}] must be the scenario's zones in other classes: "
+                        f"{len(frame)} zones against {0 if self.zones is None else len(self.zones)}"
+                    )
+                if preset_of_zones(frame) is not ZONE_PRESETS[name]:
+                    raise ValueError(f"preset_zones[{name!r}] holds classes of the {preset_of_zones(frame).name!r} preset")
 
     def zones_for(self, preset=None):
         """The scenario's zones in the classes of a zone preset, or None when it has no zones.

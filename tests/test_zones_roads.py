@@ -688,3 +688,18 @@ def test_exposed_area_and_c_linear_by_hand():
         c_linear(1.0, 0.0)
     with pytest.raises(ValueError, match="tan_impact_angle"):
         exposed_area(0.3, 0.3, 1.8, 0.0)
+
+
+def test_scenario_preset_zones_must_match_its_zones():
+    from core.scenario import Scenario, get_scenario
+
+    city = get_scenario("synthetic-city")
+    args = ("x", "x", city.grid, city.start, city.goal, 100.0, 65.0)
+    with pytest.raises(ValueError, match="preset_zones keys must be among 'su2022', 'skyrisk'; got 'modum'"):
+        Scenario(*args, zones=city.zones, preset_zones={"modum": city.zones})
+    with pytest.raises(ValueError, match=r"preset_zones\['su2022'\] must be the scenario's zones.*3 zones against 27"):
+        Scenario(*args, zones=city.zones, preset_zones={"su2022": city.zones_for("su2022").iloc[:3]})
+    with pytest.raises(ValueError, match=r"preset_zones\['su2022'\] holds classes of the 'skyrisk' preset"):
+        Scenario(*args, zones=city.zones, preset_zones={"su2022": city.zones})
+    bare = Scenario(*args)
+    assert bare.zones_for("su2022") is None and bare.assess_layers()["zones"] is None
