@@ -69,11 +69,11 @@ def test_vertical_fall_from_rest_agrees_with_casex_to_rounding(seed):
             continue
         t_casex, vx, vz_casex, dist = _casex_fall(m, a, cd, h)
         assert vx == 0.0 and dist == 0.0
-        assert ballistic_fall_time(h, vt) == pytest.approx(t_casex, rel=1e-11)
-        assert ballistic_impact_speed(h, vt) == pytest.approx(vz_casex, rel=1e-11)
+        assert ballistic_fall_time(h, vt) == pytest.approx(t_casex, rel=1e-13)
+        assert ballistic_impact_speed(h, vt) == pytest.approx(vz_casex, rel=1e-13)
         ours = descent_from_parameters(m, a, cd, 0.0, h)
-        assert ours.fall_time_s == pytest.approx(t_casex, rel=1e-11)
-        assert ours.impact_speed_m_s == pytest.approx(vz_casex, rel=1e-11)
+        assert ours.fall_time_s == pytest.approx(t_casex, rel=1e-13)
+        assert ours.impact_speed_m_s == pytest.approx(vz_casex, rel=1e-13)
         # and the wrapper of the second model is casex itself
         wrapped = casex_descent_from_parameters(m, a, cd, 0.0, h)
         assert wrapped.fall_time_s == t_casex and wrapped.impact_speed_vertical_m_s == vz_casex
