@@ -17,6 +17,10 @@ __all__ = ["main"]
 
 log = logging.getLogger("skyrisk")
 
+_ZONES_PRESET_CHOICES = ("su2022", "skyrisk")
+_CRITICAL_AREA_CHOICES = ("dalamagkidis", "jarus", "jarus_no_obstacles")
+_DESCENT_CHOICES = ("su2022", "casex")
+
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # argparse's own errors: same format and status as ours
@@ -134,11 +138,27 @@ def _cmd_pareto(args) -> int:
 
     grid = _grid_and_defaults(args, ("r", "sigma", "start", "goal"))
     graph = build_graph(grid, args.r, args.sigma, no_fly=getattr(args, "no_fly", None) or None, weight=args.weight)
-    frontier = pareto_frontier(graph, tuple(args.start), tuple(args.goal), method=args.method,
-                               tolerance=args.tolerance, relative_tolerance=args.relative_tolerance,
-                               length_tolerance=args.length_tolerance, length_range=args.length_range,
-                               split=args.split,
-                               progress=_progress_printer(args.verbose))
+    progress = _progress_printer(args.verbose)
+    if args.method == "cover":
+        from .cover import COVER_LENGTH_TOLERANCE, COVER_RELATIVE_TOLERANCE, certified_cover
+
+        if args.tolerance or args.length_range is not None or args.split:
+            raise ValueError("--tolerance, --length-range and --split apply to --method exact; a cover is "
+                             "judged by --relative-tolerance and --length-tolerance")
+        eps = COVER_RELATIVE_TOLERANCE if args.relative_tolerance is None else args.relative_tolerance
+        eps_l = COVER_LENGTH_TOLERANCE if args.length_tolerance is None else args.length_tolerance
+        frontier = certified_cover(graph, tuple(args.start), tuple(args.goal), eps, eps_l, progress=progress)
+        cert = frontier.stats["certificate"]
+    else:
+        frontier = pareto_frontier(graph, tuple(args.start), tuple(args.goal), method=args.method,
+                                   tolerance=args.tolerance, relative_tolerance=args.relative_tolerance or 0.0,
+                                   length_tolerance=args.length_tolerance or 0.0, length_range=args.length_range,
+                                   split=args.split, progress=progress)
+        cert = None
+        if args.method == "hull":  # what the hull alone proves, at the cover's default tolerances
+            from .cover import certificate
+
+            cert = certificate(frontier.points, frontier.points)
     if args.verbose:
         sys.stderr.write("\n")
     families = route_families(grid, [r.vertices for r in frontier.routes])[0]
@@ -155,6 +175,9 @@ def _cmd_pareto(args) -> int:
             "on_hull": route.on_hull,
             "vertices": route.vertices.tolist(),
         }
+        if cert is not None:
+            k = len(routes)
+            item.update(gap_people=cert.gap_people[k], gap_relative=cert.gap_relative[k], certified_by=cert.by[k])
         if args.smooth:
             sm = smooth_route(grid, route.vertices, args.r, no_fly=graph.no_fly, weight=graph.weight)
             item["smoothed"] = {"length_m": sm.length_after_m, "people": sm.people_after, "vertices": sm.vertices.tolist()}
@@ -163,14 +186,22 @@ def _cmd_pareto(args) -> int:
         with open(args.geojson, "w", encoding="utf-8") as fh:
             json.dump(_routes_geojson(grid, frontier), fh)
     if args.json:
-        print(json.dumps({"method": frontier.method, "weight": graph.weight, "seconds": frontier.seconds,
-                          "start_snap_m": frontier.start_snap_m, "goal_snap_m": frontier.goal_snap_m,
-                          "routes": routes}))
+        out = {"method": frontier.method, "weight": graph.weight, "seconds": frontier.seconds,
+               "start_snap_m": frontier.start_snap_m, "goal_snap_m": frontier.goal_snap_m, "routes": routes}
+        if cert is not None:
+            out["certificate"] = {k: _json_value(v) for k, v in cert.as_dict().items()}
+        print(json.dumps(out))
         return 0
     counted = "buffer bound" if graph.weight == "buffer" else "the paper's no-cap rectangles"
     print(f"{frontier.method} frontier: {len(routes)} routes in {frontier.seconds:.2f} s "
           f"(start snapped {frontier.start_snap_m:.1f} m, goal {frontier.goal_snap_m:.1f} m); people: {counted}")
     header = f"{'#':>4}  {'length m':>10}  {'people':>10}  {'union':>10}  {'EFR /fh':>9}  hull  family"
+    if cert is not None:
+        print(f"certificate at ε = {cert.relative_tolerance:.2%}, ε_l = {cert.length_tolerance:.2%}: "
+              f"{'a proven cover' if cert.certified else 'not a proven cover'}; an unreturned route saves at most "
+              f"{cert.max_gap_relative:.2%} ({cert.max_gap_people:,.1f} people) over the route it stands for "
+              f"({cert.hull_certified_edges} of {cert.edges} hull edges certified by the hull line, "
+              f"{cert.searched_edges} searched)")
     print(header)
     for k, r in enumerate(routes):
         print(f"{k:>4}  {r['length_m']:>10,.1f}  {r['people']:>10,.1f}  {r['people_union']:>10,.1f}  "
@@ -250,18 +281,24 @@ def _cmd_assess(args) -> int:
     scenario = get_scenario(args.scenario)
     vehicle = get_vehicle(args.vehicle or scenario.vehicle)
     plan = FlightPlan.read(args.plan, default_altitude=vehicle.altitude, default_speed=vehicle.cruise_speed)
-    # All of the scenario's layers (zones, roads, airports, TFRs), as the dashboard assesses.
-    table = assess(plan, vehicle, **scenario.assess_layers(), wind_speed=args.wind_speed, wind_from=args.wind_from,
-                   threshold=args.threshold)
+    # All of the scenario's layers (zones, roads, airports, TFRs), as the dashboard assesses;
+    # the zones in the classes of the chosen preset.
+    table = assess(plan, vehicle, **scenario.assess_layers(args.zones_preset), wind_speed=args.wind_speed,
+                   wind_from=args.wind_from, threshold=args.threshold, zones_preset=args.zones_preset,
+                   critical_area_model=args.critical_area_model, descent_model=args.descent_model)
     totals = assessment_totals(table)
     columns = [c for c in table.columns if c != "geometry"]
     segments = [{c: _json_value(row[c]) for c in columns} for _, row in table.iterrows()]
+    # The preset (None when the scenario has no zones) and the models the table was computed with.
+    models = {k: table.attrs[k] for k in ("zones_preset", "critical_area_model", "descent_model", "fatality_model")}
     if args.json:
         print(json.dumps({"segments": segments, "totals": {k: _json_value(v) for k, v in totals.items()},
-                          "threshold": args.threshold}))
+                          "threshold": args.threshold, **models}))
         return 0
     print(f"{plan.name or args.plan}: {len(segments)} segments, {totals['length_m']:,.0f} m, "
           f"{totals['duration_s'] / 60:.1f} min, vehicle {vehicle.name}, scenario {scenario.name}")
+    print(f"zones preset {models['zones_preset'] or '(no zones)'}, critical area {models['critical_area_model']}, "
+          f"descent {models['descent_model']}, fatality {models['fatality_model']}")
     print(f"{'#':>3}  {'length m':>9}  {'people /fh':>11}  {'vehicles /fh':>12}  {'air /fh':>9}  {'TFR /fh':>9}  "
           f"{'total /fh':>10}  {'total /flight':>13}  over")
     for seg in segments:
@@ -316,16 +353,19 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--goal", nargs=2, type=float, metavar=("X", "Y"), help="goal in the grid's CRS [m]")
     p.add_argument("--r", type=float, metavar="METRES", help="impact half-width r [m]")
     p.add_argument("--sigma", type=float, metavar="METRES", help="neighbourhood radius σ of G_σ [m]")
-    p.add_argument("--method", choices=("hull", "exact"), default="hull", help="lower convex hull (default) or exact frontier")
+    p.add_argument("--method", choices=("hull", "exact", "cover"), default="hull",
+                   help="lower convex hull (default), exact frontier, or a certified ε-cover of it")
     p.add_argument("--weight", choices=("buffer", "rectangle"), default="buffer",
                    help="people counted per edge: the buffer bound (default; never below the people under a route) "
                         "or the paper's no-cap rectangles")
     p.add_argument("--tolerance", type=float, default=0.0, metavar="PEOPLE",
                    help="with --method exact: cover the frontier within this many people (δ)")
-    p.add_argument("--relative-tolerance", type=float, default=0.0, metavar="FRACTION",
-                   help="with --method exact: ... and within this fraction of its people (ε)")
-    p.add_argument("--length-tolerance", type=float, default=0.0, metavar="FRACTION",
-                   help="with --method exact: ... and within this fraction of its length (ε_l)")
+    p.add_argument("--relative-tolerance", type=float, default=None, metavar="FRACTION",
+                   help="with --method exact: ... and within this fraction of its people (ε; default 0); "
+                        "with --method cover: ε of the cover (default 0.005)")
+    p.add_argument("--length-tolerance", type=float, default=None, metavar="FRACTION",
+                   help="with --method exact: ... and within this fraction of its length (ε_l; default 0); "
+                        "with --method cover: ε_l of the cover (default 0.001)")
     p.add_argument("--length-range", nargs=2, type=float, metavar=("MIN", "MAX"),
                    help="with --method exact: only the routes of length in [MIN, MAX] metres")
     p.add_argument("--split", action="store_true",
@@ -355,6 +395,17 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--wind-from", type=float, default=0.0, metavar="DEG", help="direction the wind blows from [deg]")
     p.add_argument("--threshold", type=float, default=None, metavar="X",
                    help="flag segments above this many expected fatalities per flight hour")
+    # The choices are core.zones.ZONE_PRESETS, core.ground_risk.CRITICAL_AREA_MODELS and
+    # core.descent.DESCENT_MODELS, written out so that the parser imports no model (tests/test_cli.py
+    # checks that they agree).
+    p.add_argument("--zones-preset", choices=_ZONES_PRESET_CHOICES, default="su2022",
+                   help="zone classes and their Tables I-II: su2022 (Su, Xu, Inalhan 2022, as published; default) "
+                        "or skyrisk (this project's)")
+    p.add_argument("--critical-area-model", choices=_CRITICAL_AREA_CHOICES, default="dalamagkidis",
+                   help="a person's exposed area: dalamagkidis (default), or SORA Annex F's JARUS model by casex, "
+                        "with or without its obstacle reduction")
+    p.add_argument("--descent-model", choices=_DESCENT_CHOICES, default="su2022",
+                   help="a rotorcraft's fall: su2022 (no horizontal drag; default) or casex (drag on the whole velocity)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=_cmd_assess)
 

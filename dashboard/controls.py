@@ -5,14 +5,15 @@ Every input writes to the state; a value the state refuses shows its message and
 returns to the state's value. CSS classes for browser tests: inputs ``skyrisk-scenario``,
 ``skyrisk-r``, ``skyrisk-r-mode``, ``skyrisk-vehicle``, ``skyrisk-impact-rule``,
 ``skyrisk-altitude``, ``skyrisk-wind-speed``, ``skyrisk-wind-direction``, ``skyrisk-sigma``,
-``skyrisk-method``, ``skyrisk-tolerance``, ``skyrisk-upload``; the button ``skyrisk-refine``
+``skyrisk-weight``, ``skyrisk-method``, ``skyrisk-tolerance``, ``skyrisk-upload``, ``skyrisk-zones-preset``,
+``skyrisk-critical-area-model`` (with the help text ``skyrisk-risk-model-help``); the button ``skyrisk-refine``
 (the exact frontier around the selected route); downloads
 ``skyrisk-download-geojson``, ``skyrisk-download-csv`` (route table), ``skyrisk-download-risk-csv``
 (the segment risk table) and ``skyrisk-download-replanned`` (the replanned route's GeoJSON
 flight plan) (each holding an ``<a download>``
 with class ``skyrisk-download-link`` when there is something to download); the exposure
-values ``skyrisk-exposure-length``, ``skyrisk-exposure-additive``, ``skyrisk-exposure-union``,
-``skyrisk-exposure-efr`` and the warning ``skyrisk-exposure-outside``.
+values ``skyrisk-exposure-length``, ``skyrisk-exposure-additive``, ``skyrisk-exposure-buffer``,
+``skyrisk-exposure-union``, ``skyrisk-exposure-efr`` and the warning ``skyrisk-exposure-outside``.
 """
 
 from __future__ import annotations
@@ -47,12 +48,12 @@ class ControlsView:
     Attributes
     ----------
     widget : ipywidgets.VBox
-    r, r_mode, vehicle, impact_rule, altitude, wind_speed, wind_direction, sigma, method,
+    r, r_mode, vehicle, impact_rule, altitude, wind_speed, wind_direction, sigma, weight, method,
     tolerance, scenario, upload : ipywidgets input widgets
     refine : ipywidgets.Button
         Replaces the frontier between the selected route's hull neighbours by the exact one.
     download_geojson, download_csv, download_risk_csv, download_replanned : ipywidgets.HTML
-    exposure_length, exposure_additive, exposure_union, exposure_efr, exposure_outside : ipywidgets.Label
+    exposure_length, exposure_additive, exposure_buffer, exposure_union, exposure_efr, exposure_outside : ipywidgets.Label
     """
 
     def __init__(self, state):
@@ -83,11 +84,21 @@ class ControlsView:
                                        "skyrisk-wind-direction")
         self.sigma = _classed(widgets.FloatSlider(description="σ [m]", readout_format=".0f", continuous_update=False,
                                                   style=_WIDE, layout=lay), "skyrisk-sigma")
+        self.weight = _classed(widgets.ToggleButtons(options=[("under the buffer", "buffer"),
+                                                              ("paper's rectangles", "rectangle")],
+                                                     description="count people", style={"button_width": "9.5em"},
+                                                     tooltips=["the buffer bound: never below the people under a "
+                                                               "route, equal on straight runs (default)",
+                                                               "the paper's no-cap rectangles: undercounts at turns, "
+                                                               "and the search exploits it (to reproduce the paper)"]),
+                               "skyrisk-weight")
         self.method = _classed(widgets.ToggleButtons(options=[("hull", "hull"), ("exact", "exact"),
-                                                              ("tolerance", "tolerance")],
-                                                     style={"button_width": "6.5em"},
+                                                              ("tolerance", "tolerance"), ("cover", "cover")],
+                                                     style={"button_width": "5.4em"},
                                                      tooltips=["lower convex hull (fast)", "exact frontier",
-                                                               "exact within a tolerance [people]"]),
+                                                               "exact within a tolerance [people]",
+                                                               "a certified ε-cover of the exact frontier: every "
+                                                               "Pareto route within 0.5 % people and 0.1 % length"]),
                                "skyrisk-method")
         self.tolerance = _classed(widgets.FloatText(description="tolerance [people]", step=10.0,
                                                     style={"description_width": "10em"}, layout=lay),
@@ -107,6 +118,7 @@ class ControlsView:
 
         self.exposure_length = _classed(widgets.Label(), "skyrisk-exposure-length")
         self.exposure_additive = _classed(widgets.Label(), "skyrisk-exposure-additive")
+        self.exposure_buffer = _classed(widgets.Label(), "skyrisk-exposure-buffer")
         self.exposure_union = _classed(widgets.Label(), "skyrisk-exposure-union")
         self.exposure_efr = _classed(widgets.Label(), "skyrisk-exposure-efr")
         self.exposure_outside = _classed(widgets.HTML(), "skyrisk-exposure-outside")
@@ -117,8 +129,9 @@ class ControlsView:
 
         readout = widgets.VBox([
             row("length", self.exposure_length),
-            row("people (edge weights)", self.exposure_additive),
             row("people under the buffer", self.exposure_union),
+            row("buffer bound (search)", self.exposure_buffer),
+            row("paper's rectangles", self.exposure_additive),
             row("expected fatality rate", self.exposure_efr),
             self.exposure_outside,
         ])
@@ -128,8 +141,9 @@ class ControlsView:
             self.scenario,
             _section("impact half-width r"), self.r_mode, self.r, self.vehicle, self.impact_rule, self.altitude,
             self.wind_speed, self.wind_direction, self.vehicle_info,
-            _section("frontier search"), self.sigma, self.method, self.tolerance, self.refine,
+            _section("frontier search"), self.sigma, self.weight, self.method, self.tolerance, self.refine,
             _section("exposure of the drawn path"), readout,
+            *self._risk_model_widgets(state),
             _section("flight plans"), self.upload, self.download_geojson, self.download_csv,
             self.download_risk_csv, self.download_replanned,
         ], layout=widgets.Layout(width="340px", flex="0 0 340px"))
@@ -138,14 +152,15 @@ class ControlsView:
         self._fill_options()
         # widget → state
         for name in ("r", "r_mode", "vehicle", "impact_rule", "altitude", "wind_speed", "wind_direction", "sigma",
-                     "method", "tolerance"):
+                     "weight", "method", "tolerance"):
             getattr(self, name).observe(guarded(state, self._writer(name), on_error=self._refresh), "value")
         self.scenario.observe(guarded(state, self._on_scenario_choice, on_error=self._refresh), "value")
         self.upload.observe(guarded(state, self._on_upload), "value")
         self.refine.on_click(guarded(state, lambda _: state.refine_frontier()))
         # state → widgets
         state.observe(guarded(state, self._refresh), ["scenario", "r", "r_mode", "vehicle", "impact_rule", "altitude",
-                                                      "wind_speed", "wind_direction", "sigma", "method", "tolerance"])
+                                                      "wind_speed", "wind_direction", "sigma", "weight", "method",
+                                                      "tolerance"])
         state.observe(guarded(state, self._on_exposure), "exposure")
         state.observe(guarded(state, self._on_downloads),
                       ["selected_route", "frontier", "route_table", "altitude", "vehicle"])
@@ -156,6 +171,36 @@ class ControlsView:
         self._on_exposure()
         self._on_downloads()
         self._on_risk_downloads()
+
+    # --- the risk model: zone preset and critical area ------------------------------------
+    def _risk_model_widgets(self, state) -> list:
+        """The zone-preset and critical-area controls, wired both ways, and their help text."""
+        self.zones_preset = _classed(widgets.ToggleButtons(
+            options=[("paper (Su 2022)", "su2022"), ("skyrisk's own", "skyrisk")], description="zone classes",
+            tooltips=["Su, Xu and Inalhan (DASC 2022), Tables I-II as published (MODUM classes)",
+                      "this project's land-use classes and assumed factors"],
+            style={"button_width": "9.5em"}), "skyrisk-zones-preset")
+        self.critical_area_model = _classed(widgets.Dropdown(
+            options=[("Dalamagkidis (skyrisk)", "dalamagkidis"), ("JARUS, SORA Annex F (casex)", "jarus"),
+                     ("JARUS, no obstacles (casex)", "jarus_no_obstacles")],
+            description="critical area", style=_WIDE, layout=widgets.Layout(width="100%")),
+            "skyrisk-critical-area-model")
+        self.risk_model_help = _classed(widgets.HTML(
+            "<small>Zone classes: the paper's shelter factors (Table II) are used as published. A larger "
+            "factor means more shelter, so the table shelters a Central Business District (0.25) less than "
+            "a High Street (0.8) and &lsquo;None&rsquo; most (1). Critical area: a person's exposed area of one "
+            "impact, by the project's formula (Dalamagkidis et al. 2008) or the JARUS model of SORA "
+            "Annex F as casex implements it.</small>"), "skyrisk-risk-model-help")
+        for name in ("zones_preset", "critical_area_model"):
+            getattr(self, name).observe(guarded(state, self._writer(name), on_error=self._refresh_risk_model), "value")
+        state.observe(guarded(state, self._refresh_risk_model), ["zones_preset", "critical_area_model"])
+        self._refresh_risk_model()
+        return [_section("risk model"), self.zones_preset, self.critical_area_model, self.risk_model_help]
+
+    def _refresh_risk_model(self, change=None):
+        with self._sync.hold():
+            self.zones_preset.value = self.state.zones_preset
+            self.critical_area_model.value = self.state.critical_area_model
 
     # --- options ------------------------------------------------------------------------
     def _fill_options(self):
@@ -237,6 +282,7 @@ class ControlsView:
             self.sigma.min, self.sigma.max, self.sigma.step = d, MAX_SIGMA_CELLS * d, d
             self.sigma.value = s.sigma
             self.sigma.description = "σ [m]"
+            self.weight.value = s.weight
             self.method.value = s.method
             self.tolerance.value = s.tolerance
             self.tolerance.disabled = s.method != "tolerance"
@@ -276,12 +322,14 @@ class ControlsView:
     def _on_exposure(self, change=None):
         e = self.state.exposure
         if e is None:
-            for label in (self.exposure_length, self.exposure_additive, self.exposure_union, self.exposure_efr):
+            for label in (self.exposure_length, self.exposure_additive, self.exposure_buffer, self.exposure_union,
+                          self.exposure_efr):
                 label.value = "–"
             self.exposure_outside.value = ("<small>draw a path of at least two distinct vertices</small>")
             return
         self.exposure_length.value = fmt.length(e["length_m"])
         self.exposure_additive.value = fmt.people(e["people_additive"])
+        self.exposure_buffer.value = fmt.people(e["people_buffer"])
         self.exposure_union.value = fmt.people(e["people_union"])
         self.exposure_efr.value = fmt.efr(e["efr_per_flight_hour"])
         out = e["outside_fraction"]

@@ -140,10 +140,11 @@ def colour_bar_html(grid: PopulationGrid) -> widgets.HTML:
     for e in range(math.ceil(lo - 1e-9), math.floor(hi + 1e-9) + 1):
         left = 100 * (e - lo) / span
         label = f"{10 ** e:,.0f}" if e >= 0 else f"{10.0 ** e:g}"
+        # The side padding holds half of an end tick's label, which is centred on the bar's end.
         ticks.append(f'<span style="position:absolute;left:{left:.1f}%;transform:translateX(-50%)">{label}</span>')
     bar = (
-        '<div class="skyrisk-colour-bar" style="background:rgba(255,255,255,0.85);padding:4px 10px 2px;'
-        'border-radius:4px;font-size:11px;width:230px;line-height:1.2">'
+        '<div class="skyrisk-colour-bar" style="background:rgba(255,255,255,0.85);padding:4px 24px 2px;'
+        'border-radius:4px;font-size:11px;width:230px;line-height:1.2;white-space:nowrap">'
         '<div style="text-align:center">residents per km²</div>'
         f'<div style="height:10px;background:linear-gradient(to right, {stops});border:1px solid #999"></div>'
         f'<div style="position:relative;height:14px">{"".join(ticks)}</div></div>'
@@ -376,7 +377,7 @@ class MapView:
             self.widget.children = [self.notice]
         else:
             self._build(grid)
-            self.widget.children = [self.toolbar, self.map]
+            self.widget.children = [self.toolbar, self.map, self.legends]
         if old is not None:
             old.close()
         self._on_path()
@@ -419,9 +420,13 @@ class MapView:
         )
         self.draw.observe(guarded(self.state, self._on_draw_data), "data")
         m.add(self.draw)
-        m.add(ipyleaflet.WidgetControl(widget=colour_bar_html(grid), position="bottomright"))
+        # The legends sit under the map, not on it: on it they hid the scenario's south-east corner
+        # and the control's box clipped the colour bars' end labels.
         self.risk_legend = widgets.HTML(risk_legend_html(self.state.threshold))
-        m.add(ipyleaflet.WidgetControl(widget=self.risk_legend, position="bottomright"))
+        self.legends = widgets.HBox([colour_bar_html(grid), self.risk_legend],
+                                    layout=widgets.Layout(flex_flow="row wrap", justify_content="flex-end",
+                                                          grid_gap="8px", overflow="visible"))
+        self.legends.add_class("skyrisk-map-legends")
         m.add(ipyleaflet.LayersControl(position="topright"))
         m.add(ipyleaflet.ScaleControl(position="bottomleft", imperial=False))
         m.on_interaction(guarded(self.state, self._on_interaction))

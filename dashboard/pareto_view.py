@@ -1,12 +1,14 @@
 """The Pareto plot: every frontier route as a point (length, people); click one to select it.
 
 Points are coloured by route family (:mod:`core.families`); the vertices of the lower convex
-hull carry a black ring; the drawn path's own (length, additive people) is a cross, for
-comparison. The compute and cancel buttons, a progress bar and "adopt as path" sit under the
+hull carry a black ring; the drawn path's own (length, people) is a cross, for comparison. The
+people axis counts what the search counts (:attr:`AppState.weight`): the buffer bound (never below
+the people under a route) or the paper's no-cap rectangles; the axis label says which. The compute and cancel buttons, a progress bar and "adopt as path" sit under the
 plot. CSS classes for browser tests: the figure ``skyrisk-pareto``, the buttons
 ``skyrisk-compute``, ``skyrisk-cancel``, ``skyrisk-adopt``, the bar ``skyrisk-progress``, its
 text ``skyrisk-progress-message``, the selected route's numbers ``skyrisk-selected-info``, the
-family legend ``skyrisk-family-legend``.
+family legend ``skyrisk-family-legend``, the certificate ``skyrisk-certificate`` (what the
+routes left out could save at most, :func:`dashboard.state.frontier_certificate`).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import numpy as np
 
 from . import _format as fmt
 from ._guard import Syncing, guarded
+from .state import frontier_certificate
 
 __all__ = ["ParetoView", "FAMILY_COLOURS"]
 
@@ -28,6 +31,37 @@ FAMILY_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c
 """Colours of route families, in the order of the families' shortest routes."""
 
 _PATH_COLOUR = "#e8175d"
+
+_PEOPLE_NAMES = {"buffer": "people (buffer bound)", "rectangle": "people (paper's rectangles)"}
+"""What a route's ``people`` counts, by the graph's weight."""
+
+
+def _certificate_html(frontier, cert) -> str:
+    """One line on what the routes left out could save at most (see core.cover)."""
+    if frontier is None or not frontier.routes:
+        return ""
+    if cert is None:
+        return '<small>exact frontier: no Pareto route is left out</small>'
+    tol = f"ε = {cert.relative_tolerance:.1%} people, ε_l = {cert.length_tolerance:.1%} length"
+    verdict = ("<b>a proven cover</b> of the exact frontier" if cert.certified else "not a proven cover")
+    return (f"<small>{verdict} at {tol}: a route left out saves at most "
+            f"{cert.max_gap_relative:.2%} ({fmt.people(cert.max_gap_people)}) over the route that stands for "
+            f"it; {cert.hull_certified_edges} of {fmt.count(cert.edges, 'hull edge')} certified by the hull line"
+            f"{f', {cert.searched_edges} by a search' if cert.searched_edges else ''}</small>")
+
+
+def _route_gap_html(cert, k: int) -> str:
+    """The selected route's share of the certificate."""
+    if cert is None or k >= len(cert.gap_people):
+        return ""
+    return (f'<br><small class="skyrisk-selected-gap">a Pareto route left out that this one stands for has at '
+            f"most {fmt.people(cert.gap_people[k])} fewer ({cert.gap_relative[k]:.2%})</small>")
+
+
+def _people_label(weight: str) -> str:
+    """The people axis' label for the search's weight."""
+    return {"buffer": "people exposed (buffer bound ≥ under the route)",
+            "rectangle": "people exposed (paper's no-cap rectangles)"}[weight]
 
 _MIN_HALF_RANGE = {"x": 0.1, "y": 1.0}
 """Least half-width of an axis around values that (nearly) coincide: 0.1 km of length, 1 person."""
@@ -135,7 +169,7 @@ class ParetoView:
                                          colors=[_PATH_COLOUR], enable_hover=False)
         self.x_axis = bqplot.Axis(scale=self.x_scale, label="length [km]", grid_lines="dashed",
                                   tick_format=_DEFAULT_TICK_FORMAT["x"])
-        self.y_axis = bqplot.Axis(scale=self.y_scale, side="left", label="people exposed (edge weights)",
+        self.y_axis = bqplot.Axis(scale=self.y_scale, side="left", label=_people_label(state.weight),
                                   grid_lines="dashed", tick_format=_DEFAULT_TICK_FORMAT["y"], label_offset="58px")
         self.figure = bqplot.Figure(marks=[self.hull, self.routes, self.path_point], axes=[self.x_axis, self.y_axis],
                                     fig_margin={"top": 40, "bottom": 45, "left": 80, "right": 15},
@@ -146,6 +180,8 @@ class ParetoView:
         self.legend.add_class("skyrisk-family-legend")
         self.info = widgets.HTML()
         self.info.add_class("skyrisk-selected-info")
+        self.certificate = widgets.HTML()
+        self.certificate.add_class("skyrisk-certificate")
         self.compute_button = widgets.Button(description="compute frontier", icon="play", button_style="primary",
                                              tooltip="Pareto routes from the path's first vertex to its last")
         self.compute_button.add_class("skyrisk-compute")
@@ -166,14 +202,14 @@ class ParetoView:
 
         buttons = widgets.HBox([self.compute_button, self.cancel_button, self.adopt_button],
                                layout=widgets.Layout(flex_flow="row wrap"))
-        self.widget = widgets.VBox([self.figure, self.legend, self.info, buttons, self.progress,
+        self.widget = widgets.VBox([self.figure, self.legend, self.certificate, self.info, buttons, self.progress,
                                     self.progress_message],
                                    layout=widgets.Layout(flex="1 1 420px", min_width="340px"))
         self.widget.add_class("skyrisk-pareto-view")
 
         state.observe(guarded(state, self._on_frontier), "frontier")
         state.observe(guarded(state, self._on_selection), ["selected_route", "selected_exposure"])
-        state.observe(guarded(state, self._on_exposure), "exposure")
+        state.observe(guarded(state, self._on_exposure), ["exposure", "weight"])
         state.observe(guarded(state, self._on_busy), ["busy", "progress", "progress_message"])
         self._on_frontier()
         self._on_exposure()
@@ -197,6 +233,8 @@ class ParetoView:
     def _on_frontier(self, change=None):
         f = self.state.frontier
         with self._sync.hold(), self.routes.hold_sync(), self.hull.hold_sync():
+            self._cert = frontier_certificate(f)
+            self.certificate.value = _certificate_html(f, self._cert)
             if f is None or not f.routes:
                 self.routes.selected = None
                 self.routes.x = self.routes.y = np.empty(0)
@@ -243,18 +281,22 @@ class ParetoView:
             f'{" (on the lower hull)" if e["on_hull"] else ""} · family '
             f'<span class="skyrisk-selected-family">{html.escape(str(e["family"]))}</span><br>'
             f'length <span class="skyrisk-selected-length">{fmt.length(e["length_m"])}</span> · '
-            f'people (edge weights) <span class="skyrisk-selected-people">{fmt.people(e["people"])}</span> · '
+            f'{_PEOPLE_NAMES[state.weight]} <span class="skyrisk-selected-people">{fmt.people(e["people"])}</span> · '
             f'people under the buffer <span class="skyrisk-selected-union">{fmt.people(e["people_union"])}</span>'
-            f' · EFR <span class="skyrisk-selected-efr">{fmt.efr(e["efr_per_flight_hour"])}</span></div>'
+            f' · EFR <span class="skyrisk-selected-efr">{fmt.efr(e["efr_per_flight_hour"])}</span>'
+            f'{_route_gap_html(getattr(self, "_cert", None), k)}</div>'
         )
 
     def _on_exposure(self, change=None):
-        e = self.state.exposure
+        state = self.state
+        e = state.exposure
+        self.y_axis.label = _people_label(state.weight)
+        key = "people_buffer" if state.weight == "buffer" else "people_additive"
         with self.path_point.hold_sync():
             if e is None:
                 self.path_point.x = self.path_point.y = np.empty(0)
             else:
-                self.path_point.x, self.path_point.y = [e["length_m"] / 1000.0], [e["people_additive"]]
+                self.path_point.x, self.path_point.y = [e["length_m"] / 1000.0], [e[key]]
         self._fit_axes()
 
     def _fit_axes(self):

@@ -16,7 +16,8 @@ Derived values are recomputed by one observer per group, listing all of the grou
 * ``selected_exposure`` ← ``selected_route``, ``frontier``;
 * ``risk_table`` (:func:`core.assess.assess` of the selected route, else the drawn path) and
   ``risk_totals``, with ``replan_result`` cleared ← ``path``, ``selected_route``, ``frontier``,
-  ``scenario``, ``vehicle``, ``altitude``, ``wind_speed``, ``wind_direction``, ``threshold``
+  ``scenario``, ``vehicle``, ``altitude``, ``wind_speed``, ``wind_direction``, ``threshold``,
+  ``zones_preset`` (the zone classes and Tables I–II: the paper's by default), ``critical_area_model``
   (assessed by one background worker, the latest request only; a threshold change only re-flags).
 
 Coordinates are the grid's CRS in metres throughout; the map view converts at its edge.
@@ -50,7 +51,8 @@ from traitlets import (
     validate,
 )
 
-from core.exposure import path_exposure
+from core.exposure import WEIGHTS, path_exposure
+from core.graph import DEFAULT_WEIGHT
 from core.pareto import Cancelled, Frontier, NoRouteError
 from core.scenario import Scenario, default_scenario
 
@@ -69,12 +71,15 @@ __all__ = [
     "REFINED",
     "REFINE_WARM_START",
     "RISK_TABLE_COLUMNS",
+    "ZONES_PRESETS",
+    "frontier_certificate",
 ]
 
 log = logging.getLogger(__name__)
 
-METHODS = ("hull", "exact", "tolerance")
-"""Frontier methods: the lower convex hull, the exact frontier, the exact frontier within a tolerance."""
+METHODS = ("hull", "exact", "tolerance", "cover")
+"""Frontier methods: the lower convex hull, the exact frontier, the exact frontier within a tolerance,
+a certified ε-cover of it (:func:`core.cover.certified_cover` at its default ε = 0.5 %, ε_l = 0.1 %)."""
 
 R_MODES = ("manual", "vehicle")
 """Where r comes from: the slider, or the vehicle's descent (:func:`core.descent.impact_radius`)."""
@@ -103,7 +108,8 @@ REFINED = "hull, exact in part"
 DEFAULT_SPEED = 10.0
 """Cruise speed [m/s] used for exports when the vehicle catalogue is not available."""
 
-EXPOSURE_KEYS = ("length_m", "people_additive", "people_union", "efr_per_flight_hour", "outside_fraction")
+EXPOSURE_KEYS = ("length_m", "people_additive", "people_buffer", "people_union", "efr_per_flight_hour",
+                 "outside_fraction")
 """The numbers of :attr:`AppState.exposure` (those of :class:`core.exposure.PathExposure`)."""
 
 REPLAN_METHODS = ("obstacles", "pareto")
@@ -117,6 +123,13 @@ try:
     from core.assess import DEFAULT_THRESHOLD_PER_FH
 except ImportError:  # core.assess not available: the risk part stays empty
     DEFAULT_THRESHOLD_PER_FH = 1e-7
+
+from core.ground_risk import CRITICAL_AREA_MODELS
+from core.zones import DEFAULT_ZONE_PRESET, ZONE_PRESETS
+
+ZONES_PRESETS = tuple(ZONE_PRESETS)
+"""Zone presets the risk assessment can use (:data:`core.zones.ZONE_PRESETS`): ``"su2022"``, the
+paper's Tables I–II as published (default), and ``"skyrisk"``, this project's classes."""
 
 _PROGRESS_INTERVAL = 0.1  # seconds between progress updates sent to the views
 
@@ -169,7 +182,10 @@ class AppState(HasTraits):
     wind_speed = Float(0.0, help="Wind speed [m/s].")
     wind_direction = Float(0.0, help="Direction the wind blows from [deg clockwise from north].")
     sigma = Float(65.0, help="Neighbourhood radius σ of G_σ [m].")
-    method = Enum(METHODS, default_value="hull", help="'hull', 'exact' or 'tolerance'.")
+    method = Enum(METHODS, default_value="hull", help="'hull', 'exact', 'tolerance' or 'cover'.")
+    weight = Enum(WEIGHTS, default_value=DEFAULT_WEIGHT,
+                  help="People counted per edge of G_σ: 'buffer' (the buffer bound, never below the people "
+                       "under a route) or 'rectangle' (the paper's no-cap rectangles).")
     tolerance = Float(0.0, help="Tolerance δ of method 'tolerance' [persons].")
     selected_route = Int(None, allow_none=True, help="Index of the selected frontier route, or None.")
 
@@ -191,6 +207,11 @@ class AppState(HasTraits):
     threshold = Float(DEFAULT_THRESHOLD_PER_FH,
                       help="Acceptable risk of a segment [expected fatalities per flight hour], > 0.")
     replan_method = Enum(REPLAN_METHODS, default_value="obstacles", help="'obstacles' or 'pareto'.")
+    zones_preset = Enum(ZONES_PRESETS, default_value=DEFAULT_ZONE_PRESET,
+                        help="Zone classes and their density weights and shelter factors (core.zones.ZONE_PRESETS): "
+                             "'su2022' (Su, Xu, Inalhan 2022, Tables I-II as published) or 'skyrisk'.")
+    critical_area_model = Enum(CRITICAL_AREA_MODELS, default_value="dalamagkidis",
+                               help="A person's exposed area of an impact (core.ground_risk.CRITICAL_AREA_MODELS).")
     risk_source = Unicode("", help="What risk_table assesses: 'route k', 'path', or '' (nothing).")
     risk_table = Instance(object, allow_none=True,
                           help="core.assess.assess of the selected route, else of the path (a GeoDataFrame), or None.")
@@ -398,7 +419,7 @@ class AppState(HasTraits):
         if vehicles is not None and change["new"] in vehicles.VEHICLES:
             self.altitude = vehicles.VEHICLES[change["new"]].altitude
 
-    @observe("scenario", "r", "sigma")
+    @observe("scenario", "r", "sigma", "weight")
     def _invalidate_frontier(self, change=None):
         with self._lock:
             self._generation += 1
@@ -475,13 +496,17 @@ class AppState(HasTraits):
         xy, source = self._risk_vertices()
         return self._make_plan(xy, source), source
 
-    def _layers(self, scenario=None) -> dict:
-        """The scenario's risk layers besides the grid (absent ones None)."""
+    def _layers(self, scenario=None, zones_preset=None) -> dict:
+        """The scenario's risk layers besides the grid (absent ones None), its zones in the
+        classes of ``zones_preset`` (default :attr:`zones_preset`)."""
         scenario = self.scenario if scenario is None else scenario
-        return {k: getattr(scenario, k, None) for k in ("zones", "roads", "airports", "tfrs")}
+        layers = {k: getattr(scenario, k, None) for k in ("zones", "roads", "airports", "tfrs")}
+        if layers["zones"] is not None and hasattr(scenario, "zones_for"):
+            layers["zones"] = scenario.zones_for(self.zones_preset if zones_preset is None else zones_preset)
+        return layers
 
     @observe("path", "selected_route", "frontier", "scenario", "vehicle", "altitude", "wind_speed",
-             "wind_direction", "threshold")
+             "wind_direction", "threshold", "zones_preset", "critical_area_model")
     def _update_risk(self, change=None):
         """Assess the selected route (else the path) in the background worker.
 
@@ -500,7 +525,7 @@ class AppState(HasTraits):
                 self._set_risk(None, "", str(exc), key=None)
                 return
             key = (id(self.scenario), self.vehicle, self.wind_speed, self.wind_direction, self.altitude, source,
-                   xy.tobytes())
+                   xy.tobytes(), self.zones_preset, self.critical_area_model)
             table = self.risk_table
             if table is not None and key == self._risk_key:
                 # Only the threshold changed: flag again, no new assessment.
@@ -512,7 +537,8 @@ class AppState(HasTraits):
                 return
             self._risk_pending = dict(xy=xy, source=source, key=key, generation=generation, scenario=self.scenario,
                                       vehicle=self.vehicle, wind_speed=self.wind_speed,
-                                      wind_from=self.wind_direction, threshold=self.threshold)
+                                      wind_from=self.wind_direction, threshold=self.threshold,
+                                      zones_preset=self.zones_preset, critical_area_model=self.critical_area_model)
             self.risk_busy = True
             if self._risk_worker is None:  # the worker clears it, under the lock, when it stops
                 self._risk_worker = threading.Thread(target=self._risk_loop, name="skyrisk-assess", daemon=True)
@@ -535,8 +561,9 @@ class AppState(HasTraits):
             try:
                 plan = self._make_plan(job["xy"], source)
                 scenario = job["scenario"]
-                table = assess(plan, job["vehicle"], grid=scenario.grid, **self._layers(scenario),
-                               wind_speed=job["wind_speed"], wind_from=job["wind_from"], threshold=job["threshold"])
+                table = assess(plan, job["vehicle"], grid=scenario.grid, **self._layers(scenario, job["zones_preset"]),
+                               wind_speed=job["wind_speed"], wind_from=job["wind_from"], threshold=job["threshold"],
+                               critical_area_model=job["critical_area_model"])
                 lonlat = _lonlat(plan)
             except Exception as exc:  # noqa: BLE001 — shown as one line, never a traceback
                 if not isinstance(exc, ValueError):
@@ -614,7 +641,8 @@ class AppState(HasTraits):
             job = dict(plan=plan, source=source, scenario=self.scenario, vehicle=self.vehicle,
                        threshold=self.threshold, wind_speed=self.wind_speed, wind_from=self.wind_direction,
                        method=self.replan_method, sigma=self.sigma, altitude=self.altitude,
-                       speed=self._cruise_speed(), generation=self._risk_generation)
+                       speed=self._cruise_speed(), generation=self._risk_generation,
+                       zones_preset=self.zones_preset, critical_area_model=self.critical_area_model)
             self._replan_cancel = threading.Event()
             cancel = self._replan_cancel
             self.replan_busy = True
@@ -641,9 +669,11 @@ class AppState(HasTraits):
         scenario = job["scenario"]
         try:
             fn = replan_obstacles if job["method"] == "obstacles" else replan_pareto
-            result = fn(job["plan"], job["vehicle"], job["threshold"], scenario.grid, **self._layers(scenario),
+            result = fn(job["plan"], job["vehicle"], job["threshold"], scenario.grid,
+                        **self._layers(scenario, job["zones_preset"]),
                         wind_speed=job["wind_speed"], wind_from=job["wind_from"], altitude=job["altitude"],
-                        speed=job["speed"], sigma=job["sigma"], progress=progress)
+                        speed=job["speed"], sigma=job["sigma"], progress=progress,
+                        assess_options={"critical_area_model": job["critical_area_model"]})
             with self._lock:
                 if cancel.is_set() or job["generation"] != self._risk_generation:
                     raise Cancelled("inputs changed")
@@ -744,16 +774,16 @@ class AppState(HasTraits):
                 )
         return start, goal
 
-    def _graph(self, scenario, sigma: float, r: float):
-        """G_σ for (scenario, σ), built once; another r reuses it through ``with_r``."""
+    def _graph(self, scenario, sigma: float, r: float, weight: str = DEFAULT_WEIGHT):
+        """G_σ for (scenario, σ, weight), built once; another r reuses it through ``with_r``."""
         from core.graph import build_graph
 
         cached = self._graphs
-        if cached.get("scenario") is not scenario or cached.get("sigma") != sigma:
-            # One scenario and σ at a time: G_σ is tens of MB.
+        if cached.get("scenario") is not scenario or cached.get("sigma") != sigma or cached.get("weight") != weight:
+            # One scenario, σ and weight at a time: G_σ is tens of MB.
             no_fly = scenario.no_fly() if hasattr(scenario, "no_fly") else []
-            base = build_graph(scenario.grid, r, sigma, no_fly=no_fly or None)
-            cached = {"scenario": scenario, "sigma": sigma, "base": base}
+            base = build_graph(scenario.grid, r, sigma, no_fly=no_fly or None, weight=weight)
+            cached = {"scenario": scenario, "sigma": sigma, "weight": weight, "base": base}
             self._graphs = cached
         for graph in (cached["base"], cached.get("last")):
             if graph is not None and graph.r == r:
@@ -785,7 +815,7 @@ class AppState(HasTraits):
             except ValueError as exc:
                 self.show_error(exc)
                 return None
-            job = dict(scenario=self.scenario, r=self.r, sigma=self.sigma, method=self.method,
+            job = dict(scenario=self.scenario, r=self.r, sigma=self.sigma, weight=self.weight, method=self.method,
                        tolerance=self.tolerance if self.method == "tolerance" else 0.0,
                        start=start, goal=goal, generation=self._generation)
             self._cancel = cancel = threading.Event()
@@ -822,7 +852,7 @@ class AppState(HasTraits):
             hull = [rt for rt in base.routes if rt.on_hull]
             lo, hi = _hull_neighbours([rt.length_m for rt in hull], base.routes[self.selected_route].length_m)
             hull_frontier = replace(base, method="hull", routes=tuple(hull))
-            job = dict(scenario=self.scenario, r=self.r, sigma=self.sigma, method="refine",
+            job = dict(scenario=self.scenario, r=self.r, sigma=self.sigma, weight=self.weight, method="refine",
                        start=base.start, goal=base.goal, base=base, hull=hull_frontier, range=(lo, hi),
                        known={rt.path: row for rt, row in zip(base.routes, self.route_table)},
                        selected=base.routes[self.selected_route],
@@ -888,11 +918,15 @@ class AppState(HasTraits):
         frontier = None
         try:
             stage(0.02, f"building G_σ (σ = {job['sigma']:g} m, r = {r:g} m)", force=True)
-            graph = self._graph(scenario, job["sigma"], r)
+            graph = self._graph(scenario, job["sigma"], r, job["weight"])
             if cancel.is_set():
                 raise Cancelled("graph")
             if job["method"] == "hull":
                 frontier = lower_hull(graph, job["start"], job["goal"], progress=progress)
+            elif job["method"] == "cover":
+                from core.cover import certified_cover
+
+                frontier = certified_cover(graph, job["start"], job["goal"], progress=progress, max_labels=MAX_LABELS)
             elif job["method"] == "refine":
                 part = _refined_part(graph, job, progress)
                 frontier = _with_part(job["base"], part, *job["range"])
@@ -1073,6 +1107,22 @@ class AppState(HasTraits):
         for row in self.route_table:
             writer.writerow({k: row[k] for k in fields})
         return buf.getvalue()
+
+
+def frontier_certificate(frontier):
+    """What ``frontier`` proves about the routes it leaves out (:class:`core.cover.Certificate` at
+    the cover's default tolerances), or None for an exact frontier (it leaves none out).
+
+    A cover carries its own; any other frontier is judged against its hull routes by the hull line.
+    """
+    from core.cover import certificate
+
+    if frontier is None or not frontier.routes or frontier.method == "exact":
+        return None
+    if "certificate" in frontier.stats:
+        return frontier.stats["certificate"]
+    hull = np.array([[r.length_m, r.people] for r in frontier.routes if r.on_hull], dtype=float).reshape(-1, 2)
+    return certificate(frontier.points, hull if len(hull) else frontier.points)
 
 
 def route_rows(grid, frontier: Frontier, r: float | None = None, cancel=None, known: dict | None = None) -> list[dict]:

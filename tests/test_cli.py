@@ -164,6 +164,33 @@ def test_pareto_weight_rectangle_reproduces_the_paper(grid_file, capsys):
     assert "--weight: invalid choice: 'box' (choose from 'buffer', 'rectangle')" in capsys.readouterr().err
 
 
+def test_pareto_cover_carries_its_certificate(grid_file, capsys):
+    path, grid = grid_file
+    start, goal = (X0 + 20, Y0 - 260), (X0 + 500, Y0 - 260)
+    argv = ["pareto", "--grid", path, "--start", *start, "--goal", *goal, "--r", 30, "--sigma", 3 * D, "--json"]
+    status, out, err = run(capsys, *argv, "--method", "exact")
+    exact = json.loads(out)["routes"]
+    status, out, err = run(capsys, *argv, "--method", "cover", "--relative-tolerance", 0.01)
+    assert status == 0, err
+    got = json.loads(out)
+    assert got["method"] == "cover"
+    cert = got["certificate"]
+    assert cert["certified"] is True and cert["relative_tolerance"] == 0.01 and cert["length_tolerance"] == 0.001
+    assert cert["edges"] <= cert["hull_certified_edges"] + cert["searched_edges"]
+    routes = got["routes"]
+    assert all({"gap_people", "gap_relative", "certified_by"} <= set(r) for r in routes)
+    assert max(r["gap_relative"] for r in routes) == pytest.approx(cert["max_gap_relative"])
+    for e in exact:  # every exact route is covered within the tolerances
+        assert any(r["length_m"] <= 1.001 * e["length_m"] * (1 + 1e-9) and r["people"] <= 1.01 * e["people"] * (1 + 1e-9)
+                   for r in routes)
+    status, out, err = run(capsys, *argv)  # the hull reports what it proves on its own
+    assert "certificate" in json.loads(out) and "gap_people" in json.loads(out)["routes"][0]
+    status, out, err = run(capsys, *argv[:-1], "--method", "cover")
+    assert status == 0 and "certificate at ε = 0.50%, ε_l = 0.10%" in out, err
+    status, out, err = run(capsys, *argv, "--method", "cover", "--split")
+    assert status == 2 and "apply to --method exact" in err
+
+
 def test_pareto_length_range_and_tolerances(grid_file, capsys):
     path, _ = grid_file
     common = ["pareto", "--grid", path, "--start", X0 + 20, Y0 - 260, "--goal", X0 + 500, Y0 - 260,
@@ -290,13 +317,14 @@ def test_assess_json(city_plan, capsys):
 
     path, sc = city_plan
     status, out, err = run(capsys, "assess", "--plan", path, "--scenario", "synthetic-city", "--vehicle", "delivery_drone",
-                           "--wind-speed", 5, "--wind-from", 270, "--threshold", 2.5e-7, "--json")
+                           "--wind-speed", 5, "--wind-from", 270, "--threshold", 4e-7, "--json")
     assert status == 0, err
     got = json.loads(out)
-    assert set(got) == {"segments", "totals", "threshold"} and got["threshold"] == 2.5e-7
+    assert set(got) == {"segments", "totals", "threshold", "zones_preset", "critical_area_model", "descent_model",
+                        "fatality_model"} and got["threshold"] == 4e-7
     v = get_vehicle("delivery_drone")
     plan = FlightPlan.read(path, default_altitude=v.altitude, default_speed=v.cruise_speed)
-    table = assess(plan, v, **sc.assess_layers(), wind_speed=5.0, wind_from=270.0, threshold=2.5e-7)
+    table = assess(plan, v, **sc.assess_layers(), wind_speed=5.0, wind_from=270.0, threshold=4e-7)
     assert [s["total_per_fh"] for s in got["segments"]] == pytest.approx(list(table["total_per_fh"]), rel=1e-12)
     # The scenario's zones, roads, airport and TFR are assessed, not only its grid.
     for c in ("ground_vehicles_per_fh", "air_aircraft_per_fh"):

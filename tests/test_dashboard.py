@@ -239,7 +239,7 @@ def test_adopt_selected_route(small_city):
     route = s.frontier.routes[1]
     np.testing.assert_allclose(s.path, route.vertices)
     assert s.exposure["length_m"] == pytest.approx(route.length_m)
-    assert s.exposure["people_additive"] == pytest.approx(route.people, rel=1e-9)
+    assert s.exposure["people_buffer"] == pytest.approx(route.people, rel=1e-9)  # the default weight's value
     assert d.map_view.draw.data[0]["geometry"]["type"] == "LineString"
     assert len(d.map_view.vertices_layer.data["features"]) == len(route.vertices)
     assert s.frontier is not None  # same start and goal: the frontier still holds
@@ -253,9 +253,38 @@ def test_exact_and_tolerance_methods(paper):
     hull = [r for r in s.frontier.routes if r.on_hull]
     assert 2 <= len(hull) < exact and len(d.pareto_view.hull.x) == len(hull)  # rings mark the hull
     assert "lower hull" in d.pareto_view.legend.value
+    assert "no Pareto route is left out" in d.pareto_view.certificate.value
     s.method, s.tolerance = "tolerance", 200.0
     computed(s)
     assert s.frontier.method == "tolerance" and len(s.frontier.routes) <= exact
+    s.method = "cover"
+    computed(s)
+    assert s.frontier.method == "cover" and s.frontier.stats["certificate"].certified
+    assert "a proven cover</b> of the exact frontier at ε = 0.5% people, ε_l = 0.1% length" in d.pareto_view.certificate.value
+    s.selected_route = 0
+    assert "skyrisk-selected-gap" in d.pareto_view.info.value
+
+
+def test_weight_control_switches_what_the_search_counts(small_city):
+    d = Dashboard(small_city)
+    s = computed(d.state)
+    assert s.weight == "buffer" and d.controls_view.weight.value == "buffer"
+    assert "buffer bound" in d.pareto_view.y_axis.label
+    assert d.pareto_view.path_point.y[0] == pytest.approx(s.exposure["people_buffer"])
+    assert "certified by the hull line" in d.pareto_view.certificate.value
+    buffer_points = s.frontier.points
+    for route in s.frontier.routes:  # never below the people under the route
+        assert route.people >= path_exposure(small_city.grid, route.vertices, s.r).people_union * (1 - 1e-9)
+    d.controls_view.weight.value = "rectangle"
+    assert s.weight == "rectangle" and s.frontier is None  # a new count: the frontier is recomputed
+    assert "rectangles" in d.pareto_view.y_axis.label
+    assert d.pareto_view.path_point.y[0] == pytest.approx(s.exposure["people_additive"])
+    computed(s)
+    route = s.frontier.routes[-1]
+    assert route.people == pytest.approx(path_exposure(small_city.grid, route.vertices, s.r).people_additive, rel=1e-9)
+    assert not np.array_equal(buffer_points, s.frontier.points)
+    labels = [lab.value for lab in (d.controls_view.exposure_union, d.controls_view.exposure_buffer, d.controls_view.exposure_additive)]
+    assert all(v.endswith(" people") for v in labels)
 
 
 def test_graph_is_built_once_per_scenario_and_sigma(monkeypatch, paper):
@@ -482,7 +511,7 @@ def test_grid_without_crs_shows_a_notice_instead_of_a_map(paper):
     assert "no CRS" in d.controls_view.download_geojson.value
     d.controls_view.scenario.value = "synthetic-city"  # switching scenario brings the map
     assert d.state.scenario.name == "synthetic-city" and d.map_view.map is not None
-    assert d.map_view.widget.children[-1] is d.map_view.map
+    assert d.map_view.widget.children[-2:] == (d.map_view.map, d.map_view.legends)  # legends under the map
 
 
 def test_scenario_dropdown_keeps_a_custom_scenario(small_city):

@@ -1,0 +1,87 @@
+"""``skyrisk assess`` with a zones preset, a critical-area model and a descent model (issue 11):
+the JSON names what it used and matches the library called the same way."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from core.cli import _CRITICAL_AREA_CHOICES, _DESCENT_CHOICES, _ZONES_PRESET_CHOICES, main
+
+
+def run(capsys, *argv):
+    status = main(list(map(str, argv)))
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+@pytest.fixture(scope="module")
+def plan_file(tmp_path_factory):
+    import pyproj
+
+    from core.scenario import default_scenario
+
+    sc = default_scenario()
+    tr = pyproj.Transformer.from_crs(sc.grid.crs, 4326, always_xy=True)
+    xy = [sc.start, ((sc.start[0] + sc.goal[0]) / 2, (sc.start[1] + sc.goal[1]) / 2 + 300), sc.goal]
+    coords = [list(tr.transform(x, y)) + [50.0] for x, y in xy]
+    path = tmp_path_factory.mktemp("plan") / "plan.geojson"
+    path.write_text(json.dumps({"type": "Feature", "properties": {},
+                                "geometry": {"type": "LineString", "coordinates": coords}}))
+    return path, sc
+
+
+def test_the_choices_are_the_models_of_core():
+    from core.descent import DESCENT_MODELS
+    from core.ground_risk import CRITICAL_AREA_MODELS
+    from core.zones import ZONE_PRESETS
+
+    assert _ZONES_PRESET_CHOICES == tuple(ZONE_PRESETS)
+    assert _CRITICAL_AREA_CHOICES == CRITICAL_AREA_MODELS
+    assert _DESCENT_CHOICES == DESCENT_MODELS
+
+
+def test_assess_json_names_the_preset_and_models(plan_file, capsys):
+    from core.assess import assess
+    from core.flightplan import FlightPlan
+    from core.vehicles import get_vehicle
+
+    path, sc = plan_file
+    status, out, err = run(capsys, "assess", "--plan", path, "--scenario", "synthetic-city", "--json")
+    assert status == 0, err
+    default = json.loads(out)
+    assert {k: default[k] for k in ("zones_preset", "critical_area_model", "descent_model", "fatality_model")} == {
+        "zones_preset": "su2022", "critical_area_model": "dalamagkidis", "descent_model": "su2022",
+        "fatality_model": "dalamagkidis"}
+    v = get_vehicle("delivery_drone")
+    plan = FlightPlan.read(path, default_altitude=v.altitude, default_speed=v.cruise_speed)
+    for preset, area_model, descent_model in (("skyrisk", "jarus", "casex"), ("su2022", "jarus_no_obstacles", "su2022")):
+        status, out, err = run(capsys, "assess", "--plan", path, "--scenario", "synthetic-city", "--json",
+                               "--zones-preset", preset, "--critical-area-model", area_model,
+                               "--descent-model", descent_model)
+        assert status == 0, err
+        got = json.loads(out)
+        assert (got["zones_preset"], got["critical_area_model"], got["descent_model"]) == (preset, area_model, descent_model)
+        table = assess(plan, v, **sc.assess_layers(preset), critical_area_model=area_model, descent_model=descent_model)
+        assert [s["ground_people_per_fh"] for s in got["segments"]] == pytest.approx(
+            list(table["ground_people_per_fh"]), rel=1e-12)
+        assert [s["half_width_m"] for s in got["segments"]] == pytest.approx(list(table["half_width_m"]), rel=1e-12)
+    # the paper's shelter factors and this project's give different people's risk on the same zones
+    skyrisk = json.loads(run(capsys, "assess", "--plan", path, "--scenario", "synthetic-city", "--json",
+                             "--zones-preset", "skyrisk")[1])
+    assert skyrisk["totals"]["ground_people_per_fh"] != pytest.approx(default["totals"]["ground_people_per_fh"], rel=1e-3)
+
+
+def test_assess_text_names_the_models_and_bad_choices(plan_file, capsys):
+    path, _ = plan_file
+    status, out, _ = run(capsys, "assess", "--plan", path, "--scenario", "synthetic-city", "--descent-model", "casex")
+    assert status == 0 and "zones preset su2022, critical area dalamagkidis, descent casex" in out
+    for flag, value in (("--zones-preset", "modum"), ("--critical-area-model", "rcc"), ("--descent-model", "ode")):
+        with pytest.raises(SystemExit) as exit_:
+            run(capsys, "assess", "--plan", path, "--scenario", "synthetic-city", flag, value)
+        err = capsys.readouterr().err
+        assert exit_.value.code == 2 and f"{flag}: invalid choice: {value!r}" in err and "Traceback" not in err
+    status, _, err = run(capsys, "assess", "--plan", path, "--scenario", "synthetic-city", "--vehicle",
+                         "small_fixed_wing", "--descent-model", "casex")
+    assert status == 2 and "ballistic descent for rotorcraft" in err
