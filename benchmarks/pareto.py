@@ -1,6 +1,14 @@
 """Pareto benchmark: G_σ weights, lower hull and exact frontier on B1 (synthetic) and B2 (Norrköping).
 
-    .venv/bin/python benchmarks/pareto.py [--skip-exact-b1]
+    .venv/bin/python benchmarks/pareto.py [--skip-exact-b1] [--weights-only]
+
+First, both edge weights side by side (the buffer weight, skyrisk's default, and the paper's
+no-cap rectangles): graph build, hull routes and time, the longest hull route, how far each hull
+route's count is from the people under it ((people − people_union) / people_union: largest and
+median over the hull routes with at least one person under them, and the most negative, i.e.
+undercounted), and the certified ε-cover at
+ε = 0.5 %, ε_l = 0.1 % (:func:`core.cover.certified_cover`): routes, time, edges certified by the
+hull line and searched, whether the result is a proven cover, peak memory.
 
 B1: the synthetic city (250×250 cells of 13 m), r = 120 m, σ = 5 cells, start and goal 100 m in
 from opposite corners, population scaled so that the straight route exposes about 11,000
@@ -31,8 +39,9 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _common import fmt_seconds, median_seconds, table  # noqa: E402
 
-from core.exposure import path_weight  # noqa: E402
-from core.graph import build_graph  # noqa: E402
+from core.cover import certified_cover  # noqa: E402
+from core.exposure import path_weight, union_exposure  # noqa: E402
+from core.graph import WEIGHTS, build_graph  # noqa: E402
 from core.pareto import DEFAULT_MAX_LABELS, exact_frontier, lower_hull  # noqa: E402
 from core.synthetic import synthetic_city  # noqa: E402
 
@@ -116,9 +125,41 @@ def b1_size_estimate(graph, start, goal, samples: int = 12):
                   "known_labels": float(np.sum(known_labels)) * scale, "warm_seconds": float(np.sum(warm_seconds)) * scale}
 
 
+def weight_rows(instances, cover: bool = True):
+    """Both weights on every instance: one row each (see the module docstring)."""
+    rows = []
+    for name, g, r, sigma, s, t in instances:
+        for weight in WEIGHTS:
+            t_build = median_seconds(lambda: build_graph(g, r, sigma, weight=weight), repeat=3)
+            graph = build_graph(g, r, sigma, weight=weight)
+            t_hull = median_seconds(lambda: lower_hull(graph, s, t), repeat=3)
+            hull = lower_hull(graph, s, t)
+            under = np.array([union_exposure(g, rt.vertices, r) for rt in hull.routes])
+            # Relative to the people under the route, over the routes with at least one person
+            # under them (a route around a whole city may have none: its count is then 0 too).
+            some = under >= 1.0
+            gap = (hull.points[some, 1] - under[some]) / under[some]
+            row = [name, weight, fmt_seconds(t_build), f"{len(hull.routes)}", fmt_seconds(t_hull),
+                   f"{hull.points[:, 0].max() / 1000:,.1f} km", f"{gap.max():+.3%}", f"{np.median(gap):+.3%}",
+                   f"{gap.min():+.1%}", f"{under.min():,.0f}"]
+            if cover and weight == "buffer":
+                tic = time.perf_counter()
+                c = certified_cover(graph, s, t, hull=hull)
+                cert = c.stats["certificate"]
+                row += [f"{len(c.routes):,}", fmt_seconds(time.perf_counter() - tic + hull.seconds),
+                        f"{cert.hull_certified_edges} / {cert.edges}", f"{cert.searched_edges}",
+                        "yes" if cert.certified else f"no (gap {cert.max_gap_relative:.1%})",
+                        f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:,.2f} GiB"]
+            else:
+                row += ["—"] * 6
+            rows.append(row)
+    return rows
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--skip-exact-b1", action="store_true", help="do not attempt B1's exact frontier")
+    parser.add_argument("--weights-only", action="store_true", help="only the table of both weights and the cover")
     args = parser.parse_args(argv)
 
     grid, start, goal = b1()
@@ -134,6 +175,13 @@ def main(argv=None) -> None:
     else:
         print(f"(B2 skipped: {SHARED} is absent)")
 
+    print("Both weights, and the certified ε-cover (ε = 0.5 %, ε_l = 0.1 %) with the buffer weight\n")
+    print(table(["instance", "weight", "build", "hull routes", "hull", "longest", "gap max", "gap median", "gap min",
+                 "least under a route", "cover routes", "cover (with hull)", "edges by hull line", "edges searched",
+                 "proven cover", "peak RSS"], weight_rows(instances)))
+    if args.weights_only:
+        return
+    print()
     rows_build, rows_hull, rows_exact = [], [], []
     for name, g, r, sigma, s, t in instances:
         t_build = median_seconds(lambda: build_graph(g, r, sigma), repeat=3)
