@@ -7,17 +7,33 @@ circular arcs (shapely's ``LineString.buffer(r)`` without the polygonisation).
 Method: a vertical-line sweep. A capsule is convex, so its slice at abscissa x is one interval
 ``[lo_k(x), hi_k(x)]`` whose top lies on one of three curves (upper arc of either end disc, or the
 upper offset line ``P + r·ν → Q + r·ν``) and whose bottom on one of the three lower ones. The
-slice of U is the union of these intervals. The sweep stops at *breakpoints*: the capsules'
-x-extents, the tangent points where a capsule's top or bottom switches between arc and line, the
-vertices' abscissae (where arcs turn), the abscissae of all intersections between boundary curves
-of two different capsules, and the lattice's column lines. Between two consecutive stops which
-curve bounds each capsule's interval, and how the intervals merge, do not change; so on such a
-*slab* the slice of U is a fixed set of disjoint intervals ``[B(x), T(x)]`` with T and B single
-arcs or lines, monotone in x. Their area inside each row band ``[ya, yb]`` is
-``∫ (clamp(T, ya, yb) − clamp(B, ya, yb)) dx``, integrated in closed form: the curve is cut where
-it crosses ya and yb, each piece integrates as a trapezoid plus, for an arc, the circular segment
-``(r²/2)·(θ − sin θ)`` between arc and chord. Rows strictly between T and B get the full
-``δ · slab width``.
+slice of U is the union of these intervals. The sweep stops at *breakpoints* and at the lattice's
+column lines. Between two consecutive stops the slice of U is a fixed set of disjoint intervals
+``[B(x), T(x)]`` with T and B single arcs or lines, monotone in x (a *slab*). Their area inside
+each row band ``[ya, yb]`` is ``∫ (clamp(T, ya, yb) − clamp(B, ya, yb)) dx``, integrated in closed
+form: the curve is cut where it crosses ya and yb, each piece integrates as a trapezoid plus, for
+an arc, the circular segment ``(r²/2)·(θ − sin θ)`` between arc and chord. Rows strictly between
+T and B get the full ``δ · slab width``.
+
+Which breakpoints. The slice's structure can change only where ∂U changes curve: at a capsule's
+own breakpoints (its x-extent, the tangent points where its top or bottom switches between arc
+and line, its vertices' abscissae where arcs turn) and at crossings of two capsules' boundary
+curves — and only if that point lies on ∂U. A point strictly inside some capsule is inside U and
+changes nothing there, so it is dropped; every other candidate is kept. Candidates are found
+locally: the capsules are bucketed in a grid of squares of side h ≈ r/2; the boundary curves
+are cut into short pieces (lines ≤ h, arcs ≤ 1/8 rad) and a piece that one other capsule holds
+whole is dropped before any pair is formed (an arc of a vertex's disc mostly lies inside the
+path's neighbouring segments, which is decided in closed form). Only the pieces left — those
+near ∂U — are paired, and only within a bucket. Every point test tries first the capsule that
+held the previous point of its kind and the path neighbours, then the bucket's capsules in path
+order outwards from the tested one.
+
+The slice at a slab's midpoint is built from the kept pieces over it alone, each standing for
+its capsule's top or bottom there: ∂U lies on kept pieces, so between two consecutive such
+ordinates U is all inside or all outside — inside just above a capsule's bottom or just below a
+capsule's top, and otherwise as one point query says. With no breakpoint inside the slab, the
+curves that bound U at the midpoint bound it across the slab. (Up to 16 capsules, it is cheaper
+to keep every candidate and take whole curves as pieces; the result is the same.)
 
 Why a sweep rather than Green's theorem over ∂U: no topological decision is taken (which pieces of
 which primitive's boundary lie on ∂U), and the length of a union of intervals is a 1-Lipschitz
@@ -28,16 +44,25 @@ segments, hairpin turns, vertices on cell corners, runs along grid lines) need n
 (Green's theorem needs every piece of every primitive's boundary classified as on ∂U or not; in
 double precision a piece between two near-tangent crossings, e.g. where the discs of a 1e-6·δ
 segment meet, is misjudged once its length falls to ~√ε·r, and the gap it leaves shifts every
-cell below it in its column. tests/oracles.py uses that method in 60-digit decimals.)
+cell below it in its column. tests/oracles.py uses that method in 60-digit decimals.) Dropping
+candidates is the one decision the sweep takes, and it is one-sided: a point (or piece) is
+dropped only if a capsule holds it deeper than a bound on its rounding error (≈ 16ε·|coordinates|
+for points built directly; for a crossing, that over the sine of the crossing angle, capped by
+the √(r·error) of a near-tangency), so a point on ∂U is never dropped, and anything kept in
+doubt only costs another breakpoint.
 
 Accuracy: coordinates are taken relative to the grid's corner, so rounding is ~ε·|x − x0| per
 boundary point; the tests (tests/test_buffer_area.py) find every cell within 1e-14 of δ² (or of
-the buffer's area when smaller) of the exact oracle.
+the buffer's area when smaller) of the exact oracle, and the same areas with and without
+dropping candidates on long self-overlapping tracks.
 
-Cost: the pairwise curve intersections are O(m²) for m segments (pairs whose bounding boxes are
-disjoint are skipped); then O(active capsules) per slab and O(1) per cell touched and per crossing
-of a boundary curve with a row line. Cells in the gaps of a column (between two strips of a
-lawn-mower path) cost nothing.
+Cost: near-linear in the number m of segments for tracks whose capsules are spread over the
+plane: O(m) capsule–bucket incidences and point tests (each against a few hinted capsules, or
+one bucket), pairs only among the pieces left near ∂U, then O(pieces over the slab) per slab and
+O(1) per cell touched and per crossing of a boundary curve with a row line. Cells in the gaps of
+a column cost nothing. Memory is O(m + cells reported): the bucket side doubles until buckets and
+incidences fit in 32·m plus twice the output estimate. Many vertices packed inside one bucket
+and all near ∂U (there are none such in a recorded track) would make the pairing quadratic there.
 """
 
 from __future__ import annotations
@@ -142,145 +167,746 @@ def _push(buf, n, x):
     return buf, n + 1
 
 
+# --- where the union's slice can change: a bucketed search over the capsules -----------------
+#
+# The slab structure of U changes only where ∂U changes curve: at a capsule's own breakpoints
+# (x-extent, arc/line switches, vertex abscissae) and at crossings of two capsules' curves, and
+# only when that point lies on ∂U. A point strictly inside some capsule (by more than its
+# rounding) is inside U and changes nothing, so it is dropped; everything else is kept (an extra
+# breakpoint is harmless). Capsules are bucketed in a uniform grid of square buckets (side h ≈
+# r/2), so each test and each pair looks at nearby capsules only; curve pieces that lie wholly
+# inside one other capsule are dropped before any pair is formed.
+
+
 @numba.njit(cache=True)
-def _line_line(ax0, ay0, ax1, ay1, bx0, by0, bx1, by1):
-    """Abscissa of the crossing of segments a and b, or NaN if they do not cross (or are parallel)."""
+def _seg_dist2(cap, j, px, py):
+    """Squared distance from (px, py) to segment j of the capsule table [m²]."""
+    ax = cap[j, _PX]
+    ay = cap[j, _PY]
+    dx = cap[j, _QX] - ax
+    dy = cap[j, _QY] - ay
+    wx = px - ax
+    wy = py - ay
+    dd = dx * dx + dy * dy
+    if dd > 0.0:
+        t = (wx * dx + wy * dy) / dd
+        if t > 1.0:
+            t = 1.0
+        elif t < 0.0:
+            t = 0.0
+        wx -= t * dx
+        wy -= t * dy
+    return wx * wx + wy * wy
+
+
+@numba.njit(cache=True)
+def _holds(cap, j, lim, ax, ay, bx, by, cx, cy):
+    """Whether capsule j, shrunk to radius √lim, holds the three points (so their triangle too)."""
+    return (
+        _seg_dist2(cap, j, ax, ay) < lim
+        and _seg_dist2(cap, j, bx, by) < lim
+        and _seg_dist2(cap, j, cx, cy) < lim
+    )
+
+
+@numba.njit(cache=True)
+def _bucket_of(v, v0, h, n):
+    """Bucket index of coordinate v along one axis (origin v0, side h, n buckets), clipped."""
+    f = math.floor((v - v0) / h)
+    if f < 0.0:
+        return 0
+    if f >= n:
+        return n - 1
+    return int(f)
+
+
+@numba.njit(cache=True)
+def _strip_y_range(cap, kind, k, xa, xb, r):
+    """A y-range holding capsule k's part over x ∈ [xa, xb] (which meets its x-extent) [m]."""
+    if kind[k] != _SLANTED:
+        return min(cap[k, _PY], cap[k, _QY]) - r, max(cap[k, _PY], cap[k, _QY]) + r
+    px, py, qx, qy = cap[k, _PX], cap[k, _PY], cap[k, _QX], cap[k, _QY]
+    # points of the capsule over [xa, xb] are within r of the segment's part over [xa − r, xb + r]
+    lo = max(xa - r, px)
+    hi = min(xb + r, qx)
+    if hi < lo:
+        hi = lo
+    s = (qy - py) / (qx - px)
+    y1 = py + (lo - px) * s
+    y2 = py + (hi - px) * s
+    return min(y1, y2) - r, max(y1, y2) + r
+
+
+@numba.njit(cache=True)
+def _incidences(cap, kind, r, gx0, gy0, h, nbx, nby, budget):
+    """Number of (capsule, bucket) pairs, or budget + 1 once it exceeds the budget."""
+    count = 0
+    for k in range(cap.shape[0]):
+        i0 = _bucket_of(cap[k, _XMIN], gx0, h, nbx)
+        i1 = _bucket_of(cap[k, _XMAX], gx0, h, nbx)
+        for ix in range(i0, i1 + 1):
+            ylo, yhi = _strip_y_range(cap, kind, k, gx0 + ix * h, gx0 + (ix + 1) * h, r)
+            count += _bucket_of(yhi, gy0, h, nby) - _bucket_of(ylo, gy0, h, nby) + 1
+        if count > budget:
+            return budget + 1
+    return count
+
+
+@numba.njit(cache=True)
+def _index_capsules(cap, kind, r, budget):
+    """Bucket the capsules: (gx0, gy0, h, nbx, nby, starts, items).
+
+    Bucket (ix, iy) covers [gx0 + ix·h, gx0 + (ix + 1)·h] × [gy0 + iy·h, gy0 + (iy + 1)·h];
+    its capsules are ``items[starts[b]:starts[b + 1]]`` with b = ix·nby + iy, in path order.
+    The side h starts at r/2 and doubles until the buckets and the capsule–bucket incidences
+    both fit in ``budget``, so memory stays proportional to the input plus the output.
+    """
+    m = cap.shape[0]
+    gx0 = cap[:, _XMIN].min()
+    gy0 = cap[:, _YMIN].min()
+    wx = cap[:, _XMAX].max() - gx0
+    wy = cap[:, _YMAX].max() - gy0
+    h = 0.5 * r
+    count = 0
+    while True:
+        nbx = int(wx / h) + 1
+        nby = int(wy / h) + 1
+        if float(nbx) * float(nby) <= budget:
+            count = _incidences(cap, kind, r, gx0, gy0, h, nbx, nby, budget)
+            if count <= budget:
+                break
+        h *= 2.0
+    starts = np.zeros(nbx * nby + 1, np.int64)
+    for k in range(m):
+        i0 = _bucket_of(cap[k, _XMIN], gx0, h, nbx)
+        i1 = _bucket_of(cap[k, _XMAX], gx0, h, nbx)
+        for ix in range(i0, i1 + 1):
+            ylo, yhi = _strip_y_range(cap, kind, k, gx0 + ix * h, gx0 + (ix + 1) * h, r)
+            for iy in range(_bucket_of(ylo, gy0, h, nby), _bucket_of(yhi, gy0, h, nby) + 1):
+                starts[ix * nby + iy + 1] += 1
+    for b in range(nbx * nby):
+        starts[b + 1] += starts[b]
+    fill = starts[:-1].copy()
+    items = np.empty(count, np.int32)
+    for k in range(m):
+        i0 = _bucket_of(cap[k, _XMIN], gx0, h, nbx)
+        i1 = _bucket_of(cap[k, _XMAX], gx0, h, nbx)
+        for ix in range(i0, i1 + 1):
+            ylo, yhi = _strip_y_range(cap, kind, k, gx0 + ix * h, gx0 + (ix + 1) * h, r)
+            for iy in range(_bucket_of(ylo, gy0, h, nby), _bucket_of(yhi, gy0, h, nby) + 1):
+                b = ix * nby + iy
+                items[fill[b]] = k
+                fill[b] += 1
+    return gx0, gy0, h, nbx, nby, starts, items
+
+
+@numba.njit(cache=True)
+def _one_bucket(cap):
+    """An index (as _index_capsules) with every capsule in one bucket."""
+    m = cap.shape[0]
+    gx0 = cap[:, _XMIN].min()
+    gy0 = cap[:, _YMIN].min()
+    h = 2.0 * max(cap[:, _XMAX].max() - gx0, cap[:, _YMAX].max() - gy0) + 1.0
+    starts = np.zeros(2, np.int64)
+    starts[1] = m
+    items = np.arange(m).astype(np.int32)
+    return gx0, gy0, h, 1, 1, starts, items
+
+
+@numba.njit(cache=True)
+def _inside_one(cap, r, tol, ax, ay, bx, by, cx, cy, hints, index):
+    """A capsule holding all three points at depth > tol (distance < r − tol), or −1.
+
+    ``hints`` are tried first (the last capsule found for this kind of point, then path
+    neighbours of the capsule the points come from, hints[1]), then every capsule in the bucket
+    of (ax, ay), from the nearest in path order outwards: along a track, near in the path is
+    mostly near in the plane.
+    """
+    if tol >= r:
+        return -1
+    lim = (r - tol) * (r - tol)
+    m = cap.shape[0]
+    for t in range(hints.shape[0]):
+        j = hints[t]
+        if 0 <= j < m and _holds(cap, j, lim, ax, ay, bx, by, cx, cy):
+            return j
+    gx0, gy0, h, nbx, nby, starts, items = index
+    b = _bucket_of(ax, gx0, h, nbx) * nby + _bucket_of(ay, gy0, h, nby)
+    s = starts[b]
+    e = starts[b + 1]
+    if e == s:
+        return -1
+    # items[s:e] ascend: start where hints[1] would sit and walk out both ways
+    lo = s
+    hi = e
+    near = hints[1]
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if items[mid] < near:
+            lo = mid + 1
+        else:
+            hi = mid
+    up = lo
+    down = lo - 1
+    while up < e or down >= s:
+        if up < e:
+            j = items[up]
+            up += 1
+            if _holds(cap, j, lim, ax, ay, bx, by, cx, cy):
+                return j
+        if down >= s:
+            j = items[down]
+            down -= 1
+            if _holds(cap, j, lim, ax, ay, bx, by, cx, cy):
+                return j
+    return -1
+
+
+@numba.njit(cache=True)
+def _curve_range(cap, kind, k, c):
+    """x-range [xa, xb] over which curve c bounds capsule k's slice (xa > xb if it never does)."""
+    kd = kind[k]
+    if kd == _SLANTED:
+        if c == _TOP_P:
+            return cap[k, _XMIN], cap[k, _UX0]
+        if c == _TOP_LINE:
+            return cap[k, _UX0], cap[k, _UX1]
+        if c == _TOP_Q:
+            return cap[k, _UX1], cap[k, _XMAX]
+        if c == _BOT_P:
+            return cap[k, _XMIN], cap[k, _LX0]
+        if c == _BOT_LINE:
+            return cap[k, _LX0], cap[k, _LX1]
+        return cap[k, _LX1], cap[k, _XMAX]
+    xm = 0.5 * (cap[k, _XMIN] + cap[k, _XMAX])
+    if c == _top_curve(cap, kind, k, xm) or c == _bottom_curve(cap, kind, k, xm):
+        return cap[k, _XMIN], cap[k, _XMAX]
+    return 1.0, 0.0
+
+
+@numba.njit(cache=True)
+def _line_of(cap, k, c):
+    """End points of capsule k's offset line c (_TOP_LINE or _BOT_LINE)."""
+    o = _UX0 if c == _TOP_LINE else _LX0
+    return cap[k, o], cap[k, o + 1], cap[k, o + 2], cap[k, o + 3]
+
+
+@numba.njit(cache=True)
+def _curve_y_range(cap, k, c, xa, xb, r):
+    """(min, max) of curve c of capsule k over [xa, xb] [m]."""
+    if c == _TOP_LINE or c == _BOT_LINE:
+        x0, y0, x1, y1 = _line_of(cap, k, c)
+        return min(y0, y1), max(y0, y1)
+    ya = _curve_y(cap, k, c, xa, r)
+    yb = _curve_y(cap, k, c, xb, r)
+    lo = min(ya, yb)
+    hi = max(ya, yb)
+    cx = cap[k, _PX] if c == _TOP_P or c == _BOT_P else cap[k, _QX]
+    if xa <= cx <= xb:  # the arc's top (or bottom) point
+        y = _curve_y(cap, k, c, cx, r)
+        lo = min(lo, y)
+        hi = max(hi, y)
+    return lo, hi
+
+
+@numba.njit(cache=True)
+def _add_piece(pf, pi, n, k, c, xa, xb, ya, yb):
+    """Append piece (capsule k, curve c, x-range, y-range) to the growable tables pf/pi[:n]."""
+    if n == pf.shape[0]:
+        bf = np.empty((2 * n + 64, 4))
+        bi = np.empty((2 * n + 64, 2), np.int64)
+        bf[:n] = pf[:n]
+        bi[:n] = pi[:n]
+        pf, pi = bf, bi
+    pf[n, 0] = xa
+    pf[n, 1] = xb
+    pf[n, 2] = ya
+    pf[n, 3] = yb
+    pi[n, 0] = k
+    pi[n, 1] = c
+    return pf, pi, n + 1
+
+
+_SMALL = 16  # up to this many capsules, all pairs and no pruning
+_ARC_STEP = 0.125  # [rad] arc pieces: their triangle sticks out of the arc by ≈ r·step²/8
+
+
+@numba.njit(cache=True)
+def _less_neighbour(cap, j, cx, cy, sg, r, tol, parts, n, out):
+    """Remove from the angle ranges parts[:n] of an arc about (cx, cy) what capsule j holds.
+
+    Only if j's segment ends at the centre V: its capsule holds V + r·u at depth
+    r − r·√(1 − c²) (c = u·ŝ ≤ L/r) or r − √(r² + L² − 2rLc) (c > L/r), with ŝ its unit
+    direction from V and L its length; the depth grows with c, so it exceeds tol exactly for
+    c > c*, an open range of angles about ŝ. θ is the arc's angle (standard for an upper arc,
+    mirrored for a lower one, sg = −1). Returns the new count (ranges stay disjoint, ≤ 8);
+    ``out`` is scratch space of the same shape.
+    """
+    if cap[j, _PX] == cx and cap[j, _PY] == cy:
+        wx, wy = cap[j, _QX], cap[j, _QY]
+    elif cap[j, _QX] == cx and cap[j, _QY] == cy:
+        wx, wy = cap[j, _PX], cap[j, _PY]
+    else:
+        return n
+    sx = wx - cx
+    sy = wy - cy
+    length = math.hypot(sx, sy)
+    f = tol / r
+    c_star = math.sqrt(f * (2.0 - f))
+    if c_star > length / r:
+        c_star = (length * length + 2.0 * r * tol - tol * tol) / (2.0 * r * length)
+    c_star += 1e-9  # to be sure: hold a little less
+    if c_star >= 1.0:
+        return n
+    alpha = math.acos(c_star)
+    phi = math.atan2(sg * sy, sx)  # ŝ's angle in the arc's own θ
+    for shift in (-2.0 * math.pi, 0.0, 2.0 * math.pi):
+        lo = phi + shift - alpha
+        hi = phi + shift + alpha
+        q = 0
+        for t in range(n):
+            a, b = parts[t, 0], parts[t, 1]
+            if hi <= a or lo >= b:
+                out[q, 0] = a
+                out[q, 1] = b
+                q += 1
+                continue
+            if a < lo:
+                out[q, 0] = a
+                out[q, 1] = lo
+                q += 1
+            if hi < b:
+                out[q, 0] = hi
+                out[q, 1] = b
+                q += 1
+        for t in range(q):
+            parts[t, 0] = out[t, 0]
+            parts[t, 1] = out[t, 1]
+        n = q
+    return n
+
+
+@numba.njit(cache=True)
+def _pieces(cap, kind, r, tol, index, prune):
+    """The pieces of the capsules' boundary curves that no single other capsule holds.
+
+    Lines are cut into pieces of length ≤ h (the bucket side), arcs into monotone pieces of at
+    most _ARC_STEP radians; a piece is dropped when one capsule holds its hull (a line piece's
+    ends; an arc piece's ends and the apex of its tangents) at depth > tol. If not ``prune``,
+    every curve is one piece. Returns (pf, pi, n): x-range and y-range, (capsule, curve) of each.
+    """
+    m = cap.shape[0]
+    h = index[2]
+    pf = np.empty((8 * m + 64, 4))
+    pi = np.empty((8 * m + 64, 2), np.int64)
+    n = 0
+    nbin = int(math.pi / _ARC_STEP) + 2
+    last = np.full((6, nbin), -1, np.int64)  # per curve and angle, the capsule that last held a piece
+    hints = np.empty(5, np.int64)
+    parts = np.empty((8, 2))  # angle ranges of an arc still to be cut into pieces
+    scratch = np.empty((8, 2))
+    for k in range(m):
+        hints[1] = k - 1
+        hints[2] = k + 1
+        hints[3] = k - 2
+        hints[4] = k + 2
+        for c in range(6):
+            xa, xb = _curve_range(cap, kind, k, c)
+            if not xb > xa:
+                continue
+            if not prune:  # the whole curve, in one piece
+                ya, yb = _curve_y_range(cap, k, c, xa, xb, r)
+                pf, pi, n = _add_piece(pf, pi, n, k, c, xa, xb, ya, yb)
+                continue
+            hints[0] = last[c, 0]
+            if c == _TOP_LINE or c == _BOT_LINE:
+                x0, y0, x1, y1 = _line_of(cap, k, c)
+                ns = max(1, int(math.ceil(math.hypot(x1 - x0, y1 - y0) / h)))
+                for s in range(ns):
+                    f0 = s / ns
+                    f1 = (s + 1) / ns
+                    ax = x0 + f0 * (x1 - x0) if s > 0 else x0
+                    ay = y0 + f0 * (y1 - y0) if s > 0 else y0
+                    bx = x0 + f1 * (x1 - x0) if s < ns - 1 else x1
+                    by = y0 + f1 * (y1 - y0) if s < ns - 1 else y1
+                    if prune:
+                        j = _inside_one(cap, r, tol, ax, ay, bx, by, bx, by, hints, index)
+                        if j >= 0:
+                            last[c, 0] = j
+                            hints[0] = j
+                            continue
+                    pf, pi, n = _add_piece(pf, pi, n, k, c, ax, bx, min(ay, by), max(ay, by))
+                continue
+            up = c < _BOT_P
+            sg = 1.0 if up else -1.0
+            if c == _TOP_P or c == _BOT_P:
+                cx, cy = cap[k, _PX], cap[k, _PY]
+            else:
+                cx, cy = cap[k, _QX], cap[k, _QY]
+            # angles from the +x axis: x = cx + r·cos θ, y = cy ± r·sin θ, θ ∈ [0, π]
+            ta = math.acos(min(1.0, max(-1.0, (xb - cx) / r)))
+            tb = math.acos(min(1.0, max(-1.0, (xa - cx) / r)))
+            half = 0.5 * math.pi
+            # monotone parts, less what the path neighbours ending at the centre hold
+            np_ = 0
+            if ta < half < tb:
+                parts[0, 0] = ta
+                parts[0, 1] = half
+                parts[1, 0] = half
+                parts[1, 1] = tb
+                np_ = 2
+            else:
+                parts[0, 0] = ta
+                parts[0, 1] = tb
+                np_ = 1
+            for j in (k - 1, k + 1):
+                if 0 <= j < m:
+                    np_ = _less_neighbour(cap, j, cx, cy, sg, r, tol, parts, np_, scratch)
+            for part in range(np_):
+                p0 = parts[part, 0]
+                p1 = parts[part, 1]
+                ns = max(1, int(math.ceil((p1 - p0) / _ARC_STEP)))
+                for s in range(ns):
+                    t1 = p0 + (p1 - p0) * (s / ns)
+                    t2 = p0 + (p1 - p0) * ((s + 1) / ns) if s < ns - 1 else p1
+                    ex1 = cx + r * math.cos(t1)
+                    ey1 = cy + sg * r * math.sin(t1)
+                    ex2 = cx + r * math.cos(t2)
+                    ey2 = cy + sg * r * math.sin(t2)
+                    # x-range: the curve's own ends exactly
+                    hi_x = xb if t1 == ta else ex1
+                    lo_x = xa if t2 == tb else ex2
+                    tm = 0.5 * (t1 + t2)
+                    ra = r / math.cos(0.5 * (t2 - t1))
+                    qx = cx + ra * math.cos(tm)
+                    qy = cy + sg * ra * math.sin(tm)
+                    bin_ = min(int(t1 / _ARC_STEP), nbin - 1)
+                    hints[0] = last[c, bin_]
+                    j = _inside_one(cap, r, tol, ex1, ey1, ex2, ey2, qx, qy, hints, index)
+                    if j >= 0:
+                        last[c, bin_] = j
+                        continue
+                    pf, pi, n = _add_piece(pf, pi, n, k, c, lo_x, hi_x, min(ey1, ey2), max(ey1, ey2))
+    return pf, pi, n
+
+
+@numba.njit(cache=True)
+def _crossing_error(base, sin_angle, r):
+    """Bound on the position error of a crossing at angle asin(sin_angle) between two curves [m].
+
+    Each curve is known to ``base``; the crossing moves by base / sin of the angle, or, near a
+    tangency, by about √(2·r·base) (never more than 4·√(r·base) is assumed).
+    """
+    cap_err = 4.0 * math.sqrt(r * base)
+    if sin_angle * cap_err > 4.0 * base:
+        return base + 4.0 * base / sin_angle
+    return base + cap_err
+
+
+@numba.njit(cache=True)
+def _xing_lines(ax0, ay0, ax1, ay1, bx0, by0, bx1, by1, base, r):
+    """Crossing (found, x, y, error) of segments a and b (parameters accepted generously)."""
     dax = ax1 - ax0
     day = ay1 - ay0
     dbx = bx1 - bx0
     dby = by1 - by0
     den = dax * dby - day * dbx
     if den == 0.0:
-        return math.nan
+        return False, 0.0, 0.0, 0.0
     wx = bx0 - ax0
     wy = by0 - ay0
     t = (wx * dby - wy * dbx) / den
     u = (wx * day - wy * dax) / den
-    if -_TOL_PARAM <= t <= 1.0 + _TOL_PARAM and -_TOL_PARAM <= u <= 1.0 + _TOL_PARAM:
-        return ax0 + t * dax
-    return math.nan
+    if not (-_TOL_PARAM <= t <= 1.0 + _TOL_PARAM and -_TOL_PARAM <= u <= 1.0 + _TOL_PARAM):
+        return False, 0.0, 0.0, 0.0
+    la = math.hypot(dax, day)
+    lb = math.hypot(dbx, dby)
+    e = base + 4.0 * base * (la * lb) / abs(den)  # no tangency regime: it grows as 1/sin
+    return True, ax0 + t * dax, ay0 + t * day, e
 
 
 @numba.njit(cache=True)
-def _line_circle(x0, y0, x1, y1, cx, cy, r):
-    """Abscissae of the (up to two) points where segment (x0, y0)–(x1, y1) meets a circle (or NaN)."""
+def _xing_line_circle(x0, y0, x1, y1, cx, cy, r, base):
+    """The (up to two) crossings of segment (x0, y0)–(x1, y1) with a circle: (n, x1, y1, e1, x2, y2, e2).
+
+    From the foot of the perpendicular from the centre, half a chord either way: unlike the
+    roots of |p(t) − c|² = r², which cancel when the circle is far from the segment's start,
+    this is as accurate as the foot point (a few ε·|coordinates|) except near tangency.
+    """
     dx = x1 - x0
     dy = y1 - y0
-    fx = x0 - cx
-    fy = y0 - cy
     a = dx * dx + dy * dy
-    b = fx * dx + fy * dy
-    c = fx * fx + fy * fy - r * r
-    disc = b * b - a * c
-    if a == 0.0 or disc < 0.0:
-        return math.nan, math.nan
-    q = -(b + math.copysign(math.sqrt(disc), b))
-    out1 = math.nan
-    out2 = math.nan
-    if q != 0.0:
-        t1 = q / a
-        t2 = c / q
-        if -_TOL_PARAM <= t1 <= 1.0 + _TOL_PARAM:
-            out1 = x0 + t1 * dx
-        if -_TOL_PARAM <= t2 <= 1.0 + _TOL_PARAM:
-            out2 = x0 + t2 * dx
-    else:  # b = 0 and disc = 0: tangent at t = 0
-        out1 = x0
-    return out1, out2
+    if a == 0.0:
+        return 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    t0 = ((cx - x0) * dx + (cy - y0) * dy) / a
+    gx = x0 + t0 * dx - cx  # centre → foot point
+    gy = y0 + t0 * dy - cy
+    hh = (r - math.hypot(gx, gy)) * (r + math.hypot(gx, gy))
+    if hh < 0.0:
+        return 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    la = math.sqrt(a)
+    half = math.sqrt(hh) / la  # half chord, in units of t
+    sin_angle = math.sqrt(hh) / r
+    e = _crossing_error(base, sin_angle, r)
+    out = np.zeros(6)
+    n = 0
+    for sg in (-1.0, 1.0):
+        t = t0 + sg * half
+        if -_TOL_PARAM <= t <= 1.0 + _TOL_PARAM:
+            out[3 * n] = x0 + t * dx
+            out[3 * n + 1] = y0 + t * dy
+            out[3 * n + 2] = e
+            n += 1
+    return n, out[0], out[1], out[2], out[3], out[4], out[5]
 
 
 @numba.njit(cache=True)
-def _circle_circle(ax, ay, bx, by, r):
-    """Abscissae of the two crossings of the radius-r circles about a and b; NaN if they do not meet."""
+def _xing_circles(ax, ay, bx, by, r, base):
+    """The two crossings of the radius-r circles about a and b: (n, x1, y1, x2, y2, e), n ∈ {0, 2}."""
     dx = bx - ax
     dy = by - ay
     dd = dx * dx + dy * dy
     if dd == 0.0 or dd > 4.0 * r * r:
-        return math.nan, math.nan
+        return 0, 0.0, 0.0, 0.0, 0.0, 0.0
     dist = math.sqrt(dd)
-    h = math.sqrt(max(0.0, (r - 0.5 * dist) * (r + 0.5 * dist)))
+    hh = math.sqrt(max(0.0, (r - 0.5 * dist) * (r + 0.5 * dist)))
     mx = ax + 0.5 * dx
-    return mx - h * dy / dist, mx + h * dy / dist
+    my = ay + 0.5 * dy
+    ux = hh * dy / dist
+    uy = hh * dx / dist
+    e = _crossing_error(base, dist * hh / (r * r), r)
+    return 2, mx - ux, my + uy, mx + ux, my - uy, e
 
 
 @numba.njit(cache=True)
-def _breakpoints(cap, kind, r):
-    """Sorted distinct abscissae where the slice structure of the union may change [m]."""
+def _on_piece(pf, p, up, arc, cy, x, y, tx):
+    """Whether (x, y) lies on piece p's x-range (and, for an arc, on its half), within tx."""
+    if x < pf[p, 0] - tx or x > pf[p, 1] + tx:
+        return False
+    if arc:
+        return y >= cy - tx if up else y <= cy + tx
+    return True
+
+
+@numba.njit(cache=True)
+def _keep_point(cap, r, tol, x, y, hints, index, prune):
+    """Whether (x, y) may lie on ∂U: no capsule holds it at depth > tol (hints[0] learns)."""
+    if not prune:
+        return True
+    j = _inside_one(cap, r, tol, x, y, x, y, x, y, hints, index)
+    if j >= 0:
+        hints[0] = j
+        return False
+    return True
+
+
+@numba.njit(cache=True)
+def _piece_crossings(cap, kind, r, pf, pi, p, q, base, tolp, hints, index, prune, buf, nb):
+    """Push the abscissae of the crossings of pieces p and q that may lie on ∂U."""
+    ka, ca = pi[p, 0], pi[p, 1]
+    kb, cb = pi[q, 0], pi[q, 1]
+    la = ca == _TOP_LINE or ca == _BOT_LINE
+    lb = cb == _TOP_LINE or cb == _BOT_LINE
+    hints[1] = ka - 1
+    hints[2] = ka + 1
+    hints[3] = kb - 1
+    hints[4] = kb + 1
+    tx0 = tolp
+    if la and lb:
+        ax0, ay0, ax1, ay1 = _line_of(cap, ka, ca)
+        bx0, by0, bx1, by1 = _line_of(cap, kb, cb)
+        ok, x, y, e = _xing_lines(ax0, ay0, ax1, ay1, bx0, by0, bx1, by1, base, r)
+        if ok:
+            tx = tx0 + 2.0 * e
+            if _on_piece(pf, p, True, False, 0.0, x, y, tx) and _on_piece(pf, q, True, False, 0.0, x, y, tx):
+                if _keep_point(cap, r, 2.0 * e + tolp, x, y, hints, index, prune):
+                    buf, nb = _push(buf, nb, x)
+        return buf, nb
+    if la or lb:
+        kl, cl, pl, kc, cc, pc = (ka, ca, p, kb, cb, q) if la else (kb, cb, q, ka, ca, p)
+        arc_p = cc == _TOP_P or cc == _BOT_P
+        cx = cap[kc, _PX] if arc_p else cap[kc, _QX]
+        cy = cap[kc, _PY] if arc_p else cap[kc, _QY]
+        # a circle about the line's own end is tangent to it there: a breakpoint already
+        if (cx == cap[kl, _PX] and cy == cap[kl, _PY]) or (cx == cap[kl, _QX] and cy == cap[kl, _QY]):
+            return buf, nb
+        x0, y0, x1, y1 = _line_of(cap, kl, cl)
+        n, px1, py1, e1, px2, py2, e2 = _xing_line_circle(x0, y0, x1, y1, cx, cy, r, base)
+        up = cc < _BOT_P
+        for s in range(n):
+            x = px1 if s == 0 else px2
+            y = py1 if s == 0 else py2
+            e = e1 if s == 0 else e2
+            tx = tx0 + 2.0 * e
+            if _on_piece(pf, pl, True, False, 0.0, x, y, tx) and _on_piece(pf, pc, up, True, cy, x, y, tx):
+                if _keep_point(cap, r, 2.0 * e + tolp, x, y, hints, index, prune):
+                    buf, nb = _push(buf, nb, x)
+        return buf, nb
+    pa_p = ca == _TOP_P or ca == _BOT_P
+    pb_p = cb == _TOP_P or cb == _BOT_P
+    ax = cap[ka, _PX] if pa_p else cap[ka, _QX]
+    ay = cap[ka, _PY] if pa_p else cap[ka, _QY]
+    bx = cap[kb, _PX] if pb_p else cap[kb, _QX]
+    by = cap[kb, _PY] if pb_p else cap[kb, _QY]
+    n, x1, y1, x2, y2, e = _xing_circles(ax, ay, bx, by, r, base)
+    tx = tx0 + 2.0 * e
+    for s in range(n):
+        x = x1 if s == 0 else x2
+        y = y1 if s == 0 else y2
+        if _on_piece(pf, p, ca < _BOT_P, True, ay, x, y, tx) and _on_piece(pf, q, cb < _BOT_P, True, by, x, y, tx):
+            if _keep_point(cap, r, 2.0 * e + tolp, x, y, hints, index, prune):
+                buf, nb = _push(buf, nb, x)
+    return buf, nb
+
+
+@numba.njit(cache=True)
+def _own_breakpoints(cap, kind, r, tolp, index, prune, buf, nb):
+    """Push each capsule's own breakpoints (x-extent, vertex abscissae, line ends) that may lie on ∂U."""
     m = cap.shape[0]
-    buf = np.empty(16 * m + 64)
-    n = 0
+    hints = np.full(5, -1, np.int64)
+    last = np.full(10, -1, np.int64)  # per kind of point, the capsule that last held one
     for k in range(m):
-        buf, n = _push(buf, n, cap[k, _XMIN])
-        buf, n = _push(buf, n, cap[k, _XMAX])
-        buf, n = _push(buf, n, cap[k, _PX])
-        buf, n = _push(buf, n, cap[k, _QX])
-        if kind[k] == _SLANTED:
-            buf, n = _push(buf, n, cap[k, _UX0])
-            buf, n = _push(buf, n, cap[k, _UX1])
-            buf, n = _push(buf, n, cap[k, _LX0])
-            buf, n = _push(buf, n, cap[k, _LX1])
-    for a in range(m):
-        for b in range(a + 1, m):
-            if (
-                cap[a, _XMAX] < cap[b, _XMIN]
-                or cap[b, _XMAX] < cap[a, _XMIN]
-                or cap[a, _YMAX] < cap[b, _YMIN]
-                or cap[b, _YMAX] < cap[a, _YMIN]
-            ):
+        hints[1] = k - 1
+        hints[2] = k + 1
+        hints[3] = k - 2
+        hints[4] = k + 2
+        px, py, qx, qy = cap[k, _PX], cap[k, _PY], cap[k, _QX], cap[k, _QY]
+        # x-extent: the leftmost and rightmost points (the sides of a vertical capsule)
+        for side in range(2):
+            x = px - r if side == 0 else qx + r
+            ya = py if side == 0 else qy
+            yb = ya if kind[k] != _VERTICAL else (qy if side == 0 else py)
+            keep = True
+            if prune:
+                hints[0] = last[side]
+                j = _inside_one(cap, r, tolp, x, ya, x, yb, x, yb, hints, index)
+                keep = j < 0
+                if j >= 0:
+                    last[side] = j
+            if keep:
+                buf, nb = _push(buf, nb, x)
+        # the vertex abscissae, where the arcs turn (their top and bottom points)
+        for end in range(2 if kind[k] != _DISC else 1):
+            x = px if end == 0 else qx
+            y = py if end == 0 else qy
+            keep = not prune
+            for sg in (1.0, -1.0):
+                if not keep:
+                    slot = 2 + 2 * end + (0 if sg > 0.0 else 1)
+                    hints[0] = last[slot]
+                    j = _inside_one(cap, r, tolp, x, y + sg * r, x, y + sg * r, x, y + sg * r, hints, index)
+                    if j >= 0:
+                        last[slot] = j
+                    else:
+                        keep = True
+            if keep:
+                buf, nb = _push(buf, nb, x)
+        if kind[k] == _SLANTED:  # the ends of the offset lines, where arc and line meet
+            for o in (_UX0, _UX1, _LX0, _LX1):
+                x = cap[k, o]
+                y = cap[k, o + 1]
+                keep = True
+                if prune:
+                    slot = 6 + (o - _UX0) // 2
+                    hints[0] = last[slot]
+                    j = _inside_one(cap, r, tolp, x, y, x, y, x, y, hints, index)
+                    keep = j < 0
+                    if j >= 0:
+                        last[slot] = j
+                if keep:
+                    buf, nb = _push(buf, nb, x)
+    return buf, nb
+
+
+@numba.njit(cache=True)
+def _breakpoints(cap, kind, r, budget, prune):
+    """Breakpoints and the pieces for the sweep: (xs, pf, pi, n, index, tolp).
+
+    xs are the sorted distinct abscissae where the slice structure of the union may change [m].
+    With ``prune`` false (always for at most _SMALL capsules) every own breakpoint and every
+    crossing of two capsules' curves is kept and every curve is one piece (the tests compare
+    both ways).
+    """
+    m = cap.shape[0]
+    scale = r
+    for k in range(m):
+        scale = max(scale, abs(cap[k, _XMIN]), abs(cap[k, _XMAX]), abs(cap[k, _YMIN]), abs(cap[k, _YMAX]))
+    eps = 2.220446049250313e-16
+    base = 16.0 * eps * scale  # how far a computed boundary point may be from the true one [m]
+    tolp = 32.0 * eps * scale  # depth beyond which a computed point is surely inside a capsule [m]
+    if m <= _SMALL:  # all pairs: cheaper than bucketing and pruning for a few capsules
+        prune = False
+        index = _one_bucket(cap)
+    else:
+        index = _index_capsules(cap, kind, r, budget)
+    gx0, gy0, h, nbx, nby = index[0], index[1], index[2], index[3], index[4]
+    buf = np.empty(16 * m + 64)
+    nb = 0
+    buf, nb = _push(buf, nb, cap[:, _XMIN].min())
+    buf, nb = _push(buf, nb, cap[:, _XMAX].max())
+    buf, nb = _own_breakpoints(cap, kind, r, tolp, index, prune, buf, nb)
+    pf, pi, n = _pieces(cap, kind, r, tolp, index, prune)
+    if m > 1:
+        # bucket the kept pieces by their (widened) boxes, on the capsules' bucket grid
+        pstarts = np.zeros(nbx * nby + 1, np.int64)
+        for p in range(n):
+            ix0 = _bucket_of(pf[p, 0] - tolp, gx0, h, nbx)
+            ix1 = _bucket_of(pf[p, 1] + tolp, gx0, h, nbx)
+            iy0 = _bucket_of(pf[p, 2] - tolp, gy0, h, nby)
+            iy1 = _bucket_of(pf[p, 3] + tolp, gy0, h, nby)
+            for ix in range(ix0, ix1 + 1):
+                for iy in range(iy0, iy1 + 1):
+                    pstarts[ix * nby + iy + 1] += 1
+        for u in range(nbx * nby):
+            pstarts[u + 1] += pstarts[u]
+        fill = pstarts[:-1].copy()
+        pitems = np.empty(pstarts[-1], np.int64)
+        for p in range(n):
+            ix0 = _bucket_of(pf[p, 0] - tolp, gx0, h, nbx)
+            ix1 = _bucket_of(pf[p, 1] + tolp, gx0, h, nbx)
+            iy0 = _bucket_of(pf[p, 2] - tolp, gy0, h, nby)
+            iy1 = _bucket_of(pf[p, 3] + tolp, gy0, h, nby)
+            for ix in range(ix0, ix1 + 1):
+                for iy in range(iy0, iy1 + 1):
+                    u = ix * nby + iy
+                    pitems[fill[u]] = p
+                    fill[u] += 1
+        hints = np.full(5, -1, np.int64)
+        xlo = np.empty(0)
+        for u in range(nbx * nby):
+            s, e = pstarts[u], pstarts[u + 1]
+            if e - s < 2:
                 continue
-            # offset lines of a × offset lines of b
-            if kind[a] == _SLANTED and kind[b] == _SLANTED:
-                for ia in range(2):
-                    la = _UX0 + 4 * ia
-                    for ib in range(2):
-                        lb = _UX0 + 4 * ib
-                        x = _line_line(
-                            cap[a, la], cap[a, la + 1], cap[a, la + 2], cap[a, la + 3],
-                            cap[b, lb], cap[b, lb + 1], cap[b, lb + 2], cap[b, lb + 3],
-                        )
-                        if x == x:
-                            buf, n = _push(buf, n, x)
-            # offset lines of one × end circles of the other (a circle centred on the line's own
-            # end point is tangent to it at a corner, which is a breakpoint already)
-            for s in range(2):
-                p = a if s == 0 else b
-                q = b if s == 0 else a
-                if kind[p] != _SLANTED:
-                    continue
-                ncirc = 1 if kind[q] == _DISC else 2
-                for ic in range(ncirc):
-                    cx = cap[q, _PX + 2 * ic]
-                    cy = cap[q, _PY + 2 * ic]
-                    own_p = cx == cap[p, _PX] and cy == cap[p, _PY]
-                    own_q = cx == cap[p, _QX] and cy == cap[p, _QY]
-                    if own_p or own_q:
+            bx = u // nby
+            by = u - bx * nby
+            if xlo.shape[0] < e - s:
+                xlo = np.empty(2 * (e - s))
+            for t in range(s, e):
+                xlo[t - s] = pf[pitems[t], 0]
+            order = np.argsort(xlo[: e - s])
+            # pairs whose x-ranges overlap: sweep the bucket's pieces by their left ends
+            for a in range(e - s):
+                p = pitems[s + order[a]]
+                for b in range(a + 1, e - s):
+                    q = pitems[s + order[b]]
+                    if pf[q, 0] - tolp > pf[p, 1] + tolp:
+                        break
+                    if pi[p, 0] == pi[q, 0]:
                         continue
-                    for il in range(2):
-                        lp = _UX0 + 4 * il
-                        x1, x2 = _line_circle(
-                            cap[p, lp], cap[p, lp + 1], cap[p, lp + 2], cap[p, lp + 3], cx, cy, r
-                        )
-                        if x1 == x1:
-                            buf, n = _push(buf, n, x1)
-                        if x2 == x2:
-                            buf, n = _push(buf, n, x2)
-            # end circles × end circles
-            nca = 1 if kind[a] == _DISC else 2
-            ncb = 1 if kind[b] == _DISC else 2
-            for ia in range(nca):
-                ax = cap[a, _PX + 2 * ia]
-                ay = cap[a, _PY + 2 * ia]
-                for ib in range(ncb):
-                    bx = cap[b, _PX + 2 * ib]
-                    by = cap[b, _PY + 2 * ib]
-                    x1, x2 = _circle_circle(ax, ay, bx, by, r)
-                    if x1 == x1:
-                        buf, n = _push(buf, n, x1)
-                        buf, n = _push(buf, n, x2)
-    xs = np.unique(buf[:n])
+                    if pf[q, 2] - tolp > pf[p, 3] + tolp or pf[p, 2] - tolp > pf[q, 3] + tolp:
+                        continue
+                    # each pair once: in the bucket holding the low corner of the boxes' overlap
+                    cx = max(pf[p, 0], pf[q, 0]) - tolp
+                    cy = max(pf[p, 2], pf[q, 2]) - tolp
+                    if _bucket_of(cx, gx0, h, nbx) != bx or _bucket_of(cy, gy0, h, nby) != by:
+                        continue
+                    buf, nb = _piece_crossings(
+                        cap, kind, r, pf, pi, p, q, base, tolp, hints, index, prune, buf, nb
+                    )
+    xs = np.unique(buf[:nb])
     lo = cap[:, _XMIN].min()
     hi = cap[:, _XMAX].max()
-    return xs[(xs >= lo) & (xs <= hi)]
+    return xs[(xs >= lo) & (xs <= hi)], pf, pi, n, index, tolp
 
 
 @numba.njit(cache=True)
@@ -529,24 +1155,33 @@ def _flush(col, acc, row0, rlo, rhi, nr, out_i, out_j, out_a, count, full_cell):
 
 
 @numba.njit(cache=True)
-def _sweep(cap, kind, xs, r, d, nrows, ncols):
-    """Sweep the slabs between breakpoints; returns (rows, cols, areas, buffer area)."""
+def _sweep(cap, kind, xs, r, d, nrows, ncols, pf, pi, npc, index, pad):
+    """Sweep the slabs between breakpoints; returns (rows, cols, areas, buffer area).
+
+    The slice of U at a slab's midpoint xm is built from the kept pieces (pf, pi)[:npc] whose
+    x-range holds xm (widened by ``pad``): each stands for its capsule's top or bottom at xm.
+    ∂U lies on kept pieces, so between two consecutive such ordinates U is all inside or all
+    outside: inside just above a capsule's bottom or just below a capsule's top, and otherwise
+    as one point query says. Each run of inside gaps is one interval of U, bounded by the
+    curves below and above it, which bound it over the whole slab.
+    """
     m = cap.shape[0]
-    order = np.argsort(cap[:, _XMIN])
-    active = np.empty(m, np.int64)
-    n_active = 0
-    next_cap = 0
-    # the slice intervals of the active capsules at a slab's midpoint, then the merged ones
-    ilo = np.empty(m)
-    ihi = np.empty(m)
-    icap = np.empty(m, np.int64)
-    itop = np.empty(m, np.int64)
-    ibot = np.empty(m, np.int64)
-    iord = np.empty(m, np.int64)
-    mtk = np.empty(m, np.int64)
-    mtc = np.empty(m, np.int64)
-    mbk = np.empty(m, np.int64)
-    mbc = np.empty(m, np.int64)
+    porder = np.argsort(pf[:npc, 0])
+    act = np.empty(npc, np.int64)  # the pieces whose widened x-range holds the current midpoint
+    n_act = 0
+    next_p = 0
+    seen = np.full(2 * m, -1, np.int64)  # (capsule, top/bottom) already entered in this slab
+    # the slice's candidate ends at the midpoint (ordinate, capsule, top 0 / bottom 1, curve)
+    ey = np.empty(max(npc, 1))
+    ek = np.empty(max(npc, 1), np.int64)
+    es = np.empty(max(npc, 1), np.int64)
+    ec = np.empty(max(npc, 1), np.int64)
+    eo = np.empty(max(npc, 1), np.int64)
+    hints = np.full(5, -1, np.int64)
+    mtk = np.empty(max(npc, 1), np.int64)
+    mtc = np.empty(max(npc, 1), np.int64)
+    mbk = np.empty(max(npc, 1), np.int64)
+    mbc = np.empty(max(npc, 1), np.int64)
     # the current column's cells, for the rows the capsules can reach: acc[i − row0] is row i
     row0 = max(_row_of(cap[:, _YMAX].max(), d, nrows), 0)
     row1 = min(_row_of(cap[:, _YMIN].min(), d, nrows), nrows - 1)
@@ -570,6 +1205,7 @@ def _sweep(cap, kind, xs, r, d, nrows, ncols):
     xend = xs[nb - 1]
     kb = 1
     col_cur = -1
+    slab = 0
     while cur < xend:
         while kb < nb - 1 and xs[kb] <= cur:
             kb += 1
@@ -601,65 +1237,88 @@ def _sweep(cap, kind, xs, r, d, nrows, ncols):
             n_touched = 0
             col_cur = col
         in_grid = 0 <= col < ncols
-
-        # active capsules: every capsule whose x-extent contains the slab (extents are breakpoints)
-        while next_cap < m and cap[order[next_cap], _XMIN] <= cur:
-            active[n_active] = order[next_cap]
-            n_active += 1
-            next_cap += 1
-        q = 0
-        for t in range(n_active):
-            if cap[active[t], _XMAX] > cur:
-                active[q] = active[t]
-                q += 1
-        n_active = q
         w = nxt - cur
-        if n_active == 0 or w <= 0.0:
+        if w <= 0.0:
             cur = nxt
             continue
-
-        # each capsule's slice interval at the midpoint, sorted by its bottom
         xm = 0.5 * (cur + nxt)
-        for t in range(n_active):
-            k = active[t]
-            ct = _top_curve(cap, kind, k, xm)
-            cb = _bottom_curve(cap, kind, k, xm)
-            icap[t] = k
-            itop[t] = ct
-            ibot[t] = cb
-            ihi[t] = _curve_y(cap, k, ct, xm, r)
-            ilo[t] = _curve_y(cap, k, cb, xm, r)
-            iord[t] = t
-        for t in range(1, n_active):
-            p = iord[t]
-            s = t
-            while s > 0 and ilo[iord[s - 1]] > ilo[p]:
-                iord[s] = iord[s - 1]
-                s -= 1
-            iord[s] = p
-        # merge into disjoint intervals, remembering the curves that bound them
+        slab += 1
+
+        # the pieces over the midpoint
+        q = 0
+        for t in range(n_act):
+            if pf[act[t], 1] + pad >= xm:
+                act[q] = act[t]
+                q += 1
+        n_act = q
+        while next_p < npc and pf[porder[next_p], 0] - pad <= xm:
+            p = porder[next_p]
+            next_p += 1
+            if pf[p, 1] + pad >= xm:
+                act[n_act] = p
+                n_act += 1
+        # their capsules' tops and bottoms at the midpoint, once each, sorted by ordinate
+        ne = 0
+        for t in range(n_act):
+            k = pi[act[t], 0]
+            side = 0 if pi[act[t], 1] < _BOT_P else 1
+            if seen[2 * k + side] == slab:
+                continue
+            seen[2 * k + side] = slab
+            if not (cap[k, _XMIN] < xm < cap[k, _XMAX]):
+                continue
+            c = _top_curve(cap, kind, k, xm) if side == 0 else _bottom_curve(cap, kind, k, xm)
+            ey[ne] = _curve_y(cap, k, c, xm, r)
+            ek[ne] = k
+            es[ne] = side
+            ec[ne] = c
+            ne += 1
+        if ne == 0:
+            cur = nxt
+            continue
+        if ne > 24:
+            order = np.argsort(ey[:ne])
+            for t in range(ne):
+                eo[t] = order[t]
+        else:
+            for t in range(ne):
+                eo[t] = t
+            for t in range(1, ne):
+                o = eo[t]
+                u = t
+                while u > 0 and ey[eo[u - 1]] > ey[o]:
+                    eo[u] = eo[u - 1]
+                    u -= 1
+                eo[u] = o
+        # runs of inside gaps are U's intervals, remembering the curves that bound them
         nm = 0
-        p = iord[0]
-        top_y = ihi[p]
-        mbk[0] = icap[p]
-        mbc[0] = ibot[p]
-        mtk[0] = icap[p]
-        mtc[0] = itop[p]
-        for t in range(1, n_active):
-            p = iord[t]
-            if ilo[p] <= top_y:
-                if ihi[p] > top_y:
-                    top_y = ihi[p]
-                    mtk[nm] = icap[p]
-                    mtc[nm] = itop[p]
+        open_ = False
+        for t in range(ne):
+            o = eo[t]
+            if not open_:
+                mbk[nm] = ek[o]
+                mbc[nm] = ec[o]
+                open_ = True
+            if t == ne - 1:
+                inside = False
             else:
+                o2 = eo[t + 1]
+                inside = es[o] == 1 or es[o2] == 0
+                if not inside:
+                    hints[1] = ek[o]
+                    hints[2] = ek[o2]
+                    hints[3] = ek[o] + 1
+                    hints[4] = ek[o2] - 1
+                    ym = 0.5 * (ey[o] + ey[o2])
+                    j = _inside_one(cap, r, 0.0, xm, ym, xm, ym, xm, ym, hints, index)
+                    if j >= 0:
+                        hints[0] = j
+                        inside = True
+            if not inside:
+                mtk[nm] = ek[o]
+                mtc[nm] = ec[o]
                 nm += 1
-                top_y = ihi[p]
-                mbk[nm] = icap[p]
-                mbc[nm] = ibot[p]
-                mtk[nm] = icap[p]
-                mtc[nm] = itop[p]
-        nm += 1
+                open_ = False
 
         for g in range(nm):
             tk, tc, bk, bc = mtk[g], mtc[g], mbk[g], mbc[g]
@@ -708,10 +1367,12 @@ def _sweep(cap, kind, xs, r, d, nrows, ncols):
 
 
 @numba.njit(cache=True)
-def _buffer_cells(vx, vy, r, d, nrows, ncols):
+def _buffer_cells(vx, vy, r, d, nrows, ncols, prune):
     cap, kind = _capsules(vx, vy, r)
-    xs = _breakpoints(cap, kind, r)
-    return _sweep(cap, kind, xs, r, d, nrows, ncols)
+    budget = 32 * cap.shape[0] + 2 * _cells_estimate(cap, r, d, nrows, ncols) + 4096
+    xs, pf, pi, npc, index, tolp = _breakpoints(cap, kind, r, budget, prune)
+    pad = 64.0 * tolp + 1e-9 * r
+    return _sweep(cap, kind, xs, r, d, nrows, ncols, pf, pi, npc, index, pad)
 
 
 def _shape_arg(shape) -> tuple[int, int]:
@@ -763,9 +1424,10 @@ def buffer_cell_areas(vertices, r: float, x0: float, y0: float, cell_size: float
     Notes
     -----
     Exact up to floating-point rounding (vertical-line sweep with closed-form arc integrals, see
-    the module docstring). Cost: O(m²) for the curve intersections of m segments, then O(1) per
+    the module docstring). Cost: near-linear in the number of segments m (bucketed capsules;
+    only the pieces of their boundaries near the buffer's boundary are paired), then O(1) per
     cell touched and per crossing of the buffer's boundary with a row line; cells never touched
-    (e.g. between two strips of the path in a column) cost nothing.
+    (e.g. between two strips of the path in a column) cost nothing. Memory: O(m + cells).
     """
     v = vertices_array("vertices", vertices, min_vertices=1)
     r = positive_scalar("r", r, "m")
@@ -777,5 +1439,5 @@ def buffer_cell_areas(vertices, r: float, x0: float, y0: float, cell_size: float
     # column lines j·δ and row lines −i·δ exact.
     vx = v[:, 0] - x0
     vy = v[:, 1] - y0
-    rows, cols, areas, buffer_area = _buffer_cells(vx, vy, r, d, nrows, ncols)
+    rows, cols, areas, buffer_area = _buffer_cells(vx, vy, r, d, nrows, ncols, True)
     return rows, cols, areas, float(buffer_area)
