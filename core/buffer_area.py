@@ -427,8 +427,26 @@ def _add_piece(pf, pi, n, k, c, xa, xb, ya, yb):
     return pf, pi, n + 1
 
 
-_SMALL = 16  # up to this many capsules, all pairs and no pruning
+_SMALL = 16  # up to this many capsules, all pairs and no pruning (measured break-even)
 _ARC_STEP = 0.125  # [rad] arc pieces: their triangle sticks out of the arc by ≈ r·step²/8
+
+
+@numba.njit(cache=True)
+def _arc_angles(cap, kind, k, c):
+    """Angles (θ at xb, θ at xa) of arc c of capsule k, θ as in _pieces (mirrored for lower arcs).
+
+    From the arc's end points by atan2: acos of the abscissa alone would lose √ε near θ = 0, π,
+    where a near-vertical segment's tangent points lie.
+    """
+    if kind[k] != _SLANTED:
+        return 0.0, math.pi
+    if c == _TOP_P:
+        return math.atan2(cap[k, _UY0] - cap[k, _PY], cap[k, _UX0] - cap[k, _PX]), math.pi
+    if c == _TOP_Q:
+        return 0.0, math.atan2(cap[k, _UY1] - cap[k, _QY], cap[k, _UX1] - cap[k, _QX])
+    if c == _BOT_P:
+        return math.atan2(cap[k, _PY] - cap[k, _LY0], cap[k, _LX0] - cap[k, _PX]), math.pi
+    return 0.0, math.atan2(cap[k, _QY] - cap[k, _LY1], cap[k, _LX1] - cap[k, _QX])
 
 
 @numba.njit(cache=True)
@@ -544,8 +562,7 @@ def _pieces(cap, kind, r, tol, index, prune):
             else:
                 cx, cy = cap[k, _QX], cap[k, _QY]
             # angles from the +x axis: x = cx + r·cos θ, y = cy ± r·sin θ, θ ∈ [0, π]
-            ta = math.acos(min(1.0, max(-1.0, (xb - cx) / r)))
-            tb = math.acos(min(1.0, max(-1.0, (xa - cx) / r)))
+            ta, tb = _arc_angles(cap, kind, k, c)
             half = 0.5 * math.pi
             # monotone parts, less what the path neighbours ending at the centre hold
             np_ = 0
@@ -819,13 +836,13 @@ def _own_breakpoints(cap, kind, r, tolp, index, prune, buf, nb):
 
 
 @numba.njit(cache=True)
-def _breakpoints(cap, kind, r, budget, prune):
+def _breakpoints(cap, kind, r, budget, prune, small):
     """Breakpoints and the pieces for the sweep: (xs, pf, pi, n, index, tolp).
 
     xs are the sorted distinct abscissae where the slice structure of the union may change [m].
-    With ``prune`` false (always for at most _SMALL capsules) every own breakpoint and every
-    crossing of two capsules' curves is kept and every curve is one piece (the tests compare
-    both ways).
+    With ``prune`` false (always for at most ``small`` capsules, where all pairs in one bucket
+    are cheaper) every own breakpoint and every crossing of two capsules' curves is kept and
+    every curve is one piece (the tests compare both ways).
     """
     m = cap.shape[0]
     scale = r
@@ -834,7 +851,7 @@ def _breakpoints(cap, kind, r, budget, prune):
     eps = 2.220446049250313e-16
     base = 16.0 * eps * scale  # how far a computed boundary point may be from the true one [m]
     tolp = 32.0 * eps * scale  # depth beyond which a computed point is surely inside a capsule [m]
-    if m <= _SMALL:  # all pairs: cheaper than bucketing and pruning for a few capsules
+    if m <= small:  # all pairs: cheaper than bucketing and pruning for a few capsules
         prune = False
         index = _one_bucket(cap)
     else:
@@ -1367,10 +1384,15 @@ def _sweep(cap, kind, xs, r, d, nrows, ncols, pf, pi, npc, index, pad):
 
 
 @numba.njit(cache=True)
-def _buffer_cells(vx, vy, r, d, nrows, ncols, prune):
+def _buffer_cells(vx, vy, r, d, nrows, ncols, prune=True, small=_SMALL):
+    """The kernel of buffer_cell_areas on coordinates relative to the grid's corner.
+
+    ``prune`` and ``small`` exist for the tests: without pruning, or below ``small`` capsules,
+    every candidate breakpoint is kept (same areas, more work).
+    """
     cap, kind = _capsules(vx, vy, r)
     budget = 32 * cap.shape[0] + 2 * _cells_estimate(cap, r, d, nrows, ncols) + 4096
-    xs, pf, pi, npc, index, tolp = _breakpoints(cap, kind, r, budget, prune)
+    xs, pf, pi, npc, index, tolp = _breakpoints(cap, kind, r, budget, prune, small)
     pad = 64.0 * tolp + 1e-9 * r
     return _sweep(cap, kind, xs, r, d, nrows, ncols, pf, pi, npc, index, pad)
 
@@ -1439,5 +1461,5 @@ def buffer_cell_areas(vertices, r: float, x0: float, y0: float, cell_size: float
     # column lines j·δ and row lines −i·δ exact.
     vx = v[:, 0] - x0
     vy = v[:, 1] - y0
-    rows, cols, areas, buffer_area = _buffer_cells(vx, vy, r, d, nrows, ncols, True)
+    rows, cols, areas, buffer_area = _buffer_cells(vx, vy, r, d, nrows, ncols)
     return rows, cols, areas, float(buffer_area)

@@ -1,9 +1,15 @@
-"""buffer_cell_areas against the exact oracle (Green's theorem over ∂U in 50-digit decimals).
+"""buffer_cell_areas against the exact oracle (Green's theorem over ∂U in 60-digit decimals).
 
 The kernel sweeps vertical lines over the capsules' slices in double precision; the oracle builds
 the buffer's boundary from the primitives' boundaries and integrates it; shapely's polygonised
 buffer checks the oracle loosely. Tolerances: every cell within 1e-9 · min(δ², buffer area), the
 sum over the grid and the whole buffer's area within 1e-9 relative.
+
+The kernel has two ways to find its breakpoints: all pairs of capsules (up to 16 capsules, and
+whenever pruning is off) and bucketed capsules whose candidates strictly inside another capsule
+are dropped. Every oracle case checks both (``small=0`` forces the second on any input); long
+self-overlapping tracks, too slow for the exact oracle beyond ~100 vertices, compare the two ways
+with each other (to rounding) and with shapely.
 """
 
 from __future__ import annotations
@@ -13,7 +19,7 @@ import math
 import numpy as np
 import pytest
 
-from core.buffer_area import buffer_cell_areas
+from core.buffer_area import _buffer_cells, buffer_cell_areas
 
 from . import oracles
 from .conftest import random_grid, random_path, random_r
@@ -36,14 +42,33 @@ def dense(vertices, r, x0, y0, d, shape):
     return out, total
 
 
-def assert_matches_exact(vertices, r, x0, y0, d, shape, rtol=RTOL):
-    got, total = dense(vertices, r, x0, y0, d, shape)
-    want, want_total = oracles.buffer_cell_areas_exact(vertices, r, x0, y0, d, shape)
+def kernel_dense(vertices, r, x0, y0, d, shape, prune=True, small=0):
+    """The kernel's areas as an (nrows, ncols) array, with the breakpoint search chosen.
+
+    ``small=0`` sends every input through the bucketed search (with pruning unless told not).
+    """
+    v = np.asarray(vertices, dtype=float).reshape(-1, 2)
+    rows, cols, areas, total = _buffer_cells(v[:, 0] - x0, v[:, 1] - y0, r, d, shape[0], shape[1], prune, small)
+    out = np.zeros(shape)
+    out[rows, cols] = areas
+    return out, float(total)
+
+
+def assert_close(got, total, want, want_total, d, rtol, what=""):
     scale = min(d * d, want_total)
     err = np.abs(got - want).max()
-    assert err <= rtol * scale, f"worst cell off by {err / scale:.2e} of min(δ², buffer area)"
-    assert abs(got.sum() - want.sum()) <= rtol * want_total, (got.sum(), want.sum())
-    assert abs(total - want_total) <= rtol * want_total, (total, want_total)
+    assert err <= rtol * scale, f"{what}worst cell off by {err / scale:.2e} of min(δ², buffer area)"
+    assert abs(got.sum() - want.sum()) <= rtol * want_total, (what, got.sum(), want.sum())
+    assert abs(total - want_total) <= rtol * want_total, (what, total, want_total)
+
+
+def assert_matches_exact(vertices, r, x0, y0, d, shape, rtol=RTOL):
+    """The public function, and the kernel through buckets and pruning, against the exact oracle."""
+    got, total = dense(vertices, r, x0, y0, d, shape)
+    want, want_total = oracles.buffer_cell_areas_exact(vertices, r, x0, y0, d, shape)
+    assert_close(got, total, want, want_total, d, rtol)
+    bucketed, bucketed_total = kernel_dense(vertices, r, x0, y0, d, shape)
+    assert_close(bucketed, bucketed_total, want, want_total, d, rtol, "bucketed: ")
     return got, total
 
 
@@ -223,3 +248,170 @@ def test_exact_oracle_agrees_with_shapely(seed):
     poly, poly_total = oracles.buffer_cell_areas_shapely(v, r, x0, y0, d, shape)
     assert np.abs(exact - poly).max() <= 5e-5 * min(d * d, exact_total)
     assert abs(exact_total - poly_total) <= 5e-5 * exact_total
+
+
+# --- long self-overlapping tracks ------------------------------------------------------------
+#
+# Survey patterns and recorded tracks: lawn-mower lines closer than 2r (so each line's strip
+# overlaps the next), GPS-like random walks, the same track flown back, stops (repeated
+# vertices: zero-length segments), back-and-forth along one line (collinear overlaps), hovering
+# (a cloud of jittered fixes). All coordinates relative to a grid of cells of side d.
+
+
+def _along(poly, n):
+    """n points evenly spaced along the polyline poly."""
+    poly = np.asarray(poly, float)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(poly, axis=0).T))])
+    t = np.linspace(0.0, s[-1], n)
+    return np.column_stack([np.interp(t, s, poly[:, 0]), np.interp(t, s, poly[:, 1])])
+
+
+def lawnmower(rng, n, r, width, lanes, jitter):
+    """n fixes along `lanes` east–west lines spaced 0.55·2r to 0.95·2r, turning at the ends."""
+    spacing = 2.0 * r * rng.uniform(0.55, 0.95)
+    turns = []
+    for k in range(lanes):
+        y = -r - k * spacing
+        turns += [(0.0, y), (width, y)] if k % 2 == 0 else [(width, y), (0.0, y)]
+    return _along(turns, n) + rng.normal(0.0, jitter, (n, 2))
+
+
+def gps_walk(rng, n, step, turn, box):
+    """A correlated random walk (heading drifts by N(0, turn) per fix), reflected inside box."""
+    xmin, ymin, xmax, ymax = box
+    p = np.array([rng.uniform(xmin, xmax), rng.uniform(ymin, ymax)])
+    h = rng.uniform(0.0, 2.0 * np.pi)
+    out = np.empty((n, 2))
+    for k in range(n):
+        out[k] = p
+        h += rng.normal(0.0, turn)
+        q = p + step * rng.uniform(0.3, 1.7) * np.array([np.cos(h), np.sin(h)])
+        if not xmin < q[0] < xmax:
+            h = np.pi - h
+            q[0] = 2.0 * p[0] - q[0]
+        if not ymin < q[1] < ymax:
+            h = -h
+            q[1] = 2.0 * p[1] - q[1]
+        p = q
+    return out
+
+
+def with_stops(rng, v, fraction=0.1):
+    """v with some vertices repeated (zero-length segments), a few of them several times."""
+    out = []
+    for p in v:
+        out.append(p)
+        while rng.random() < fraction:
+            out.append(p)
+    return np.array(out)
+
+
+def back_and_forth(rng, n, a, b):
+    """n fixes shuttling along segment a→b to random stations: collinear overlaps throughout."""
+    a = np.asarray(a, float)
+    b = np.asarray(b, float)
+    t = rng.uniform(0.0, 1.0, n)
+    t[rng.random(n) < 0.2] = rng.choice([0.0, 1.0])  # some exactly at the ends
+    return a + t[:, None] * (b - a)
+
+
+def hover(rng, n, centre, spread):
+    """n fixes of a hovering drone: jitter about one point."""
+    return np.asarray(centre, float) + rng.normal(0.0, spread, (n, 2))
+
+
+def long_track(seed: int, n: int):
+    """A seeded long track and its setting: (vertices, r, x0, y0, d, shape)."""
+    rng = np.random.default_rng(seed)
+    d = float(rng.choice([1.0, 7.0, 13.0]))
+    r = d * float(rng.choice([1.3, 2.5, 4.0]))
+    kind = seed % 6
+    if kind == 0:  # survey lines, GPS noise
+        v = lawnmower(rng, n, r, 6.0 * r, int(rng.integers(3, 6)), 0.02 * r)
+    elif kind == 1:  # survey lines flown out and back, stops at the turns
+        v = lawnmower(rng, n // 2, r, 5.0 * r, 3, 0.0)
+        v = with_stops(rng, np.vstack([v, v[::-1]]))
+    elif kind == 2:  # a walk that keeps crossing itself
+        v = gps_walk(rng, n, 0.3 * r, 0.4, (0.0, -7.0 * r, 7.0 * r, 0.0))
+    elif kind == 3:  # a walk with stops, then retraced exactly
+        v = with_stops(rng, gps_walk(rng, n // 2, 0.4 * r, 0.2, (0.0, -6.0 * r, 6.0 * r, 0.0)), 0.2)
+        v = np.vstack([v, v[::-1]])
+    elif kind == 4:  # shuttling along one slanted line, then along a grid line
+        v = np.vstack([back_and_forth(rng, n // 2, (0.3 * r, -0.5 * r), (5.0 * r, -4.0 * r)),
+                       back_and_forth(rng, n - n // 2, (0.0, -3.0 * d), (6.0 * r, -3.0 * d))])
+    else:  # hover, fly a short leg, hover again
+        v = np.vstack([hover(rng, n // 3, (2.0 * r, -2.0 * r), 0.05 * r),
+                       _along([(2.0 * r, -2.0 * r), (4.0 * r, -3.5 * r)], n // 3),
+                       hover(rng, n - 2 * (n // 3), (4.0 * r, -3.5 * r), 0.3 * r)])
+    # the grid covers most of the track (some of the buffer sticks out) at a UTM-like origin
+    x0, y0 = (565_000.0, 6_496_000.0) if (seed // 6) % 2 else (0.0, 0.0)
+    xmin, ymin = v.min(axis=0)
+    xmax, ymax = v.max(axis=0)
+    gx0 = d * np.floor((xmin - 0.5 * r) / d)
+    gy0 = d * np.ceil((ymax + 0.5 * r) / d)
+    shape = (int(np.ceil((gy0 - ymin) / d)) + 1, int(np.ceil((xmax - gx0) / d)) + 1)
+    return v + [x0, y0], r, x0 + gx0, y0 + gy0, d, shape
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_long_tracks_match_the_exact_oracle(seed):
+    # ~70 vertices: the exact oracle's cost grows with the square of the boundary pieces
+    v, r, x0, y0, d, shape = long_track(seed, 70)
+    assert len(v) > 16  # so the public function takes the bucketed search too
+    assert_matches_exact(v, r, x0, y0, d, shape)
+
+
+@pytest.mark.small_oracle
+def test_long_track_matches_the_exact_oracle_small():
+    v, r, x0, y0, d, shape = long_track(3, 24)
+    assert_matches_exact(v, r, x0, y0, d, shape)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_pruning_changes_nothing_on_long_tracks(seed):
+    # Hundreds of vertices: dropping the candidates inside a capsule, against keeping them all.
+    v, r, x0, y0, d, shape = long_track(100 + seed, 400)
+    pruned, pruned_total = kernel_dense(v, r, x0, y0, d, shape)
+    every, every_total = kernel_dense(v, r, x0, y0, d, shape, prune=False)
+    assert_close(pruned, pruned_total, every, every_total, d, 1e-12)
+    public, public_total = dense(v, r, x0, y0, d, shape)
+    assert_close(public, public_total, every, every_total, d, 1e-12, "public: ")
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_long_tracks_agree_with_shapely(seed):
+    # shapely's arcs are polygons (quad_segs=256): ~1e-5 relative only, but independent.
+    # (GEOS buffers a self-crossing walk of 600 vertices in ~20 s, hence 400.)
+    v, r, x0, y0, d, shape = long_track(200 + seed, 400)
+    got, total = dense(v, r, x0, y0, d, shape)
+    want, want_total = oracles.buffer_cell_areas_shapely(v, r, x0, y0, d, shape, quad_segs=256)
+    assert np.abs(got - want).max() <= 5e-5 * min(d * d, want_total)
+    assert abs(total - want_total) <= 5e-5 * want_total
+
+
+def test_flying_a_track_back_or_twice_changes_nothing():
+    rng = np.random.default_rng(7)
+    d, r = 13.0, 120.0
+    v = gps_walk(rng, 600, 15.0, 0.3, (0.0, -900.0, 900.0, 0.0))
+    shape = (75, 75)
+    once, total = dense(v, r, 0.0, 0.0, d, shape)
+    for again in (v[::-1], np.vstack([v, v[::-1]]), np.vstack([v, v[::-1], v]), with_stops(rng, v, 0.3)):
+        got, got_total = dense(again, r, 0.0, 0.0, d, shape)
+        assert_close(got, got_total, once, total, d, 1e-12)
+
+
+def test_a_far_vertex_keeps_the_buckets_small():
+    # One fix 300 km away: the buckets grow instead of the memory, and the areas stay exact.
+    rng = np.random.default_rng(3)
+    d, r = 13.0, 120.0
+    v = gps_walk(rng, 300, 10.0, 0.3, (0.0, -600.0, 600.0, 0.0))
+    far = np.vstack([v, [[300_000.0, -1_000.0]]])
+    pruned, total = kernel_dense(far, r, 0.0, 0.0, d, (50, 50))
+    every, every_total = kernel_dense(far, r, 0.0, 0.0, d, (50, 50), prune=False)
+    assert_close(pruned, total, every, every_total, d, 1e-12)
+    from core.buffer_area import _capsules, _index_capsules
+
+    cap, kind = _capsules(far[:, 0], far[:, 1], r)
+    budget = 32 * len(cap) + 4096
+    gx0, gy0, h, nbx, nby, starts, items = _index_capsules(cap, kind, r, budget)
+    assert nbx * nby <= budget and items.size <= budget and h > r
