@@ -70,7 +70,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .geojson import LONLAT, crs_of_geojson, parse_json
+from .geojson import LONLAT, crs_of_geojson, parse_json, transformer
 from .grid import check_crs_scale, check_metric_crs, utm_epsg_for
 from .validate import vertices_array
 
@@ -464,9 +464,7 @@ class FlightPlan:
             if t.shape != (n,):
                 raise ValueError(f"times must hold one time per vertex ({n}) or be None, got shape {t.shape}")
             tlist = list(t)
-        import pyproj
-
-        tr = pyproj.Transformer.from_crs(f"EPSG:{code}", "OGC:CRS84", always_xy=True)
+        tr = transformer(f"EPSG:{code}", "OGC:CRS84")
         lon, lat = tr.transform(xy[:, 0], xy[:, 1])
         lon = np.asarray(lon, dtype=np.float64)
         lat = np.asarray(lat, dtype=np.float64)
@@ -583,10 +581,8 @@ class FlightPlan:
                 raise ValueError(f"epsg: no default UTM zone for the take-off point ({exc}); pass epsg") from None
         else:
             code = check_metric_crs(epsg)
-        import pyproj
-
         lon, lat, alt = self._lonlatalt()
-        tr = pyproj.Transformer.from_crs("OGC:CRS84", f"EPSG:{code}", always_xy=True)
+        tr = transformer("OGC:CRS84", f"EPSG:{code}")
         x, y = tr.transform(lon, lat)
         xy = np.column_stack([np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)])
         if not np.isfinite(xy).all():

@@ -25,7 +25,7 @@ import numpy as np
 
 from .validate import vertices_array
 
-__all__ = ["read_linestring", "crs_of_geojson", "to_grid_crs", "parse_json", "LONLAT"]
+__all__ = ["read_linestring", "crs_of_geojson", "to_grid_crs", "parse_json", "transformer", "LONLAT"]
 
 LONLAT = "CRS84"
 """Marker for lon/lat coordinates (OGC CRS84: longitude first, degrees)."""
@@ -270,11 +270,17 @@ def read_linestring(path) -> tuple[np.ndarray, object]:
     return vertices_array(f"{where}: path vertices", arr), crs
 
 
-@functools.lru_cache(maxsize=32)
-def _transformer(source: str, target: int):
+@functools.lru_cache(maxsize=64)
+def transformer(source: str, target: str):
+    """A cached ``pyproj.Transformer`` from ``source`` to ``target`` (x = east / longitude first).
+
+    Building one costs milliseconds, using one microseconds; pyproj's transformers are safe to
+    share between threads (pyproj ≥ 3.1). ``source`` and ``target`` are CRS strings such as
+    ``"OGC:CRS84"`` or ``"EPSG:3006"``.
+    """
     import pyproj
 
-    return pyproj.Transformer.from_crs(source, f"EPSG:{target}", always_xy=True)
+    return pyproj.Transformer.from_crs(source, target, always_xy=True)
 
 
 def to_grid_crs(vertices: np.ndarray, crs, grid_crs) -> np.ndarray:
@@ -313,7 +319,7 @@ def to_grid_crs(vertices: np.ndarray, crs, grid_crs) -> np.ndarray:
     import pyproj
 
     try:
-        tr = _transformer(source, int(grid_crs))
+        tr = transformer(source, f"EPSG:{int(grid_crs)}")
         with np.errstate(all="ignore"):
             x, y = tr.transform(vertices[:, 0], vertices[:, 1])
     except (pyproj.exceptions.ProjError, pyproj.exceptions.CRSError) as exc:

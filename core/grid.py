@@ -44,7 +44,6 @@ _WEB_MERCATOR_METHODS = {
 ellipsoidal coordinates, neither conformal nor true to scale; refused for computation anywhere."""
 
 
-@functools.lru_cache(maxsize=64)
 def check_metric_crs(crs) -> int | None:
     """Return ``crs`` as an EPSG code if it is a projected CRS in metres that is fit to compute in.
 
@@ -62,34 +61,42 @@ def check_metric_crs(crs) -> int | None:
     """
     if crs is None:
         return None
+    if isinstance(crs, (bool, np.bool_)) or not isinstance(crs, (int, np.integer)):
+        shown = repr(crs) if len(repr(crs)) <= 80 else repr(crs)[:77] + "..."
+        raise ValueError(f"crs must be an integer EPSG code of a projected metric CRS, got {shown}")
+    code = int(crs)
+    why = _why_not_metric(code)
+    if why is not None:
+        raise ValueError(why)
+    return code
+
+
+@functools.lru_cache(maxsize=128)
+def _why_not_metric(code: int) -> str | None:
+    """Why EPSG:code is not a CRS to compute in, or None when it is (cached either way)."""
     import pyproj
 
-    if isinstance(crs, (bool, np.bool_)) or not isinstance(crs, (int, np.integer)):
-        raise ValueError(f"crs must be an integer EPSG code of a projected metric CRS, got {crs!r}")
-    code = int(crs)
     try:
         obj = pyproj.CRS.from_epsg(code)
     except (TypeError, ValueError, OverflowError, pyproj.exceptions.CRSError):
-        raise ValueError(f"crs must be an EPSG code of a projected metric CRS, got {crs!r} (not in the EPSG database)") from None
+        return f"crs must be an EPSG code of a projected metric CRS, got {code!r} (not in the EPSG database)"
     if not obj.is_projected:
-        raise ValueError(
+        return (
             f"crs must be a projected CRS in metres; EPSG:{code} ({obj.name}) is geographic. "
             "Reproject to a metric CRS such as the local UTM zone (see utm_epsg_for)."
         )
     units = {axis.unit_name for axis in obj.axis_info}
     if units != {"metre"}:
-        raise ValueError(
-            f"crs must be a projected CRS in metres; EPSG:{code} ({obj.name}) uses {sorted(units)}"
-        )
+        return f"crs must be a projected CRS in metres; EPSG:{code} ({obj.name}) uses {sorted(units)}"
     op = obj.coordinate_operation
     if op is not None and op.method_code in _WEB_MERCATOR_METHODS:
-        raise ValueError(
+        return (
             f"crs: EPSG:{code} ({obj.name}) is Web Mercator, a map-display projection whose metres "
             "are not ground metres (lengths come out 1/cos(latitude) too long: ×2 at 60° N). "
             "Compute in the local UTM zone (utm_epsg_for(lon, lat)); the loaders reproject Web "
             "Mercator files there, as they do lon/lat"
         )
-    return code
+    return None
 
 
 @functools.lru_cache(maxsize=16)
@@ -148,7 +155,7 @@ def check_crs_scale(crs, x, y, what: str = "the data") -> None:
     ValueError
         If a point lies outside the CRS's domain, or the CRS's meridional or parallel scale at
         a point differs from 1 by more than :data:`MAX_SCALE_ERROR`; the message names the
-        local UTM zone to use instead.
+        CRS to use instead (the local UTM zone, or UPS North or South beyond its latitudes).
     """
     if crs is None:
         return
@@ -163,10 +170,12 @@ def check_crs_scale(crs, x, y, what: str = "the data") -> None:
             f"crs: {what} at ({xs[i]:.6g}, {ys[i]:.6g}) m lies outside the domain of EPSG:{code}"
         )
     lon, lat = _proj(code)(xs[i], ys[i], inverse=True)
-    try:
+    if lat > 84.0:
+        hint = "; use WGS 84 / UPS North, EPSG:5041"
+    elif lat < -80.0:
+        hint = "; use WGS 84 / UPS South, EPSG:5042"
+    else:
         hint = f"; use the local UTM zone, EPSG:{utm_epsg_for(lon, lat)}"
-    except ValueError:
-        hint = ""
     raise ValueError(
         f"crs: EPSG:{code} ({_proj(code).crs.name}) is not true to scale where {what} lies: its "
         f"point scale at ({xs[i]:.6g}, {ys[i]:.6g}) m (lon {lon:.4f}°, lat {lat:.4f}°) is "

@@ -21,17 +21,20 @@ the cell, pixel or line.
 
 from __future__ import annotations
 
+import functools
 import inspect
 import logging
 import math
 import re
+import struct
+import zlib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from .geometry import rasterise_convex_polygons
-from .grid import PopulationGrid, check_metric_crs, utm_epsg_for
+from .grid import PopulationGrid, check_crs_scale, check_metric_crs, utm_epsg_for
 from .validate import finite_scalar, positive_scalar
 
 __all__ = [
@@ -103,8 +106,15 @@ SUPPORTED_SUFFIXES: dict[str, str] = {
 """File suffixes :func:`load` recognises and the kind of file each stands for."""
 
 _MAX_TARGET_CELLS = 200_000_000  # 1.6 GB of float64: beyond that a cell_size is surely a slip
+_MAX_IMAGE_PIXELS = 50_000_000  # a class image of 50 Mpx (the paper's map: 1.2 Mpx) at most
+_MAX_CELL_SIZE = 1_000_000.0  # [m] a target cell of 1,000 km is coarser than any population grid
+_MIN_CELL_SIZE = 1e-3  # [m] and one of 1 mm finer than any
+_MAX_COORDINATE = 1e9  # [m] no projected lattice reaches this far from its origin (UTM: < 1e7)
 
-_SSB_HEADER = re.compile(r"^rute_(\d+(?:\.\d+)?)m\s+sum$")
+_SSB_HEADER = re.compile(r"^rute_(\d+(?:\.\d+)?)m\s+sum$", re.ASCII)
+_SSB_MAX_ID_DIGITS = 15  # x = id // 10^7 − 2,000,000 < 98,000 km: every real id has 14 digits
+_SSB_ID = re.compile(rf"^\d{{1,{_SSB_MAX_ID_DIGITS}}}$", re.ASCII)
+_SSB_COUNT = re.compile(r"^[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d{1,3})?$", re.ASCII)
 
 
 # --- helpers ---------------------------------------------------------------------------------
@@ -134,8 +144,19 @@ def _cell_size_or_default(cell_size, quad_areas) -> float:
     The mean side is √(mean source cell area in metres²) over all source cells.
     """
     if cell_size is not None:
-        return positive_scalar("cell_size", cell_size, "m")
-    return _round_significant(math.sqrt(float(np.mean(quad_areas))))
+        d = positive_scalar("cell_size", cell_size, "m")
+        if not _MIN_CELL_SIZE <= d <= _MAX_CELL_SIZE:
+            raise ValueError(
+                f"cell_size must lie in [{_MIN_CELL_SIZE:g}, {_MAX_CELL_SIZE:,.0f}] m, got {cell_size!r}"
+            )
+        return d
+    mean_area = float(np.mean(quad_areas))
+    if not (math.isfinite(mean_area) and mean_area >= _MIN_CELL_SIZE**2):
+        raise ValueError(
+            f"the source cells must have a finite mean area of at least {_MIN_CELL_SIZE:g} m squared, "
+            f"got {mean_area!r} m²"
+        )
+    return min(_round_significant(math.sqrt(mean_area)), _MAX_CELL_SIZE)
 
 
 def _quad_areas(cx, cy):
@@ -160,12 +181,25 @@ def _area_weighted_grid(counts, cx, cy, crs: int, cell_size, what: str) -> Popul
             f"{what}: corner (row {r}, column {c}) has no finite coordinates in EPSG:{crs}; "
             "the source lies outside the area where that projection is defined"
         )
-    d = _cell_size_or_default(cell_size, _quad_areas(cx, cy))
+    far = max(float(np.abs(cx).max()), float(np.abs(cy).max()))
+    if far > _MAX_COORDINATE:
+        raise ValueError(
+            f"{what}: a corner lies {far:.3g} m from the origin of EPSG:{crs}, beyond "
+            f"{_MAX_COORDINATE:.0e} m; the source is not where its georeference claims"
+        )
+    with np.errstate(all="ignore"):
+        d = _cell_size_or_default(cell_size, _quad_areas(cx, cy))
     xmin, xmax, ymin, ymax = cx.min(), cx.max(), cy.min(), cy.max()
     x0 = math.floor(xmin / d) * d
     y0 = math.ceil(ymax / d) * d
     x0 -= d if x0 > xmin else 0.0  # guard the rounding of floor(·) · d
     y0 += d if y0 < ymax else 0.0
+    span = ((xmax - x0) / d + 2.0) * ((y0 - ymin) / d + 2.0)  # in floats first: d may be tiny
+    if not span <= _MAX_TARGET_CELLS:
+        raise ValueError(
+            f"cell_size {d:g} m would put {what} on a lattice of about {span:.3g} cells, more "
+            f"than {_MAX_TARGET_CELLS:,}; choose a larger cell_size"
+        )
     ncols = max(1, math.ceil((xmax - x0) / d))
     nrows = max(1, math.ceil((y0 - ymin) / d))
     ncols += 1 if x0 + ncols * d < xmax else 0
@@ -205,6 +239,75 @@ def _area_weighted_grid(counts, cx, cy, crs: int, cell_size, what: str) -> Popul
     if abs(outside) > 1e-9 * max(total, 1.0):  # the lattice covers every corner by construction
         raise RuntimeError(f"{what}: {outside} persons fell outside the target lattice")
     return PopulationGrid(people, x0, y0, d, crs)
+
+
+def _computable_crs(src_crs, xs, ys, name: str) -> int | None:
+    """The file's EPSG code if computation can use it as it is, else None (reproject to UTM).
+
+    It can when it is a projected metric CRS (not Web Mercator) that is true to scale within
+    :data:`core.grid.MAX_SCALE_ERROR` over the extent ``xs`` × ``ys``. A projected CRS that fails
+    only the scale test is reprojected loudly (a warning names it); lon/lat, feet and CRSs
+    without an EPSG code quietly, as before.
+    """
+    epsg = _epsg_of(src_crs) if src_crs.is_projected else None
+    if epsg is None:
+        return None
+    try:
+        code = check_metric_crs(epsg)
+    except ValueError as exc:
+        if "Web Mercator" in str(exc):
+            logger.warning("%s is in EPSG:%d, Web Mercator: reprojected onto the local UTM zone", name, epsg)
+        return None
+    xmin, xmax = float(np.min(xs)), float(np.max(xs))
+    ymin, ymax = float(np.min(ys)), float(np.max(ys))
+    xm, ym = 0.5 * (xmin + xmax), 0.5 * (ymin + ymax)
+    try:
+        check_crs_scale(code, (xmin, xm, xmax) * 3, (ymin,) * 3 + (ym,) * 3 + (ymax,) * 3, name)
+    except ValueError as exc:
+        logger.warning("%s: %s; reprojected onto the local UTM zone", name, exc)
+        return None
+    return code
+
+
+@functools.lru_cache(maxsize=64)
+def _crs_from_wkt(wkt: str):
+    """A file's CRS as a pyproj CRS (cached: files of one source share their CRS)."""
+    import pyproj
+
+    return pyproj.CRS.from_user_input(wkt)
+
+
+def _epsg_of(crs) -> int | None:
+    """The EPSG code PROJ identifies for a CRS made by :func:`_crs_from_wkt` (cached by its text:
+    identifying one takes milliseconds)."""
+    return _epsg_for_text(crs.srs)
+
+
+@functools.lru_cache(maxsize=64)
+def _epsg_for_text(text: str) -> int | None:
+    return _crs_from_wkt(text).to_epsg()
+
+
+def _transformer(source, target):
+    """A cached always-xy pyproj Transformer from ``source`` (a pyproj CRS or an EPSG code) to
+    ``target`` (building one takes tens of milliseconds; CRSs are keyed by their text, not hashed).
+
+    Raises
+    ------
+    ValueError
+        If PROJ has no transformation between the two CRSs.
+    """
+    return _transformer_for(getattr(source, "srs", source), getattr(target, "srs", target))
+
+
+@functools.lru_cache(maxsize=128)
+def _transformer_for(source, target):
+    import pyproj
+
+    try:
+        return pyproj.Transformer.from_crs(source, target, always_xy=True)
+    except (pyproj.exceptions.ProjError, pyproj.exceptions.CRSError) as exc:
+        raise ValueError(f"no transformation from {str(source)[:60]} to {str(target)[:60]} ({exc})") from None
 
 
 def _local_utm(transformer_to_lonlat, x: float, y: float) -> int:
@@ -289,10 +392,10 @@ def load_geotiff(path, band: int = 1, cell_size: float | None = None) -> Populat
         cell_size = positive_scalar("cell_size", cell_size, "m")
     try:
         src = rasterio.open(p)
-    except rasterio.errors.RasterioIOError as exc:
+    except (rasterio.errors.RasterioError, OSError) as exc:
         raise GridFileError(f"path {str(p)!r} is not a raster that GDAL can read ({exc})") from None
     with src:
-        if isinstance(band, bool) or not isinstance(band, (int, np.integer)) or not (
+        if isinstance(band, (bool, np.bool_)) or not isinstance(band, (int, np.integer)) or not (
             1 <= band <= src.count
         ):
             raise ValueError(
@@ -305,8 +408,19 @@ def load_geotiff(path, band: int = 1, cell_size: float | None = None) -> Populat
                 "(use from_array for an unreferenced array)"
             )
         t = src.transform
-        src_crs = pyproj.CRS.from_user_input(src.crs.to_wkt())
-        data = src.read(band, masked=True)
+        try:
+            src_crs = _crs_from_wkt(src.crs.to_wkt())
+        except (pyproj.exceptions.CRSError, rasterio.errors.RasterioError) as exc:
+            raise GridFileError(f"path {str(p)!r} has a CRS that PROJ cannot read ({exc})") from None
+        if src.width * src.height > _MAX_TARGET_CELLS:
+            raise ValueError(
+                f"{p.name} has {src.height} × {src.width} pixels, more than {_MAX_TARGET_CELLS:,}; "
+                "crop it first (e.g. gdal_translate -projwin)"
+            )
+        try:
+            data = src.read(band, masked=True)
+        except (rasterio.errors.RasterioError, OSError) as exc:
+            raise GridFileError(f"path {str(p)!r}: band {band} cannot be read ({exc})") from None
         nodata = src.nodatavals[band - 1]
 
     # b and d below 1e-9 of a pixel are float noise of a north-up transform, not a rotation
@@ -339,28 +453,31 @@ def load_geotiff(path, band: int = 1, cell_size: float | None = None) -> Populat
         top, height = t.f + t.e * values.shape[0], t.e
     nrows, ncols = values.shape
 
-    epsg = src_crs.to_epsg() if src_crs.is_projected else None
-    metric = None
-    if epsg is not None:
-        try:
-            metric = check_metric_crs(epsg)
-        except ValueError:
-            metric = None
+    xs = t.c + t.a * np.arange(ncols + 1)
+    ys = top - height * np.arange(nrows + 1)
+    if not (np.isfinite(xs).all() and np.isfinite(ys).all()):
+        raise ValueError(
+            f"{p.name}: the pixel corners do not have finite coordinates (affine a, b, c, d, e, f "
+            f"= {tuple(t)[:6]})"
+        )
+    metric = _computable_crs(src_crs, xs, ys, p.name)
     if metric is not None and math.isclose(t.a, height, rel_tol=1e-9, abs_tol=0.0) and (
         cell_size is None or math.isclose(cell_size, t.a, rel_tol=1e-9, abs_tol=0.0)
     ):
         return PopulationGrid(values, t.c, top, t.a, metric)
 
-    xs = t.c + t.a * np.arange(ncols + 1)
-    ys = top - height * np.arange(nrows + 1)
     gx, gy = np.meshgrid(xs, ys)
     what = f"{p.name} band {band}"
     if metric is not None:  # non-square pixels or another cell size: resample in place
         return _area_weighted_grid(values, gx, gy, metric, cell_size, what)
-    to_lonlat = pyproj.Transformer.from_crs(src_crs, 4326, always_xy=True)
-    target = _local_utm(to_lonlat, t.c + 0.5 * t.a * ncols, top - 0.5 * height * nrows)
-    to_utm = pyproj.Transformer.from_crs(src_crs, target, always_xy=True)
-    cx, cy = to_utm.transform(gx, gy)
+    try:
+        to_lonlat = _transformer(src_crs, 4326)
+        target = _local_utm(to_lonlat, t.c + 0.5 * t.a * ncols, top - 0.5 * height * nrows)
+        to_utm = _transformer(src_crs, target)
+        with np.errstate(all="ignore"):
+            cx, cy = to_utm.transform(gx, gy)
+    except (ValueError, pyproj.exceptions.ProjError) as exc:
+        raise ValueError(f"{p.name}: the raster cannot be placed in a UTM zone: {exc}") from None
     return _area_weighted_grid(values, np.asarray(cx), np.asarray(cy), target, cell_size, what)
 
 
@@ -478,6 +595,9 @@ def _fit_lattice(bounds, areas, rtol: float, square: bool, floor: float = 0.0):
     ox = _snap(ox % dx, tolx, 1.0)[0] % dx
     oy = _snap(oy % dy, toly, 1.0)[0] % dy
 
+    extent = max(float(maxx.max() - minx.min()), float(maxy.max() - miny.min()))
+    if not (dx > 0.0 and dy > 0.0 and extent / min(dx, dy) < 1e9):
+        return f"cells of {dx:.6g} × {dy:.6g} are too small for an extent of {extent:.6g}"
     col = np.floor((0.5 * (minx + maxx) - ox) / dx).astype(np.int64)
     row = np.floor((0.5 * (miny + maxy) - oy) / dy).astype(np.int64)
     left = ox + col * dx
@@ -556,36 +676,81 @@ def _lattice_counts(fit, geoms, counts, path: Path):
             path.name, pieces, len(full), float(counts[~full].sum()),
         )
     c0, r_top = int(col.min()), int(row.max())
-    people = np.zeros((r_top - int(row.min()) + 1, int(col.max()) - c0 + 1))
+    nrows, ncols = r_top - int(row.min()) + 1, int(col.max()) - c0 + 1
+    if nrows * ncols > _MAX_TARGET_CELLS:
+        raise ValueError(
+            f"{path.name}: the cells span a lattice of {nrows:,} × {ncols:,} cells, more than "
+            f"{_MAX_TARGET_CELLS:,}; a population grid file holds one region"
+        )
+    people = np.zeros((nrows, ncols))
     np.add.at(people, (r_top - row, col - c0), counts)
     return people, c0, r_top
 
 
-def _vector_counts(gdf, column, path: Path) -> np.ndarray:
-    """The count column as float64, or raise naming the first bad cell."""
-    import pandas as pd
+def _read_vector(p: Path, layer):
+    """The columns, geometries and CRS of a vector file, read by GDAL (pyogrio).
 
-    series = gdf[column]
-    if pd.api.types.is_numeric_dtype(series.dtype) and not pd.api.types.is_bool_dtype(series.dtype):
-        values = series.to_numpy(dtype=np.float64, na_value=np.nan)
+    Returns ``(columns, geoms, crs)``: a dict of one numpy array per attribute column (nulls of
+    numeric columns as NaN, of others as None), an array of shapely geometries (None where a
+    feature has none) and the CRS as GDAL gives it (``None`` without one). Read without building
+    a GeoDataFrame, which would cost several times the read of a small file.
+
+    Raises
+    ------
+    GridFileError
+        If GDAL cannot read the file or a geometry in it.
+    """
+    import pyogrio
+    import pyogrio.errors
+    import shapely
+
+    try:
+        meta, _, wkb, fields = pyogrio.raw.read(p, layer=layer)
+        geoms = shapely.from_wkb(wkb)
+    except (
+        pyogrio.errors.DataSourceError,
+        pyogrio.errors.DataLayerError,
+        pyogrio.errors.FieldError,
+        pyogrio.errors.GeometryError,
+        pyogrio.errors.FeatureError,
+        pyogrio.errors.CRSError,
+        shapely.errors.ShapelyError,  # e.g. a ring that is not closed
+        OSError,
+    ) as exc:
+        raise GridFileError(
+            f"path {str(p)!r} is not a vector file that GDAL can read ({exc})"
+        ) from None
+    if geoms is None or np.ndim(geoms) == 0:  # a layer without a geometry column
+        geoms = np.full(len(fields[0]) if len(fields) else 0, None, dtype=object)
+    return dict(zip((str(f) for f in meta["fields"]), fields)), np.asarray(geoms, dtype=object), meta["crs"]
+
+
+def _vector_counts(values, column, path: Path) -> np.ndarray:
+    """The count column as float64, or raise naming the first bad cell."""
+    raw = np.asarray(values)
+    if raw.dtype.kind in "iuf":
+        counts = raw.astype(np.float64)
     else:
-        values = np.full(len(series), np.nan)
-        for k, v in enumerate(series.tolist()):
+        counts = np.full(len(raw), np.nan)
+        for k, v in enumerate(raw.tolist()):
             if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.number)):
                 raise ValueError(
                     f"{path.name}: column {column!r} must hold numbers of persons; feature {k} "
-                    f"holds {v!r} ({series.dtype} column)"
+                    f"holds {v!r} ({raw.dtype} column)"
                 )
-            values[k] = float(v)
-    bad = ~np.isfinite(values) | (values < 0.0)
+            try:
+                counts[k] = float(v)
+            except OverflowError:
+                counts[k] = math.inf
+    bad = ~np.isfinite(counts) | (counts < 0.0)
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
-        v = series.iloc[k]
+        v = raw[k]
         raise ValueError(
             f"{path.name}: column {column!r} must hold finite counts ≥ 0; feature {k} holds "
             f"{v.item() if isinstance(v, np.generic) else v!r} ({int(bad.sum())} such features)"
         )
-    return values
+    return counts
 
 
 def load_vector_grid(
@@ -654,8 +819,6 @@ def load_vector_grid(
         (irregular, non-square, mixed sizes, rotated): the message gives each CRS tried and why
         it failed.
     """
-    import geopandas as gpd
-    import pyogrio.errors
     import pyproj
     import shapely
 
@@ -665,30 +828,20 @@ def load_vector_grid(
         raise ValueError(f"tolerance must be in (0, 0.1] of a cell side, got {tolerance!r}")
     if cell_size is not None:
         cell_size = positive_scalar("cell_size", cell_size, "m")
-    try:
-        gdf = gpd.read_file(p, layer=layer)
-    except (
-        pyogrio.errors.DataSourceError,
-        pyogrio.errors.DataLayerError,
-        pyogrio.errors.FieldError,
-        pyogrio.errors.GeometryError,
-        pyogrio.errors.FeatureError,
-        pyogrio.errors.CRSError,
-        OSError,
-    ) as exc:
-        raise GridFileError(
-            f"path {str(p)!r} is not a vector file that GDAL can read ({exc})"
-        ) from None
-    available = [c for c in gdf.columns if c != gdf.geometry.name]
+    if layer is not None and (isinstance(layer, (bool, np.bool_)) or not isinstance(layer, (str, int, np.integer))):
+        raise ValueError(f"layer must be a layer name, a layer index or None, got {layer!r}")
+    if column is not None and not isinstance(column, str):
+        raise ValueError(f"column must be the name of the count column of {p.name} (a string), got {column!r}")
+    columns, geoms, file_crs = _read_vector(p, layer)
+    available = list(columns)
     if column is None or column not in available:
         raise ValueError(
             f"column must name the count column of {p.name}, got {column!r}; available columns: "
             f"{', '.join(map(repr, available)) or 'none'}"
         )
-    if len(gdf) == 0:
+    if len(geoms) == 0:
         raise ValueError(f"{p.name} has no features")
-    counts = _vector_counts(gdf, column, p)
-    geoms = gdf.geometry.to_numpy()
+    counts = _vector_counts(columns[column], column, p)
     empty = shapely.is_missing(geoms) | shapely.is_empty(geoms)
     if empty.any():
         k = int(np.flatnonzero(empty)[0])
@@ -701,9 +854,12 @@ def load_vector_grid(
             f"{p.name}: feature {k} is a {geoms[k].geom_type}, but grid cells must be Polygons "
             "or MultiPolygons"
         )
-    if gdf.crs is None:
+    if file_crs is None:
         raise ValueError(f"{p.name} has no CRS; the cells' coordinates cannot be interpreted")
-    src_crs = pyproj.CRS.from_user_input(gdf.crs)
+    try:
+        src_crs = _crs_from_wkt(file_crs)
+    except pyproj.exceptions.CRSError as exc:
+        raise GridFileError(f"path {str(p)!r} has a CRS that PROJ cannot read ({exc})") from None
     # Coordinates rounded to a decimal step (e.g. lon/lat to 5 decimals ≈ 1.1 m) set a floor
     # under the tolerance in a candidate CRS; in metres it is bounded by a step of latitude.
     quantum = _coordinate_quantum(shapely.get_coordinates(geoms))
@@ -720,19 +876,25 @@ def load_vector_grid(
             f"{candidates!r}"
         ) from None
     tried: list[tuple[str, str]] = []
-    own = src_crs.to_epsg() if src_crs.is_projected else None
+    bounds0 = shapely.total_bounds(geoms)
+    if not np.isfinite(bounds0).all() or np.abs(bounds0).max() > _MAX_COORDINATE:
+        raise ValueError(
+            f"{p.name}: the cells' coordinates span {bounds0.tolist()}, which no CRS places on Earth"
+        )
+    own = _epsg_of(src_crs) if src_crs.is_projected else None
     if own is not None:
         try:
             own = check_metric_crs(own)
+            check_crs_scale(own, bounds0[[0, 2, 0, 2]], bounds0[[1, 1, 3, 3]], f"{p.name}'s cells")
         except ValueError as exc:
             tried.append((f"EPSG:{own} (the file's)", str(exc)))
+            logger.warning("%s: %s; looking for the lattice in another CRS", p.name, exc)
             own = None
     elif src_crs.is_projected:
         tried.append((f"{src_crs.name} (the file's)", "has no EPSG code"))
     order: list[int] = [] if own is None else [own]
-    bounds0 = shapely.total_bounds(geoms)
-    to_lonlat = pyproj.Transformer.from_crs(src_crs, 4326, always_xy=True)
     try:
+        to_lonlat = _transformer(src_crs, 4326)
         utm = _local_utm(
             to_lonlat, 0.5 * (bounds0[0] + bounds0[2]), 0.5 * (bounds0[1] + bounds0[3])
         )
@@ -746,10 +908,15 @@ def load_vector_grid(
         if code == own:
             g = geoms
         else:
-            tr = pyproj.Transformer.from_crs(src_crs, code, always_xy=True)
-            g = shapely.transform(
-                geoms, lambda xy, tr=tr: np.column_stack(tr.transform(xy[:, 0], xy[:, 1]))
-            )
+            try:
+                tr = _transformer(src_crs, code)
+            except ValueError as exc:
+                tried.append((f"EPSG:{code}", str(exc)))
+                continue
+            with np.errstate(all="ignore"):
+                g = shapely.transform(
+                    geoms, lambda xy, tr=tr: np.column_stack(tr.transform(xy[:, 0], xy[:, 1]))
+                )
         bounds = shapely.bounds(g)
         if not np.isfinite(bounds).all():
             tried.append((f"EPSG:{code}", "the cells lie outside the CRS's area of use"))
@@ -768,10 +935,17 @@ def load_vector_grid(
                 f"given, got {cell_size!r}; use PopulationGrid.aggregate to coarsen"
             )
         people, c0, r_top = _lattice_counts(fit, g, counts, p)
+        try:
+            grid = PopulationGrid(people, fit["ox"] + c0 * d, fit["oy"] + (r_top + 1) * d, d, code)
+        except ValueError as exc:  # e.g. a candidate CRS off scale where the cells lie
+            tried.append((f"EPSG:{code}", str(exc)))
+            continue
         logger.info("%s: native %g m lattice in EPSG:%d", p.name, d, code)
-        return PopulationGrid(people, fit["ox"] + c0 * d, fit["oy"] + (r_top + 1) * d, d, code)
+        return grid
 
-    if src_crs.is_geographic:
+    # lon/lat rectangles, or the rectangles of a projected CRS unfit to compute in (Web
+    # Mercator), are warped onto the local UTM zone
+    if src_crs.is_geographic or (src_crs.is_projected and own is None):
         fit = _fit_lattice(shapely.bounds(geoms), shapely.area(geoms), rtol, square=False)
         if not isinstance(fit, str) and utm is not None:
             people, c0, r_top = _lattice_counts(fit, geoms, counts, p)
@@ -779,15 +953,15 @@ def load_vector_grid(
             xs = fit["ox"] + (c0 + np.arange(ncols + 1)) * fit["dx"]
             ys = fit["oy"] + (r_top + 1 - np.arange(nrows + 1)) * fit["dy"]
             gx, gy = np.meshgrid(xs, ys)
-            to_utm = pyproj.Transformer.from_crs(src_crs, utm, always_xy=True)
-            cx, cy = to_utm.transform(gx, gy)
+            with np.errstate(all="ignore"):
+                cx, cy = _transformer(src_crs, utm).transform(gx, gy)
             logger.info(
-                "%s: %g × %g degree lattice warped onto EPSG:%d", p.name, fit["dx"], fit["dy"], utm
+                "%s: %g × %g lattice of %s warped onto EPSG:%d", p.name, fit["dx"], fit["dy"], src_crs.name, utm
             )
             cx, cy = np.asarray(cx), np.asarray(cy)
             return _area_weighted_grid(people, cx, cy, utm, cell_size, p.name)
         why = fit if isinstance(fit, str) else "no UTM zone contains the cells"
-        tried.append((f"lon/lat rectangles in {src_crs.name}", why))
+        tried.append((f"rectangles in {src_crs.name}", why))
 
     detail = "; ".join(f"{c}: {why}" for c, why in tried)
     raise ValueError(
@@ -852,20 +1026,16 @@ def load_ssb_csv(path, cell_size: float = 100.0) -> PopulationGrid:
         parts = line.split()
         if not parts:
             continue
-        try:
-            if len(parts) != 2:
-                raise ValueError
-            cell_id = int(parts[0])
-            count = float(parts[1])
-        except ValueError:
+        if len(parts) != 2 or not _SSB_ID.match(parts[0]) or not _SSB_COUNT.match(parts[1]):
             raise ValueError(
-                f"{p.name} line {n}: expected '<integer cell id> <persons>', got "
-                f"{line.strip()[:60]!r}"
-            ) from None
-        if cell_id < 0 or not math.isfinite(count) or count < 0.0:
+                f"{p.name} line {n}: expected '<cell id> <persons>' (an id of up to "
+                f"{_SSB_MAX_ID_DIGITS} digits, a decimal count), got {line.strip()[:60]!r}"
+            )
+        cell_id = int(parts[0])
+        count = float(parts[1])
+        if not math.isfinite(count) or count < 0.0:
             raise ValueError(
-                f"{p.name} line {n}: cell id must be ≥ 0 and persons finite and ≥ 0, got "
-                f"{line.strip()[:60]!r}"
+                f"{p.name} line {n}: persons must be finite and ≥ 0, got {line.strip()[:60]!r}"
             )
         ids.append(cell_id)
         people.append(count)
@@ -892,7 +1062,14 @@ def load_ssb_csv(path, cell_size: float = 100.0) -> PopulationGrid:
         )
     j = np.rint((x - x.min()) / d).astype(np.int64)
     i = np.rint((y.max() - y) / d).astype(np.int64)
-    grid = np.zeros((int(i.max()) + 1, int(j.max()) + 1))
+    nrows, ncols = int(i.max()) + 1, int(j.max()) + 1
+    if nrows * ncols > _MAX_TARGET_CELLS:
+        raise ValueError(
+            f"{p.name}: the cells span {nrows:,} × {ncols:,} cells of {d:g} m (x {x.min():.0f}–"
+            f"{x.max():.0f} m, y {y.min():.0f}–{y.max():.0f} m), more than {_MAX_TARGET_CELLS:,}; "
+            "a grid file holds one region"
+        )
+    grid = np.zeros((nrows, ncols))
     grid[i, j] = np.array(people)
     return PopulationGrid(grid, float(x.min()), float(y.max()) + d, d, 25833)
 
@@ -996,12 +1173,22 @@ def load_class_image(
                 raise GridFileError(
                     f"path {str(p)!r} has {im.n_frames} frames; a class image must have one"
                 )
-            rgba = np.asarray(im.convert("RGBA"), dtype=np.uint32)
-    except (UnidentifiedImageError, OSError) as exc:
+            width, height = im.size
+            if width * height > _MAX_IMAGE_PIXELS:
+                raise ValueError(
+                    f"{p.name} is {width} × {height} pixels, more than {_MAX_IMAGE_PIXELS:,}; "
+                    "crop or scale the class image first"
+                )
+            rgba = np.ascontiguousarray(np.asarray(im.convert("RGBA"), dtype=np.uint8))
+    except (UnidentifiedImageError, Image.DecompressionBombError, OSError, SyntaxError, EOFError,
+            struct.error, zlib.error) as exc:  # Pillow's ways of failing on a broken file
         raise GridFileError(
             f"path {str(p)!r} is not an image that Pillow can read ({exc})"
         ) from None
-    packed = (rgba[..., 0] << 24) | (rgba[..., 1] << 16) | (rgba[..., 2] << 8) | rgba[..., 3]
+    if rgba.ndim != 3 or rgba.shape[2] != 4 or rgba.size == 0:
+        raise GridFileError(f"path {str(p)!r} decodes to no RGBA pixels (shape {rgba.shape})")
+    # the four bytes R, G, B, A of a pixel read big-endian are (R << 24) | (G << 16) | (B << 8) | A
+    packed = rgba.view(">u4")[..., 0].astype(np.uint32)
     idx = np.minimum(np.searchsorted(codes, packed), codes.size - 1)
     unknown = codes[idx] != packed
     if unknown.any():

@@ -31,7 +31,10 @@ __all__ = [
 
 def _describe(value) -> str:
     """``value`` for a message: its repr, shortened, with its type when the repr hides it."""
-    text = repr(value)
+    try:
+        text = repr(value)
+    except ValueError:  # an int too long for str() (sys.get_int_max_str_digits)
+        text = f"<integer of {value.bit_length()} bits>" if isinstance(value, int) else "<unprintable>"
     if len(text) > 80:
         text = text[:77] + "..."
     kind = type(value).__name__
