@@ -505,6 +505,28 @@ def _less_neighbour(cap, j, cx, cy, sg, r, tol, parts, n, out):
 
 
 @numba.njit(cache=True)
+def _whole_curves(cap, kind, r):
+    """Every boundary curve of every capsule as one piece, as _pieces returns them."""
+    m = cap.shape[0]
+    pf = np.empty((6 * m, 4))
+    pi = np.empty((6 * m, 2), np.int64)
+    n = 0
+    for k in range(m):
+        for c in range(6):
+            xa, xb = _curve_range(cap, kind, k, c)
+            if xb > xa:
+                ya, yb = _curve_y_range(cap, k, c, xa, xb, r)
+                pf[n, 0] = xa
+                pf[n, 1] = xb
+                pf[n, 2] = ya
+                pf[n, 3] = yb
+                pi[n, 0] = k
+                pi[n, 1] = c
+                n += 1
+    return pf, pi, n
+
+
+@numba.njit(cache=True)
 def _pieces(cap, kind, r, tol, index, prune):
     """The pieces of the capsules' boundary curves that no single other capsule holds.
 
@@ -514,6 +536,8 @@ def _pieces(cap, kind, r, tol, index, prune):
     every curve is one piece. Returns (pf, pi, n): x-range and y-range, (capsule, curve) of each.
     """
     m = cap.shape[0]
+    if not prune:
+        return _whole_curves(cap, kind, r)
     h = index[2]
     pf = np.empty((8 * m + 64, 4))
     pi = np.empty((8 * m + 64, 2), np.int64)
@@ -531,10 +555,6 @@ def _pieces(cap, kind, r, tol, index, prune):
         for c in range(6):
             xa, xb = _curve_range(cap, kind, k, c)
             if not xb > xa:
-                continue
-            if not prune:  # the whole curve, in one piece
-                ya, yb = _curve_y_range(cap, k, c, xa, xb, r)
-                pf, pi, n = _add_piece(pf, pi, n, k, c, xa, xb, ya, yb)
                 continue
             hints[0] = last[c, 0]
             if c == _TOP_LINE or c == _BOT_LINE:
@@ -1172,7 +1192,7 @@ def _flush(col, acc, row0, rlo, rhi, nr, out_i, out_j, out_a, count, full_cell):
 
 
 @numba.njit(cache=True)
-def _sweep(cap, kind, xs, r, d, nrows, ncols, pf, pi, npc, index, pad):
+def _sweep(cap, kind, xs, r, d, nrows, ncols, pf, pi, npc, index, pad, size):
     """Sweep the slabs between breakpoints; returns (rows, cols, areas, buffer area).
 
     The slice of U at a slab's midpoint xm is built from the kept pieces (pf, pi)[:npc] whose
@@ -1208,8 +1228,7 @@ def _sweep(cap, kind, xs, r, d, nrows, ncols, pf, pi, npc, index, pad):
     rhi = np.empty(nreach + 1, np.int64)
     n_ranges = 0
     n_touched = 0  # an upper bound on the cells in those ranges
-    size = _cells_estimate(cap, r, d, nrows, ncols)
-    out_i = np.empty(size, np.int64)
+    out_i = np.empty(size, np.int64)  # size: _cells_estimate, grown if short
     out_j = np.empty(size, np.int64)
     out_a = np.empty(size)
     count = 0
@@ -1391,10 +1410,11 @@ def _buffer_cells(vx, vy, r, d, nrows, ncols, prune=True, small=_SMALL):
     every candidate breakpoint is kept (same areas, more work).
     """
     cap, kind = _capsules(vx, vy, r)
-    budget = 32 * cap.shape[0] + 2 * _cells_estimate(cap, r, d, nrows, ncols) + 4096
+    size = _cells_estimate(cap, r, d, nrows, ncols)
+    budget = 32 * cap.shape[0] + 2 * size + 4096
     xs, pf, pi, npc, index, tolp = _breakpoints(cap, kind, r, budget, prune, small)
     pad = 64.0 * tolp + 1e-9 * r
-    return _sweep(cap, kind, xs, r, d, nrows, ncols, pf, pi, npc, index, pad)
+    return _sweep(cap, kind, xs, r, d, nrows, ncols, pf, pi, npc, index, pad, size)
 
 
 def _shape_arg(shape) -> tuple[int, int]:
