@@ -126,6 +126,15 @@ def _number(name: str, value, unit: str = "") -> float:
     return out
 
 
+def _short(value, limit: int = 80) -> str:
+    """``repr(value)`` cut to ``limit`` characters, for messages that quote a file's member."""
+    try:
+        text = repr(value)
+    except ValueError:  # an int too long for str()
+        return f"<integer of {value.bit_length()} bits>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def _optional_str(name: str, value) -> str | None:
     if value is not None and not isinstance(value, str):
         raise ValueError(f"{name} must be a string or None, got {value!r}")
@@ -735,11 +744,11 @@ class FlightPlan:
             raise ValueError(f"{where}: expected a GeoJSON object, got {type(obj).__name__}")
         try:
             crs = crs_of_geojson(obj, where)
-        except ValueError:
+            shown = f"EPSG:{crs}"
+        except ValueError:  # a member skyrisk cannot read: quote it
             crs = obj.get("crs")
+            shown = _short(crs)
         if crs != LONLAT:
-            shown = f"EPSG:{crs}" if isinstance(crs, int) and not isinstance(crs, bool) else repr(crs)
-            shown = shown if len(shown) <= 80 else shown[:77] + "..."
             raise ValueError(
                 f"{where}: a flight plan's positions must be lon/lat (RFC 7946), but the 'crs' member "
                 f"declares {shown}; reproject it, or build the plan with FlightPlan.from_vertices"
@@ -873,7 +882,7 @@ def _from_parts(coords, props, where, default_altitude, default_speed, name, veh
                     agree = False
             if not agree:
                 raise ValueError(
-                    f"{where}: properties.{key} is {got!r} but times_s gives {expected!r}; they must agree"
+                    f"{where}: properties.{key} is {_short(got)} but times_s gives {expected!r}; they must agree"
                 )
     try:
         return FlightPlan.from_points(points, speeds, name=name, vehicle=vehicle)

@@ -454,6 +454,59 @@ def test_not_a_flight_plan_geojson(tmp_path):
         FlightPlan.read(3)
 
 
+def _plan_text(speeds="5.0", times="null", alt="50.0", takeoff=None):
+    """A skyrisk flight-plan file's text with the given JSON literals spliced in."""
+    extra = "" if takeoff is None else f', "takeoff_time_s": {takeoff}'
+    return ('{"type": "Feature", "geometry": {"type": "LineString", "coordinates": '
+            f'[[16.2, 58.6, {alt}], [16.21, 58.6, 50.0]]}}, "properties": {{"skyrisk": "flightplan/1", '
+            f'"speeds_m_s": {speeds}, "times_s": {times}{extra}}}}}')
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        # issue 12, section 3: each of these was a traceback
+        ('{"type": "FeatureCollection", "features": null}', r"a FeatureCollection needs a 'features' list"),
+        ('{"type": "FeatureCollection", "features": 3}', r"a FeatureCollection needs a 'features' list"),
+        ('{"type": "Feature", "geometry": "LineString"}', r"expected a LineString geometry, got 'LineString'"),
+        (_plan_text(speeds="1" + "0" * 400), r"is not valid JSON \(the integer 10+… \(401 digits\) is beyond the float range"),
+        (_plan_text(speeds="[" + "9" * 320 + "]"), r"is not valid JSON \(the integer 999999999999… is beyond the float range"),
+        (_plan_text(alt="1" + "0" * 309), r"the integer 10+… is beyond the float range"),
+        (_plan_text(times="[0, " + "1" * 5000 + "]"), r"the integer 111111111111… \(5000 digits\) is beyond the float range"),
+        (_plan_text(times="[0, 1e400]"), r"the number 1e400 is beyond the float range"),
+        (_plan_text(times="[0, 10]", takeoff="1" + "0" * 330), r"beyond the float range"),
+        ("[" * 50_000 + "]" * 50_000, r"is not valid JSON that skyrisk reads \(arrays or objects nested too deeply\)"),
+        ('{"type": "LineString", "coordinates": [[16.2, 58.6], [16.3, 58.6]], '
+         '"crs": {"type": "name", "properties": {"name": "EPSG:99999"}}}',
+         r"the 'crs' member declares \{'type': 'name', 'properties': \{'name': 'EPSG:99999'\}\}"),
+        ('{"type": "LineString", "coordinates": [[16.2, 58.6], [16.3, 58.6]], "crs": 3006}',
+         r"the 'crs' member declares 3006"),
+    ],
+)
+def test_broken_files_raise_one_value_error_naming_file_and_member(tmp_path, text, match):
+    path = tmp_path / "plan.geojson"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=match) as info:
+        FlightPlan.read(path, default_altitude=50.0, default_speed=5.0)
+    assert "plan.geojson" in str(info.value)
+    with pytest.raises(ValueError, match=match):  # the same bytes uploaded
+        FlightPlan.from_geojson(text.encode(), default_altitude=50.0, default_speed=5.0)
+
+
+def test_numbers_beyond_the_float_range_in_a_parsed_plan():
+    big = 10**400
+    with pytest.raises(ValueError, match=r"lon must be a finite number \[deg\], got an integer beyond the float range"):
+        Waypoint(big, 58.6, 0.0)
+    with pytest.raises(ValueError, match=r"time must be a finite number \[s\], got an integer beyond the float range"):
+        Waypoint(16.2, 58.6, 0.0, big)
+    with pytest.raises(ValueError, match=r"speeds\[0\] must be a finite number \[m/s\], got an integer beyond"):
+        FlightPlan(wp(16.2, 58.6, 0.0), [], wp(16.21, 58.6, 0.0), [big])
+    doc = json.loads(_plan_text(times="[0, 10]"))
+    doc["properties"]["takeoff_time_s"] = big  # a dict given directly: never parsed by the strict reader
+    with pytest.raises(ValueError, match=r"properties.takeoff_time_s is 10+\.\.\. but times_s gives 0.0; they must agree"):
+        FlightPlan.from_geojson(doc)
+
+
 def test_size_limit(tmp_path):
     plan = FlightPlan(wp(16.2, 58.6, 0.0), [wp(16.21, 58.6, 80.0)] * 3, wp(16.22, 58.6, 0.0), 5.0)
     path = plan.write(tmp_path / "plan.geojson")
