@@ -254,6 +254,8 @@ def read_linestring(path) -> tuple[np.ndarray, object]:
         p = Path(path)
     except TypeError:
         raise ValueError(f"path must be a file path, got {path!r}") from None
+    if p.is_dir():
+        raise ValueError(f"path: {str(p)!r} is a directory, not a GeoJSON file")
     if not p.is_file():
         raise ValueError(f"path: file {str(p)!r} does not exist")
     where = f"path {str(p)!r}"
@@ -289,10 +291,11 @@ def to_grid_crs(vertices: np.ndarray, crs, grid_crs) -> np.ndarray:
     Raises
     ------
     ValueError
-        If lon/lat are out of range, the path needs reprojection but the grid has no CRS, the
-        source CRS is not a horizontal EPSG CRS, or a vertex lies outside the domain of the
-        transformation.
+        If ``vertices`` is not an (n, 2) array of finite real numbers, lon/lat are out of range,
+        the path needs reprojection but the grid has no CRS, the source CRS is not a horizontal
+        EPSG CRS, or a vertex lies outside the domain of the transformation.
     """
+    vertices = vertices_array("path vertices", vertices)
     if crs == grid_crs:
         return vertices
     if grid_crs is None:

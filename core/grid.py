@@ -281,23 +281,23 @@ class PopulationGrid:
         Points on a shared edge go to the cell east / south of it. Indices of points outside the
         grid fall outside ``[0, nrows) × [0, ncols)``; :meth:`contains` tells which.
         """
-        x = np.asarray(x, dtype=np.float64)
-        y = np.asarray(y, dtype=np.float64)
+        x = real_array("x", x)
+        y = real_array("y", y)
         j = np.floor((x - self.x0) / self.cell_size).astype(np.int64)
         i = np.floor((self.y0 - y) / self.cell_size).astype(np.int64)
         return i, j
 
     def cell_centre(self, i, j) -> tuple[np.ndarray, np.ndarray]:
         """World coordinates (x, y) [m] of the centres of cells (i, j)."""
-        i = np.asarray(i, dtype=np.float64)
-        j = np.asarray(j, dtype=np.float64)
+        i = real_array("i", i)
+        j = real_array("j", j)
         return self.x0 + (j + 0.5) * self.cell_size, self.y0 - (i + 0.5) * self.cell_size
 
     def contains(self, x, y) -> np.ndarray:
         """Whether each point (x, y) [m] lies inside the grid's bounds (edges included)."""
         xmin, ymin, xmax, ymax = self.bounds
-        x = np.asarray(x, dtype=np.float64)
-        y = np.asarray(y, dtype=np.float64)
+        x = real_array("x", x)
+        y = real_array("y", y)
         return (x >= xmin) & (x <= xmax) & (y >= ymin) & (y <= ymax)
 
     # --- derived grids -------------------------------------------------------------------

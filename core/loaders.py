@@ -16,7 +16,9 @@ pixels) each source cell's count is spread over the target cells by exact area f
 
 Files that do not exist, cannot be parsed or are of an unknown kind raise
 :class:`GridFileError` (a :class:`ValueError`); bad contents raise :class:`ValueError` naming
-the cell, pixel or line.
+the cell, pixel or line. Nothing else escapes a loader, whatever the file holds: GDAL, PROJ and
+Pillow failures are turned into these, and sizes are checked before anything is allocated
+(tests/test_fuzz.py feeds each loader 5,000 broken and extreme files).
 """
 
 from __future__ import annotations
@@ -109,6 +111,7 @@ _MAX_TARGET_CELLS = 200_000_000  # 1.6 GB of float64: beyond that a cell_size is
 _MAX_IMAGE_PIXELS = 50_000_000  # a class image of 50 Mpx (the paper's map: 1.2 Mpx) at most
 _MAX_CELL_SIZE = 1_000_000.0  # [m] a target cell of 1,000 km is coarser than any population grid
 _MIN_CELL_SIZE = 1e-3  # [m] and one of 1 mm finer than any
+_MIN_PERSONS = 1.0  # a vector grid's count column holding less than one person in all is a wrong column
 _MAX_COORDINATE = 1e9  # [m] no projected lattice reaches this far from its origin (UTM: < 1e7)
 
 _SSB_HEADER = re.compile(r"^rute_(\d+(?:\.\d+)?)m\s+sum$", re.ASCII)
@@ -378,11 +381,21 @@ def load_geotiff(path, band: int = 1, cell_size: float | None = None) -> Populat
     Raises
     ------
     GridFileError
-        If the file does not exist, is not a raster GDAL can read, or has no CRS.
+        If the file does not exist, is not a raster GDAL can read (also a band GDAL cannot
+        decode), has no CRS or one PROJ cannot read.
     ValueError
-        On a bad ``band`` or ``cell_size``, a rotated or sheared (or east-to-west) raster, or a
-        pixel that is not nodata yet negative, NaN or infinite. Nodata pixels (also a NaN
-        nodata value) count as 0 persons.
+        On a bad ``band`` (an integer in 1..bands) or ``cell_size`` (a real number in
+        [0.001, 1,000,000] m), a rotated or sheared (or east-to-west) raster, more than 2·10⁸
+        pixels or target cells, pixel corners without finite coordinates or more than 10⁹ m from
+        the CRS's origin, a CRS that cannot be transformed to lon/lat, or a pixel that is not
+        nodata yet negative, NaN or infinite. Nodata pixels (also a NaN nodata value) count as
+        0 persons.
+
+    Notes
+    -----
+    A raster in Web Mercator (EPSG:3857), or in a projected CRS whose scale strays from 1 by
+    more than :data:`core.grid.MAX_SCALE_ERROR` over the raster, is not used as it is: it is
+    warped onto the local UTM zone like a lon/lat raster, with a logged warning.
     """
     import pyproj
     import rasterio
@@ -788,7 +801,9 @@ def load_vector_grid(
     path : str or path-like
         GeoJSON, GeoPackage, shapefile or any vector format GDAL reads.
     column : str
-        Name of the column of persons per cell.
+        Name of the column of persons per cell; it must hold at least one person in all (a
+        column of densities or fractions, such as SCB's ``T``, is refused, naming the numeric
+        columns that do hold people).
     candidates : sequence of int, optional
         EPSG codes of projected CRSs to try for a file whose own CRS is not projected; default
         :data:`NATIVE_GRID_CANDIDATES`. The local UTM zone is always tried last.
@@ -811,13 +826,22 @@ def load_vector_grid(
     Raises
     ------
     GridFileError
-        If the file does not exist or GDAL cannot read it.
+        If the file does not exist, GDAL cannot read it (or a geometry in it), or PROJ cannot
+        read its CRS.
     ValueError
-        If the file has no features or no CRS, ``column`` is missing (the available columns are
-        listed), a count is not a number, negative or NaN (the feature is named), a geometry is
-        empty or not a polygon, two features are the same cell, or the cells form no lattice
-        (irregular, non-square, mixed sizes, rotated): the message gives each CRS tried and why
-        it failed.
+        If the file has no features or no CRS, ``column`` is not a string naming a column (the
+        available columns are listed), a count is not a number, negative or NaN (the feature is
+        named), the column holds less than one person in all, a geometry is empty or not a
+        polygon, two features are the same cell, the cells lie more than 10⁹ m from the origin
+        or span more than 2·10⁸ lattice cells, or the cells form no lattice (irregular,
+        non-square, mixed sizes, rotated): the message gives each CRS tried and why it failed.
+
+    Notes
+    -----
+    A file whose own CRS is Web Mercator (EPSG:3857), or a projected CRS off scale by more than
+    :data:`core.grid.MAX_SCALE_ERROR` where the cells lie, is not computed in: the candidates
+    and the local UTM zone are tried instead (a warning is logged), and its rectangles are
+    warped onto the local UTM zone as lon/lat cells are (step 3).
     """
     import pyproj
     import shapely
@@ -842,6 +866,20 @@ def load_vector_grid(
     if len(geoms) == 0:
         raise ValueError(f"{p.name} has no features")
     counts = _vector_counts(columns[column], column, p)
+    total = float(counts.sum())
+    if total < _MIN_PERSONS:
+        others = []
+        for name, values in columns.items():
+            if name != column and np.asarray(values).dtype.kind in "iuf":
+                with np.errstate(all="ignore"):
+                    other = float(np.nansum(np.asarray(values, dtype=np.float64)))
+                if math.isfinite(other) and other >= _MIN_PERSONS:
+                    others.append(f"{name!r} ({other:,.6g})")
+        hint = f"; numeric columns with people: {', '.join(others)}" if others else ""
+        raise ValueError(
+            f"column {column!r} of {p.name} holds {total:.6g} persons in all, less than one person: "
+            f"it is not a count of people (a density, a fraction or an unrelated field?){hint}"
+        )
     empty = shapely.is_missing(geoms) | shapely.is_empty(geoms)
     if empty.any():
         k = int(np.flatnonzero(empty)[0])
@@ -1000,8 +1038,10 @@ def load_ssb_csv(path, cell_size: float = 100.0) -> PopulationGrid:
         If the file does not exist, is not text, or its header is not ``rute_<δ>m sum``.
     ValueError
         If ``cell_size`` is not > 0 or differs from the header, a line cannot be parsed as
-        ``<integer id> <count>``, a count is negative or not finite, a corner is not on the δ
-        lattice, an id occurs twice (line numbers are given) or there are no cells.
+        ``<id> <count>`` (an id of 1 to 15 ASCII digits, a decimal count: no ``nan``, ``inf``,
+        underscores or other scripts' digits), a count is negative or beyond the float range, a
+        corner is not on the δ lattice, an id occurs twice (line numbers are given), the cells
+        span more than 2·10⁸ lattice cells, or there are no cells.
     """
     p = _existing_file(path)
     d = positive_scalar("cell_size", cell_size, "m")
@@ -1154,10 +1194,12 @@ def load_class_image(
     Raises
     ------
     GridFileError
-        If the file does not exist or is not an image Pillow reads, or has several frames.
+        If the file does not exist or is not an image Pillow reads (truncated or corrupt files
+        included), or has several frames.
     ValueError
-        On a bad table, size, factor, origin or CRS, or on colours missing from the table: the
-        message lists each missing colour with its pixel count.
+        On a bad table, size, factor, origin or CRS, an image of more than 5·10⁷ pixels, or on
+        colours missing from the table: the message lists each missing colour with its pixel
+        count.
     """
     from PIL import Image, UnidentifiedImageError
 
