@@ -474,6 +474,11 @@ def load_geotiff(path, band: int = 1, cell_size: float | None = None) -> Populat
             f"= {tuple(t)[:6]})"
         )
     metric = _computable_crs(src_crs, xs, ys, p.name)
+    if metric is not None and not (_MIN_CELL_SIZE <= t.a <= _MAX_CELL_SIZE and _MIN_CELL_SIZE <= height <= _MAX_CELL_SIZE):
+        raise ValueError(
+            f"{p.name}: pixels of {t.a:g} × {height:g} m; a population raster's pixels must be "
+            f"{_MIN_CELL_SIZE:g} m to {_MAX_CELL_SIZE:,.0f} m wide"
+        )
     if metric is not None and math.isclose(t.a, height, rel_tol=1e-9, abs_tol=0.0) and (
         cell_size is None or math.isclose(cell_size, t.a, rel_tol=1e-9, abs_tol=0.0)
     ):

@@ -6,6 +6,7 @@ by the tests marked ``shared_data`` and skipped when that folder is absent.
 
 from __future__ import annotations
 
+import math
 import time
 
 import geopandas as gpd
@@ -423,6 +424,133 @@ def test_missing_file_and_mismatched_kind(tmp_path):
         load(tmp_path / "other.csv")
     with pytest.raises(ValueError, match="do not apply"):
         load(tmp_path / "grid.dat", colour_weights={})
+
+
+# --- issue 12: bad input that must not crash, and the CRS rule -------------------------------
+
+
+@pytest.mark.parametrize(
+    "lines, match",
+    [
+        (["10" + "0" * 19 + " 1"], r"line 2: expected '<cell id> <persons>' \(an id of up to 15 digits"),  # OverflowError
+        (["1" * 5000 + " 1"], r"line 2: expected '<cell id> <persons>'"),
+        (["22600006640000 1_000"], r"line 2: expected"),  # float() would read it as 1000
+        (["22600006640000 nan"], r"line 2: expected"),
+        (["22600006640000 ٣"], r"line 2: expected"),  # an Arabic-Indic 3: float() reads it
+        (["22600006640000 1e400"], r"line 2: persons must be finite and ≥ 0"),
+        (["22600006640000 -1"], r"line 2: persons must be finite and ≥ 0"),
+    ],
+)
+def test_ssb_csv_extremes(tmp_path, lines, match):
+    path = tmp_path / "s.csv"
+    path.write_text("\n".join(["rute_100m sum", *lines]) + "\n", encoding="utf-8")
+    with pytest.raises(ValueError, match=match):
+        load_ssb_csv(path)
+
+
+def test_ssb_csv_far_apart_cells_are_refused_before_allocating(tmp_path):
+    path = tmp_path / "far.csv"
+    path.write_text(f"rute_100m sum\n{ssb_id(0, 0)} 1\n{ssb_id(10**7, 9_999_900)} 1\n")
+    with pytest.raises(ValueError, match=r"100,000 × 100,001 cells of 100 m"):
+        load_ssb_csv(path)
+
+
+def test_vector_column_without_people_is_refused(tmp_path, people_3x4):
+    cells = square_cells(0, 300, 100, people_3x4, "EPSG:3006")
+    cells["T"] = people_3x4.ravel() * 1e-6  # like SCB's derived field 'T'
+    cells.to_file(tmp_path / "c.gpkg")
+    with pytest.raises(ValueError, match=r"column 'T' of c.gpkg holds 3.1e-05 persons in all, less than one person: "
+                                         r"it is not a count of people .*; numeric columns with people: 'pop' \(31\)"):
+        load(tmp_path / "c.gpkg", column="T")
+    with pytest.raises(ValueError, match=r"column must be the name of the count column of c.gpkg \(a string\), got 3"):
+        load_vector_grid(tmp_path / "c.gpkg", 3)
+    assert load(tmp_path / "c.gpkg", column="pop").total == 31.0
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"cell_size": True}, r"cell_size must be a finite number, got True \(bool\)"),
+    ({"cell_size": "100"}, r"cell_size must be a finite number, got '100' \(str\)"),
+    ({"cell_size": 1e-300}, r"cell_size must lie in \[0.001, 1,000,000\] m"),
+    ({"cell_size": 1e300}, r"cell_size must lie in \[0.001, 1,000,000\] m"),
+    ({"band": True}, r"band must be an integer in 1..1 for ll.tif, got True"),
+    ({"band": "1"}, r"band must be an integer in 1..1 for ll.tif, got '1'"),
+])
+def test_loader_options_are_typed(tmp_path, kwargs, match):
+    path = write_tif(tmp_path / "ll.tif", np.ones((3, 4)), from_origin(16.1, 58.6, 0.0025, 0.00125), "EPSG:4326")
+    with pytest.raises(ValueError, match=match):
+        load_geotiff(path, **kwargs)
+
+
+def test_vector_tolerance_is_typed(tmp_path, people_3x4):
+    square_cells(0, 300, 100, people_3x4, "EPSG:3006").to_file(tmp_path / "c.gpkg")
+    with pytest.raises(ValueError, match=r"tolerance must be a finite number, got True \(bool\)"):
+        load_vector_grid(tmp_path / "c.gpkg", "pop", tolerance=True)
+    with pytest.raises(ValueError, match=r"layer must be a layer name, a layer index or None, got \[0\]"):
+        load_vector_grid(tmp_path / "c.gpkg", "pop", layer=[0])
+
+
+def test_web_mercator_geotiff_is_warped_onto_utm(tmp_path, caplog):
+    """Web Mercator metres are not ground metres (×1.96 at 59.3° N): the raster is reprojected."""
+    counts = np.arange(1.0, 13.0).reshape(3, 4)
+    merc = pyproj.Transformer.from_crs(4326, 3857, always_xy=True)
+    x0, y0 = merc.transform(18.0, 59.3)
+    path = write_tif(tmp_path / "m.tif", counts, from_origin(x0, y0, 200.0, 200.0), "EPSG:3857")
+    with caplog.at_level("WARNING", logger="core.loaders"):
+        grid = load_geotiff(path)
+    assert grid.crs == 32634 and "Web Mercator" in caplog.text
+    assert grid.total == pytest.approx(counts.sum(), rel=1e-12)
+    # 200 CRS metres are 102 m on the ground; the default cell is that rounded to two figures
+    assert grid.cell_size == 100.0
+
+
+def test_web_mercator_vector_cells_are_warped_onto_utm(tmp_path, people_3x4):
+    merc = pyproj.Transformer.from_crs(4326, 3857, always_xy=True)
+    x0, y0 = merc.transform(18.0, 59.3)
+    square_cells(x0, y0, 200.0, people_3x4, "EPSG:3857").to_file(tmp_path / "m.gpkg")
+    grid = load_vector_grid(tmp_path / "m.gpkg", "pop")
+    assert grid.crs == 32634 and grid.total == pytest.approx(31.0, rel=1e-12)
+
+
+def test_off_scale_projected_geotiff_is_warped(tmp_path, people_3x4, caplog):
+    """World Mercator is conformal but not true to scale at 59° N."""
+    merc = pyproj.Transformer.from_crs(4326, 3395, always_xy=True)
+    x0, y0 = merc.transform(18.0, 59.3)
+    path = write_tif(tmp_path / "w.tif", people_3x4, from_origin(x0, y0, 200.0, 200.0), "EPSG:3395")
+    with caplog.at_level("WARNING", logger="core.loaders"):
+        grid = load_geotiff(path)
+    assert grid.crs == 32634 and "is not true to scale where w.tif lies" in caplog.text
+    assert grid.total == pytest.approx(31.0, rel=1e-12)
+
+
+def test_geotiff_far_from_any_place_or_huge_is_refused(tmp_path, people_3x4):
+    path = write_tif(tmp_path / "far.tif", people_3x4, from_origin(1e300, 1e300, 100.0, 100.0), "EPSG:32633")
+    with pytest.raises(ValueError, match=r"far.tif: the raster cannot be placed in a UTM zone"):
+        load_geotiff(path)
+    path = write_tif(tmp_path / "tiny.tif", people_3x4, from_origin(500_000.0, 6_500_000.0, 1e-300, 1e-300),
+                     "EPSG:32633")
+    with pytest.raises(ValueError, match=r"tiny.tif: pixels of 1e-300 × 1e-300 m; .* 0.001 m to 1,000,000 m wide"):
+        load_geotiff(path)
+    path = write_tif(tmp_path / "deg.tif", people_3x4, from_origin(16.0, 58.0, 1e-300, 1e-300), "EPSG:4326")
+    with pytest.raises(ValueError, match=r"mean area of at least 0.001 m squared"):
+        load_geotiff(path)
+
+
+def test_broken_images_are_grid_file_errors(tmp_path):
+    image = Image.new("RGBA", (4, 3), (255, 255, 255, 255))
+    image.save(tmp_path / "ok.png")
+    data = (tmp_path / "ok.png").read_bytes()
+    (tmp_path / "cut.png").write_bytes(data[: len(data) // 2])
+    with pytest.raises(GridFileError, match=r"is not an image that Pillow can read"):
+        load_class_image(tmp_path / "cut.png", PAPER_DENSITY_CLASSES, 10.0)
+    header = bytearray(data[:64])
+    header[16:24] = (60_000).to_bytes(4, "big") * 2  # IHDR claims 60,000 × 60,000 (its CRC no longer fits)
+    (tmp_path / "huge.png").write_bytes(bytes(header))
+    with pytest.raises(ValueError, match=r"(is not an image that Pillow can read|more than 50,000,000)"):
+        load_class_image(tmp_path / "huge.png", PAPER_DENSITY_CLASSES, 10.0)
+    with pytest.raises(ValueError, match=r"crs must be an integer EPSG code of a projected metric CRS, got '3006'"):
+        load_class_image(tmp_path / "ok.png", PAPER_DENSITY_CLASSES, 10.0, crs="3006")
+    with pytest.raises(ValueError, match=r"EPSG:3857 \(WGS 84 / Pseudo-Mercator\) is Web Mercator"):
+        load_class_image(tmp_path / "ok.png", PAPER_DENSITY_CLASSES, 10.0, x0=2e6, y0=8.24e6, crs=3857)
 
 
 # --- real data in ../shared/data -------------------------------------------------------------
