@@ -118,6 +118,8 @@ def _worst_scale(code: int, xs: tuple, ys: tuple) -> tuple[float, int]:
 
     x = np.array(xs, dtype=np.float64)
     y = np.array(ys, dtype=np.float64)
+    if x.size == 1:  # pyproj takes its (deprecated) scalar path for one-element arrays
+        x, y = np.repeat(x, 2), np.repeat(y, 2)
     try:
         proj = _proj(code)
         with np.errstate(all="ignore"):
