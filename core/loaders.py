@@ -1054,6 +1054,8 @@ def load_ssb_csv(path, cell_size: float = 100.0) -> PopulationGrid:
         text = p.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError as exc:
         raise GridFileError(f"path {str(p)!r} is not a text file ({exc})") from None
+    except OSError as exc:
+        raise GridFileError(f"path {str(p)!r} cannot be read ({exc.strerror or exc})") from None
     lines = text.splitlines()
     header = lines[0].strip() if lines else ""
     m = _SSB_HEADER.match(header)
@@ -1269,8 +1271,11 @@ _LOADERS = {
 
 def _sniff(p: Path) -> str | None:
     """The kind of file from its first bytes, or None."""
-    with p.open("rb") as f:
-        head = f.read(1024)
+    try:
+        with p.open("rb") as f:
+            head = f.read(1024)
+    except OSError as exc:
+        raise GridFileError(f"path {str(p)!r} cannot be read ({exc.strerror or exc})") from None
     if head[:4] in (b"II*\x00", b"MM\x00*", b"II+\x00", b"MM\x00+"):
         return "GeoTIFF"
     if head.startswith((b"\x89PNG\r\n\x1a\n", b"GIF87a", b"GIF89a", b"BM")):

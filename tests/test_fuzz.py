@@ -11,13 +11,14 @@ tokens), deep nesting, broken text and bytes. A reader may accept a document or 
 anything else — TypeError, KeyError, IndexError, OverflowError, RecursionError,
 ZeroDivisionError, MemoryError, a GDAL, PROJ or Pillow exception — fails the test.
 
-How the documents are made: hypothesis draws the top-level choices (the kind of document, the
-way its bytes are broken) and a seed; a small builder turns the seed into the document's leaves
-with :class:`random.Random`, in a few microseconds. That keeps an example under a few
-milliseconds, where composing hypothesis strategies for every leaf cost ten times more; a
-failure is reproduced exactly from the printed seed and document (``note``). Each test runs
-5,000 examples (``FUZZ_EXAMPLES`` in the environment overrides it, e.g. for a longer soak),
-derandomized — the same examples on every run and machine — with no deadline and no time limit.
+How the documents are made: hypothesis draws one seed per example, and a small builder
+(:class:`Builder`, a :class:`random.Random` of that seed) makes the whole document from it — its
+kind, how many flaws it has and where, its numbers — in microseconds. Composing hypothesis
+strategies for every member cost ten times more per example (4 ms against 0.4 ms), which 35,000
+examples could not afford; hypothesis still chooses, runs, reproduces and reports, and a failure
+prints its seed and document (``note``), which is all it takes to replay it. Each test runs
+5,000 examples (``FUZZ_EXAMPLES`` in the environment raises it for a longer soak), derandomized —
+the same examples on every run and machine — with no deadline and no time limit.
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ from core.loaders import (
     load_vector_grid,
 )
 
-EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "5000"))
+EXAMPLES = max(5_000, int(os.environ.get("FUZZ_EXAMPLES", "5000")))  # FUZZ_EXAMPLES=50000 for a soak
 
 FUZZ = settings(
     max_examples=EXAMPLES,
