@@ -70,7 +70,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .geojson import LONLAT, crs_of_geojson, parse_json, transformer
+from .geojson import LONLAT, crs_of_geojson, json_kind, parse_json, transformer
 from .grid import check_crs_scale, check_metric_crs, utm_epsg_for
 from .validate import vertices_array
 
@@ -784,8 +784,8 @@ def _feature(obj: dict, where: str):
         if props is not None and not isinstance(props, dict):
             raise ValueError(f"{where}: a Feature's 'properties' must be an object or null, got {props!r}")
         if not isinstance(geom, dict) or geom.get("type") != "LineString":
-            got = geom.get("type") if isinstance(geom, dict) else geom
-            raise ValueError(f"{where}: expected a LineString geometry, got {got!r}")
+            got = f"{geom.get('type')!r}" if isinstance(geom, dict) else json_kind(geom)
+            raise ValueError(f"{where}: expected a LineString geometry, got {got}")
         return _coordinates(geom, where), props or {}
     if kind == "LineString":
         return _coordinates(obj, where), {}

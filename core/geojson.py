@@ -25,7 +25,7 @@ import numpy as np
 
 from .validate import vertices_array
 
-__all__ = ["read_linestring", "crs_of_geojson", "to_grid_crs", "parse_json", "transformer", "LONLAT"]
+__all__ = ["read_linestring", "crs_of_geojson", "to_grid_crs", "parse_json", "json_kind", "transformer", "LONLAT"]
 
 LONLAT = "CRS84"
 """Marker for lon/lat coordinates (OGC CRS84: longitude first, degrees)."""
@@ -37,8 +37,9 @@ _MAX_INT_DIGITS = 400  # a longer integer literal is beyond the float range what
 _CRS_FORM = '{"type": "name", "properties": {"name": "EPSG:<code>"}} or a CRS84 name'
 
 
-def _kind(value) -> str:
-    """A JSON value described for a message: its JSON type and a short rendering."""
+def json_kind(value) -> str:
+    """A parsed JSON value described for a message: its JSON type and a short rendering
+    ("null", "the number 3", "the string 'x'", "an array of 2 items", "an object")."""
     if value is None:
         return "null"
     if isinstance(value, bool):
@@ -159,7 +160,7 @@ def crs_of_geojson(obj: dict, where: str = "path"):
     props = crs.get("properties") if isinstance(crs, dict) else None
     name = props.get("name") if isinstance(props, dict) else None
     if not isinstance(name, str):
-        raise ValueError(f"{where}: member 'crs' must be {_CRS_FORM}; got {_kind(crs)}"
+        raise ValueError(f"{where}: member 'crs' must be {_CRS_FORM}; got {json_kind(crs)}"
                          + (f" {json.dumps(crs)[:80]}" if isinstance(crs, (dict, list)) else ""))
     upper = name.strip().upper()
     if upper.endswith("CRS84") or upper.endswith("EPSG::4326") or upper == "EPSG:4326":
@@ -185,15 +186,15 @@ def _linestring(obj: dict, where: str) -> list:
     if kind == "FeatureCollection":
         features = obj.get("features")
         if not isinstance(features, list):
-            raise ValueError(f"{where}: member 'features' must be an array of Feature objects, got {_kind(features)}")
+            raise ValueError(f"{where}: member 'features' must be an array of Feature objects, got {json_kind(features)}")
         lines = []
         for k, f in enumerate(features):
             if not isinstance(f, dict):
-                raise ValueError(f"{where}: features[{k}] must be a Feature object, got {_kind(f)}")
+                raise ValueError(f"{where}: features[{k}] must be a Feature object, got {json_kind(f)}")
             geom = f.get("geometry")
             if geom is not None and not isinstance(geom, dict):
                 raise ValueError(
-                    f"{where}: features[{k}].geometry must be a geometry object or null, got {_kind(geom)}"
+                    f"{where}: features[{k}].geometry must be a geometry object or null, got {json_kind(geom)}"
                 )
             if geom is not None and geom.get("type") == "LineString":
                 lines.append(geom)
@@ -203,12 +204,12 @@ def _linestring(obj: dict, where: str) -> list:
     if kind == "Feature":
         geom = obj.get("geometry")
         if not isinstance(geom, dict) or geom.get("type") != "LineString":
-            got = f"type {geom.get('type')!r}" if isinstance(geom, dict) else _kind(geom)
+            got = f"type {geom.get('type')!r}" if isinstance(geom, dict) else json_kind(geom)
             raise ValueError(f"{where}: member 'geometry' must be a LineString geometry object, got {got}")
         return _coordinates(geom, where, "geometry")
     if kind == "LineString":
         return _coordinates(obj, where, "the LineString")
-    got = f"type {kind!r}" if isinstance(kind, str) or kind is None else f"a member 'type' that is {_kind(kind)}"
+    got = f"type {kind!r}" if isinstance(kind, str) or kind is None else f"a member 'type' that is {json_kind(kind)}"
     raise ValueError(
         f"{where}: expected a LineString geometry, Feature or FeatureCollection, got {got}"
     )
@@ -219,14 +220,14 @@ def _coordinates(geom: dict, where: str, member: str) -> list:
     if not isinstance(coords, list):
         raise ValueError(
             f"{where}: {member}'s member 'coordinates' must be an array of [x, y] or [x, y, z] "
-            f"positions, got {_kind(coords)}"
+            f"positions, got {json_kind(coords)}"
         )
     for k, c in enumerate(coords):
         ok = isinstance(c, list) and len(c) in (2, 3) and all(
             isinstance(v, (int, float)) and not isinstance(v, bool) for v in c
         )
         if not ok:
-            shown = json.dumps(c)[:60] if isinstance(c, list) else _kind(c)
+            shown = json.dumps(c)[:60] if isinstance(c, list) else json_kind(c)
             raise ValueError(f"{where}: coordinates[{k}] must be [x, y] or [x, y, z] numbers, got {shown}")
     return coords
 
@@ -265,7 +266,7 @@ def read_linestring(path) -> tuple[np.ndarray, object]:
         raise ValueError(f"{where} cannot be read ({exc.strerror or exc})") from None
     obj = parse_json(data, where, "GeoJSON")
     if not isinstance(obj, dict):
-        raise ValueError(f"{where} is not a GeoJSON object (got {_kind(obj)})")
+        raise ValueError(f"{where} is not a GeoJSON object (got {json_kind(obj)})")
     crs = crs_of_geojson(obj, where)
     coords = _linestring(obj, where)
     arr = np.array([c[:2] for c in coords], dtype=np.float64).reshape(-1, 2)

@@ -468,7 +468,7 @@ def _plan_text(speeds="5.0", times="null", alt="50.0", takeoff=None):
         # issue 12, section 3: each of these was a traceback
         ('{"type": "FeatureCollection", "features": null}', r"a FeatureCollection needs a 'features' list"),
         ('{"type": "FeatureCollection", "features": 3}', r"a FeatureCollection needs a 'features' list"),
-        ('{"type": "Feature", "geometry": "LineString"}', r"expected a LineString geometry, got 'LineString'"),
+        ('{"type": "Feature", "geometry": "LineString"}', r"expected a LineString geometry, got the string 'LineString'"),
         (_plan_text(speeds="1" + "0" * 400), r"is not valid JSON \(the integer 10+… \(401 digits\) is beyond the float range"),
         (_plan_text(speeds="[" + "9" * 320 + "]"), r"is not valid JSON \(the integer 999999999999… is beyond the float range"),
         (_plan_text(alt="1" + "0" * 309), r"the integer 10+… is beyond the float range"),
