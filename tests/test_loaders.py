@@ -6,7 +6,6 @@ by the tests marked ``shared_data`` and skipped when that folder is absent.
 
 from __future__ import annotations
 
-import math
 import time
 
 import geopandas as gpd
