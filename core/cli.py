@@ -426,7 +426,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.run(args)
     except (ValueError, OSError) as exc:
-        print(f"skyrisk {args.command}: error: {exc}", file=sys.stderr)
+        # one line, whatever the message holds (a reader may quote a file's broken text)
+        message = " ".join(str(exc).split()) or type(exc).__name__
+        print(f"skyrisk {args.command}: error: {message}", file=sys.stderr)
         return 2
 
 

@@ -130,6 +130,25 @@ def _out(x):
     return float(x) if np.ndim(x) == 0 else x
 
 
+def _ratio(numerator, denominator, what: str):
+    """``numerator / denominator`` of checked inputs, or ValueError if floats cannot hold it.
+
+    Inputs that are each finite and > 0 can still multiply to 0 or to infinity (an area of
+    1e-200 m² with a C_D of 1e-200): dividing by such a product would raise ZeroDivisionError
+    or return inf, so the quotient must come out finite and > 0.
+    """
+    with np.errstate(all="ignore"):
+        q = np.divide(numerator, denominator, dtype=np.float64)
+    bad = ~(np.isfinite(q) & (q > 0.0))
+    if bad.any():
+        first = float(np.asarray(q)[bad].flat[0]) if np.ndim(q) else float(q)
+        raise ValueError(
+            f"{what} comes out as {first!r}, not a finite number > 0: the inputs are beyond the "
+            "range floating point can compute with (check their units)"
+        )
+    return _out(q)
+
+
 # --- the result -------------------------------------------------------------------------------
 
 
@@ -198,7 +217,7 @@ def terminal_velocity(
     cd = _values("drag_coefficient", drag_coefficient)
     rho = _values("air_density", air_density, "kg/m³")
     g = _values("gravity", gravity, "m/s²")
-    return _out(np.sqrt(2.0 * m * g / (rho * cd * a)))
+    return _out(np.sqrt(_ratio(2.0 * m * g, rho * cd * a, "v_T² = 2·m·g / (ρ·C_D·A_v) of mass, area, drag_coefficient")))
 
 
 def ballistic_fall_time(altitude, terminal_velocity, gravity=STANDARD_GRAVITY):
@@ -229,7 +248,7 @@ def ballistic_fall_time(altitude, terminal_velocity, gravity=STANDARD_GRAVITY):
     h = _values("altitude", altitude, "m")
     vt = _values("terminal_velocity", terminal_velocity, "m/s")
     g = _values("gravity", gravity, "m/s²")
-    x = g * h / (vt * vt)
+    x = _ratio(g * h, vt * vt, "g·H/v_T² of altitude and terminal_velocity")
     return _out((vt / g) * (x + np.log1p(np.sqrt(-np.expm1(-2.0 * x)))))
 
 
@@ -258,7 +277,7 @@ def ballistic_impact_speed(altitude, terminal_velocity, gravity=STANDARD_GRAVITY
     h = _values("altitude", altitude, "m")
     vt = _values("terminal_velocity", terminal_velocity, "m/s")
     g = _values("gravity", gravity, "m/s²")
-    return _out(vt * np.sqrt(-np.expm1(-2.0 * g * h / (vt * vt))))
+    return _out(vt * np.sqrt(-np.expm1(-2.0 * _ratio(g * h, vt * vt, "g·H/v_T² of altitude and terminal_velocity"))))
 
 
 # --- wind ([1] Eq. 1 and 16) --------------------------------------------------------------------
@@ -351,7 +370,7 @@ def glide_ratio(lift_coefficient, wing_area, drag_coefficient, drag_area=None):
     s = _values("wing_area", wing_area, "m²")
     cd = _values("drag_coefficient", drag_coefficient)
     a = s if drag_area is None else _values("drag_area", drag_area, "m²")
-    return _out(cy * s / (cd * a))
+    return _out(_ratio(cy * s, cd * a, "the glide ratio C_y·S / (C_D·A)"))
 
 
 def glide_angle(glide_ratio):
@@ -408,7 +427,7 @@ def glide_speed(
     rho = _values("air_density", air_density, "kg/m³")
     g = _values("gravity", gravity, "m/s²")
     cos_gamma = k / np.hypot(1.0, k)
-    return _out(np.sqrt(2.0 * m * g * cos_gamma / (rho * cy * s)))
+    return _out(np.sqrt(_ratio(2.0 * m * g * cos_gamma, rho * cy * s, "v² = 2·m·g·cos γ / (ρ·C_y·S) of mass, wing_area")))
 
 
 def glide_fall_time(altitude, glide_speed, glide_ratio):
@@ -565,7 +584,7 @@ def _casex_fall(m, a, cd, v, h, rho, g):
     """(fall time, v_x, v_z, distance) of casex's ballistic descent for scalars; lock held."""
     import casex
 
-    vt2 = 2.0 * m * g / (rho * cd * a)
+    vt2 = _ratio(2.0 * m * g, rho * cd * a, "v_T² = 2·m·g / (ρ·C_D·A_v) of mass, area, drag_coefficient")
     if g * h / vt2 > _CASEX_MAX_EXPONENT:
         raise ValueError(
             f"altitude: casex's ballistic descent overflows (exp(g·H/v_T²) with g·H/v_T² = {g * h / vt2:.4g} > "

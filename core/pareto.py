@@ -46,6 +46,7 @@ import numpy as np
 
 from .geometry import merge_collinear
 from .graph import Graph
+from .validate import integer_scalar
 
 __all__ = [
     "REL_TOL",
@@ -1050,8 +1051,11 @@ def exact_frontier(
     """
     for name, value in (("tolerance", tolerance), ("relative_tolerance", relative_tolerance),
                         ("length_tolerance", length_tolerance)):
-        if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and value >= 0):
+        if isinstance(value, (bool, np.bool_)) or not (
+                isinstance(value, (int, float, np.integer, np.floating)) and math.isfinite(value) and value >= 0):
             raise ValueError(f"{name} must be a finite number ≥ 0, got {value!r}")
+    if max_labels is not None:
+        max_labels = integer_scalar("max_labels", max_labels, minimum=1)
     if length_range is not None:
         length_range = _length_range(length_range)
     steps = _warm_steps(warm_start, length_tolerance) if warm_start else []

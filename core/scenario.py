@@ -463,7 +463,7 @@ def _resolve_grid_path(name: str, grid_path) -> Path:
                 f"({filename}, column 'B'), which is not shipped with skyrisk and is not at the default "
                 f"{str(path)!r}; pass grid_path=... (get_scenario({name!r}, grid_path='/path/to/{filename}'))"
             )
-        return path
+        return path.resolve()  # as a given path is: one file, one cache entry, through links too
     path = Path(grid_path).expanduser()
     if not path.is_file():
         raise ValueError(f"grid_path for scenario {name!r} does not exist or is not a file: {str(path)!r}")

@@ -68,7 +68,10 @@ def test_with_no_fly_equals_building_with_both(mode, weight):
     for graph in (base.with_no_fly(first | second),
                   build_graph(grid, r, sigma, no_fly=first, no_fly_mode=mode, weight=weight).with_no_fly(second)):
         assert graph.no_fly_mode == mode and graph.weight == weight
-        assert graph.vertex_people is base.vertex_people
+        if weight == "buffer":  # the discs around the vertices do not depend on no-fly cells
+            assert np.array_equal(graph.vertex_people, base.vertex_people)
+        else:
+            assert graph.vertex_people is None
         assert np.array_equal(graph.no_fly, both.no_fly)
         assert np.array_equal(graph.weights, both.weights)
         assert np.array_equal(graph.lengths, both.lengths)

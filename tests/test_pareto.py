@@ -878,3 +878,14 @@ def test_progress_returning_true_cancels(solve):
     with pytest.raises(Cancelled):
         solve(graph, start, goal, progress=progress)
     assert len(calls) == 1  # stopped at the first report
+
+
+def test_tolerances_and_the_label_guard_are_typed():
+    graph, start, goal, *_ = random_instance(3)
+    for bad in (True, "0.1", complex(1, 0)):
+        with pytest.raises(ValueError, match="tolerance must be a finite number ≥ 0"):
+            exact_frontier(graph, start, goal, tolerance=bad)
+    for bad in ("10", 10.0, True, 0):
+        with pytest.raises(ValueError, match="max_labels must be an integer ≥ 1"):
+            exact_frontier(graph, start, goal, max_labels=bad)
+    assert exact_frontier(graph, start, goal, max_labels=np.int64(10**6)).routes
