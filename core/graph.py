@@ -316,24 +316,55 @@ class Graph:
                       self.weight)
 
 
+def _reversed(raw: np.ndarray, di: int, dj: int) -> np.ndarray:
+    """The weights of offset (−di, −dj) from those of (di, dj): the same edges walked backwards.
+
+    ``raw[i, j]`` weighs the edge (i, j) → (i + di, j + dj); the edge (a, b) → (a − di, b − dj)
+    is that edge from (a − di, b − dj), so its weight is ``raw[a − di, b − dj]`` (NaN where that
+    start lies off the grid). Both weights are symmetric in the edge's ends.
+    """
+    nrows, ncols = raw.shape
+    out = np.full((nrows, ncols), np.nan)
+    a0, a1 = max(0, di), min(nrows, nrows + di)
+    b0, b1 = max(0, dj), min(ncols, ncols + dj)
+    if a0 < a1 and b0 < b1:
+        out[a0:a1, b0:b1] = raw[a0 - di:a1 - di, b0 - dj:b1 - dj]
+    return out
+
+
 def _build(grid, r, sigma, offsets, no_fly, no_fly_mode, weight) -> Graph:
     nrows, ncols = grid.shape
     d = grid.cell_size
     weights = np.empty((nrows, ncols, len(offsets)))
     lengths = d * np.hypot(offsets[:, 0], offsets[:, 1]).astype(float)
     any_no_fly = bool(no_fly.any())
+    index = {(int(di), int(dj)): k for k, (di, dj) in enumerate(offsets)}
+    done = set()
     for k, (di, dj) in enumerate(offsets):
+        if k in done:
+            continue
+        di, dj = int(di), int(dj)
         rows, cols, frac = offset_kernel(di, dj, r, d, weight)
-        wk = np.empty((nrows, ncols))
-        _correlate(grid.people, rows, cols, frac, int(di), int(dj), wk)
-        blocked = np.isnan(wk)
-        if any_no_fly:
-            if no_fly_mode == "cross":
-                rows, cols = _segment_cells(int(di), int(dj))
-            _any_overlap(no_fly, rows, cols, int(di), int(dj), blocked)
-            blocked |= no_fly  # no edge leaves a no-fly vertex
-        wk[blocked] = np.inf
-        weights[:, :, k] = wk
+        raw = np.empty((nrows, ncols))
+        _correlate(grid.people, rows, cols, frac, di, dj, raw)
+        # An edge weighs the same both ways: one correlation serves the offset and its reverse
+        # (primitive offsets come in such pairs), halving the build.
+        pairs = [(k, di, dj, raw)]
+        back = index.get((-di, -dj))
+        if back is not None:
+            pairs.append((back, -di, -dj, _reversed(raw, di, dj)))
+        for kk, a, b, wk in pairs:
+            done.add(kk)
+            blocked = np.isnan(wk)
+            if any_no_fly:
+                if no_fly_mode == "cross":
+                    cells_r, cells_c = _segment_cells(a, b)
+                else:
+                    cells_r, cells_c, _ = offset_kernel(a, b, r, d, weight)
+                _any_overlap(no_fly, cells_r, cells_c, a, b, blocked)
+                blocked |= no_fly  # no edge leaves a no-fly vertex
+            wk[blocked] = np.inf
+            weights[:, :, kk] = wk
     discs = vertex_disc_people(grid, r) if weight == "buffer" else None
     return Graph(grid, r, sigma, offsets, lengths, weights, no_fly, no_fly_mode, weight, discs)
 

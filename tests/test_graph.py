@@ -106,3 +106,17 @@ def test_merge_collinear_keeps_turns_and_reversals_only():
     turns = d[:-1, 0] * d[1:, 1] - d[:-1, 1] * d[1:, 0]
     assert np.all(turns != 0)  # no two consecutive kept segments are collinear
     assert np.isclose(np.hypot(*d.T).sum(), np.hypot(*np.diff(path, axis=0).T).sum())
+
+
+@pytest.mark.parametrize("weight", ["buffer", "rectangle"])
+def test_each_offset_weighs_as_its_own_correlation(weight):
+    # build_graph correlates one offset of each reversed pair and shifts it for the other.
+    from core.exposure import offset_edge_weights
+
+    grid = _grid(3)
+    graph = build_graph(grid, 11.0, 3 * D, weight=weight)
+    for k, (di, dj) in enumerate(graph.offsets):
+        want = offset_edge_weights(grid, int(di), int(dj), 11.0, weight)
+        got = graph.weights[:, :, k]
+        assert np.array_equal(np.isfinite(got), np.isfinite(want)), (di, dj)
+        np.testing.assert_allclose(got[np.isfinite(want)], want[np.isfinite(want)], rtol=1e-12, atol=1e-12)
