@@ -856,6 +856,77 @@ def _own_breakpoints(cap, kind, r, tolp, index, prune, buf, nb):
 
 
 @numba.njit(cache=True)
+def _bucket_pieces(pf, n, index, pad):
+    """Pieces by bucket, as _index_capsules lays out capsules: (starts, items).
+
+    A piece goes into every bucket its box, widened by ``pad``, meets.
+    """
+    gx0, gy0, h, nbx, nby = index[0], index[1], index[2], index[3], index[4]
+    box = np.empty((n, 4), np.int64)  # bucket ranges ix0, ix1, iy0, iy1 of each piece
+    starts = np.zeros(nbx * nby + 1, np.int64)
+    for p in range(n):
+        box[p, 0] = _bucket_of(pf[p, 0] - pad, gx0, h, nbx)
+        box[p, 1] = _bucket_of(pf[p, 1] + pad, gx0, h, nbx)
+        box[p, 2] = _bucket_of(pf[p, 2] - pad, gy0, h, nby)
+        box[p, 3] = _bucket_of(pf[p, 3] + pad, gy0, h, nby)
+        for ix in range(box[p, 0], box[p, 1] + 1):
+            for iy in range(box[p, 2], box[p, 3] + 1):
+                starts[ix * nby + iy + 1] += 1
+    for u in range(nbx * nby):
+        starts[u + 1] += starts[u]
+    fill = starts[:-1].copy()
+    items = np.empty(starts[-1], np.int64)
+    for p in range(n):
+        for ix in range(box[p, 0], box[p, 1] + 1):
+            for iy in range(box[p, 2], box[p, 3] + 1):
+                u = ix * nby + iy
+                items[fill[u]] = p
+                fill[u] += 1
+    return starts, items
+
+
+@numba.njit(cache=True)
+def _crossings(cap, kind, r, pf, pi, n, base, tolp, index, prune, buf, nb):
+    """Push the crossings of pieces of different capsules that may lie on ∂U (buf[:nb]).
+
+    Pairs are formed within a bucket, among pieces whose x-ranges overlap (a sweep over their
+    left ends), and each pair only in the bucket holding the low corner of the overlap of
+    their boxes, so once.
+    """
+    gx0, gy0, h, nbx, nby = index[0], index[1], index[2], index[3], index[4]
+    starts, items = _bucket_pieces(pf, n, index, tolp)
+    hints = np.full(5, -1, np.int64)
+    xlo = np.empty(0)
+    for u in range(nbx * nby):
+        s, e = starts[u], starts[u + 1]
+        if e - s < 2:
+            continue
+        bx = u // nby
+        by = u - bx * nby
+        if xlo.shape[0] < e - s:
+            xlo = np.empty(2 * (e - s))
+        for t in range(s, e):
+            xlo[t - s] = pf[items[t], 0]
+        order = np.argsort(xlo[: e - s])
+        for a in range(e - s):
+            p = items[s + order[a]]
+            for b in range(a + 1, e - s):
+                q = items[s + order[b]]
+                if pf[q, 0] - tolp > pf[p, 1] + tolp:
+                    break
+                if pi[p, 0] == pi[q, 0]:
+                    continue
+                if pf[q, 2] - tolp > pf[p, 3] + tolp or pf[p, 2] - tolp > pf[q, 3] + tolp:
+                    continue
+                cx = max(pf[p, 0], pf[q, 0]) - tolp
+                cy = max(pf[p, 2], pf[q, 2]) - tolp
+                if _bucket_of(cx, gx0, h, nbx) != bx or _bucket_of(cy, gy0, h, nby) != by:
+                    continue
+                buf, nb = _piece_crossings(cap, kind, r, pf, pi, p, q, base, tolp, hints, index, prune, buf, nb)
+    return buf, nb
+
+
+@numba.njit(cache=True)
 def _breakpoints(cap, kind, r, budget, prune, small):
     """Breakpoints and the pieces for the sweep: (xs, pf, pi, n, index, tolp).
 
@@ -876,7 +947,6 @@ def _breakpoints(cap, kind, r, budget, prune, small):
         index = _one_bucket(cap)
     else:
         index = _index_capsules(cap, kind, r, budget)
-    gx0, gy0, h, nbx, nby = index[0], index[1], index[2], index[3], index[4]
     buf = np.empty(16 * m + 64)
     nb = 0
     buf, nb = _push(buf, nb, cap[:, _XMIN].min())
@@ -884,62 +954,7 @@ def _breakpoints(cap, kind, r, budget, prune, small):
     buf, nb = _own_breakpoints(cap, kind, r, tolp, index, prune, buf, nb)
     pf, pi, n = _pieces(cap, kind, r, tolp, index, prune)
     if m > 1:
-        # bucket the kept pieces by their (widened) boxes, on the capsules' bucket grid
-        pstarts = np.zeros(nbx * nby + 1, np.int64)
-        for p in range(n):
-            ix0 = _bucket_of(pf[p, 0] - tolp, gx0, h, nbx)
-            ix1 = _bucket_of(pf[p, 1] + tolp, gx0, h, nbx)
-            iy0 = _bucket_of(pf[p, 2] - tolp, gy0, h, nby)
-            iy1 = _bucket_of(pf[p, 3] + tolp, gy0, h, nby)
-            for ix in range(ix0, ix1 + 1):
-                for iy in range(iy0, iy1 + 1):
-                    pstarts[ix * nby + iy + 1] += 1
-        for u in range(nbx * nby):
-            pstarts[u + 1] += pstarts[u]
-        fill = pstarts[:-1].copy()
-        pitems = np.empty(pstarts[-1], np.int64)
-        for p in range(n):
-            ix0 = _bucket_of(pf[p, 0] - tolp, gx0, h, nbx)
-            ix1 = _bucket_of(pf[p, 1] + tolp, gx0, h, nbx)
-            iy0 = _bucket_of(pf[p, 2] - tolp, gy0, h, nby)
-            iy1 = _bucket_of(pf[p, 3] + tolp, gy0, h, nby)
-            for ix in range(ix0, ix1 + 1):
-                for iy in range(iy0, iy1 + 1):
-                    u = ix * nby + iy
-                    pitems[fill[u]] = p
-                    fill[u] += 1
-        hints = np.full(5, -1, np.int64)
-        xlo = np.empty(0)
-        for u in range(nbx * nby):
-            s, e = pstarts[u], pstarts[u + 1]
-            if e - s < 2:
-                continue
-            bx = u // nby
-            by = u - bx * nby
-            if xlo.shape[0] < e - s:
-                xlo = np.empty(2 * (e - s))
-            for t in range(s, e):
-                xlo[t - s] = pf[pitems[t], 0]
-            order = np.argsort(xlo[: e - s])
-            # pairs whose x-ranges overlap: sweep the bucket's pieces by their left ends
-            for a in range(e - s):
-                p = pitems[s + order[a]]
-                for b in range(a + 1, e - s):
-                    q = pitems[s + order[b]]
-                    if pf[q, 0] - tolp > pf[p, 1] + tolp:
-                        break
-                    if pi[p, 0] == pi[q, 0]:
-                        continue
-                    if pf[q, 2] - tolp > pf[p, 3] + tolp or pf[p, 2] - tolp > pf[q, 3] + tolp:
-                        continue
-                    # each pair once: in the bucket holding the low corner of the boxes' overlap
-                    cx = max(pf[p, 0], pf[q, 0]) - tolp
-                    cy = max(pf[p, 2], pf[q, 2]) - tolp
-                    if _bucket_of(cx, gx0, h, nbx) != bx or _bucket_of(cy, gy0, h, nby) != by:
-                        continue
-                    buf, nb = _piece_crossings(
-                        cap, kind, r, pf, pi, p, q, base, tolp, hints, index, prune, buf, nb
-                    )
+        buf, nb = _crossings(cap, kind, r, pf, pi, n, base, tolp, index, prune, buf, nb)
     xs = np.unique(buf[:nb])
     lo = cap[:, _XMIN].min()
     hi = cap[:, _XMAX].max()
