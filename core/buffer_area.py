@@ -32,8 +32,10 @@ The slice at a slab's midpoint is built from the kept pieces over it alone, each
 its capsule's top or bottom there: ∂U lies on kept pieces, so between two consecutive such
 ordinates U is all inside or all outside — inside just above a capsule's bottom or just below a
 capsule's top, and otherwise as one point query says. With no breakpoint inside the slab, the
-curves that bound U at the midpoint bound it across the slab. (Up to 16 capsules, it is cheaper
-to keep every candidate and take whole curves as pieces; the result is the same.)
+curves that bound U at the midpoint bound it across the slab. (For up to 64 capsules that cross
+each other at most 16 times per capsule — a drawn route, a few long legs — it is cheaper to try
+all pairs of capsules and keep every candidate; each capsule's top and bottom are then its pieces
+and counting them decides every gap. The result is the same.)
 
 Why a sweep rather than Green's theorem over ∂U: no topological decision is taken (which pieces of
 which primitive's boundary lie on ∂U), and the length of a union of intervals is a 1-Lipschitz
@@ -202,11 +204,11 @@ def _seg_dist2(cap, j, px, py):
 @numba.njit(cache=True)
 def _holds(cap, j, lim, ax, ay, bx, by, cx, cy):
     """Whether capsule j, shrunk to radius √lim, holds the three points (so their triangle too)."""
-    return (
-        _seg_dist2(cap, j, ax, ay) < lim
-        and _seg_dist2(cap, j, bx, by) < lim
-        and _seg_dist2(cap, j, cx, cy) < lim
-    )
+    if _seg_dist2(cap, j, ax, ay) >= lim:
+        return False
+    if (bx != ax or by != ay) and _seg_dist2(cap, j, bx, by) >= lim:
+        return False
+    return (cx == bx and cy == by) or (cx == ax and cy == ay) or _seg_dist2(cap, j, cx, cy) < lim
 
 
 @numba.njit(cache=True)
@@ -427,7 +429,8 @@ def _add_piece(pf, pi, n, k, c, xa, xb, ya, yb):
     return pf, pi, n + 1
 
 
-_SMALL = 16  # up to this many capsules, all pairs and no pruning (measured break-even)
+_SMALL = 64  # up to this many capsules, all pairs are tried first …
+_CROSSINGS_PER_CAPSULE = 16  # … and kept if they cross at most this often (measured break-even)
 _ARC_STEP = 0.125  # [rad] arc pieces: their triangle sticks out of the arc by ≈ r·step²/8
 
 
@@ -502,6 +505,25 @@ def _less_neighbour(cap, j, cx, cy, sg, r, tol, parts, n, out):
             parts[t, 1] = out[t, 1]
         n = q
     return n
+
+
+@numba.njit(cache=True)
+def _capsule_sides(cap):
+    """Each capsule's top and bottom as two pieces over its x-extent (all the sweep needs of a
+    piece when every candidate breakpoint is kept anyway)."""
+    m = cap.shape[0]
+    pf = np.empty((2 * m, 4))
+    pi = np.empty((2 * m, 2), np.int64)
+    for k in range(m):
+        for side in range(2):
+            p = 2 * k + side
+            pf[p, 0] = cap[k, _XMIN]
+            pf[p, 1] = cap[k, _XMAX]
+            pf[p, 2] = cap[k, _YMIN]
+            pf[p, 3] = cap[k, _YMAX]
+            pi[p, 0] = k
+            pi[p, 1] = _TOP_P if side == 0 else _BOT_P
+    return pf, pi, 2 * m
 
 
 @numba.njit(cache=True)
@@ -683,18 +705,15 @@ def _xing_line_circle(x0, y0, x1, y1, cx, cy, r, base):
         return 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     la = math.sqrt(a)
     half = math.sqrt(hh) / la  # half chord, in units of t
-    sin_angle = math.sqrt(hh) / r
-    e = _crossing_error(base, sin_angle, r)
-    out = np.zeros(6)
-    n = 0
-    for sg in (-1.0, 1.0):
-        t = t0 + sg * half
-        if -_TOL_PARAM <= t <= 1.0 + _TOL_PARAM:
-            out[3 * n] = x0 + t * dx
-            out[3 * n + 1] = y0 + t * dy
-            out[3 * n + 2] = e
-            n += 1
-    return n, out[0], out[1], out[2], out[3], out[4], out[5]
+    e = _crossing_error(base, math.sqrt(hh) / r, r)
+    t1 = t0 - half
+    t2 = t0 + half
+    ok1 = -_TOL_PARAM <= t1 <= 1.0 + _TOL_PARAM
+    ok2 = -_TOL_PARAM <= t2 <= 1.0 + _TOL_PARAM
+    if not ok1:
+        t1 = t2
+    n = int(ok1) + int(ok2)
+    return n, x0 + t1 * dx, y0 + t1 * dy, e, x0 + t2 * dx, y0 + t2 * dy, e
 
 
 @numba.njit(cache=True)
@@ -927,13 +946,66 @@ def _crossings(cap, kind, r, pf, pi, n, base, tolp, index, prune, buf, nb):
 
 
 @numba.njit(cache=True)
+def _all_pair_crossings(cap, kind, r, base, buf, nb):
+    """Push the abscissae of all crossings of two capsules' curves, every pair of capsules whose
+    boxes meet (for a few capsules: cheaper than bucketing)."""
+    m = cap.shape[0]
+    for a in range(m):
+        for b in range(a + 1, m):
+            if (
+                cap[a, _XMAX] < cap[b, _XMIN]
+                or cap[b, _XMAX] < cap[a, _XMIN]
+                or cap[a, _YMAX] < cap[b, _YMIN]
+                or cap[b, _YMAX] < cap[a, _YMIN]
+            ):
+                continue
+            if kind[a] == _SLANTED and kind[b] == _SLANTED:  # offset lines × offset lines
+                for ca in (_TOP_LINE, _BOT_LINE):
+                    ax0, ay0, ax1, ay1 = _line_of(cap, a, ca)
+                    for cb in (_TOP_LINE, _BOT_LINE):
+                        bx0, by0, bx1, by1 = _line_of(cap, b, cb)
+                        ok, x, y, e = _xing_lines(ax0, ay0, ax1, ay1, bx0, by0, bx1, by1, base, r)
+                        if ok:
+                            buf, nb = _push(buf, nb, x)
+            for side in range(2):  # offset lines of one × end circles of the other
+                p = a if side == 0 else b
+                q = b if side == 0 else a
+                if kind[p] != _SLANTED:
+                    continue
+                for end in range(1 if kind[q] == _DISC else 2):
+                    cx = cap[q, _PX + 2 * end]
+                    cy = cap[q, _PY + 2 * end]
+                    # a circle about the line's own end is tangent to it there: a breakpoint already
+                    if (cx == cap[p, _PX] and cy == cap[p, _PY]) or (cx == cap[p, _QX] and cy == cap[p, _QY]):
+                        continue
+                    for cl in (_TOP_LINE, _BOT_LINE):
+                        x0, y0, x1, y1 = _line_of(cap, p, cl)
+                        n, px1, py1, e1, px2, py2, e2 = _xing_line_circle(x0, y0, x1, y1, cx, cy, r, base)
+                        if n > 0:
+                            buf, nb = _push(buf, nb, px1)
+                        if n > 1:
+                            buf, nb = _push(buf, nb, px2)
+            for ea in range(1 if kind[a] == _DISC else 2):  # end circles × end circles
+                for eb in range(1 if kind[b] == _DISC else 2):
+                    n, x1, y1, x2, y2, e = _xing_circles(
+                        cap[a, _PX + 2 * ea], cap[a, _PY + 2 * ea], cap[b, _PX + 2 * eb], cap[b, _PY + 2 * eb], r, base
+                    )
+                    if n > 0:
+                        buf, nb = _push(buf, nb, x1)
+                        buf, nb = _push(buf, nb, x2)
+    return buf, nb
+
+
+@numba.njit(cache=True)
 def _breakpoints(cap, kind, r, budget, prune, small):
-    """Breakpoints and the pieces for the sweep: (xs, pf, pi, n, index, tolp).
+    """Breakpoints and the pieces for the sweep: (xs, pf, pi, n, index, tolp, all_sides).
 
     xs are the sorted distinct abscissae where the slice structure of the union may change [m].
-    With ``prune`` false (always for at most ``small`` capsules, where all pairs in one bucket
-    are cheaper) every own breakpoint and every crossing of two capsules' curves is kept and
-    every curve is one piece (the tests compare both ways).
+    With ``prune`` false every own breakpoint and every crossing of two capsules' curves is kept
+    and every curve is one piece (the tests compare both ways). For at most ``small`` capsules
+    all pairs of capsules are tried first, and kept if they cross at most
+    _CROSSINGS_PER_CAPSULE times per capsule; the pieces are then the capsules' sides
+    (``all_sides``).
     """
     m = cap.shape[0]
     scale = r
@@ -942,23 +1014,31 @@ def _breakpoints(cap, kind, r, budget, prune, small):
     eps = 2.220446049250313e-16
     base = 16.0 * eps * scale  # how far a computed boundary point may be from the true one [m]
     tolp = 32.0 * eps * scale  # depth beyond which a computed point is surely inside a capsule [m]
-    if m <= small:  # all pairs: cheaper than bucketing and pruning for a few capsules
-        prune = False
-        index = _one_bucket(cap)
-    else:
-        index = _index_capsules(cap, kind, r, budget)
-    buf = np.empty(16 * m + 64)
-    nb = 0
-    buf, nb = _push(buf, nb, cap[:, _XMIN].min())
-    buf, nb = _push(buf, nb, cap[:, _XMAX].max())
-    buf, nb = _own_breakpoints(cap, kind, r, tolp, index, prune, buf, nb)
-    pf, pi, n = _pieces(cap, kind, r, tolp, index, prune)
-    if m > 1:
-        buf, nb = _crossings(cap, kind, r, pf, pi, n, base, tolp, index, prune, buf, nb)
-    xs = np.unique(buf[:nb])
     lo = cap[:, _XMIN].min()
     hi = cap[:, _XMAX].max()
-    return xs[(xs >= lo) & (xs <= hi)], pf, pi, n, index, tolp
+    buf = np.empty(16 * m + 64)
+    if m <= small:
+        # Every candidate, from all pairs of capsules: cheaper than buckets unless the
+        # capsules cross often (then the sweep would stop at every crossing, with every
+        # capsule in each slab).
+        index = _one_bucket(cap)
+        buf[0] = lo
+        buf[1] = hi
+        buf, nb = _own_breakpoints(cap, kind, r, tolp, index, False, buf, 2)
+        own = nb
+        buf, nb = _all_pair_crossings(cap, kind, r, base, buf, nb)
+        if m <= 2 or nb - own <= _CROSSINGS_PER_CAPSULE * m:
+            xs = np.unique(buf[:nb])
+            pf, pi, n = _capsule_sides(cap)
+            return xs[(xs >= lo) & (xs <= hi)], pf, pi, n, index, tolp, True
+    index = _index_capsules(cap, kind, r, budget)
+    buf[0] = lo
+    buf[1] = hi
+    buf, nb = _own_breakpoints(cap, kind, r, tolp, index, prune, buf, 2)
+    pf, pi, n = _pieces(cap, kind, r, tolp, index, prune)
+    buf, nb = _crossings(cap, kind, r, pf, pi, n, base, tolp, index, prune, buf, nb)
+    xs = np.unique(buf[:nb])
+    return xs[(xs >= lo) & (xs <= hi)], pf, pi, n, index, tolp, False
 
 
 @numba.njit(cache=True)
@@ -1207,7 +1287,56 @@ def _flush(col, acc, row0, rlo, rhi, nr, out_i, out_j, out_a, count, full_cell):
 
 
 @numba.njit(cache=True)
-def _sweep(cap, kind, xs, r, d, nrows, ncols, pf, pi, npc, index, pad, size):
+def _integrate_slab(cap, r, d, nrows, cur, nxt, in_grid, mtk, mtc, mbk, mbc, nm, row0, row1, acc,
+                    rlo, rhi, n_ranges, n_touched, area):
+    """Add slab [cur, nxt]'s intervals of U, bounded by curves (mbk, mbc) below and (mtk, mtc)
+    above, to the buffer's area and, row by row, to the column's cells ``acc`` (rows row0 …
+    row1). Returns (area, n_ranges, n_touched). (A function of its own: compiled apart from the
+    sweep's bookkeeping, its loop runs faster.)
+    """
+    w = nxt - cur
+    for g in range(nm):
+        tk, tc, bk, bc = mtk[g], mtc[g], mbk[g], mbc[g]
+        t0 = _curve_y(cap, tk, tc, cur, r)
+        t1 = _curve_y(cap, tk, tc, nxt, r)
+        b0 = _curve_y(cap, bk, bc, cur, r)
+        b1 = _curve_y(cap, bk, bc, nxt, r)
+        a = 0.5 * ((t0 - b0) + (t1 - b1)) * w
+        if tc != _TOP_LINE:
+            a += _segment_area(cur, t0, nxt, t1, r)
+        if bc != _BOT_LINE:
+            a += _segment_area(cur, b0, nxt, b1, r)
+        area += a
+        if not in_grid:
+            continue
+        it0 = _row_of(max(t0, t1), d, nrows)
+        it1 = _row_of(min(t0, t1), d, nrows)
+        ib0 = _row_of(max(b0, b1), d, nrows)
+        ib1 = _row_of(min(b0, b1), d, nrows)
+        tarc, tcx, tcy = _curve_params(cap, tk, tc)
+        barc, bcx, bcy = _curve_params(cap, bk, bc)
+        full = d * w
+        i_first = max(it0, row0)  # (row0 ≥ 0 and row1 < nrows: rows in the grid only)
+        i_last = min(ib1, row1)
+        if i_first > i_last:
+            continue
+        n_ranges = _add_rows(rlo, rhi, n_ranges, i_first, i_last)
+        n_touched += i_last - i_first + 1
+        for i in range(i_first, i_last + 1):
+            ya = -(i + 1) * d
+            yb = -i * d
+            if i > it1:
+                v = full
+            else:
+                v = _band(tarc, tcx, tcy, True, cur, t0, nxt, t1, ya, yb, d, r)
+            if i >= ib0:
+                v -= _band(barc, bcx, bcy, False, cur, b0, nxt, b1, ya, yb, d, r)
+            acc[i - row0] += v
+    return area, n_ranges, n_touched
+
+
+@numba.njit(cache=True)
+def _sweep(cap, kind, xs, r, d, nrows, ncols, pf, pi, npc, index, pad, size, all_sides):
     """Sweep the slabs between breakpoints; returns (rows, cols, areas, buffer area).
 
     The slice of U at a slab's midpoint xm is built from the kept pieces (pf, pi)[:npc] whose
@@ -1215,20 +1344,25 @@ def _sweep(cap, kind, xs, r, d, nrows, ncols, pf, pi, npc, index, pad, size):
     ∂U lies on kept pieces, so between two consecutive such ordinates U is all inside or all
     outside: inside just above a capsule's bottom or just below a capsule's top, and otherwise
     as one point query says. Each run of inside gaps is one interval of U, bounded by the
-    curves below and above it, which bound it over the whole slab.
+    curves below and above it, which bound it over the whole slab. With ``all_sides`` every
+    capsule has both its sides among the pieces, and counting them decides every gap.
     """
     m = cap.shape[0]
     porder = np.argsort(pf[:npc, 0])
     act = np.empty(npc, np.int64)  # the pieces whose widened x-range holds the current midpoint
     n_act = 0
     next_p = 0
-    seen = np.full(2 * m, -1, np.int64)  # (capsule, top/bottom) already entered in this slab
-    # the slice's candidate ends at the midpoint (ordinate, capsule, top 0 / bottom 1, curve)
-    ey = np.empty(max(npc, 1))
-    ek = np.empty(max(npc, 1), np.int64)
-    es = np.empty(max(npc, 1), np.int64)
-    ec = np.empty(max(npc, 1), np.int64)
-    eo = np.empty(max(npc, 1), np.int64)
+    seen = np.full(2 * m, -1, np.int64)  # (capsule, top 0 / bottom 1) over this slab's midpoint
+    added = np.full(2 * m, -1, np.int64)  # … and already among its entries
+    # the slice's candidate ends at the midpoint (ordinate, capsule, top 0 / bottom 1, curve),
+    # and the last slab's, sorted
+    ey = np.empty(2 * m)
+    ek = np.empty(2 * m, np.int64)
+    es = np.empty(2 * m, np.int64)
+    ec = np.empty(2 * m, np.int64)
+    pk = np.empty(2 * m, np.int64)
+    ps = np.empty(2 * m, np.int64)
+    n_prev = 0
     hints = np.full(5, -1, np.int64)
     mtk = np.empty(max(npc, 1), np.int64)
     mtc = np.empty(max(npc, 1), np.int64)
@@ -1308,54 +1442,78 @@ def _sweep(cap, kind, xs, r, d, nrows, ncols, pf, pi, npc, index, pad, size):
             if pf[p, 1] + pad >= xm:
                 act[n_act] = p
                 n_act += 1
-        # their capsules' tops and bottoms at the midpoint, once each, sorted by ordinate
+        # their capsules' tops and bottoms at the midpoint, once each, sorted by ordinate:
+        # first those of the last slab in its order, then the new ones, then insertion sort
+        for t in range(n_act):
+            k = pi[act[t], 0]
+            if cap[k, _XMIN] < xm < cap[k, _XMAX]:
+                seen[2 * k + (0 if pi[act[t], 1] < _BOT_P else 1)] = slab
         ne = 0
+        for t in range(n_prev):
+            key = 2 * pk[t] + ps[t]
+            if seen[key] == slab and added[key] != slab:
+                added[key] = slab
+                ek[ne] = pk[t]
+                es[ne] = ps[t]
+                ne += 1
         for t in range(n_act):
             k = pi[act[t], 0]
             side = 0 if pi[act[t], 1] < _BOT_P else 1
-            if seen[2 * k + side] == slab:
+            key = 2 * k + side
+            if seen[key] == slab and added[key] != slab:
+                added[key] = slab
+                ek[ne] = k
+                es[ne] = side
+                ne += 1
+        for t in range(ne):
+            k = ek[t]
+            c = _top_curve(cap, kind, k, xm) if es[t] == 0 else _bottom_curve(cap, kind, k, xm)
+            ec[t] = c
+            ey[t] = _curve_y(cap, k, c, xm, r)
+        for t in range(1, ne):
+            y = ey[t]
+            if ey[t - 1] <= y:
                 continue
-            seen[2 * k + side] = slab
-            if not (cap[k, _XMIN] < xm < cap[k, _XMAX]):
-                continue
-            c = _top_curve(cap, kind, k, xm) if side == 0 else _bottom_curve(cap, kind, k, xm)
-            ey[ne] = _curve_y(cap, k, c, xm, r)
-            ek[ne] = k
-            es[ne] = side
-            ec[ne] = c
-            ne += 1
+            k, side, c = ek[t], es[t], ec[t]
+            u = t
+            while u > 0 and ey[u - 1] > y:
+                ey[u] = ey[u - 1]
+                ek[u] = ek[u - 1]
+                es[u] = es[u - 1]
+                ec[u] = ec[u - 1]
+                u -= 1
+            ey[u] = y
+            ek[u] = k
+            es[u] = side
+            ec[u] = c
+        for t in range(ne):
+            pk[t] = ek[t]
+            ps[t] = es[t]
+        n_prev = ne
         if ne == 0:
             cur = nxt
             continue
-        if ne > 24:
-            order = np.argsort(ey[:ne])
-            for t in range(ne):
-                eo[t] = order[t]
-        else:
-            for t in range(ne):
-                eo[t] = t
-            for t in range(1, ne):
-                o = eo[t]
-                u = t
-                while u > 0 and ey[eo[u - 1]] > ey[o]:
-                    eo[u] = eo[u - 1]
-                    u -= 1
-                eo[u] = o
-        # runs of inside gaps are U's intervals, remembering the curves that bound them
+        # runs of inside gaps are U's intervals, remembering the curves that bound them; a gap
+        # lies inside a capsule whose bottom is below it and top above it (depth counts the
+        # capsules with both ends entered), else it is inside if just above a bottom or below a
+        # top, else as a point query says
         nm = 0
         open_ = False
+        depth = 0
         for t in range(ne):
-            o = eo[t]
+            o = t
             if not open_:
                 mbk[nm] = ek[o]
                 mbc[nm] = ec[o]
                 open_ = True
+            if seen[2 * ek[o] + 1 - es[o]] == slab:
+                depth += 1 if es[o] == 1 else -1
             if t == ne - 1:
                 inside = False
             else:
-                o2 = eo[t + 1]
-                inside = es[o] == 1 or es[o2] == 0
-                if not inside:
+                o2 = t + 1
+                inside = depth > 0 or es[o] == 1 or es[o2] == 0
+                if not inside and not all_sides:
                     hints[1] = ek[o]
                     hints[2] = ek[o2]
                     hints[3] = ek[o] + 1
@@ -1371,43 +1529,10 @@ def _sweep(cap, kind, xs, r, d, nrows, ncols, pf, pi, npc, index, pad, size):
                 nm += 1
                 open_ = False
 
-        for g in range(nm):
-            tk, tc, bk, bc = mtk[g], mtc[g], mbk[g], mbc[g]
-            t0 = _curve_y(cap, tk, tc, cur, r)
-            t1 = _curve_y(cap, tk, tc, nxt, r)
-            b0 = _curve_y(cap, bk, bc, cur, r)
-            b1 = _curve_y(cap, bk, bc, nxt, r)
-            a = 0.5 * ((t0 - b0) + (t1 - b1)) * w
-            if tc != _TOP_LINE:
-                a += _segment_area(cur, t0, nxt, t1, r)
-            if bc != _BOT_LINE:
-                a += _segment_area(cur, b0, nxt, b1, r)
-            area += a
-            if not in_grid:
-                continue
-            it0 = _row_of(max(t0, t1), d, nrows)
-            it1 = _row_of(min(t0, t1), d, nrows)
-            ib0 = _row_of(max(b0, b1), d, nrows)
-            ib1 = _row_of(min(b0, b1), d, nrows)
-            tarc, tcx, tcy = _curve_params(cap, tk, tc)
-            barc, bcx, bcy = _curve_params(cap, bk, bc)
-            full = d * w
-            i_first = max(it0, row0)  # (row0 ≥ 0 and row1 < nrows: rows in the grid only)
-            i_last = min(ib1, row1)
-            if i_first > i_last:
-                continue
-            n_ranges = _add_rows(rlo, rhi, n_ranges, i_first, i_last)
-            n_touched += i_last - i_first + 1
-            for i in range(i_first, i_last + 1):
-                ya = -(i + 1) * d
-                yb = -i * d
-                if i > it1:
-                    v = full
-                else:
-                    v = _band(tarc, tcx, tcy, True, cur, t0, nxt, t1, ya, yb, d, r)
-                if i >= ib0:
-                    v -= _band(barc, bcx, bcy, False, cur, b0, nxt, b1, ya, yb, d, r)
-                acc[i - row0] += v
+        area, n_ranges, n_touched = _integrate_slab(
+            cap, r, d, nrows, cur, nxt, in_grid, mtk, mtc, mbk, mbc, nm, row0, row1, acc, rlo, rhi,
+            n_ranges, n_touched, area,
+        )
         cur = nxt
 
     if 0 <= col_cur < ncols and n_ranges > 0:
@@ -1427,9 +1552,9 @@ def _buffer_cells(vx, vy, r, d, nrows, ncols, prune=True, small=_SMALL):
     cap, kind = _capsules(vx, vy, r)
     size = _cells_estimate(cap, r, d, nrows, ncols)
     budget = 32 * cap.shape[0] + 2 * size + 4096
-    xs, pf, pi, npc, index, tolp = _breakpoints(cap, kind, r, budget, prune, small)
+    xs, pf, pi, npc, index, tolp, all_sides = _breakpoints(cap, kind, r, budget, prune, small)
     pad = 64.0 * tolp + 1e-9 * r
-    return _sweep(cap, kind, xs, r, d, nrows, ncols, pf, pi, npc, index, pad, size)
+    return _sweep(cap, kind, xs, r, d, nrows, ncols, pf, pi, npc, index, pad, size, all_sides)
 
 
 def _shape_arg(shape) -> tuple[int, int]:

@@ -5,11 +5,11 @@ the buffer's boundary from the primitives' boundaries and integrates it; shapely
 buffer checks the oracle loosely. Tolerances: every cell within 1e-9 · min(δ², buffer area), the
 sum over the grid and the whole buffer's area within 1e-9 relative.
 
-The kernel has two ways to find its breakpoints: all pairs of capsules (up to 16 capsules, and
-whenever pruning is off) and bucketed capsules whose candidates strictly inside another capsule
-are dropped. Every oracle case checks both (``small=0`` forces the second on any input); long
-self-overlapping tracks, too slow for the exact oracle beyond ~100 vertices, compare the two ways
-with each other (to rounding) and with shapely.
+The kernel has two ways to find its breakpoints: all pairs of capsules, keeping every candidate
+(a few capsules that seldom cross) and bucketed capsules whose candidates strictly inside another
+capsule are dropped. Every oracle case checks both (``small=0`` forces the second on any input);
+long self-overlapping tracks, too slow for the exact oracle beyond ~100 vertices, compare pruning
+with keeping every candidate (to rounding) and with shapely.
 """
 
 from __future__ import annotations
@@ -357,7 +357,6 @@ def long_track(seed: int, n: int):
 def test_long_tracks_match_the_exact_oracle(seed):
     # ~70 vertices: the exact oracle's cost grows with the square of the boundary pieces
     v, r, x0, y0, d, shape = long_track(seed, 70)
-    assert len(v) > 16  # so the public function takes the bucketed search too
     assert_matches_exact(v, r, x0, y0, d, shape)
 
 
