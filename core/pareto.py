@@ -381,16 +381,18 @@ def _within(r1, r2, a1, a2, delta, eps, eps_l):
 
 @numba.njit(cache=True, nogil=True)
 def _boa(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l,
-         lab_a1, lab_a2, lab_r1, lab_r2, lab_v, lab_parent, hk1, hk2, hit, g2min, open_at, sols, state,
-         max_pops, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, cut_rng):
+         lab_a1, lab_a2, lab_r1, lab_r2, lab_v, lab_parent, lab_next, hk1, hk2, hit, g2min, open_at, sols,
+         state, max_pops, probes, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, cut_rng):
     """Run BOA* with apex merging until done, ``max_pops`` pops, or the label arrays are full.
 
     A label is an apex–route pair (A*pex, Zhang et al. 2022): a route to its vertex, its
     *representative* of length r₁ and people r₂, and an apex (a₁, a₂) ≤ (r₁, r₂) that bounds
     from below every route merged into it. Ordering and pruning use the apex; the representative
-    is what is returned. A new label at u is merged with the last label still open at u when one
-    of the two representatives stands for the merged apex (the componentwise minimum) within the
-    tolerance: ``r₁ ≤ (1 + ε_l)·a₁`` and ``r₂ ≤ (1 + ε)·a₂ + δ``. With no tolerance a merge is
+    is what is returned. A new label at u is merged with one of the ``probes`` labels last opened
+    at u and still open (a chain per vertex, ``lab_next``) when one of the two representatives
+    stands for the merged apex (the componentwise minimum) within the tolerance:
+    ``r₁ ≤ (1 + ε_l)·a₁`` and ``r₂ ≤ (1 + ε)·a₂ + δ``. ``lab_next[l]`` holds the next older label
+    of l's vertex as ``next + 1`` while l is open (0: none) and as ``−(next + 2)`` once it is popped. With no tolerance a merge is
     exact dominance in the open list. A merge that lowers a₁ queues a new label and retires the
     old one; one that lowers only a₂ updates the open label (its queue key is then stale in f₂
     only, and f₂ is recomputed from the apex when it is popped).
@@ -420,8 +422,10 @@ def _boa(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l,
         if v < 0:
             continue  # retired by a merge after it was queued
         pops += 1
+        older = lab_next[lab] - 1
+        lab_next[lab] = -(older + 2)  # closed: no longer a merge candidate
         if open_at[v] == lab:
-            open_at[v] = -1
+            open_at[v] = older
         a2 = lab_a2[lab]
         best = g2min[v]
         if a2 >= best - 1e-9 * best:
@@ -466,8 +470,21 @@ def _boa(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l,
             m1 = r1 + lengths[k]
             m2 = r2 + w
             parent = lab
-            o = open_at[u]
-            if o >= 0:
+            head = open_at[u]
+            o = head
+            seen = 0
+            steps = 0
+            merged = False
+            while o >= 0 and seen < probes and steps < 4 * probes:
+                steps += 1
+                link = lab_next[o]
+                if link < 0:  # popped since: the older ones follow
+                    o = -link - 2
+                    continue
+                seen += 1
+                if lab_v[o] < 0:  # retired by a merge
+                    o = link - 1
+                    continue
                 o1, o2 = lab_a1[o], lab_a2[o]
                 x1, x2 = min(o1, n1), min(o2, n2)
                 keep_o = _within(lab_r1[o], lab_r2[o], x1, x2, delta, eps, eps_l)
@@ -481,16 +498,22 @@ def _boa(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l,
                         lab_r1[o] = m1
                         lab_r2[o] = m2
                         lab_parent[o] = parent
-                        continue
+                        merged = True
+                        break
                     lab_v[o] = -1
                     n2 = x2
                     f2u = n2 + hw[u]
+                    break
+                o = link - 1
+            if merged:
+                continue
             lab_a1[nlab] = n1
             lab_a2[nlab] = n2
             lab_r1[nlab] = m1
             lab_r2[nlab] = m2
             lab_v[nlab] = u
             lab_parent[nlab] = parent
+            lab_next[nlab] = head + 1
             open_at[u] = nlab
             size = _heap_push(hk1, hk2, hit, size, f1u, f2u, nlab)
             nlab += 1
@@ -788,9 +811,12 @@ def lower_hull(graph: Graph, start, goal, progress=None, workers: int | None = N
 MAX_CUTS = 48
 """Weighted-sum cuts used by :func:`exact_frontier` (one reverse Dijkstra search each)."""
 
-LABEL_BYTES = 60
-"""Memory of one BOA* label: its apex and representative (two costs each), vertex, parent and heap
-entry [bytes]."""
+LABEL_BYTES = 64
+"""Memory of one BOA* label: its apex and representative (two costs each), vertex, parent, the
+next label of its vertex and heap entry [bytes]."""
+
+MERGE_PROBES = 8
+"""Open labels of a vertex (the most recent first) a new label may be merged with (A*pex)."""
 
 _MAX_LABEL_ID = 2**31 - 1
 """Labels are numbered with 32-bit integers."""
@@ -1196,19 +1222,20 @@ def _label_search(graph: Graph, s: int, t: int, hl, hw, tol, cut_arrays, max_lab
     the progress fraction."""
     cap = 1 << 16 if max_labels is None else max(graph.offsets.shape[0] + 1, min(1 << 16, int(max_labels)))
     lab_a1, lab_a2, lab_r1, lab_r2 = np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap)
-    lab_v, lab_parent = np.empty(cap, np.int32), np.empty(cap, np.int32)
+    lab_v, lab_parent, lab_next = np.empty(cap, np.int32), np.empty(cap, np.int32), np.empty(cap, np.int32)
     hk1, hk2, hit = np.empty(cap), np.empty(cap), np.empty(cap, np.int32)
     sols = np.empty(1024, np.int64)
     g2min = np.full(graph.n_vertices, np.inf)
     open_at = np.full(graph.n_vertices, -1, np.int64)
     lab_a1[0] = lab_a2[0] = lab_r1[0] = lab_r2[0] = 0.0
-    lab_v[0], lab_parent[0] = s, -1
+    lab_v[0], lab_parent[0], lab_next[0] = s, -1, 0
+    open_at[s] = 0
     size = _heap_push(hk1, hk2, hit, 0, hl[s], hw[s], 0)
     state = np.array([size, 1, 0, 0, 0, 0], np.int64)
     while True:
         status = _boa(graph.weights, graph.offsets, graph.lengths, hl, hw, t, *tol, lab_a1, lab_a2, lab_r1,
-                      lab_r2, lab_v, lab_parent, hk1, hk2, hit, g2min, open_at, sols, state, 1_000_000,
-                      *cut_arrays)
+                      lab_r2, lab_v, lab_parent, lab_next, hk1, hk2, hit, g2min, open_at, sols, state,
+                      1_000_000, MERGE_PROBES, *cut_arrays)
         if status == _DONE:
             _report(progress, 1.0, f"exact frontier: {int(state[2])} routes, {int(state[1]):,} labels")
             break
@@ -1224,7 +1251,7 @@ def _label_search(graph: Graph, s: int, t: int, hl, hw, tol, cut_arrays, max_lab
                 new = min(2 * lab_a1.shape[0], limit)
                 lab_a1, lab_a2 = _grow(lab_a1, new), _grow(lab_a2, new)
                 lab_r1, lab_r2 = _grow(lab_r1, new), _grow(lab_r2, new)
-                lab_v, lab_parent = _grow(lab_v, new), _grow(lab_parent, new)
+                lab_v, lab_parent, lab_next = _grow(lab_v, new), _grow(lab_parent, new), _grow(lab_next, new)
                 hk1, hk2, hit = _grow(hk1, new), _grow(hk2, new), _grow(hit, new)
             if state[2] >= sols.shape[0]:
                 sols = _grow(sols, 2 * sols.shape[0])

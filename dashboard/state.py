@@ -94,7 +94,7 @@ MAX_UPLOAD_BYTES = 1_000_000
 """Largest flight-plan upload read [bytes] (a flight plan is a few kB)."""
 
 MAX_LABELS = 6_000_000
-"""Memory guard of the exact search: at most this many labels (60 bytes each, ≈ 360 MB)."""
+"""Memory guard of the exact search: at most this many labels (64 bytes each, ≈ 380 MB)."""
 
 REFINE_WARM_START = (1e-3, 1e-4)
 """Length tolerances of the passes that prepare "exact around the selected route" when a direct
