@@ -316,13 +316,18 @@ def _one_bucket(cap):
 
 
 @numba.njit(cache=True)
-def _inside_one(cap, r, tol, ax, ay, bx, by, cx, cy, hints, index):
+def _inside_one(cap, r, tol, ax, ay, bx, by, cx, cy, hints, index, limit):
     """A capsule holding all three points at depth > tol (distance < r − tol), or −1.
 
-    ``hints`` are tried first (the last capsule found for this kind of point, then path
-    neighbours of the capsule the points come from, hints[1]), then every capsule in the bucket
-    of (ax, ay), from the nearest in path order outwards: along a track, near in the path is
-    mostly near in the plane.
+    ``hints`` are tried first (hints[0] the last capsule found for this kind of point, then
+    path neighbours of the capsule the points come from, hints[1]), then capsules 1, 2, 4, …,
+    1024 places along the path from hints[0] and from hints[1], then the capsules in the bucket
+    of (ax, ay), from the nearest to hints[1] in path order outwards: along a track, near in the
+    path is mostly near in the plane. With ``limit`` ≥ 0 a bucket of more than limit + 64
+    capsules is not tried whole: only its 64 nearest and about ``limit`` more spread evenly
+    over it (a point held by one capsule of a densely sampled stretch is held by a run of its
+    neighbours), and −1 may then be wrong (for pruning, where "not held" only keeps a
+    candidate); with −1, all are tried.
     """
     if tol >= r:
         return -1
@@ -332,6 +337,18 @@ def _inside_one(cap, r, tol, ax, ay, bx, by, cx, cy, hints, index):
         j = hints[t]
         if 0 <= j < m and _holds(cap, j, lim, ax, ay, bx, by, cx, cy):
             return j
+    # the last capsule found moves along its part of the path as the tested points move along
+    # theirs: its path neighbours, then those of the tested capsule, at doubling offsets
+    for centre in (hints[0], hints[1]):
+        if centre < 0:
+            continue
+        step = 1
+        while step < m and step <= 1024:
+            for j in (centre + step, centre - step):
+                if 0 <= j < m and _holds(cap, j, lim, ax, ay, bx, by, cx, cy):
+                    return j
+            step *= 2
+    near = hints[1]
     gx0, gy0, h, nbx, nby, starts, items = index
     b = _bucket_of(ax, gx0, h, nbx) * nby + _bucket_of(ay, gy0, h, nby)
     s = starts[b]
@@ -341,7 +358,6 @@ def _inside_one(cap, r, tol, ax, ay, bx, by, cx, cy, hints, index):
     # items[s:e] ascend: start where hints[1] would sit and walk out both ways
     lo = s
     hi = e
-    near = hints[1]
     while lo < hi:
         mid = (lo + hi) >> 1
         if items[mid] < near:
@@ -350,15 +366,26 @@ def _inside_one(cap, r, tol, ax, ay, bx, by, cx, cy, hints, index):
             hi = mid
     up = lo
     down = lo - 1
-    while up < e or down >= s:
+    tried = 0
+    if e - s <= limit + 64:
+        limit = -1  # a small bucket is tried whole
+    while (up < e or down >= s) and (limit < 0 or tried < 64):
         if up < e:
             j = items[up]
             up += 1
+            tried += 1
             if _holds(cap, j, lim, ax, ay, bx, by, cx, cy):
                 return j
         if down >= s:
             j = items[down]
             down -= 1
+            tried += 1
+            if _holds(cap, j, lim, ax, ay, bx, by, cx, cy):
+                return j
+    if limit >= 0 and (up < e or down >= s):
+        stride = max(1, (e - s) // limit)
+        for t in range(s + (stride >> 1), e, stride):
+            j = items[t]
             if _holds(cap, j, lim, ax, ay, bx, by, cx, cy):
                 return j
     return -1
@@ -432,6 +459,8 @@ def _add_piece(pf, pi, n, k, c, xa, xb, ya, yb):
 _SMALL = 64  # up to this many capsules, all pairs are tried first …
 _CROSSINGS_PER_CAPSULE = 16  # … and kept if they cross at most this often (measured break-even)
 _ARC_STEP = 0.125  # [rad] arc pieces: their triangle sticks out of the arc by ≈ r·step²/8
+_ARC_MIN = _ARC_STEP / 128.0  # [rad] arc pieces partly held by some capsule are halved down to this
+_SCAN_LIMIT = 256  # bucket entries a pruning test tries before it keeps its candidate
 
 
 @numba.njit(cache=True)
@@ -569,6 +598,7 @@ def _pieces(cap, kind, r, tol, index, prune):
     hints = np.empty(5, np.int64)
     parts = np.empty((8, 2))  # angle ranges of an arc still to be cut into pieces
     scratch = np.empty((8, 2))
+    stack = np.empty((16, 2))  # arc pieces still to be tested (halving: depth ≤ log2(128) + 1)
     for k in range(m):
         hints[1] = k - 1
         hints[2] = k + 1
@@ -590,7 +620,7 @@ def _pieces(cap, kind, r, tol, index, prune):
                     bx = x0 + f1 * (x1 - x0) if s < ns - 1 else x1
                     by = y0 + f1 * (y1 - y0) if s < ns - 1 else y1
                     if prune:
-                        j = _inside_one(cap, r, tol, ax, ay, bx, by, bx, by, hints, index)
+                        j = _inside_one(cap, r, tol, ax, ay, bx, by, bx, by, hints, index, _SCAN_LIMIT)
                         if j >= 0:
                             last[c, 0] = j
                             hints[0] = j
@@ -626,26 +656,43 @@ def _pieces(cap, kind, r, tol, index, prune):
                 p1 = parts[part, 1]
                 ns = max(1, int(math.ceil((p1 - p0) / _ARC_STEP)))
                 for s in range(ns):
-                    t1 = p0 + (p1 - p0) * (s / ns)
-                    t2 = p0 + (p1 - p0) * ((s + 1) / ns) if s < ns - 1 else p1
-                    ex1 = cx + r * math.cos(t1)
-                    ey1 = cy + sg * r * math.sin(t1)
-                    ex2 = cx + r * math.cos(t2)
-                    ey2 = cy + sg * r * math.sin(t2)
-                    # x-range: the curve's own ends exactly
-                    hi_x = xb if t1 == ta else ex1
-                    lo_x = xa if t2 == tb else ex2
-                    tm = 0.5 * (t1 + t2)
-                    ra = r / math.cos(0.5 * (t2 - t1))
-                    qx = cx + ra * math.cos(tm)
-                    qy = cy + sg * ra * math.sin(tm)
-                    bin_ = min(int(t1 / _ARC_STEP), nbin - 1)
-                    hints[0] = last[c, bin_]
-                    j = _inside_one(cap, r, tol, ex1, ey1, ex2, ey2, qx, qy, hints, index)
-                    if j >= 0:
-                        last[c, bin_] = j
-                        continue
-                    pf, pi, n = _add_piece(pf, pi, n, k, c, lo_x, hi_x, min(ey1, ey2), max(ey1, ey2))
+                    stack[0, 0] = p0 + (p1 - p0) * (s / ns)
+                    stack[0, 1] = p0 + (p1 - p0) * ((s + 1) / ns) if s < ns - 1 else p1
+                    depth = 1
+                    while depth > 0:
+                        depth -= 1
+                        t1 = stack[depth, 0]
+                        t2 = stack[depth, 1]
+                        ex1 = cx + r * math.cos(t1)
+                        ey1 = cy + sg * r * math.sin(t1)
+                        ex2 = cx + r * math.cos(t2)
+                        ey2 = cy + sg * r * math.sin(t2)
+                        tm = 0.5 * (t1 + t2)
+                        ra = r / math.cos(0.5 * (t2 - t1))
+                        qx = cx + ra * math.cos(tm)
+                        qy = cy + sg * ra * math.sin(tm)
+                        bin_ = min(int(t1 / _ARC_STEP), nbin - 1)
+                        hints[0] = last[c, bin_]
+                        j = _inside_one(cap, r, tol, ex1, ey1, ex2, ey2, qx, qy, hints, index, _SCAN_LIMIT)
+                        if j >= 0:
+                            last[c, bin_] = j
+                            continue
+                        if t2 - t1 > _ARC_MIN:
+                            # partly held (its midpoint is)? then its halves may be held whole
+                            mx = cx + r * math.cos(tm)
+                            my = cy + sg * r * math.sin(tm)
+                            j = _inside_one(cap, r, tol, mx, my, mx, my, mx, my, hints, index, _SCAN_LIMIT)
+                            if j >= 0:
+                                stack[depth, 0] = t1
+                                stack[depth, 1] = tm
+                                stack[depth + 1, 0] = tm
+                                stack[depth + 1, 1] = t2
+                                depth += 2
+                                continue
+                        # x-range: the curve's own ends exactly
+                        hi_x = xb if t1 == ta else ex1
+                        lo_x = xa if t2 == tb else ex2
+                        pf, pi, n = _add_piece(pf, pi, n, k, c, lo_x, hi_x, min(ey1, ey2), max(ey1, ey2))
     return pf, pi, n
 
 
@@ -749,7 +796,7 @@ def _keep_point(cap, r, tol, x, y, hints, index, prune):
     """Whether (x, y) may lie on ∂U: no capsule holds it at depth > tol (hints[0] learns)."""
     if not prune:
         return True
-    j = _inside_one(cap, r, tol, x, y, x, y, x, y, hints, index)
+    j = _inside_one(cap, r, tol, x, y, x, y, x, y, hints, index, _SCAN_LIMIT)
     if j >= 0:
         hints[0] = j
         return False
@@ -809,7 +856,8 @@ def _piece_crossings(cap, kind, r, pf, pi, p, q, base, tolp, hints, index, prune
     for s in range(n):
         x = x1 if s == 0 else x2
         y = y1 if s == 0 else y2
-        if _on_piece(pf, p, ca < _BOT_P, True, ay, x, y, tx) and _on_piece(pf, q, cb < _BOT_P, True, by, x, y, tx):
+        on_p = _on_piece(pf, p, ca < _BOT_P, True, ay, x, y, tx)
+        if on_p and _on_piece(pf, q, cb < _BOT_P, True, by, x, y, tx):
             if _keep_point(cap, r, 2.0 * e + tolp, x, y, hints, index, prune):
                 buf, nb = _push(buf, nb, x)
     return buf, nb
@@ -835,7 +883,7 @@ def _own_breakpoints(cap, kind, r, tolp, index, prune, buf, nb):
             keep = True
             if prune:
                 hints[0] = last[side]
-                j = _inside_one(cap, r, tolp, x, ya, x, yb, x, yb, hints, index)
+                j = _inside_one(cap, r, tolp, x, ya, x, yb, x, yb, hints, index, _SCAN_LIMIT)
                 keep = j < 0
                 if j >= 0:
                     last[side] = j
@@ -850,7 +898,8 @@ def _own_breakpoints(cap, kind, r, tolp, index, prune, buf, nb):
                 if not keep:
                     slot = 2 + 2 * end + (0 if sg > 0.0 else 1)
                     hints[0] = last[slot]
-                    j = _inside_one(cap, r, tolp, x, y + sg * r, x, y + sg * r, x, y + sg * r, hints, index)
+                    ye = y + sg * r
+                    j = _inside_one(cap, r, tolp, x, ye, x, ye, x, ye, hints, index, _SCAN_LIMIT)
                     if j >= 0:
                         last[slot] = j
                     else:
@@ -865,7 +914,7 @@ def _own_breakpoints(cap, kind, r, tolp, index, prune, buf, nb):
                 if prune:
                     slot = 6 + (o - _UX0) // 2
                     hints[0] = last[slot]
-                    j = _inside_one(cap, r, tolp, x, y, x, y, x, y, hints, index)
+                    j = _inside_one(cap, r, tolp, x, y, x, y, x, y, hints, index, _SCAN_LIMIT)
                     keep = j < 0
                     if j >= 0:
                         last[slot] = j
@@ -988,7 +1037,8 @@ def _all_pair_crossings(cap, kind, r, base, buf, nb):
             for ea in range(1 if kind[a] == _DISC else 2):  # end circles × end circles
                 for eb in range(1 if kind[b] == _DISC else 2):
                     n, x1, y1, x2, y2, e = _xing_circles(
-                        cap[a, _PX + 2 * ea], cap[a, _PY + 2 * ea], cap[b, _PX + 2 * eb], cap[b, _PY + 2 * eb], r, base
+                        cap[a, _PX + 2 * ea], cap[a, _PY + 2 * ea],
+                        cap[b, _PX + 2 * eb], cap[b, _PY + 2 * eb], r, base,
                     )
                     if n > 0:
                         buf, nb = _push(buf, nb, x1)
@@ -1519,7 +1569,7 @@ def _sweep(cap, kind, xs, r, d, nrows, ncols, pf, pi, npc, index, pad, size, all
                     hints[3] = ek[o] + 1
                     hints[4] = ek[o2] - 1
                     ym = 0.5 * (ey[o] + ey[o2])
-                    j = _inside_one(cap, r, 0.0, xm, ym, xm, ym, xm, ym, hints, index)
+                    j = _inside_one(cap, r, 0.0, xm, ym, xm, ym, xm, ym, hints, index, -1)
                     if j >= 0:
                         hints[0] = j
                         inside = True
