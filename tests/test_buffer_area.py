@@ -414,3 +414,16 @@ def test_a_far_vertex_keeps_the_buckets_small():
     budget = 32 * len(cap) + 4096
     gx0, gy0, h, nbx, nby, starts, items = _index_capsules(cap, kind, r, budget)
     assert nbx * nby <= budget and items.size <= budget and h > r
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_densely_sampled_line_matches_the_exact_oracle(seed):
+    # Fixes 0.5 % of r apart with 0.05 % of r of noise (1 cm and 1 mm at r = 2 m): the arcs at
+    # the tangent points are held by the fixes around them only in part, and get halved.
+    rng = np.random.default_rng(300 + seed)
+    d, r = 1.0, 2.0
+    n = 70
+    a = np.array([0.4, -2.3])
+    step = 0.005 * r * np.array([np.cos(0.3 * seed), np.sin(0.3 * seed)])
+    v = a + np.arange(n)[:, None] * step + rng.normal(0.0, 0.0005 * r, (n, 2))
+    assert_matches_exact(v, r, -2.0, 0.0, d, (6, 6))
