@@ -23,10 +23,13 @@ changes nothing there, so it is dropped; every other candidate is kept. Candidat
 locally: the capsules are bucketed in a grid of squares of side h ≈ r/2; the boundary curves
 are cut into short pieces (lines ≤ h, arcs ≤ 1/8 rad) and a piece that one other capsule holds
 whole is dropped before any pair is formed (an arc of a vertex's disc mostly lies inside the
-path's neighbouring segments, which is decided in closed form). Only the pieces left — those
-near ∂U — are paired, and only within a bucket. Every point test tries first the capsule that
-held the previous point of its kind and the path neighbours, then the bucket's capsules in path
-order outwards from the tested one.
+path's neighbouring segments, which is decided in closed form; an arc piece held in part is
+halved, down to 1/1024 rad, so that only slivers survive where a densely sampled track's arcs
+touch ∂U). Only the pieces left — those near ∂U — are paired, and only within a bucket. A test
+tries first the capsule that held the previous point of its kind and the path neighbours, then
+capsules 1, 2, 4, … places along the path from those, then the bucket's capsules in path order
+outwards from the tested one; a test that may drop a candidate tries a large bucket only in
+part (its 64 nearest, then a stride through it), since keeping a candidate is always safe.
 
 The slice at a slab's midpoint is built from the kept pieces over it alone, each standing for
 its capsule's top or bottom there: ∂U lies on kept pieces, so between two consecutive such
@@ -58,13 +61,16 @@ boundary point; the tests (tests/test_buffer_area.py) find every cell within 1e-
 the buffer's area when smaller) of the exact oracle, and the same areas with and without
 dropping candidates on long self-overlapping tracks.
 
-Cost: near-linear in the number m of segments for tracks whose capsules are spread over the
-plane: O(m) capsule–bucket incidences and point tests (each against a few hinted capsules, or
-one bucket), pairs only among the pieces left near ∂U, then O(pieces over the slab) per slab and
-O(1) per cell touched and per crossing of a boundary curve with a row line. Cells in the gaps of
-a column cost nothing. Memory is O(m + cells reported): the bucket side doubles until buckets and
-incidences fit in 32·m plus twice the output estimate. Many vertices packed inside one bucket
-and all near ∂U (there are none such in a recorded track) would make the pairing quadratic there.
+Cost: near-linear in the number m of segments: O(m) capsule–bucket incidences and pruning
+tests (each bounded: a few hinted capsules, ≤ 44 along the path, ≤ ~320 of a bucket), pairs only
+among the pieces left near ∂U (within a bucket, by a sweep over their x-ranges), then
+O(pieces over the slab) per slab and O(1) per cell touched and per crossing of a boundary curve
+with a row line. Cells in the gaps of a column cost nothing. Measured (benchmarks/exposure.py):
+10,000-vertex survey patterns and GPS walks in ~0.1 s, 100,000 vertices in ~1 s; 100,000 fixes
+1 cm apart along one line (the hardest case found) in ~9 s. Memory is O(m + cells reported): the
+bucket side doubles until buckets and incidences fit in 32·m plus twice the output estimate.
+The pairing is quadratic only in the pieces of one bucket that overlap in x and both stay near
+∂U, e.g. a track that crosses itself at one place thousands of times.
 """
 
 from __future__ import annotations
