@@ -213,20 +213,25 @@ def certificate(points, hull_points, relative_tolerance: float = COVER_RELATIVE_
         gaps.append(g)
         by.append(kind)
     people = [float(w) * g / (1.0 + g) if math.isfinite(g) else float(w) for w, g in zip(pts[:, 1], gaps)]
-    certified_edges = sum(_edge_gap(pts, lo, hi, hull_l, hull_w, k) <= eps * (1 + 1e-12) for k in range(len(hull) - 1))
+    certified_edges = sum(g <= eps * (1 + 1e-12) for g in _edge_gaps(pts, hull, eps_l))
     inside = sum(any(a <= hull_l[k] * (1 + REL_TOL) and hull_l[k + 1] * (1 - REL_TOL) <= b for a, b in searched)
                  for k in range(len(hull) - 1))
     return Certificate(eps, eps_l, tuple(gaps), tuple(people), tuple(by), len(hull) - 1, int(certified_edges),
                        int(inside))
 
 
-def _edge_gap(pts, lo, hi, hull_l, hull_w, k: int) -> float:
-    """The largest hull-line gap over the lengths of hull edge k, [H_k, H_{k+1}]."""
-    a, b = hull_l[k], hull_l[k + 1]
-    worst = 0.0
-    for j in np.flatnonzero((hi >= a) & (lo <= b) & (hi >= lo)):
-        worst = max(worst, _gap(pts[j, 1], min(hi[j], b), hull_l, hull_w))
-    return worst
+def _edge_gaps(pts: np.ndarray, hull: np.ndarray, eps_l: float) -> list[float]:
+    """Per hull edge k, the largest hull-line gap of the routes ``pts`` over its lengths
+    [H_k, H_{k+1}]: the edge is certified by the hull line at ε when it is ≤ ε."""
+    hull_l, hull_w = hull[:, 0], hull[:, 1]
+    lo, hi = _intervals(pts[:, 0], eps_l, float(hull_l[-1]))
+    out = []
+    for a, b in zip(hull_l[:-1], hull_l[1:]):
+        worst = 0.0
+        for j in np.flatnonzero((hi >= a) & (lo <= b) & (hi >= lo)):
+            worst = max(worst, _gap(pts[j, 1], min(hi[j], b), hull_l, hull_w))
+        out.append(worst)
+    return out
 
 
 def certified_cover(graph: Graph, start, goal, relative_tolerance: float = COVER_RELATIVE_TOLERANCE,
@@ -272,9 +277,7 @@ def certified_cover(graph: Graph, start, goal, relative_tolerance: float = COVER
     n_workers = hull.stats.get("workers", 1) if workers is None else int(workers)
     hull_pts = hull.points
     first = certificate(hull_pts, hull_pts, eps, eps_l)
-    lo, hi = _intervals(hull_pts[:, 0], eps_l, float(hull_pts[-1, 0]))
-    todo = [k for k in range(len(hull_pts) - 1)
-            if _edge_gap(hull_pts, lo, hi, hull_pts[:, 0], hull_pts[:, 1], k) > eps * (1 + 1e-12)]
+    todo = [k for k, g in enumerate(_edge_gaps(hull_pts, hull_pts, eps_l)) if g > eps * (1 + 1e-12)]
     budget = None if max_labels is None else max(1, int(max_labels) // max(1, n_workers))
     cancelled = []
 
@@ -320,7 +323,7 @@ def certified_cover(graph: Graph, start, goal, relative_tolerance: float = COVER
                 for future in futures:
                     future.cancel()
                 raise
-    front = merged_frontier(graph, hull, parts)
+    front = merged_frontier(hull, parts)
     cert = certificate(front.points, hull_pts, eps, eps_l, searched)
     stats = {"certificate": cert, "cover_edges": figures, "hull_points": len(hull_pts),
              "hull_certificate": first, "hull_seconds": hull.seconds,

@@ -171,7 +171,8 @@ def _buffer_parts(grid, vertices, r):
     r = positive_scalar("r", r, "m")
     # Relative to the grid's corner, as buffer_cell_areas does for its sweep.
     local = v - (grid.x0, grid.y0)
-    discs = np.array([_people_in(grid, local[k: k + 1], r) for k in range(len(local))])
+    unique, back = np.unique(local, axis=0, return_inverse=True)
+    discs = np.array([_people_in(grid, unique[k: k + 1], r) for k in range(len(unique))])[back.reshape(-1)]
     capsules = np.array([
         discs[k] if local[k, 0] == local[k + 1, 0] and local[k, 1] == local[k + 1, 1]
         else _people_in(grid, local[k: k + 2], r)

@@ -353,15 +353,15 @@ def _build(grid, r, sigma, offsets, no_fly, no_fly_mode, weight) -> Graph:
         back = index.get((-di, -dj))
         if back is not None:
             pairs.append((back, -di, -dj, _reversed(raw, di, dj)))
+        if any_no_fly and no_fly_mode == "cross":
+            rows, cols = _segment_cells(di, dj)
         for kk, a, b, wk in pairs:
             done.add(kk)
             blocked = np.isnan(wk)
             if any_no_fly:
-                if no_fly_mode == "cross":
-                    cells_r, cells_c = _segment_cells(a, b)
-                else:
-                    cells_r, cells_c, _ = offset_kernel(a, b, r, d, weight)
-                _any_overlap(no_fly, cells_r, cells_c, a, b, blocked)
+                # The reversed edge covers the same cells, seen from its own start (the end).
+                shift = (0, 0) if kk == k else (di, dj)
+                _any_overlap(no_fly, rows - shift[0], cols - shift[1], a, b, blocked)
                 blocked |= no_fly  # no edge leaves a no-fly vertex
             wk[blocked] = np.inf
             weights[:, :, kk] = wk

@@ -1320,7 +1320,7 @@ def _passes(graph: Graph, s: int, t: int, hl, hw, hull: list, known: list, tol, 
     return found, state, passes, cut_c
 
 
-def merged_frontier(graph: Graph, hull: Frontier, parts) -> Frontier:
+def merged_frontier(hull: Frontier, parts) -> Frontier:
     """The hull's routes and those of frontiers ``parts`` (same graph, start and goal), as one
     frontier: the non-dominated ones (of equal points the hull's), sorted by length, ``on_hull``
     for the hull's routes. Method and stats are the hull's."""

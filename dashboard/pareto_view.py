@@ -182,6 +182,7 @@ class ParetoView:
         self.info.add_class("skyrisk-selected-info")
         self.certificate = widgets.HTML()
         self.certificate.add_class("skyrisk-certificate")
+        self._cert = None  # frontier_certificate of the shown frontier
         self.compute_button = widgets.Button(description="compute frontier", icon="play", button_style="primary",
                                              tooltip="Pareto routes from the path's first vertex to its last")
         self.compute_button.add_class("skyrisk-compute")
@@ -284,7 +285,7 @@ class ParetoView:
             f'{_PEOPLE_NAMES[state.weight]} <span class="skyrisk-selected-people">{fmt.people(e["people"])}</span> · '
             f'people under the buffer <span class="skyrisk-selected-union">{fmt.people(e["people_union"])}</span>'
             f' · EFR <span class="skyrisk-selected-efr">{fmt.efr(e["efr_per_flight_hour"])}</span>'
-            f'{_route_gap_html(getattr(self, "_cert", None), k)}</div>'
+            f'{_route_gap_html(self._cert, k)}</div>'
         )
 
     def _on_exposure(self, change=None):
