@@ -337,7 +337,7 @@ def _count_above(xs, x):
 
 
 @numba.njit(cache=True)
-def _cut_off(f1, f2, g1, g2, v, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, cut_rng):
+def _cut_off(f1, f2, g1, g2, v, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, cut_rng, cover):
     """Whether every completion of a label is weakly dominated by the known hull routes.
 
     The non-dominated region of the hull routes p_0 … p_{n−1} (increasing length) is the union
@@ -347,6 +347,11 @@ def _cut_off(f1, f2, g1, g2, v, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, 
     beyond (f1, f2), or if the supremum of a_k·l + b_k·w over it is at most the cut; each box
     is judged by the cut along its nearest hull edge (``edge_k``; cut k's boxes are the
     contiguous range ``cut_rng[k]``, and ``rmq[k]`` is a sparse table of a_k·l_i + b_k·w_i).
+
+    ``cover`` [persons] (inf: none) caps the boxes from above: a completion with at least that
+    many people is already covered by a route found (see :func:`_boa`), so a box whose nadir
+    lies higher is judged at w = ``cover`` instead — the staircase of the routes found so far
+    closes in on the hull line as the search advances along it.
     """
     m = nad_l.shape[0]
     if m == 0:
@@ -355,17 +360,23 @@ def _cut_off(f1, f2, g1, g2, v, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, 
     hi = _count_above(nad_w, f2 - 1e-9 * abs(f2)) - 1
     if lo > hi:
         return True
+    capped = _count_above(nad_w, cover) - 1  # boxes lo … capped reach above the cover
     for k in range(edge_k[lo], edge_k[hi] + 1):
         a = max(lo, cut_rng[k, 0])
         b = min(hi, cut_rng[k, 1])
         if a > b:
             continue
-        span = b - a + 1
-        j = 0
-        while (2 << j) <= span:
-            j += 1
         c = cut_a[k] * g1 + cut_b[k] * g2 + cut_c[k, v]
-        top = max(rmq[k, j, a], rmq[k, j, b - (1 << j) + 1])
+        top = -np.inf
+        if capped >= a:
+            top = cut_a[k] * nad_l[min(b, capped)] + cut_b[k] * cover
+            a = capped + 1
+        if a <= b:
+            span = b - a + 1
+            j = 0
+            while (2 << j) <= span:
+                j += 1
+            top = max(top, rmq[k, j, a], rmq[k, j, b - (1 << j) + 1])
         if top > c - 1e-9 * abs(c):
             return False
     return True
@@ -464,7 +475,7 @@ def _boa(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l,
                 continue
             n1 = a1 + lengths[k]
             f1u = n1 + hl[u]
-            if _cut_off(f1u, f2u, n1, n2, u, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, cut_rng):
+            if _cut_off(f1u, f2u, n1, n2, u, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, cut_rng, cover):
                 ncut += 1
                 continue
             m1 = r1 + lengths[k]
@@ -1024,7 +1035,10 @@ def exact_frontier(
     length_range : (float, float), optional
         (l_min, l_max) [m]: only the frontier's routes of length in this closed range, searched
         between the two hull routes that bracket it (the two-phase method's second phase on part
-        of the frontier; far faster than the whole when the frontier is huge).
+        of the frontier; far faster than the whole when the frontier is huge), and no completion
+        longer than l_max. With a tolerance the returned routes also include those between the
+        bracket's shorter hull route and l_min: a route of the range may be covered only by one
+        of them.
     hull : Frontier, optional
         The :func:`lower_hull` of the same graph, start and goal, to reuse instead of computing it.
     known_routes : iterable of Route, optional
@@ -1110,8 +1124,9 @@ def exact_frontier(
         found, state, extra = _split_search(graph, s, t, hl, hw, hull, upper, tol, max_labels, workers, progress,
                                             steps or SPLIT_WARM_START)
     else:
+        l_max = math.inf if length_range is None else length_range[1] * (1 + REL_TOL)
         found, state, passes, _ = _passes(graph, s, t, hl, hw, hull, list(upper or ()), tol, [*steps, tol[2]],
-                                          max_labels, progress, None, max_cuts, cut_c)
+                                          max_labels, progress, None, max_cuts, cut_c, l_max)
         if steps:
             extra = {"passes": passes, "labels_all_passes": sum(q["labels"] for q in passes)}
     candidates = (hull if upper is None else upper) + found  # known first: of equal points, they are kept
@@ -1121,7 +1136,9 @@ def exact_frontier(
     pts = np.array([candidates[k][:2] for k in keep], dtype=float).reshape(-1, 2)
     flags = _hull_flags(pts)
     if length_range is not None:
-        inside = [i for i, k in enumerate(keep) if _in_range(candidates[k][0], *length_range)]
+        # With a tolerance a route of the range may be covered only by a shorter one of the bracket.
+        l_min = lo if any(tol) else length_range[0]
+        inside = [i for i, k in enumerate(keep) if _in_range(candidates[k][0], l_min, length_range[1])]
         keep, flags = [keep[i] for i in inside], flags[inside]
     routes = tuple(_route(graph, candidates[k][2], *candidates[k][:2], bool(f)) for k, f in zip(keep, flags))
     stats = {"labels": int(state[1]), "pops": int(state[3]), "cut": int(state[4]), "merged": int(state[5]),
@@ -1282,9 +1299,10 @@ def _warm_steps(warm_start, length_tolerance: float) -> list[float]:
 
 
 def _passes(graph: Graph, s: int, t: int, hl, hw, hull: list, known: list, tol, steps: list, cap, progress,
-            pool, max_cuts: int, cut_c=None):
+            pool, max_cuts: int, cut_c=None, l_max: float = math.inf):
     """:func:`_label_search` once per length tolerance of ``steps`` (the last one ``tol``'s), each
-    pass's routes known to the next (a warm start).
+    pass's routes known to the next (a warm start). Completions longer than ``l_max`` [m] are
+    not sought (the nadirs' lengths are capped there).
 
     ``known`` (routes [(length, people, path)] that prune with the hull's) is extended in place
     with every pass's routes, so they survive a pass that fails. Returns the routes found by all
@@ -1307,6 +1325,8 @@ def _passes(graph: Graph, s: int, t: int, hl, hw, hull: list, known: list, tol, 
             points = [points[j] for j in _nondominated(points)]
         arrays = _cuts(graph, t, hull, pool, max_cuts, tol[0], tol[1], eps_l, upper=points, cut_c=cut_c)
         cut_c = arrays[4]
+        if l_max < math.inf:
+            arrays = (np.minimum(arrays[0], l_max), *arrays[1:])
         if len(steps) == 1:
             stage = progress
         else:

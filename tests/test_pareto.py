@@ -407,6 +407,44 @@ def test_length_range_is_the_frontier_restricted(seed):
             assert_valid_route(graph, route, s, t)
 
 
+@pytest.mark.parametrize("seed", range(N_RANDOM))
+def test_length_range_with_a_tolerance_covers_the_range(seed):
+    # With ε and ε_l, every Pareto-optimal route of the range has a returned route at most
+    # (1 + ε_l) as long and (1 + ε) as exposed — the coverer may be shorter than l_min.
+    graph, start, goal, s, t, want = random_instance(seed)
+    pts = exact_frontier(graph, start, goal).points
+    rng = np.random.default_rng(100 + seed)
+    eps, eps_l = 0.05, 0.01
+    for _ in range(3):
+        a, b = sorted(rng.uniform(pts[0, 0], pts[-1, 0], 2))
+        part = exact_frontier(graph, start, goal, relative_tolerance=eps, length_tolerance=eps_l, length_range=(a, b))
+        got = part.points
+        assert np.all(got[:, 0] <= b * (1 + 1e-9))
+        for l, w in pts[(pts[:, 0] >= a) & (pts[:, 0] <= b)]:
+            assert np.any((got[:, 0] <= (1 + eps_l) * l * (1 + 1e-9)) & (got[:, 1] <= (1 + eps) * w * (1 + 1e-9))), \
+                f"range {(a, b)}: ({l}, {w}) not covered"
+        for route in part.routes:
+            assert_valid_route(graph, route, s, t)
+
+
+def test_length_range_stops_the_search_at_its_end():
+    # Completions longer than l_max are not sought: a range ending in mid-edge needs fewer
+    # labels than the whole bracket on most instances, and never more.
+    fewer = 0
+    for seed in range(N_RANDOM):
+        graph, start, goal, *_ = random_instance(seed)
+        hull = lower_hull(graph, start, goal).points
+        if len(hull) < 2:
+            continue
+        k = int(np.argmax(np.diff(hull[:, 0])))
+        a, b = hull[k, 0], hull[k + 1, 0]
+        whole = exact_frontier(graph, start, goal, length_range=(a, b)).stats["labels"]
+        part = exact_frontier(graph, start, goal, length_range=(a, a + 0.3 * (b - a))).stats["labels"]
+        assert part <= whole
+        fewer += part < whole
+    assert fewer >= N_RANDOM // 3, fewer
+
+
 @pytest.mark.parametrize("seed", range(0, N_RANDOM, 2))
 def test_known_routes_prune_but_do_not_change_the_frontier(seed):
     # Known routes (here a tolerance run's, then the answer itself) join the hull's as the upper
