@@ -44,6 +44,7 @@ import numpy as np
 
 from . import efr as _efr
 from .buffer_area import buffer_cell_areas
+from .correlate import Correlator
 from .geometry import _convex_cells, _rectangle, convex_cell_areas
 from .grid import PopulationGrid
 from .validate import choice, positive_scalar, vertices_array
@@ -61,6 +62,8 @@ __all__ = [
     "path_exposure",
     "offset_kernel",
     "offset_edge_weights",
+    "offset_correlation",
+    "kernel_reach",
     "disc_kernel",
     "vertex_disc_people",
 ]
@@ -419,23 +422,23 @@ def disc_kernel(r: float, cell_size: float):
     return rows - a, cols - a, disc[rows, cols] / (d * d)
 
 
-@numba.njit(cache=True, parallel=True)
-def _correlate(people, rows, cols, frac, di, dj, out):
-    nrows, ncols = people.shape
-    for i in numba.prange(nrows):
-        for j in range(ncols):
-            ie = i + di
-            je = j + dj
-            if ie < 0 or ie >= nrows or je < 0 or je >= ncols:
-                out[i, j] = np.nan
-                continue
-            s = 0.0
-            for k in range(frac.shape[0]):
-                a = i + rows[k]
-                b = j + cols[k]
-                if 0 <= a < nrows and 0 <= b < ncols:
-                    s += frac[k] * people[a, b]
-            out[i, j] = s
+def offset_correlation(correlator: Correlator, di: int, dj: int, rows, cols, frac) -> np.ndarray:
+    """The weights of the edges of offset (di, dj) from their kernel (``rows, cols, frac`` of
+    :func:`offset_kernel`) and a :class:`core.correlate.Correlator` of the grid's people: NaN
+    where an edge's end cell lies off the grid."""
+    out = correlator(rows, cols, frac)
+    nrows, ncols = out.shape
+    i0, i1 = max(0, -di), min(nrows, nrows - di)
+    j0, j1 = max(0, -dj), min(ncols, ncols - dj)
+    inside = np.zeros(out.shape, bool)
+    inside[i0:i1, j0:j1] = True
+    out[~inside] = np.nan
+    return out
+
+
+def kernel_reach(kernels) -> int:
+    """The largest |row| or |col| offset of the taps of ``kernels`` [(rows, cols, frac)], in cells."""
+    return max((int(max(np.abs(k[0]).max(), np.abs(k[1]).max())) for k in kernels if len(k[0])), default=0)
 
 
 def offset_edge_weights(grid: PopulationGrid, di: int, dj: int, r: float, weight: str = "rectangle") -> np.ndarray:
@@ -460,26 +463,24 @@ def offset_edge_weights(grid: PopulationGrid, di: int, dj: int, r: float, weight
 
     Notes
     -----
-    One correlation of the population raster with :func:`offset_kernel`:
-    O(nrows · ncols · kernel size), parallel over rows. Equal, up to rounding, to
+    One correlation of the population raster with :func:`offset_kernel`, by FFT
+    (:class:`core.correlate.Correlator`). Equal, up to rounding, to
     :func:`edge_weights` (or :func:`buffer_edge_weights`) of each edge.
     """
     grid = _grid_arg(grid)
-    rows, cols, frac = offset_kernel(di, dj, r, grid.cell_size, weight)
-    out = np.empty(grid.shape)
-    _correlate(grid.people, rows, cols, frac, int(di), int(dj), out)
-    return out
+    kernel = offset_kernel(di, dj, r, grid.cell_size, weight)
+    return offset_correlation(Correlator(grid.people, kernel_reach([kernel])), int(di), int(dj), *kernel)
 
 
-def vertex_disc_people(grid: PopulationGrid, r: float) -> np.ndarray:
+def vertex_disc_people(grid: PopulationGrid, r: float, correlator: Correlator | None = None) -> np.ndarray:
     """People in the disc of radius r around every cell centre, as a raster [persons].
 
-    One correlation with :func:`disc_kernel`; parts of a disc outside the grid count zero.
+    One correlation with :func:`disc_kernel` (``correlator``: a :class:`core.correlate.Correlator`
+    of the grid's people reaching the disc, to reuse); parts of a disc outside the grid count zero.
     The buffer bound of a G_σ route from s to t is its summed buffer edge weights plus
     ``½·(disc[s] + disc[t])``.
     """
     grid = _grid_arg(grid)
-    rows, cols, frac = disc_kernel(r, grid.cell_size)
-    out = np.empty(grid.shape)
-    _correlate(grid.people, rows, cols, frac, 0, 0, out)
-    return out
+    kernel = disc_kernel(r, grid.cell_size)
+    correlator = Correlator(grid.people, kernel_reach([kernel])) if correlator is None else correlator
+    return correlator(*kernel)

@@ -38,7 +38,8 @@ from dataclasses import dataclass, replace
 import numba
 import numpy as np
 
-from .exposure import WEIGHTS, _correlate, offset_kernel, vertex_disc_people
+from .correlate import Correlator
+from .exposure import WEIGHTS, offset_correlation, disc_kernel, kernel_reach, offset_kernel
 from .grid import PopulationGrid
 from .validate import choice, finite_scalar, positive_scalar
 
@@ -339,16 +340,21 @@ def _build(grid, r, sigma, offsets, no_fly, no_fly_mode, weight) -> Graph:
     lengths = d * np.hypot(offsets[:, 0], offsets[:, 1]).astype(float)
     any_no_fly = bool(no_fly.any())
     index = {(int(di), int(dj)): k for k, (di, dj) in enumerate(offsets)}
+    # An edge weighs the same both ways: one correlation serves the offset and its reverse
+    # (primitive offsets come in such pairs), halving the build.
+    kernels = {}
+    for k, (di, dj) in enumerate(offsets):
+        if index.get((-int(di), -int(dj))) not in kernels:
+            kernels[k] = offset_kernel(int(di), int(dj), r, d, weight)
+    disc = disc_kernel(r, d) if weight == "buffer" else None
+    correlator = Correlator(grid.people, kernel_reach([*kernels.values(), *([disc] if disc else [])]))
     done = set()
     for k, (di, dj) in enumerate(offsets):
         if k in done:
             continue
         di, dj = int(di), int(dj)
-        rows, cols, frac = offset_kernel(di, dj, r, d, weight)
-        raw = np.empty((nrows, ncols))
-        _correlate(grid.people, rows, cols, frac, di, dj, raw)
-        # An edge weighs the same both ways: one correlation serves the offset and its reverse
-        # (primitive offsets come in such pairs), halving the build.
+        rows, cols, frac = kernels[k]
+        raw = offset_correlation(correlator, di, dj, rows, cols, frac)
         pairs = [(k, di, dj, raw)]
         back = index.get((-di, -dj))
         if back is not None:
@@ -365,7 +371,7 @@ def _build(grid, r, sigma, offsets, no_fly, no_fly_mode, weight) -> Graph:
                 blocked |= no_fly  # no edge leaves a no-fly vertex
             wk[blocked] = np.inf
             weights[:, :, kk] = wk
-    discs = vertex_disc_people(grid, r) if weight == "buffer" else None
+    discs = None if disc is None else correlator(*disc)
     return Graph(grid, r, sigma, offsets, lengths, weights, no_fly, no_fly_mode, weight, discs)
 
 
