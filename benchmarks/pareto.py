@@ -3,7 +3,9 @@
     .venv/bin/python benchmarks/pareto.py [--skip-exact-b1] [--weights-only]
 
 First, both edge weights side by side (the buffer weight, skyrisk's default, and the paper's
-no-cap rectangles): graph build, hull routes and time, the longest hull route, how far each hull
+no-cap rectangles): graph build (and its correlations alone, by :class:`core.correlate.Correlator`,
+beside the same correlations summed directly over each kernel's taps, the build's previous
+method, as the baseline), hull routes and time, the longest hull route, how far each hull
 route's count is from the people under it ((people − people_union) / people_union: largest and
 median over the hull routes with at least one person under them, and the most negative, i.e.
 undercounted), and the certified ε-cover at
@@ -39,8 +41,9 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _common import fmt_seconds, median_seconds, table  # noqa: E402
 
+from core.correlate import Correlator, direct_correlation  # noqa: E402
 from core.cover import certified_cover  # noqa: E402
-from core.exposure import path_weight, union_exposure  # noqa: E402
+from core.exposure import disc_kernel, kernel_reach, offset_kernel, path_weight, union_exposure  # noqa: E402
 from core.graph import WEIGHTS, build_graph  # noqa: E402
 from core.pareto import DEFAULT_MAX_LABELS, exact_frontier, lower_hull  # noqa: E402
 from core.synthetic import synthetic_city  # noqa: E402
@@ -125,6 +128,33 @@ def b1_size_estimate(graph, start, goal, samples: int = 12):
                   "known_labels": float(np.sum(known_labels)) * scale, "warm_seconds": float(np.sum(warm_seconds)) * scale}
 
 
+def correlation_seconds(graph) -> tuple[float, float]:
+    """Seconds of the build's correlations (one per reversed pair of offsets, plus the vertex
+    discs for the buffer weight): by :class:`core.correlate.Correlator`, and summed directly
+    over every kernel's taps (the build's previous method, the baseline)."""
+    g = graph.grid
+    seen, kernels = set(), []
+    for di, dj in graph.offsets.tolist():
+        if (-di, -dj) not in seen:
+            seen.add((di, dj))
+            kernels.append(offset_kernel(di, dj, graph.r, g.cell_size, graph.weight))
+    if graph.weight == "buffer":
+        kernels.append(disc_kernel(graph.r, g.cell_size))
+    out = np.empty(g.shape)
+
+    def ours():
+        correlator = Correlator(g.people, kernel_reach(kernels))
+        for kernel in kernels:
+            correlator(*kernel)
+
+    def direct():
+        for rows, cols, frac in kernels:
+            direct_correlation(g.people, rows, cols, frac, out)
+
+    direct()  # compile
+    return median_seconds(ours, repeat=3), median_seconds(direct, repeat=3)
+
+
 def weight_rows(instances, cover: bool = True):
     """Both weights on every instance: one row each (see the module docstring)."""
     rows = []
@@ -139,7 +169,10 @@ def weight_rows(instances, cover: bool = True):
             # under them (a route around a whole city may have none: its count is then 0 too).
             some = under >= 1.0
             gap = (hull.points[some, 1] - under[some]) / under[some]
-            row = [name, weight, fmt_seconds(t_build), f"{len(hull.routes)}", fmt_seconds(t_hull),
+            t_ours, t_direct = correlation_seconds(graph)
+            row = [name, weight, fmt_seconds(t_build), f"{fmt_seconds(t_ours)} / {fmt_seconds(t_direct)} "
+                   f"({t_direct / t_ours:,.1f}×)",
+                   f"{len(hull.routes)}", fmt_seconds(t_hull),
                    f"{hull.points[:, 0].max() / 1000:,.1f} km", f"{gap.max():+.3%}", f"{np.median(gap):+.3%}",
                    f"{gap.min():+.1%}", f"{under.min():,.0f}"]
             if cover and weight == "buffer":
@@ -176,7 +209,7 @@ def main(argv=None) -> None:
         print(f"(B2 skipped: {SHARED} is absent)")
 
     print("Both weights, and the certified ε-cover (ε = 0.5 %, ε_l = 0.1 %) with the buffer weight\n")
-    print(table(["instance", "weight", "build", "hull routes", "hull", "longest", "gap max", "gap median", "gap min",
+    print(table(["instance", "weight", "build", "its correlations / direct sums", "hull routes", "hull", "longest", "gap max", "gap median", "gap min",
                  "least under a route", "cover routes", "cover (with hull)", "edges by hull line", "edges searched",
                  "proven cover", "peak RSS"], weight_rows(instances)))
     if args.weights_only:

@@ -10,6 +10,7 @@ import argparse
 import json
 import logging
 import math
+import os
 import sys
 from dataclasses import replace
 
@@ -419,8 +420,24 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+INTERRUPTED = 130
+"""Exit status after Ctrl-C (128 + SIGINT, as shells report it)."""
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """Whether ``exc`` is Ctrl-C, or what a compiled kernel turned it into (numba reports a
+    KeyboardInterrupt raised while it ran as a SystemError whose context is the interrupt)."""
+    while exc is not None:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        if not isinstance(exc, SystemError):
+            return False
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status (0 ok, 2 bad input)."""
+    """Run the command line; returns the exit status (0 ok, 2 bad input, 130 interrupted)."""
     args = _parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(message)s")
     try:
@@ -430,7 +447,28 @@ def main(argv: list[str] | None = None) -> int:
         message = " ".join(str(exc).split()) or type(exc).__name__
         print(f"skyrisk {args.command}: error: {message}", file=sys.stderr)
         return 2
+    except (KeyboardInterrupt, SystemError) as exc:
+        if not _interrupted(exc):
+            raise
+        end_progress = "\n" if args.verbose else ""  # the progress line has no newline of its own
+        print(f"{end_progress}skyrisk {args.command}: interrupted", file=sys.stderr)
+        return INTERRUPTED
+
+
+def console() -> None:
+    """The ``skyrisk`` command: :func:`main`, then exit at once. After Ctrl-C, worker threads may
+    still be inside a compiled search that cannot be stopped from outside; an ordinary exit
+    would wait for them (tens of seconds), so the process ends without joining them."""
+    try:
+        status = main()
+    except KeyboardInterrupt:  # a second Ctrl-C while the first was reported
+        status = INTERRUPTED
+    sys.stdout.flush()
+    sys.stderr.flush()
+    if status == INTERRUPTED:
+        os._exit(status)
+    sys.exit(status)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    console()

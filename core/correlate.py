@@ -5,8 +5,9 @@ Every edge weight of one lattice offset is ``out[i, j] = Σ_k frac_k · people[i
 ``cells × taps`` products per offset — the buffer kernel of r = 120 m on 13 m cells has about
 400 taps, so a 250 × 250 grid costs 25 M products per offset. :class:`Correlator` transforms the
 raster once (zero-padded so that the circular correlation never wraps data onto data) and then
-costs one small forward and one inverse real FFT per kernel, about 12 times fewer operations
-on that grid.
+costs two forward and two inverse real FFTs per kernel (below), about 12 times less work on
+that grid. Kernels of at most :data:`DIRECT_TAPS` taps (coarse grids, small r) are summed
+directly, which is then faster and exact.
 
 Rounding: the FFT's error is about 1e-16 of the raster's total people per output cell
 (measured 2e-12 persons on B1's 550-person maxima). Where no tap of a kernel reads an occupied
@@ -19,10 +20,31 @@ is ≥ 0.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 import scipy.fft as sfft
 
-__all__ = ["Correlator"]
+__all__ = ["Correlator", "DIRECT_TAPS", "direct_correlation"]
+
+DIRECT_TAPS = 48
+"""Kernels with at most this many taps are summed directly: below it the direct sum (about
+1 ns per tap and cell on 2 threads) beats the four FFTs (about 40 ns per padded cell)."""
+
+
+@numba.njit(cache=True, parallel=True)
+def direct_correlation(people, rows, cols, frac, out):
+    """``out[i, j] = Σ_k frac[k] · people[i + rows[k], j + cols[k]]``, cells off the raster
+    zero: the plain sum over the taps, parallel over rows."""
+    nrows, ncols = people.shape
+    for i in numba.prange(nrows):
+        for j in range(ncols):
+            s = 0.0
+            for k in range(frac.shape[0]):
+                a = i + rows[k]
+                b = j + cols[k]
+                if 0 <= a < nrows and 0 <= b < ncols:
+                    s += frac[k] * people[a, b]
+            out[i, j] = s
 
 
 class Correlator:
@@ -45,14 +67,14 @@ class Correlator:
         reach = int(reach)
         if reach < 0:
             raise ValueError(f"reach must be ≥ 0 cells, got {reach}")
+        self.people = people
         self.shape = people.shape
         self.reach = reach
         self.workers = workers
         # A tap at offset p reads row i + p ∈ [−reach, nrows + reach); with nrows + reach rows
         # the ones below 0 wrap into the zero padding, never onto the raster.
         self._fft_shape = tuple(sfft.next_fast_len(n + reach, real=True) for n in people.shape)
-        self._spectrum = sfft.rfft2(people, self._fft_shape, workers=workers)
-        self._occupied = sfft.rfft2((people != 0).astype(float), self._fft_shape, workers=workers)
+        self._spectrum = self._occupied = None  # transformed at the first large kernel
 
     def __call__(self, rows, cols, frac) -> np.ndarray:
         """``out[i, j] = Σ_k frac[k] · people[i + rows[k], j + cols[k]]`` (off-raster cells zero).
@@ -69,6 +91,13 @@ class Correlator:
             raise ValueError(f"a kernel tap lies beyond reach = {self.reach} cells")
         keep = frac != 0
         rows, cols, frac = rows[keep], cols[keep], frac[keep]
+        if frac.size <= DIRECT_TAPS:
+            out = np.empty(self.shape)
+            direct_correlation(self.people, rows, cols, frac, out)
+            return out
+        if self._spectrum is None:
+            self._spectrum = sfft.rfft2(self.people, self._fft_shape, workers=self.workers)
+            self._occupied = sfft.rfft2((self.people != 0).astype(float), self._fft_shape, workers=self.workers)
         m, n = self._fft_shape
         kernel = np.zeros((m, n))
         # Circular convolution with kernel[−p mod m, −q mod n] = frac reads people[i + p, j + q].

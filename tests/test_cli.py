@@ -248,6 +248,43 @@ def test_console_script_exits_2_without_traceback(tmp_path):
     assert proc.returncode == 2 and "required" in proc.stderr
 
 
+@pytest.mark.parametrize("extra", [(), ("--split",)])
+def test_ctrl_c_stops_a_search_with_one_line_and_130(extra):
+    # A long exact search on the default scenario, interrupted once its search has begun:
+    # one line, no traceback (numba's SystemError chain included), status 130. The timeout only
+    # guards against a hang; how fast it stops is measured, not asserted.
+    import signal
+
+    exe = shutil.which("skyrisk", path=str(__import__("pathlib").Path(sys.executable).parent))
+    proc = subprocess.Popen([exe, "-v", "pareto", "--scenario", "synthetic-city", "--method", "exact", *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines = []
+    for line in proc.stderr:
+        lines.append(line)
+        if "labels" in line or "hull edge" in line:
+            break
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    lines += err.splitlines(keepends=True)
+    assert proc.returncode == 130, "".join(lines)
+    assert lines[-1].strip() == "skyrisk pareto: interrupted"
+    assert "Traceback" not in "".join(lines) and "SystemError" not in "".join(lines)
+
+
+def test_interrupt_seen_through_a_compiled_kernel():
+    from core.cli import _interrupted
+
+    try:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt:
+            raise SystemError("<numba function> returned a result with an exception set")
+    except SystemError as exc:
+        assert _interrupted(exc)
+    assert not _interrupted(SystemError("other"))
+    assert not _interrupted(ValueError("x"))
+
+
 def test_descent_json_keys_and_values(capsys):
     from core.descent import descent
     from core.fatality import fatality_probability

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.correlate import Correlator
+from core.correlate import DIRECT_TAPS, Correlator
 from core.exposure import disc_kernel, offset_kernel
 
 
@@ -34,7 +34,7 @@ def test_random_kernels_equal_the_direct_sum(seed):
     shape = tuple(rng.integers(3, 30, 2))
     people = sparse_raster(rng, shape)
     reach = int(rng.integers(0, 9))
-    n = int(rng.integers(1, 40))
+    n = int(rng.integers(1, 30)) if seed % 2 else int(rng.integers(DIRECT_TAPS + 1, 250))  # direct, then FFT
     rows, cols = rng.integers(-reach, reach + 1, (2, n))
     frac = rng.random(n) * (rng.random(n) < 0.8)  # some zero taps
     got = Correlator(people, reach)(rows, cols, frac)
@@ -62,11 +62,12 @@ def test_an_empty_neighbourhood_weighs_exactly_zero():
     # One occupied cell: every output whose taps miss it is exactly 0, not rounding noise.
     people = np.zeros((50, 60))
     people[25, 30] = 1e6
-    rows, cols = np.meshgrid(np.arange(-3, 4), np.arange(-3, 4), indexing="ij")
+    rows, cols = np.meshgrid(np.arange(-4, 5), np.arange(-4, 5), indexing="ij")
     frac = np.full(rows.size, 0.25)
-    got = Correlator(people, 3)(rows.ravel(), cols.ravel(), frac)
+    assert rows.size > DIRECT_TAPS  # the FFT's path
+    got = Correlator(people, 4)(rows.ravel(), cols.ravel(), frac)
     near = np.zeros(people.shape, bool)
-    near[22:29, 27:34] = True
+    near[21:30, 26:35] = True
     assert np.all(got[~near] == 0.0)
     np.testing.assert_allclose(got[near], 0.25e6, rtol=1e-12)
 
