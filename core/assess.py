@@ -107,6 +107,7 @@ __all__ = [
     "RISK_COLUMNS",
     "ASSESSMENT_COLUMNS",
     "DEFAULT_THRESHOLD_PER_FH",
+    "OUTSIDE_LIMIT",
     "assess",
     "assessment_totals",
     "risk_raster",
@@ -136,6 +137,7 @@ ASSESSMENT_COLUMNS = (
     "vehicles_exposed",
     *RISK_COLUMNS,
     "over_threshold",
+    "outside_fraction",
 )
 """Columns of :func:`assess`'s table besides ``geometry`` (the ground risk area):
 
@@ -144,10 +146,18 @@ geodesic) [m], ``duration_s`` [s], ``altitude_m`` (the higher end, used for the 
 [m], ``speed_m_s`` (planned) [m/s], ``half_width_m`` (L_threat, or the half side drawn for a
 hover) [m], ``drift_m`` [m], ``area_m2`` (A_GRA) [m²], ``impact_energy_j`` [J],
 ``people_exposed`` (people inside the area) [persons], ``vehicles_exposed`` (vehicles inside
-it) [vehicles], the :data:`RISK_COLUMNS`, and ``over_threshold`` (``total_per_fh`` above the
-threshold)."""
+it) [vehicles], the :data:`RISK_COLUMNS`, ``over_threshold`` (``total_per_fh`` above the
+threshold), and ``outside_fraction`` (the share of the ground risk area outside the population
+data, where nobody is counted) [-]."""
 
 DEFAULT_THRESHOLD_PER_FH = 1e-7
+
+OUTSIDE_LIMIT = 0.05
+"""Largest share [-] of a plan's ground risk area (area-weighted over its airborne segments)
+that may lie outside the population data before :func:`assess` refuses the plan: beyond the
+data nobody is counted, so such a plan would read as safer than it is (a plan in the wrong
+place, or with lon and lat swapped, would read as perfectly safe). ``allow_outside=True``
+assesses it anyway, each segment saying how much of it was outside."""
 """Acceptable risk per flight hour [expected fatalities per flight hour] when ``threshold`` is
 not given: 1e-7, the order of magnitude of the rate of third-party ground fatalities of manned
 aviation that is commonly taken as the target level for unmanned aircraft (e.g. [2])."""
@@ -351,6 +361,7 @@ def assess(
     weight_reading: str = "relative_density",
     critical_area_model: str = "dalamagkidis",
     descent_model: str = "su2022",
+    allow_outside: bool = False,
 ):
     """Ground and air risk of each segment of a flight plan ([1]; see the module docstring).
 
@@ -415,6 +426,10 @@ def assess(
     descent_model : str, default "su2022"
         A rotorcraft's descent: :data:`core.descent.DESCENT_MODELS` (``"su2022"``, [1] Eq.
         11–16; ``"casex"``, casex's ballistic descent with horizontal drag; rotorcraft only).
+    allow_outside : bool, default False
+        Assess a plan even when more than :data:`OUTSIDE_LIMIT` of its ground risk area lies
+        outside the population data (the grid's extent, else the zones' bounding box), where
+        nobody is counted. Every segment's ``outside_fraction`` says how much of it was.
 
     Returns
     -------
@@ -425,12 +440,14 @@ def assess(
         ``people_source`` (``"grid"``, ``"zones"`` or ``"none"``), ``vehicle``, and the models
         used: ``zones_preset`` (its name; None without zones), ``weight_reading`` (None unless
         the densities come from ``regional_total``), ``critical_area_model``,
-        ``descent_model`` and ``fatality_model``.
+        ``descent_model`` and ``fatality_model``; and ``outside_fraction``, the plan's
+        (area-weighted over the airborne segments; 0 without population data).
 
     Raises
     ------
     ValueError
-        On a bad argument (the message names it), zones or roads that fail their validation,
+        When more than :data:`OUTSIDE_LIMIT` of the plan's ground risk area lies outside the
+        population data (unless ``allow_outside``); on a bad argument (the message names it), zones or roads that fail their validation,
         a grid in another CRS than ``epsg``, or airports / TFRs without :mod:`core.airspace` or
         in another CRS.
     """
@@ -439,6 +456,8 @@ def assess(
 
     if not isinstance(plan, FlightPlan):
         raise ValueError(f"plan must be a core.flightplan.FlightPlan, got {type(plan).__name__}")
+    if not isinstance(allow_outside, (bool, np.bool_)):
+        raise ValueError(f"allow_outside must be True or False, got {allow_outside!r}")
     v = _vehicle(vehicle)
     if grid is not None and not isinstance(grid, PopulationGrid):
         raise ValueError(f"grid must be a core.grid.PopulationGrid or None, got {type(grid).__name__}")
@@ -512,6 +531,7 @@ def assess(
     xy_local = metric.xy - origin
     lam = v.crash_rate
 
+    extent = _data_extent(grid, zones)
     records = []
     geoms = []
     for seg in plan.segments():
@@ -530,6 +550,7 @@ def assess(
         if alt <= 0.0:
             rec.update(half_width_m=0.0, drift_m=0.0, area_m2=0.0, impact_energy_j=0.0, people_exposed=0.0, vehicles_exposed=0.0)
             rec.update({c: 0.0 for c in RISK_COLUMNS})
+            rec["outside_fraction"] = 0.0
             records.append(rec)
             geoms.append(Polygon())
             continue
@@ -578,6 +599,7 @@ def assess(
             impact_energy_j=p.impact_energy_j,
             people_exposed=float(counts.sum()) if counts.size else 0.0,
             vehicles_exposed=vehicles_exposed,
+            outside_fraction=_outside(polygon, extent),
         )
         for name, rate in (
             ("ground_people", people_rate),
@@ -591,6 +613,16 @@ def assess(
         records.append(rec)
         geoms.append(polygon)
 
+    outside = _plan_outside(records)
+    if outside > OUTSIDE_LIMIT and not allow_outside:
+        x0, y0, x1, y1 = extent.bounds
+        raise ValueError(
+            f"plan: {outside:.1%} of its ground risk area lies outside the population data (the "
+            f"{people.source}, x {x0:,.0f}…{x1:,.0f} m, y {y0:,.0f}…{y1:,.0f} m in EPSG:{code}), where nobody "
+            f"is counted; more than {OUTSIDE_LIMIT:.0%} would read as safer than it is. Check that the plan "
+            "is where the data is (and lon/lat not swapped), or pass allow_outside=True (--allow-outside) to "
+            "assess it anyway"
+        )
     for rec in records:
         rec["over_threshold"] = bool(rec["total_per_fh"] > limit)
     columns = {c: [rec[c] for rec in records] for c in ASSESSMENT_COLUMNS}
@@ -607,8 +639,35 @@ def assess(
         critical_area_model=critical_area_model,
         descent_model=descent_model,
         fatality_model=fatality_model,
+        outside_fraction=outside,
     )
     return table
+
+
+def _data_extent(grid, zones):
+    """Where the population data is (shapely polygon in the assessment's CRS), or None."""
+    from shapely.geometry import box
+
+    if grid is not None:
+        return box(*grid.bounds)
+    if zones is not None and len(zones):
+        return box(*zones.total_bounds)
+    return None
+
+
+def _outside(polygon, extent) -> float:
+    """Share [-] of a ground risk area outside the data extent (0 without data)."""
+    if extent is None or polygon.is_empty or polygon.area <= 0:
+        return 0.0
+    return float(min(1.0, polygon.difference(extent).area / polygon.area))
+
+
+def _plan_outside(records) -> float:
+    """The plan's share outside the data: the segments' shares weighted by their areas."""
+    area = math.fsum(rec["area_m2"] for rec in records)
+    if area <= 0:
+        return 0.0
+    return math.fsum(rec["area_m2"] * rec["outside_fraction"] for rec in records) / area
 
 
 def _area_corners(a, b, r, drift, wind_from, zero):
@@ -663,8 +722,9 @@ def assessment_totals(table) -> dict:
         [expected fatalities per flight] and ``<c>_per_fh`` = ``<c>_per_flight /
         flight_hours`` [expected fatalities per flight hour] (the duration-weighted mean of the
         segments' rates; NaN for a plan of zero duration); ``threshold_per_fh``;
-        ``over_threshold`` (the plan's ``total_per_fh`` above the threshold) and
-        ``segments_over_threshold`` (how many segments are).
+        ``over_threshold`` (the plan's ``total_per_fh`` above the threshold),
+        ``segments_over_threshold`` (how many segments are) and ``outside_fraction`` (the
+        share of the ground risk area outside the population data, area-weighted) [-].
 
     Raises
     ------
@@ -690,6 +750,9 @@ def assessment_totals(table) -> dict:
     out["threshold_per_fh"] = limit
     out["over_threshold"] = bool(out["total_per_fh"] > limit)
     out["segments_over_threshold"] = int(np.count_nonzero(table["over_threshold"].to_numpy()))
+    area = math.fsum(float(x) for x in table["area_m2"])
+    out["outside_fraction"] = (math.fsum(float(a) * float(f) for a, f in zip(table["area_m2"], table["outside_fraction"]))
+                               / area if area > 0 else 0.0)
     return out
 
 

@@ -286,7 +286,8 @@ def _cmd_assess(args) -> int:
     # the zones in the classes of the chosen preset.
     table = assess(plan, vehicle, **scenario.assess_layers(args.zones_preset), wind_speed=args.wind_speed,
                    wind_from=args.wind_from, threshold=args.threshold, zones_preset=args.zones_preset,
-                   critical_area_model=args.critical_area_model, descent_model=args.descent_model)
+                   critical_area_model=args.critical_area_model, descent_model=args.descent_model,
+                   allow_outside=args.allow_outside)
     totals = assessment_totals(table)
     columns = [c for c in table.columns if c != "geometry"]
     segments = [{c: _json_value(row[c]) for c in columns} for _, row in table.iterrows()]
@@ -300,15 +301,20 @@ def _cmd_assess(args) -> int:
           f"{totals['duration_s'] / 60:.1f} min, vehicle {vehicle.name}, scenario {scenario.name}")
     print(f"zones preset {models['zones_preset'] or '(no zones)'}, critical area {models['critical_area_model']}, "
           f"descent {models['descent_model']}, fatality {models['fatality_model']}")
+    outside = totals["outside_fraction"] > 0
     print(f"{'#':>3}  {'length m':>9}  {'people /fh':>11}  {'vehicles /fh':>12}  {'air /fh':>9}  {'TFR /fh':>9}  "
-          f"{'total /fh':>10}  {'total /flight':>13}  over")
+          f"{'total /fh':>10}  {'total /flight':>13}  over" + ("  outside the data" if outside else ""))
     for seg in segments:
         print(f"{seg['segment']:>3}  {seg['length_m']:>9,.1f}  {seg['ground_people_per_fh']:>11.2e}  "
               f"{seg['ground_vehicles_per_fh']:>12.2e}  {seg['air_aircraft_per_fh']:>9.2e}  {seg['air_tfr_per_fh']:>9.2e}  "
-              f"{seg['total_per_fh']:>10.2e}  {seg['total_per_flight']:>13.2e}  {'*' if seg['over_threshold'] else ''}")
+              f"{seg['total_per_fh']:>10.2e}  {seg['total_per_flight']:>13.2e}  {'*' if seg['over_threshold'] else ' '}"
+              + (f"     {seg['outside_fraction']:>6.1%}" if outside else ""))
     print(f"plan: {totals['total_per_fh']:.2e} expected fatalities per flight hour, "
           f"{totals['total_per_flight']:.2e} per flight; {totals['segments_over_threshold']} segments over the threshold "
           f"{totals['threshold_per_fh']:.1e} per flight hour")
+    if outside:
+        print(f"warning: {totals['outside_fraction']:.1%} of the ground risk area lies outside the population data "
+              "and counts nobody: the risks above are lower bounds", file=sys.stderr)
     return 0
 
 
@@ -407,6 +413,9 @@ def _parser() -> argparse.ArgumentParser:
                         "with or without its obstacle reduction")
     p.add_argument("--descent-model", choices=_DESCENT_CHOICES, default="su2022",
                    help="a rotorcraft's fall: su2022 (no horizontal drag; default) or casex (drag on the whole velocity)")
+    p.add_argument("--allow-outside", action="store_true",
+                   help="assess a plan even if more than 5 %% of its ground risk area lies outside the scenario's "
+                        "population data (nobody is counted there; every segment says how much)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=_cmd_assess)
 

@@ -412,8 +412,10 @@ def segment_igrc(
         raise ValueError(f"grid must be a core.grid.PopulationGrid, got {type(grid).__name__}")
     v = _vehicle(vehicle)
     if isinstance(table_or_plan, FlightPlan):
+        # Every segment reports its own share outside the grid (``outside_fraction``), so a
+        # plan reaching beyond the data is assessed and says so rather than being refused.
         table = assess(table_or_plan, v, grid, wind_speed=wind_speed, wind_from=wind_from, epsg=epsg,
-                       half_width=half_width)
+                       half_width=half_width, allow_outside=True)
     else:
         table = table_or_plan
         missing = [c for c in ("segment", "speed_m_s") if c not in getattr(table, "columns", ())]

@@ -216,7 +216,8 @@ class AppState(HasTraits):
     risk_table = Instance(object, allow_none=True,
                           help="core.assess.assess of the selected route, else of the path (a GeoDataFrame), or None.")
     risk_totals = Dict(default_value=None, allow_none=True, help="core.assess.assessment_totals of risk_table, or None.")
-    risk_note = Unicode("", help="Why there is no risk table (no path, no CRS, an error), or ''.")
+    risk_note = Unicode("", help="Why there is no risk table (no path, no CRS, an error), what to know about the "
+                                 "one shown (part of it outside the population data), or ''.")
     risk_busy = Bool(False, help="Whether the background worker is assessing the route.")
     replan_result = Instance(object, allow_none=True, help="The last core.replan.ReplanResult, or None.")
     replan_busy = Bool(False, help="Whether a replanning is running.")
@@ -563,8 +564,12 @@ class AppState(HasTraits):
                 scenario = job["scenario"]
                 table = assess(plan, job["vehicle"], grid=scenario.grid, **self._layers(scenario, job["zones_preset"]),
                                wind_speed=job["wind_speed"], wind_from=job["wind_from"], threshold=job["threshold"],
-                               critical_area_model=job["critical_area_model"])
+                               critical_area_model=job["critical_area_model"], allow_outside=True)
                 lonlat = _lonlat(plan)
+                outside = table.attrs["outside_fraction"]
+                if outside > 0:
+                    note = (f"{outside:.1%} of the ground risk area lies outside the population data and counts "
+                            "nobody: these risks are lower bounds")
             except Exception as exc:  # noqa: BLE001 — shown as one line, never a traceback
                 if not isinstance(exc, ValueError):
                     log.exception("risk assessment failed")
@@ -575,7 +580,7 @@ class AppState(HasTraits):
                 if table is None:
                     self._set_risk(None, "", note, key=None)
                 else:
-                    self._set_risk(table, source, "", key=job["key"], lonlat=lonlat)
+                    self._set_risk(table, source, note, key=job["key"], lonlat=lonlat)
 
     def _set_risk(self, table, source: str, note: str, key, lonlat=()) -> None:
         from core.assess import assessment_totals

@@ -411,9 +411,13 @@ def test_half_width_override_and_fixed_wing():
     base = assess(plan, "delivery_drone", grid=grid)
     # a uniform density: the rate does not depend on the width of the area
     np.testing.assert_allclose(easa["ground_people_per_fh"], base["ground_people_per_fh"], rtol=1e-9)
-    glide = assess(_plan([(X0 + 1400, Y0 - 100), (X0 + 100, Y0 - 1400)], alt=100.0, speed=18.0), "small_fixed_wing", grid=grid)
+    glide = assess(_plan([(X0 + 1400, Y0 - 100), (X0 + 100, Y0 - 1400)], alt=100.0, speed=18.0), "small_fixed_wing",
+                   grid=grid, allow_outside=True)
     assert glide["half_width_m"][0] == pytest.approx(1000.0, rel=1e-12)  # H·K, outside the grid in part
     assert 0 < glide["people_exposed"][0] < (5 / 625) * glide["area_m2"][0]
+    assert 0.3 < glide["outside_fraction"][0] < 0.5  # 40 %: refused without allow_outside
+    with pytest.raises(ValueError, match="outside the population data"):
+        assess(_plan([(X0 + 1400, Y0 - 100), (X0 + 100, Y0 - 1400)], alt=100.0, speed=18.0), "small_fixed_wing", grid=grid)
 
 
 def test_grid_and_zones_against_a_shapely_oracle():

@@ -636,6 +636,17 @@ def test_risk_table_follows_path_vehicle_and_threshold(block):
     assert s.risk_table is None and "two distinct vertices" in s.risk_note
 
 
+def test_risk_of_a_path_reaching_beyond_the_data_says_so(block):
+    # The panel assesses it (a drawn path may run off the map) and warns how much counts nobody.
+    s = _block_state(block)
+    assert s.risk_note == ""
+    x0, y0, x1, y1 = block.grid.bounds
+    s.path = [s.path[0], (x1 + 2000.0, s.path[0][1])]
+    assert s.wait_risk(TIMEOUT) and s.risk_table is not None
+    share = s.risk_table.attrs["outside_fraction"]
+    assert share > 0.05 and f"{share:.1%} of the ground risk area lies outside the population data" in s.risk_note
+
+
 def test_risk_table_of_the_selected_route_and_no_crs(small_city, paper):
     s = computed(AppState(small_city))
     s.selected_route = 0

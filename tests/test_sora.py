@@ -242,7 +242,7 @@ def test_segment_igrc_takes_the_densest_cell_under_the_area(small):
 
 def test_segment_igrc_from_a_table_equals_from_the_plan(small):
     grid, plan = small
-    table = assess(plan, "delivery_drone", grid)
+    table = assess(plan, "delivery_drone", grid, allow_outside=True)  # its last segment reaches the edge
     a = segment_igrc(plan, grid, "delivery_drone")
     b = segment_igrc(table, grid, "delivery_drone")
     assert a.drop(columns="geometry").equals(b.drop(columns="geometry"))
@@ -250,7 +250,7 @@ def test_segment_igrc_from_a_table_equals_from_the_plan(small):
 
 def test_segment_igrc_options(small):
     grid, plan = small
-    table = assess(plan, "delivery_drone", grid)
+    table = assess(plan, "delivery_drone", grid, allow_outside=True)  # its last segment reaches the edge
     assert segment_igrc(table, grid, "delivery_drone", max_speed=30.0)["igrc"].iloc[0] == 6  # 3 m column
     assert segment_igrc(table, grid, "delivery_drone", controlled=True)["igrc"].tolist() == [1, 1, 1]
     per_segment = segment_igrc(table, grid, "delivery_drone", controlled=np.array([True, False, False]))
