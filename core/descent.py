@@ -53,6 +53,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .ranges import check_range
 from .validate import choice
 from .vehicles import Vehicle, get_vehicle
 
@@ -111,7 +112,8 @@ IMPACT_RADIUS_RULES = ("descent", "easa_1to1")
 
 
 def _values(name: str, value, unit: str = "", *, allow_zero: bool = False):
-    """``value`` as a float (0-d input) or float64 array, finite and > 0 (≥ 0 if allowed)."""
+    """``value`` as a float (0-d input) or float64 array, finite and > 0 (≥ 0 if allowed), and
+    in its physical range when it has one (:data:`core.ranges.PHYSICAL_RANGES`)."""
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
@@ -123,6 +125,7 @@ def _values(name: str, value, unit: str = "", *, allow_zero: bool = False):
         first = float(arr[bad].flat[0]) if arr.ndim else float(arr)
         where = "" if arr.ndim == 0 else f" ({int(bad.sum())} of {arr.size} values), first bad value"
         raise ValueError(f"{name} must be finite and {bound}{suffix}; got{where} {first!r}")
+    check_range(name, arr)
     return float(arr) if arr.ndim == 0 else arr
 
 

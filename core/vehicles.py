@@ -36,6 +36,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .ranges import check_range
 from .validate import choice, positive_scalar
 
 __all__ = [
@@ -111,7 +112,8 @@ class Vehicle:
     ------
     ValueError
         On an empty name, an unknown kind or crash-rate class, a mass, speed, altitude, area,
-        coefficient or dimension that is not finite and > 0, a fixed-wing without lift
+        coefficient or dimension that is not finite and > 0 or lies outside its physical range
+        (:data:`core.ranges.PHYSICAL_RANGES`), a fixed-wing without lift
         coefficient or wing area, or a rotorcraft given one of the fixed-wing fields.
     """
 
@@ -144,7 +146,8 @@ class Vehicle:
             ("drag_coefficient", ""),
             ("characteristic_dimension", "m"),
         ):
-            value = positive_scalar(field_name, getattr(self, field_name), unit)
+            value = check_range(field_name, positive_scalar(field_name, getattr(self, field_name), unit),
+                                f" of {self.name!r}")
             object.__setattr__(self, field_name, value)
         fixed = ("lift_coefficient", "wing_area", "drag_reference_area")
         units = {"lift_coefficient": "", "wing_area": "m²", "drag_reference_area": "m²"}
@@ -157,6 +160,8 @@ class Vehicle:
                     )
             for field_name in fixed:
                 value = _optional_positive(field_name, getattr(self, field_name), units[field_name])
+                if value is not None:
+                    check_range(field_name, value, f" of {self.name!r}")
                 object.__setattr__(self, field_name, value)
         else:
             for field_name in fixed:

@@ -81,10 +81,10 @@ def test_vertical_fall_from_rest_agrees_with_casex_to_rounding(seed):
 
 def test_casex_constants_are_restored():
     before = casex.constants.GRAVITY, casex.constants.AIR_DENSITY
-    with casex_constants(1.0, 2.0):
-        assert (casex.constants.GRAVITY, casex.constants.AIR_DENSITY) == (1.0, 2.0)
+    with casex_constants(9.8, 1.1):
+        assert (casex.constants.GRAVITY, casex.constants.AIR_DENSITY) == (9.8, 1.1)
     assert (casex.constants.GRAVITY, casex.constants.AIR_DENSITY) == before == (9.81, 1.225)
-    with pytest.raises(ZeroDivisionError), casex_constants(5.0):
+    with pytest.raises(ZeroDivisionError), casex_constants(9.8):
         1 / 0
     assert casex.constants.GRAVITY == 9.81
     with pytest.raises(ValueError, match="gravity must be finite and > 0"):
@@ -146,7 +146,7 @@ def test_descent_model_errors():
     with pytest.raises(ValueError, match="'casex' is a ballistic descent for rotorcraft.*small_fixed_wing"):
         descent("small_fixed_wing", descent_model="casex")
     with pytest.raises(ValueError, match="altitude: casex's ballistic descent overflows"):
-        casex_descent_from_parameters(0.2, 1.0, 1.2, 1.0, 5000.0)
+        casex_descent_from_parameters(0.2, 1.0, 1.2, 1.0, 2000.0)
     with pytest.raises(ValueError, match="speed must be finite and ≥ 0"):
         casex_descent_from_parameters(1.0, 0.1, 0.5, -1.0, 50.0)
 

@@ -142,11 +142,12 @@ def test_ballistic_limits():
     assert ds.ballistic_fall_time(h, vt) == pytest.approx(math.sqrt(2 * h / G) * (1 + x / 6), rel=1e-13)
     assert ds.ballistic_impact_speed(h, vt) == pytest.approx(math.sqrt(2 * G * h) * (1 - x / 2), rel=1e-13)
     # large H: terminal speed, t ≈ H / v_T + (v_T/g)·ln 2, no overflow
-    vt = 2.0
-    t = ds.ballistic_fall_time(1e4, vt)
+    # (at the highest valid altitude, core.ranges; g·H/v_T² ≈ 78,000)
+    vt = 0.5
+    t = ds.ballistic_fall_time(2e3, vt)
     assert math.isfinite(t)
-    assert t == pytest.approx(1e4 / vt + vt / G * math.log(2.0), rel=1e-12)
-    assert ds.ballistic_impact_speed(1e4, vt) == pytest.approx(vt, rel=1e-15)
+    assert t == pytest.approx(2e3 / vt + vt / G * math.log(2.0), rel=1e-12)
+    assert ds.ballistic_impact_speed(2e3, vt) == pytest.approx(vt, rel=1e-15)
 
 
 def test_vectorised_over_altitude_and_wind():
