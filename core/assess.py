@@ -447,7 +447,7 @@ def assess(
     ------
     ValueError
         When more than :data:`OUTSIDE_LIMIT` of the plan's ground risk area lies outside the
-        population data (unless ``allow_outside``); on a bad argument (the message names it), zones or roads that fail their validation,
+        population data (unless ``allow_outside``); for a plan that takes no time; on a bad argument (the message names it), zones or roads that fail their validation,
         a grid in another CRS than ``epsg``, or airports / TFRs without :mod:`core.airspace` or
         in another CRS.
     """
@@ -458,6 +458,11 @@ def assess(
         raise ValueError(f"plan must be a core.flightplan.FlightPlan, got {type(plan).__name__}")
     if not isinstance(allow_outside, (bool, np.bool_)):
         raise ValueError(f"allow_outside must be True or False, got {allow_outside!r}")
+    if not plan.duration_s > 0:
+        raise ValueError(
+            f"plan: it takes no time (duration {plan.duration_s!r} s: its vertices coincide and it has no "
+            "times), so it has no risk per flight hour; give it two distinct positions or times (a hover)"
+        )
     v = _vehicle(vehicle)
     if grid is not None and not isinstance(grid, PopulationGrid):
         raise ValueError(f"grid must be a core.grid.PopulationGrid or None, got {type(grid).__name__}")

@@ -121,3 +121,14 @@ def test_allow_outside_must_be_a_bool(scenario, tmp_path):
     plan = read(write(tmp_path, lonlat_plan(scenario, [(x0 + 500, y0 + 500), (x0 + 900, y0 + 500)])))
     with pytest.raises(ValueError, match="allow_outside"):
         assess(plan, "delivery_drone", grid=scenario.grid, allow_outside="yes")
+
+
+def test_a_plan_that_takes_no_time_is_refused(scenario):
+    # Once a NaN per flight hour; a hover (times given) is a plan and is assessed.
+    xy = np.array([scenario.start, scenario.start])
+    plan = FlightPlan.from_vertices(xy, scenario.grid.crs, [50.0, 50.0], 10.0)
+    with pytest.raises(ValueError, match="plan: it takes no time"):
+        assess(plan, "delivery_drone", grid=scenario.grid)
+    hover = FlightPlan.from_vertices(xy, scenario.grid.crs, [50.0, 50.0], 10.0, times=[0.0, 60.0])
+    table = assess(hover, "delivery_drone", grid=scenario.grid)
+    assert table["duration_s"].tolist() == [60.0] and np.isfinite(assessment_totals(table)["total_per_fh"])
