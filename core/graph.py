@@ -52,6 +52,8 @@ __all__ = [
     "primitive_offsets",
     "length_error_bound",
     "rasterise_no_fly",
+    "MAX_GRAPH_BYTES",
+    "graph_bytes",
 ]
 
 DEFAULT_WEIGHT = "buffer"
@@ -313,7 +315,7 @@ class Graph:
     def with_r(self, r: float) -> "Graph":
         """The same graph for another impact half-width; reuses the offsets, no-fly masks and
         weight kind."""
-        return _build(self.grid, positive_scalar("r", r, "m"), self.sigma, self.offsets, self.no_fly, self.no_fly_mode,
+        return _build(self.grid, self.grid.half_width("r", r), self.sigma, self.offsets, self.no_fly, self.no_fly_mode,
                       self.weight)
 
 
@@ -413,8 +415,8 @@ def build_graph(
     """
     if not isinstance(grid, PopulationGrid):
         raise ValueError(f"grid must be a core.grid.PopulationGrid, got {type(grid).__name__}")
-    r = positive_scalar("r", r, "m")
-    sigma = positive_scalar("sigma", sigma, "m")
+    r = grid.half_width("r", r)
+    sigma = grid.half_width("sigma", sigma)
     if sigma < grid.cell_size:
         raise ValueError(
             f"sigma must be at least the cell size {grid.cell_size:g} m (the paper asks ≥ 2√2·δ = "
@@ -424,4 +426,22 @@ def build_graph(
     choice("weight", weight, WEIGHTS)
     mask = _no_fly_mask(grid, no_fly)
     offsets = primitive_offsets(sigma / grid.cell_size)
+    need = graph_bytes(grid.shape, len(offsets))
+    if need > MAX_GRAPH_BYTES:
+        raise ValueError(
+            f"sigma = {sigma:g} m on this {grid.shape[0]}×{grid.shape[1]} grid makes {len(offsets):,} offsets per "
+            f"vertex, whose weights need {need / 2**30:,.1f} GiB (at most {MAX_GRAPH_BYTES / 2**30:g} GiB); "
+            "use a smaller sigma, a coarser grid or a crop of it"
+        )
     return _build(grid, r, sigma, offsets, mask, no_fly_mode, weight)
+
+
+MAX_GRAPH_BYTES = 4 * 2**30
+"""Largest G_σ :func:`build_graph` allocates [bytes] (estimated by :func:`graph_bytes` first)."""
+
+
+def graph_bytes(shape, n_offsets: int) -> int:
+    """Memory of a G_σ over a grid of ``shape`` with ``n_offsets`` offsets [bytes]: its weights
+    (8 bytes per vertex and offset) plus the build's working rasters (about 8 per vertex)."""
+    cells = int(shape[0]) * int(shape[1])
+    return 8 * cells * (int(n_offsets) + 8)

@@ -274,6 +274,33 @@ class PopulationGrid:
         return (self.x0, self.y0 - nrows * d, self.x0 + ncols * d, self.y0)
 
     @property
+    def extent_m(self) -> float:
+        """The grid's larger side [m]."""
+        nrows, ncols = self.shape
+        return max(nrows, ncols) * self.cell_size
+
+    @property
+    def reach_m(self) -> float:
+        """The largest impact half-width or neighbourhood radius on this grid [m]: its larger
+        side, or 8 cells on a grid smaller than that (where large values cost nothing)."""
+        return max(self.extent_m, 8.0 * self.cell_size)
+
+    def half_width(self, name: str, value, unit: str = "m") -> float:
+        """``value`` as an impact half-width or a neighbourhood radius on this grid [m]: finite,
+        > 0 and at most :attr:`reach_m`. A strip (or a neighbourhood) as wide as the grid
+        already covers all of it, so a larger value changes little; its kernels and offsets
+        would grow as (value/δ)² (r = 1e6 m once asked for tens of GiB)."""
+        from .validate import positive_scalar
+
+        value = positive_scalar(name, value, unit)
+        if value > self.reach_m:
+            raise ValueError(
+                f"{name} must be at most {self.reach_m:,.0f} {unit}, the grid's larger side (a strip or "
+                f"neighbourhood that wide already covers the whole grid), got {value:g} {unit}"
+            )
+        return value
+
+    @property
     def total(self) -> float:
         """Total population [persons]."""
         return float(self.people.sum())

@@ -120,3 +120,25 @@ def test_each_offset_weighs_as_its_own_correlation(weight):
         got = graph.weights[:, :, k]
         assert np.array_equal(np.isfinite(got), np.isfinite(want)), (di, dj)
         np.testing.assert_allclose(got[np.isfinite(want)], want[np.isfinite(want)], rtol=1e-12, atol=1e-12)
+
+
+def test_work_is_bounded_by_the_grid_before_anything_is_allocated():
+    # r and σ at most the grid's larger side; a σ whose weights would not fit is refused with
+    # the memory it would need (r = 1e6 m or σ = 1e5 m once allocated tens of GiB or hung).
+    from core.graph import MAX_GRAPH_BYTES, graph_bytes
+
+    grid = PopulationGrid(np.ones((300, 200)), 0.0, 3000.0, 10.0, None)
+    assert grid.extent_m == 3000.0 and grid.reach_m == 3000.0
+    for kwargs, message in (({"r": 1e6, "sigma": 30.0}, "r must be at most 3,000 m"),
+                            ({"r": 30.0, "sigma": 1e5}, "sigma must be at most 3,000 m"),
+                            ({"r": 1e308, "sigma": 30.0}, "r must be at most")):
+        with pytest.raises(ValueError, match=message):
+            build_graph(grid, **kwargs)
+    with pytest.raises(ValueError, match=r"offsets per vertex, whose weights need [0-9,.]+ GiB \(at most 4 GiB\)"):
+        build_graph(grid, 30.0, 2500.0)
+    assert graph_bytes((300, 200), 24) == 8 * 60_000 * 32 < MAX_GRAPH_BYTES
+    with pytest.raises(ValueError, match="r must be at most"):
+        build_graph(grid, 30.0, 30.0).with_r(5000.0)
+    # On a grid smaller than 8 cells the bound is 8 cells.
+    tiny = PopulationGrid(np.ones((2, 3)), 0.0, 20.0, 10.0, None)
+    assert tiny.reach_m == 80.0
