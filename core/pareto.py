@@ -833,7 +833,8 @@ _MAX_LABEL_ID = 2**31 - 1
 """Labels are numbered with 32-bit integers."""
 
 DEFAULT_MAX_LABELS = (2 << 30) // LABEL_BYTES
-""":func:`exact_frontier` stops with a clear error rather than hold more than 2 GiB of labels."""
+""":func:`exact_frontier` stops with a clear error rather than hold more than 2 GiB of labels
+(the label arrays; the process's own memory — Python, the grid, G_σ — comes on top)."""
 
 
 def _hull_flags(points: np.ndarray) -> np.ndarray:
@@ -1236,8 +1237,14 @@ def _split_search(graph: Graph, s: int, t: int, hl, hw, hull: list, upper, tol, 
 def _label_search(graph: Graph, s: int, t: int, hl, hw, tol, cut_arrays, max_labels, progress, lo, hi):
     """The BOA* search of :func:`exact_frontier`: the routes found [(length, people, path)] and
     the final state [heap size, labels, solutions, pops, cut, merged]; ``lo``, ``hi`` [m] scale
-    the progress fraction."""
-    cap = 1 << 16 if max_labels is None else max(graph.offsets.shape[0] + 1, min(1 << 16, int(max_labels)))
+    the progress fraction.
+
+    With a budget the label arrays are allocated at their full size at once: the operating
+    system maps their pages only as the search writes them, so memory follows the labels held,
+    and no growth ever copies them (doubling arrays held the old and the new copy at once, half
+    as much again as the budget). Without one they grow by doubling."""
+    nk = graph.offsets.shape[0]
+    cap = 1 << 16 if max_labels is None else max(nk + 1, min(int(max_labels), _MAX_LABEL_ID))
     lab_a1, lab_a2, lab_r1, lab_r2 = np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap)
     lab_v, lab_parent, lab_next = np.empty(cap, np.int32), np.empty(cap, np.int32), np.empty(cap, np.int32)
     hk1, hk2, hit = np.empty(cap), np.empty(cap), np.empty(cap, np.int32)
