@@ -143,6 +143,17 @@ def _vehicles():
     return vehicles
 
 
+def _in_physical_range(name: str, value: float) -> float:
+    """``value`` if it lies in its range of :data:`core.ranges.PHYSICAL_RANGES`, else a
+    TraitError with that range and its reason."""
+    from core.ranges import check_range
+
+    try:
+        return check_range(name, value)
+    except ValueError as exc:
+        raise TraitError(str(exc)) from None
+
+
 def _finite(name: str, value, unit: str) -> float:
     try:
         out = float(value)
@@ -264,9 +275,9 @@ class AppState(HasTraits):
         return self.scenario.grid
 
     def max_r(self) -> float:
-        """Largest r accepted: the grid's diagonal [m] (a wider strip covers the whole grid)."""
-        xmin, ymin, xmax, ymax = self.grid.bounds
-        return float(math.hypot(xmax - xmin, ymax - ymin))
+        """Largest r accepted [m]: the grid's :attr:`core.grid.PopulationGrid.reach_m`, its larger
+        side (a strip that wide covers the whole grid), as everywhere in core."""
+        return float(self.grid.reach_m)
 
     @validate("r")
     def _valid_r(self, proposal):
@@ -274,7 +285,7 @@ class AppState(HasTraits):
         top = self.max_r() if self.scenario is not None else math.inf
         if not 0.0 < r <= top:
             raise TraitError(
-                f"r must be > 0 m and at most the grid's diagonal ({top:,.0f} m); got {proposal.value!r}"
+                f"r must be > 0 m and at most the grid's larger side ({top:,.0f} m); got {proposal.value!r}"
             )
         return r
 
@@ -295,16 +306,12 @@ class AppState(HasTraits):
     @validate("altitude")
     def _valid_altitude(self, proposal):
         h = _finite("altitude", proposal.value, "m")
-        if not 0.0 < h <= 10_000.0:
-            raise TraitError(f"altitude must be > 0 m and at most 10,000 m above ground; got {proposal.value!r}")
-        return h
+        return _in_physical_range("altitude", h)
 
     @validate("wind_speed")
     def _valid_wind_speed(self, proposal):
         v = _finite("wind_speed", proposal.value, "m/s")
-        if not 0.0 <= v <= 60.0:
-            raise TraitError(f"wind speed must lie between 0 and 60 m/s; got {proposal.value!r}")
-        return v
+        return _in_physical_range("wind_speed", v)
 
     @validate("wind_direction")
     def _valid_wind_direction(self, proposal):
@@ -1064,6 +1071,7 @@ class AppState(HasTraits):
             self.show_error(f"could not read {label}: {exc}")
             return False
         vehicles = _vehicles()
+        before = (self.vehicle, self.altitude, list(self.path))
         try:
             if plan.vehicle and vehicles is not None and plan.vehicle in vehicles.VEHICLES:
                 self.vehicle = plan.vehicle  # first: a vehicle change resets the altitude
@@ -1072,7 +1080,10 @@ class AppState(HasTraits):
                 if top > 0:
                     self.altitude = top
                 self.path = xy.tolist()
-        except TraitError as exc:
+        except (TraitError, ValueError) as exc:
+            # All or nothing: a plan that fails half-way leaves vehicle, altitude and path as
+            # they were (and with them the exposure and risk on screen).
+            self.vehicle, self.altitude, self.path = before
             self.show_error(f"could not use {label}: {exc}")
             return False
         inside = int(self.grid.contains(xy[:, 0], xy[:, 1]).sum())

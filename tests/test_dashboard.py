@@ -102,10 +102,10 @@ def test_path_exposure_follows_path_r_and_scenario(small_city, paper):
 @pytest.mark.parametrize("name, value, match", [
     ("r", -5.0, "r must be > 0 m"),
     ("r", float("nan"), "r must be a finite number"),
-    ("r", 1e7, "diagonal"),
+    ("r", 1e7, "larger side"),
     ("sigma", 1.0, "sigma must lie between one cell"),
-    ("altitude", 0.0, "altitude must be > 0"),
-    ("wind_speed", -1.0, "wind speed"),
+    ("altitude", 0.0, r"altitude must be 0 < x ≤ 2000 m, got 0.0"),
+    ("wind_speed", -1.0, "wind_speed must be 0 ≤ x ≤ 32.7 m/s"),
     ("wind_direction", 400.0, "wind direction"),
     ("tolerance", -1.0, "tolerance must be"),
     ("vehicle", "broomstick", "vehicle must be one of"),
@@ -147,7 +147,7 @@ def test_vehicle_r_too_large_for_the_grid_is_a_message(paper):
     s = AppState(paper)  # 650 m square: the fixed-wing's 1 km glide does not fit
     s.vehicle = "small_fixed_wing"
     s.r_mode = "vehicle"
-    assert s.message_level == "error" and "diagonal" in s.message
+    assert s.message_level == "error" and "larger side" in s.message
     assert s.r == paper.r
 
 
@@ -172,7 +172,7 @@ def test_invalid_input_in_a_widget_becomes_a_message_and_reverts(small_city):
     d = Dashboard(small_city)
     c = d.controls_view
     c.altitude.value = -3.0
-    assert d.state.message_level == "error" and "altitude must be > 0" in d.state.message
+    assert d.state.message_level == "error" and "altitude must be 0 < x" in d.state.message
     assert c.altitude.value == d.state.altitude == 50.0
     assert "altitude must be" in d.message_view.html.value
     assert "skyrisk-message-error" in d.message_view.html._dom_classes
@@ -458,6 +458,24 @@ def test_upload_a_flight_plan(small_city):
     lonlat = d.map_view.projection.to_lonlat(xy[:2]).tolist()
     assert s.load_flight_plan(json.dumps({"type": "LineString", "coordinates": lonlat}).encode())
     np.testing.assert_allclose(s.path, xy[:2], atol=1e-6)
+
+
+def test_a_failed_load_leaves_the_whole_state_as_it_was(small_city):
+    # A plan naming another vehicle whose altitude is out of range: the vehicle would be
+    # selected first, then the altitude refused — nothing may change, the message says why.
+    s = AppState(small_city)
+    before = (s.vehicle, s.altitude, list(s.path), s.exposure)
+    xy = np.array([small_city.start, small_city.goal])
+    plan = FlightPlan.from_vertices(xy, small_city.grid.crs, altitude=1999.0, speed=12.0, vehicle="heavy_multirotor")
+    doc = plan.to_geojson()
+    for feature in doc["features"] if "features" in doc else [doc]:
+        coords = feature["geometry"]["coordinates"]
+        feature["geometry"]["coordinates"] = [[*c[:2], 5000.0] for c in coords]
+    assert not s.load_flight_plan(json.dumps(doc).encode(), "high.geojson")
+    assert s.message_level == "error" and "altitude must be" in s.message and "2000" in s.message, s.message
+    assert (s.vehicle, s.altitude, list(s.path), s.exposure) == before
+    with pytest.raises(TraitError, match="wind_speed must be"):
+        s.wind_speed = 40.0
 
 
 def test_map_clicks_and_draw_events_edit_the_path(small_city):
