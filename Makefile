@@ -6,6 +6,12 @@ VENV   ?= .venv
 PORT   ?= 8866
 HOST   ?= 127.0.0.1
 VOILA_ARGS ?=
+# make app: POOL kernels are started and run the notebook before anyone asks (0: none).
+# A kernel that has exchanged no message for CULL_IDLE s is shut down, page open or not
+# (checked every CULL_INTERVAL s); a closed page's kernel is shut down at once.
+POOL          ?= 1
+CULL_IDLE     ?= 600
+CULL_INTERVAL ?= 60
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
@@ -24,7 +30,11 @@ app: install
 	@echo "skyrisk dashboard: http://$(HOST):$(PORT)/"
 	$(BIN)/voila notebooks/app.ipynb --no-browser --port=$(PORT) \
 	    --Voila.ip=$(HOST) --show_tracebacks=False --strip_sources=True \
-	    --preheat_kernel=True --pool_size=1 $(VOILA_ARGS)
+	    --preheat_kernel=True --pool_size=$(POOL) \
+	    --Voila.tornado_settings=disable_check_xsrf=True \
+	    --MappingKernelManager.cull_idle_timeout=$(CULL_IDLE) \
+	    --MappingKernelManager.cull_interval=$(CULL_INTERVAL) \
+	    --MappingKernelManager.cull_connected=True $(VOILA_ARGS)
 
 test: install
 	$(BIN)/python -m pytest

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import os
+import re
+import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -101,3 +104,110 @@ class KernelTracebacks:
 
     def report(self) -> str:
         return "\n---\n".join(self.found)
+
+
+# --- the app exactly as ``make app`` serves it -------------------------------------------------
+
+MAKEFILE = PROJECT / "Makefile"
+
+
+def require_make() -> None:
+    """Skip without GNU make on a developer's machine; under CI its absence is a failure."""
+    if shutil.which("make") and MAKEFILE.exists():
+        return
+    if os.environ.get("CI") == "true":
+        pytest.fail("CI must have make: the app's server is started by `make app`")
+    pytest.skip("make is absent: the app's server is started by `make app`")
+
+
+class MakeAppServer(VoilaServer):
+    """``make app`` itself on a free loopback port, so a test serves what the Makefile serves.
+
+    The Makefile holds the server's flags (preheated pool, xsrf, kernel culling); a test or a
+    benchmark only overrides its documented variables (``PORT``, ``POOL``, ``CULL_IDLE``, ...).
+    make never reinstalls here (``-o`` on the install stamp), and the venv is this interpreter's.
+    ``stop`` ends make, Voila and its kernels: they run in a process group of their own.
+    """
+
+    def __init__(self, log_path: Path, env: dict | None = None, make_vars: dict | None = None):
+        self.port = free_port()
+        self.url = f"http://127.0.0.1:{self.port}/"
+        self.log_path = log_path
+        venv = Path(sys.executable).parent.parent
+        variables = {"VENV": str(venv), "HOST": "127.0.0.1", "PORT": str(self.port), **(make_vars or {})}
+        cmd = ["make", "--no-print-directory", "-o", str(venv / ".installed"), "app",
+               *(f"{k}={v}" for k, v in variables.items())]
+        self._log = open(log_path, "w")
+        self.proc = subprocess.Popen(cmd, cwd=PROJECT, stdout=self._log, stderr=subprocess.STDOUT,
+                                     env=os.environ | (env or {}), start_new_session=True)
+
+    def wait_ready(self, timeout: float = 120.0) -> float:
+        seconds = super().wait_ready(timeout)
+        # Voila takes the next port if this one was taken meanwhile: believe what it says.
+        m = re.search(r"is running at:\s*(http://\S+/)", self.log())
+        if m:
+            self.url = m.group(1)
+        return seconds
+
+    def wait_pool(self, timeout: float = 180.0) -> None:
+        """Wait until Voila says the preheated pool is full (its kernel has run the notebook's start)."""
+        t0 = time.monotonic()
+        while "is filled with" not in self.log_path.read_text(errors="replace"):
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"make app exited with {self.proc.returncode}:\n{self.log()}")
+            if time.monotonic() - t0 > timeout:
+                raise RuntimeError(f"the kernel pool was not filled within {timeout} s:\n{self.log()}")
+            time.sleep(0.5)
+
+    def full_log(self) -> str:
+        self._log.flush()
+        return self.log_path.read_text(errors="replace")
+
+    def kernel_alive(self, kernel_id: str) -> bool:
+        """Whether the server still has this kernel (``GET /api/kernels/<id>``: Voila lists none)."""
+        try:
+            with urllib.request.urlopen(f"{self.url}api/kernels/{kernel_id}", timeout=10) as r:
+                return r.status == 200
+        except urllib.error.HTTPError as e:
+            if e.code == 404:
+                return False
+            raise
+
+    def kernel_processes(self) -> list:
+        """The server's kernel processes (``psutil.Process``), pooled ones included."""
+        import psutil
+
+        try:
+            children = psutil.Process(self.proc.pid).children(recursive=True)
+        except psutil.NoSuchProcess:
+            return []
+        out = []
+        for child in children:
+            try:
+                if "ipykernel_launcher" in " ".join(child.cmdline()):
+                    out.append(child)
+            except psutil.Error:
+                pass
+        return out
+
+    def stop(self) -> None:
+        try:
+            os.killpg(self.proc.pid, signal.SIGTERM)  # make, Voila and the kernels
+            self.proc.wait(timeout=20)
+        except (ProcessLookupError, subprocess.TimeoutExpired):
+            pass
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)  # whatever is left of the group
+        except ProcessLookupError:
+            pass
+        self.proc.wait()
+        self._log.close()
+
+
+def page_kernel_id(html_or_page) -> str:
+    """The kernel id a served page talks to (from its page config), given its HTML or a Playwright page."""
+    html = html_or_page if isinstance(html_or_page, str) else html_or_page.content()
+    m = re.search(r'"kernelId":\s*"([0-9a-f-]{36})"', html)
+    if not m:
+        raise AssertionError("the page carries no kernelId")
+    return m.group(1)
