@@ -49,14 +49,17 @@ def exposed_per_crash(people: float, impact_radius: float, path_length: float) -
     Returns
     -------
     float
-        N_exp [persons].
+        N_exp [persons]: ``2·N·r / L``, and N for a path shorter than 2r (the piece of strip a
+        crash exposes is then the whole strip; Eq. 1 would expose more people than there are).
     """
     people = finite_scalar("people", people)
     if people < 0:
         raise ValueError(f"people must be ≥ 0, got {people!r}")
     r = positive_scalar("impact_radius", impact_radius, "m")
     length = positive_scalar("path_length", path_length, "m")
-    return 2.0 * people * r / length
+    # The 2r-long piece of strip a crash exposes cannot be longer than the path's own strip:
+    # below L = 2r all of it is exposed (Eq. 1 alone gave a 1 mm path 1.3e5 per flight hour).
+    return people * min(1.0, 2.0 * r / length)
 
 
 def expected_fatality_rate(

@@ -35,3 +35,13 @@ def test_bad_probability_and_mtbf():
         expected_fatality_rate(1, 1, 1, fatality_probability=1.5)
     with pytest.raises(ValueError, match="mtbf_hours"):
         expected_fatality_rate(1, 1, 1, mtbf_hours=0)
+
+
+def test_a_path_shorter_than_the_exposed_piece_exposes_all_its_people():
+    # Eq. 1 holds while the 2r piece fits in the path (L ≥ 2r); below, N_exp = N, so a 1 mm
+    # path is no longer 1.3e5 fatalities per flight hour.
+    assert exposed_per_crash(300.0, 50.0, 100.0) == pytest.approx(300.0)
+    assert exposed_per_crash(300.0, 50.0, 99.0) == 300.0
+    assert exposed_per_crash(300.0, 50.0, 1e-3) == 300.0
+    assert exposed_per_crash(300.0, 50.0, 400.0) == pytest.approx(75.0)
+    assert expected_fatality_rate(300.0, 50.0, 1e-3) == pytest.approx(300.0 / DEFAULT_MTBF_HOURS)
