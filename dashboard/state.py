@@ -26,6 +26,7 @@ Coordinates are the grid's CRS in metres throughout; the map view converts at it
 from __future__ import annotations
 
 import base64
+import contextlib
 import csv
 import io
 import json
@@ -255,6 +256,27 @@ class AppState(HasTraits):
                     if not self.has_trait(name):
                         raise TypeError(f"AppState has no trait {name!r}")
                     setattr(self, name, value)
+
+    # --- one thread at a time ------------------------------------------------------------
+    # The panel sets traits on the kernel's main thread, the frontier, risk and replan jobs on
+    # theirs. traitlets' hold_trait_notifications swaps the object's notifier for the whole
+    # hold, so an assignment from another thread meanwhile would skip its validation and have
+    # its notification fired late, by the holding thread (seen as a Pareto plot that did not
+    # follow a selection). Every trait assignment and every hold therefore takes the jobs' lock
+    # (re-entrant, the only lock here, so no two locks can be taken in opposite orders).
+    def __setattr__(self, name, value):
+        lock = self.__dict__.get("_lock")
+        if lock is None or not self.has_trait(name):
+            super().__setattr__(name, value)
+            return
+        with lock:
+            super().__setattr__(name, value)
+
+    @contextlib.contextmanager
+    def hold_trait_notifications(self):
+        lock = self.__dict__.get("_lock")
+        with lock if lock is not None else contextlib.nullcontext(), super().hold_trait_notifications():
+            yield
 
     # --- messages -----------------------------------------------------------------------
     def show_info(self, text: str) -> None:

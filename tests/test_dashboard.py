@@ -878,3 +878,43 @@ def test_pareto_axes_of_a_single_point_are_padded_with_distinct_ticks(small_city
     # No path: no cross, the default formats.
     s.path = []
     assert len(p.path_point.x) == 0 and p.x_scale.min is None and p.y_axis.tick_format == ",.0f"
+
+
+def test_an_assignment_during_another_threads_hold_is_validated_and_notified_in_order(small_city):
+    # A background job holds notifications (as the risk job does when it publishes); the panel
+    # assigns meanwhile. traitlets alone would skip the assignment's validation (the hold's
+    # cross-validation lock) and fire its notification late from the job's thread; here the
+    # assignment waits for the hold, then is validated and notified in its own thread.
+    import threading
+
+    s = AppState(small_city)
+    seen = []
+    s.observe(lambda change: seen.append((change["new"], threading.current_thread().name)), "threshold")
+    entered, release = threading.Event(), threading.Event()
+
+    def job():
+        with s.hold_trait_notifications():
+            entered.set()
+            release.wait(10)
+            s.risk_note = "published"
+
+    errors = []
+
+    def panel(value):
+        try:
+            s.threshold = value
+        except TraitError as exc:
+            errors.append(str(exc))
+
+    worker = threading.Thread(target=job, name="job")
+    worker.start()
+    assert entered.wait(10)
+    bad = threading.Thread(target=panel, args=(-1.0,), name="panel")
+    good = threading.Thread(target=panel, args=(1e-6,), name="panel")
+    bad.start()
+    good.start()
+    release.set()
+    for t in (worker, bad, good):
+        t.join(10)
+    assert len(errors) == 1 and "threshold" in errors[0]
+    assert seen == [(1e-6, "panel")] and s.threshold == 1e-6
