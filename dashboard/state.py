@@ -54,7 +54,7 @@ from traitlets import (
 
 from core.exposure import WEIGHTS, path_exposure
 from core.graph import DEFAULT_WEIGHT
-from core.pareto import Cancelled, Frontier, NoRouteError
+from core.pareto import Cancelled, Frontier, LabelBudgetExceeded, NoRouteError
 from core.scenario import Scenario, default_scenario
 
 from . import _format as fmt
@@ -1003,12 +1003,13 @@ class AppState(HasTraits):
             self.show_error(f"no route: {exc}")
         except ValueError as exc:
             text = str(exc)
-            if text.startswith("max_labels") and job["method"] == "refine":
+            over_budget = isinstance(exc, LabelBudgetExceeded)
+            if over_budget and job["method"] == "refine":
                 lo, hi = job["range"]
                 text = (f"the exact frontier between {lo:,.0f} m and {hi:,.0f} m needs more than {MAX_LABELS:,} "
                         "labels (memory guard); select a route elsewhere on the frontier, or use method "
                         "'tolerance'")
-            elif text.startswith("max_labels"):
+            elif over_budget:
                 text = (f"the exact search needs more than {MAX_LABELS:,} labels (memory guard); use the hull, "
                         "select a route and press 'exact around the selected route', or method 'tolerance' "
                         "with a larger tolerance")
@@ -1216,9 +1217,8 @@ def _refined_part(graph, job: dict, progress) -> Frontier:
     args = dict(length_range=job["range"], hull=job["hull"], progress=progress)
     try:
         return exact_frontier(graph, job["start"], job["goal"], max_labels=MAX_LABELS // 6, **args)
-    except ValueError as exc:
-        if not str(exc).startswith("max_labels"):
-            raise
+    except LabelBudgetExceeded:
+        pass
     return exact_frontier(graph, job["start"], job["goal"], max_labels=MAX_LABELS, warm_start=REFINE_WARM_START,
                           **args)
 

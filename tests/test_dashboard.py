@@ -361,7 +361,7 @@ def test_refine_warm_starts_when_the_direct_search_is_too_large(small_city, monk
         if "progress" in kwargs:  # the dashboard's calls (the passes of a warm start come through here too)
             calls.append(kwargs.get("warm_start", ()))
             if not kwargs.get("warm_start"):
-                raise ValueError("max_labels: the search needs more than 10 labels; raise max_labels")
+                raise core.pareto.LabelBudgetExceeded("max_labels: the search needs more than 10 labels; raise max_labels")
         return real(*args, **kwargs)
 
     s = computed(AppState(small_city))
