@@ -19,7 +19,15 @@ from core.assess import assess
 from core.flightplan import FlightPlan
 from core.grid import PopulationGrid
 from core.pareto import Cancelled
-from core.replan import COMPARISON_COLUMNS, ReplanResult, compare_replanning, replan_obstacles, replan_pareto
+from core.replan import (
+    COMPARISON_COLUMNS,
+    PARETO_SEARCHES,
+    ReplanResult,
+    prepare_pareto,
+    compare_replanning,
+    replan_obstacles,
+    replan_pareto,
+)
 
 EPSG = 32633
 X0, Y0 = 500_000.0, 6_501_000.0
@@ -63,6 +71,12 @@ def obstacles_result(scenario):
 
 @pytest.fixture(scope="module")
 def pareto_result(scenario):
+    grid, plan = scenario
+    return replan_pareto(plan, VEHICLE, THRESHOLD, grid, search="hull")
+
+
+@pytest.fixture(scope="module")
+def budget_result(scenario):
     grid, plan = scenario
     return replan_pareto(plan, VEHICLE, THRESHOLD, grid)
 
@@ -255,7 +269,7 @@ def test_pareto_converges_with_the_shortest_feasible_hull_route(scenario, pareto
 
 def test_pareto_with_an_impossible_threshold_takes_the_least_risk_route_and_says_so(scenario):
     grid, plan = scenario
-    r = replan_pareto(plan, VEHICLE, 1e-10, grid)
+    r = replan_pareto(plan, VEHICLE, 1e-10, grid, search="hull")
     assert not r.converged
     assert "least-risk" in r.reason and "not converged" in r.reason
     run = r.details["runs"][0]
@@ -349,3 +363,168 @@ def test_progress_is_reported_and_can_cancel(scenario):
         replan_obstacles(plan, VEHICLE, THRESHOLD, grid, progress=lambda f, m: True)
     with pytest.raises(Cancelled):
         replan_pareto(plan, VEHICLE, THRESHOLD, grid, progress=lambda f, m: True)
+
+
+# --- the budget search (replan_pareto's default) ------------------------------------------------
+
+
+def test_budget_search_converges_under_the_threshold(scenario, budget_result):
+    _, plan = scenario
+    r = budget_result
+    assert r.method == "pareto" and r.details["search"] == "budget"
+    assert r.converged and r.iterations == 1 and r.reason.startswith("converged")
+    assert _under(r) and r.totals["segments_over_threshold"] == 0
+    # Its own table is core.assess.assess of the plan it returns.
+    again = assess(r.plan, VEHICLE, scenario[0], threshold=THRESHOLD)
+    assert np.allclose(again["total_per_fh"].to_numpy(), r.table["total_per_fh"].to_numpy(), rtol=1e-12, atol=0)
+    assert _same_point(r.plan.takeoff, plan.takeoff) and _same_point(r.plan.landing, plan.landing)
+    assert _same_point(r.plan.points[1], plan.points[1]) and _same_point(r.plan.points[-2], plan.points[-2])
+    run = r.details["runs"][0]
+    assert run["candidates"][run["chosen"]]["feasible"]
+    # Around the block, not through it: no vertex of the detour inside it.
+    xy = r.plan.to_metric(EPSG).xy
+    inside = ((xy[:, 0] > X0 + 430) & (xy[:, 0] < X0 + 580) & (Y0 - xy[:, 1] > 430) & (Y0 - xy[:, 1] < 580))
+    assert not inside.any()
+
+
+def test_budget_search_caches_rasters_and_graph(scenario):
+    grid, plan = scenario
+    first = replan_pareto(plan, VEHICLE, THRESHOLD, grid, altitude=60.0)
+    second = replan_pareto(plan, VEHICLE, THRESHOLD, grid, altitude=60.0)
+    assert second.details["raster_cached"] and second.details["graph_cached"]
+    assert np.array_equal(first.plan.to_metric(EPSG).xy, second.plan.to_metric(EPSG).xy)
+    other = replan_pareto(plan, VEHICLE, THRESHOLD, grid, altitude=55.0)  # other inputs: built again
+    assert not other.details["raster_cached"]
+    assert prepare_pareto(grid, VEHICLE, altitude=55.0)  # what the last call cached
+    assert not prepare_pareto(grid, VEHICLE, altitude=70.0)
+    assert replan_pareto(plan, VEHICLE, THRESHOLD, grid, altitude=70.0).details["raster_cached"]
+
+
+def test_budget_path_is_the_pruned_weighted_dijkstra():
+    """_budget_path against networkx's Dijkstra on the same pruned graph (seeded small grid)."""
+    import networkx as nx
+
+    from core.graph import build_graph
+    from core.replan import _budget_path, _edge_rates
+
+    rng = np.random.default_rng(7)
+    people = rng.gamma(0.6, 2e-10, size=(24, 30))
+    people[8:16, 10:18] *= 40.0  # a hot block
+    g = PopulationGrid(people, X0, Y0, CELL, EPSG)
+    graph = build_graph(g, 15.0, 3 * CELL)
+    speed = 6.5
+    rates = _edge_rates(graph, speed)
+    finite = rates[np.isfinite(rates)]
+    cap = float(np.quantile(finite, 0.7))  # prunes the hot block's edges and some others
+    assert (finite > cap).sum() > 100
+    mu = 1.0 / cap  # risk_weight 1: an edge at the cap's rate costs twice its length
+    a, b = (X0 + 25.0, Y0 - 115.0), (X0 + 285.0, Y0 - 125.0)
+    path = _budget_path(graph, rates, cap, a, b, 1.0 * 3600.0 * speed / cap)
+
+    nrows, ncols = g.shape
+    G = nx.DiGraph()
+    for i in range(nrows):
+        for j in range(ncols):
+            for k, (di, dj) in enumerate(graph.offsets):
+                w = graph.weights[i, j, k]
+                if np.isfinite(w) and rates[i, j, k] <= cap:
+                    G.add_edge(i * ncols + j, (i + di) * ncols + (j + dj),
+                               cost=graph.lengths[k] + mu * 3600.0 * speed * w)
+    s, t = graph.snap(*a)[0], graph.snap(*b)[0]
+    expected = nx.dijkstra_path_length(G, s, t, weight="cost")
+    got = sum(G[u][v]["cost"] for u, v in zip(path[:-1], path[1:]))
+    assert path[0] == s and path[-1] == t
+    assert got == pytest.approx(expected, rel=1e-9)
+    # Every edge it uses is under the cap.
+    assert all(G.has_edge(u, v) for u, v in zip(path[:-1], path[1:]))
+
+
+def test_vehicle_raster_bounds_the_assessed_vehicle_risk():
+    """Summed over a segment's rectangle, the raster is the assessment's vehicle risk per flight
+    for a drone flying against one-way traffic (the largest impact speed), and above it otherwise."""
+    from core.exposure import edge_weights
+    from core.replan import vehicle_raster
+    from core.roads import make_roads
+
+    grid = _grid()
+    y = Y0 - 505.0
+    road = make_roads([LineString([(X0 + 50.0, y), (X0 + 950.0, y)])], "primary", width=60.0, oneway=True, crs=EPSG)
+    raster = vehicle_raster(grid, road, VEHICLE, 50.0, speed=6.5)
+    assert raster.shape == grid.shape and (raster >= 0).all() and raster.sum() > 0
+    assert not raster[:40].any() and not raster[60:].any()  # only the road's cells
+    for start, end, relation in (((X0 + 800.0, y), (X0 + 300.0, y), "equal"),  # against the traffic
+                                 ((X0 + 300.0, y), (X0 + 800.0, y), "above")):  # with it
+        plan = FlightPlan.from_vertices(np.array([start, end]), EPSG, 50.0, 6.5)
+        assessed = float(assess(plan, VEHICLE, grid, roads=road)["ground_vehicles_per_flight"].iloc[0])
+        summed = float(edge_weights(grid.with_people(raster), np.array([start, end]), 21.44374652271948).sum())
+        if relation == "equal":
+            assert summed == pytest.approx(assessed, rel=0.02)
+        else:
+            assert summed > 1.05 * assessed
+    assert not vehicle_raster(grid, None, VEHICLE, 50.0).any()
+
+
+def test_split_segments_keeps_the_track():
+    from core.replan import _split_segments
+
+    xy = np.array([[0.0, 0.0], [30.0, 0.0], [30.0, 40.0]])
+    out = _split_segments(xy, [3, 1])
+    assert np.allclose(out, [[0, 0], [10, 0], [20, 0], [30, 0], [30, 40]])
+    assert LineString(out).equals(LineString(xy))
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"search": "exhaustive"}, "search"),
+        ({"budget_fractions": (0.5, 0.7)}, "budget_fractions"),
+        ({"budget_fractions": (1.5,)}, "budget_fractions"),
+        ({"risk_weights": (-1.0,)}, "risk_weights"),
+        ({"risk_weights": ()}, "risk_weights"),
+    ],
+)
+def test_budget_bad_arguments_name_themselves(scenario, kwargs, match):
+    grid, plan = scenario
+    with pytest.raises(ValueError, match=match):
+        replan_pareto(plan, VEHICLE, THRESHOLD, grid, **kwargs)
+
+
+def test_searches_are_named():
+    assert PARETO_SEARCHES == ("budget", "hull")
+
+
+# --- the dashboard's default scenario (issue 12: the demo's replan button) ---------------------
+
+
+@pytest.fixture(scope="module")
+def default_replan():
+    """What pressing "replan" does on the default scenario, called as dashboard/state.py calls it."""
+    from core.assess import DEFAULT_THRESHOLD_PER_FH
+    from core.scenario import default_scenario
+    from core.vehicles import get_vehicle
+
+    sc = default_scenario()
+    vehicle = get_vehicle(sc.vehicle)
+    plan = FlightPlan.from_vertices(np.array([sc.start, sc.goal], dtype=float), sc.grid.crs, 50.0,
+                                    vehicle.cruise_speed, vehicle=sc.vehicle)
+    layers = {k: getattr(sc, k, None) for k in ("zones", "roads", "airports", "tfrs")}
+    layers["zones"] = sc.zones_for("su2022")
+    kw = dict(layers, wind_speed=0.0, wind_from=0.0, altitude=50.0, speed=vehicle.cruise_speed, sigma=sc.sigma,
+              assess_options={"critical_area_model": "dalamagkidis"})
+    return sc, plan, kw, replan_pareto(plan, sc.vehicle, DEFAULT_THRESHOLD_PER_FH, sc.grid, **kw)
+
+
+def test_default_scenario_replan_converges_with_pareto(default_replan):
+    from core.assess import DEFAULT_THRESHOLD_PER_FH
+
+    sc, plan, kw, r = default_replan
+    assert r.history[0]["segments_over_threshold"] >= 1  # the straight line is over
+    assert r.converged and r.reason.startswith("converged"), r.reason
+    # Re-assessed independently: every segment at or under the threshold.
+    table = assess(r.plan, sc.vehicle, sc.grid, **{k: kw[k] for k in ("zones", "roads", "airports", "tfrs")},
+                   threshold=DEFAULT_THRESHOLD_PER_FH, critical_area_model="dalamagkidis")
+    assert (table["total_per_fh"].to_numpy() <= DEFAULT_THRESHOLD_PER_FH).all()
+    assert not table["over_threshold"].any()
+    assert float(table["outside_fraction"].max()) == 0.0  # the border ring keeps it on the data
+    assert _same_point(r.plan.takeoff, plan.takeoff) and _same_point(r.plan.landing, plan.landing)
+    assert plan.length_m < r.length_m < 1.5 * plan.length_m
