@@ -1,6 +1,6 @@
 """Replan benchmark: the dashboard's "replan" button on the default scenario, both methods (issue 12).
 
-    .venv/bin/python benchmarks/replan.py [--repeat 3] [--baseline] [--hull] [--profile]
+    .venv/bin/python benchmarks/replan.py [--repeat 3] [--baseline [REV]] [--hull] [--profile]
 
 What it times is what pressing "replan" does: :class:`dashboard.state.AppState` on
 :func:`core.scenario.default_scenario` (the path is the scenario's start → goal straight line,
@@ -16,8 +16,9 @@ Rows:
   and *warm* (pressed again with the same inputs: the cache hit).
 * ``pareto (hull)`` with ``--hull``: the whole lower hull walked in increasing length
   (``search="hull"``), once (it re-assesses up to every hull route).
-* ``… (HEAD)`` with ``--baseline``: the same calls on the committed ``core/replan.py`` (``git
-  show HEAD:core/replan.py``, loaded beside the working one), once each: the before.
+* ``… (before)`` with ``--baseline [REV]``: the same calls on ``core/replan.py`` of git revision
+  REV (default :data:`BASELINE_REV`, the commit before the budget search; ``git show
+  REV:core/replan.py``, loaded beside the working one), once each.
 
 Columns: converged, segments over the threshold before → after (of how many), the replanned
 length, the wall time and the process's CPU time (medians of ``--repeat``, with their range;
@@ -62,10 +63,14 @@ STAGES = (
 )
 
 
-def head_module():
-    """The committed core/replan.py as module ``core._replan_head`` (None outside git)."""
+BASELINE_REV = "e0a6ddc^"
+"""The core/replan.py before the budget search (the commit before it): the "before" rows."""
+
+
+def head_module(rev: str = BASELINE_REV):
+    """core/replan.py at git revision ``rev`` as module ``core._replan_head`` (None outside git)."""
     try:
-        text = subprocess.run(["git", "show", "HEAD:core/replan.py"], cwd=ROOT, capture_output=True, text=True,
+        text = subprocess.run(["git", "show", f"{rev}:core/replan.py"], cwd=ROOT, capture_output=True, text=True,
                               check=True).stdout
     except (OSError, subprocess.CalledProcessError):
         return None
@@ -97,7 +102,7 @@ def press(state: AppState, method: str):
 
 
 def direct(module, state: AppState, method: str, **extra):
-    """The dashboard's call, made directly on ``module`` (core.replan or its HEAD version)."""
+    """The dashboard's call, made directly on ``module`` (core.replan or its baseline version)."""
     plan, _ = state.risk_plan()
     sc = state.scenario
     fn = module.replan_obstacles if method == "obstacles" else module.replan_pareto
@@ -146,7 +151,9 @@ def row(label, seconds, cpu, result, message, before):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3, help="presses per method for the median (default 3)")
-    ap.add_argument("--baseline", action="store_true", help="also run the committed core/replan.py once each")
+    ap.add_argument("--baseline", nargs="?", const=BASELINE_REV, default=None, metavar="REV",
+                    help=f"also run core/replan.py of git revision REV (default {BASELINE_REV}, before the budget "
+                         "search) once each")
     ap.add_argument("--hull", action="store_true", help="also run replan_pareto(search='hull') once")
     ap.add_argument("--profile", action="store_true", help="also print the cProfile breakdown per method")
     args = ap.parse_args(argv)
@@ -182,13 +189,13 @@ def main(argv=None):
         s, result, message, c = direct(replan_module, state, "pareto", search="hull")
         rows.append(row("pareto (hull)", fmt([s]), fmt([c]), result, message, before))
     if args.baseline:
-        head = head_module()
+        head = head_module(args.baseline)
         if head is None:
-            print("(no git HEAD: baseline skipped)")
+            print("(no such git revision: baseline skipped)")
         else:
             for method in ("obstacles", "pareto"):
                 s, result, message, c = direct(head, state, method)
-                rows.append(row(f"{method} (HEAD)", fmt([s]), fmt([c]), result, message, before))
+                rows.append(row(f"{method} (before)", fmt([s]), fmt([c]), result, message, before))
     print()
     print(table(["method", "converged", "segments over", "length", "wall s (median, range)", "CPU s", "reason"], rows))
 

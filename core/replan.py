@@ -1248,6 +1248,8 @@ def replan_pareto(
     notes = []
     rates = _edge_rates(people_graph, s.speed) if search == "budget" else None
     least = "max_segment_per_fh" if search == "budget" else "total_per_flight"
+    assessed = {}  # id(candidate) → (section plan, its assessment)
+    chosen_ids = []
     for run_index, (k0, k1) in enumerate(runs):
         a, b = k0, k1 + 1
         info = {"segments": (k0, k1), "breakpoints": (a, b), "candidates": [], "chosen": None}
@@ -1274,6 +1276,7 @@ def replan_pareto(
                 "feasible": not bool(sec_table["over_threshold"].to_numpy(dtype=bool).any()),
             }
             info["candidates"].append(cand)
+            assessed[id(cand)] = (section, sec_table)
             if best is None or cand[least] < best[0][least]:
                 best = (cand, vertices)
             return cand, vertices, sec_table
@@ -1344,10 +1347,18 @@ def replan_pareto(
                 f"max segment {chosen[0]['max_segment_per_fh']:.3g} per flight hour)"
             )
         info["chosen"] = info["candidates"].index(chosen[0])
+        chosen_ids.append(id(chosen[0]))
         replacements.append((a, b, chosen[1]))
     if replacements:
         plan = _rebuild(plan, replacements, s)
-        table = s.assess(plan)
+        # Re-assess the new plan, unless it is the very section plan assessed already (one run
+        # from take-off to landing: the same points and speeds, so the same assessment).
+        section, sec_table = assessed[chosen_ids[0]] if len(chosen_ids) == 1 else (None, None)
+        if (section is not None and section.points == plan.points and section.speeds == plan.speeds
+                and section.name == plan.name and section.vehicle == plan.vehicle):
+            table = sec_table
+        else:
+            table = s.assess(plan)
         history.append(_summary(table, 1))
     converged = not bool(table["over_threshold"].to_numpy(dtype=bool).any())
     if converged:
