@@ -899,16 +899,18 @@ def vehicle_raster(
 
 class _OneEntry:
     """A one-entry cache whose key holds objects compared by identity (grids, layers) and
-    plain values compared by equality; thread-safe (the dashboard replans in a thread)."""
+    plain values compared by equality; thread-safe (the dashboard replans in a thread, and may
+    prepare in another): a caller asking for the key being computed waits for it."""
 
     def __init__(self):
         self._lock = threading.Lock()
         self._key = None
         self._value = None
+        self._pending = None  # (key, threading.Event) of the computation under way
 
     @staticmethod
     def _same(a, b) -> bool:
-        if len(a) != len(b):
+        if a is None or b is None or len(a) != len(b):
             return False
         for x, y in zip(a, b):
             if isinstance(x, (bool, int, float, str, bytes, tuple, type(None))):
@@ -919,13 +921,27 @@ class _OneEntry:
         return True
 
     def get(self, key, make):
-        with self._lock:
-            if self._key is not None and self._same(self._key, key):
-                return self._value, True
-        value = make()
-        with self._lock:
-            self._key, self._value = key, value
-        return value, False
+        """(value, whether it was cached): ``make()`` unless ``key`` is cached or being made."""
+        while True:
+            with self._lock:
+                if self._same(self._key, key):
+                    return self._value, True
+                pending = self._pending
+                if pending is None or not self._same(pending[0], key):
+                    done = threading.Event()
+                    self._pending = (key, done)
+                    break
+            pending[1].wait()  # the same key is being made: wait, then look again
+        try:
+            value = make()
+            with self._lock:
+                self._key, self._value = key, value
+            return value, False
+        finally:
+            with self._lock:
+                if self._pending is not None and self._pending[1] is done:
+                    self._pending = None
+            done.set()
 
     def clear(self):
         with self._lock:
@@ -1000,6 +1016,7 @@ def prepare_pareto(
     vehicle,
     zones=None,
     roads=None,
+    airports=None,
     tfrs=None,
     wind_speed: float = 0.0,
     wind_from: float = 0.0,
@@ -1009,11 +1026,27 @@ def prepare_pareto(
     sigma: float | None = None,
     assess_options: dict | None = None,
     search: str = "budget",
-) -> bool:
+    background: bool = False,
+):
     """Build (and cache) the risk rasters and G_σ that :func:`replan_pareto` with the same
     arguments will route on, so that its first call does not wait for them (e.g. in the
     background when a plan's assessment finds segments over the threshold). Returns whether
-    they were cached already. The arguments are those of :func:`replan_pareto`."""
+    they were cached already. The arguments are those of :func:`replan_pareto` (``airports``
+    is accepted so that the same layers can be passed, and not used: air risk is not in the
+    rasters). With ``background=True`` the work runs in a daemon thread, returned at once
+    (errors there are dropped: :func:`replan_pareto` meets them again); a replanning that asks
+    for the same rasters meanwhile waits for them instead of building them twice."""
+    if background:
+        def work():
+            try:
+                prepare_pareto(grid, vehicle, zones, roads, airports, tfrs, wind_speed, wind_from, altitude=altitude,
+                               speed=speed, sigma=sigma, assess_options=assess_options, search=search)
+            except Exception:  # noqa: BLE001 — the replanning reports it
+                pass
+
+        thread = threading.Thread(target=work, name="skyrisk-prepare-pareto", daemon=True)
+        thread.start()
+        return thread
     v = _vehicle(vehicle)
     if not isinstance(grid, PopulationGrid):
         raise ValueError(f"grid must be a core.grid.PopulationGrid, got {type(grid).__name__}")

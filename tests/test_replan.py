@@ -528,3 +528,41 @@ def test_default_scenario_replan_converges_with_pareto(default_replan):
     assert float(table["outside_fraction"].max()) == 0.0  # the border ring keeps it on the data
     assert _same_point(r.plan.takeoff, plan.takeoff) and _same_point(r.plan.landing, plan.landing)
     assert plan.length_m < r.length_m < 1.5 * plan.length_m
+
+
+def test_prepare_in_background_then_replan_waits_for_it(scenario):
+    from core import replan as replan_module
+
+    grid, plan = scenario
+    replan_module._RASTERS.clear()
+    replan_module._GRAPHS.clear()
+    thread = prepare_pareto(grid, VEHICLE, altitude=45.0, background=True)
+    r = replan_pareto(plan, VEHICLE, THRESHOLD, grid, altitude=45.0)  # waits rather than builds twice
+    thread.join(60)
+    assert not thread.is_alive() and r.converged
+    assert prepare_pareto(grid, VEHICLE, altitude=45.0)
+
+
+def test_one_entry_cache_makes_a_key_once_across_threads():
+    import threading as th
+
+    from core.replan import _OneEntry
+
+    cache, calls, gate = _OneEntry(), [], th.Event()
+
+    def make():
+        calls.append(1)
+        gate.wait(5)
+        return object()
+
+    grid = object()
+    out = []
+    workers = [th.Thread(target=lambda: out.append(cache.get((grid, 1.0), make))) for _ in range(3)]
+    for w in workers:
+        w.start()
+    gate.set()
+    for w in workers:
+        w.join(10)
+    assert len(calls) == 1 and len({id(v) for v, _ in out}) == 1
+    assert sorted(hit for _, hit in out) == [False, True, True]
+    assert cache.get((grid, 1.0), make)[1] and not cache.get((object(), 1.0), make)[1]
