@@ -9,6 +9,8 @@ VOILA_ARGS ?=
 # make app: POOL kernels are started and run the notebook before anyone asks (0: none).
 # A kernel that has exchanged no message for CULL_IDLE s is shut down, page open or not
 # (checked every CULL_INTERVAL s); a closed page's kernel is shut down at once.
+# Voila waits up to 60 s (nbclient's default: 4 s) for a cell's output once the cell has run:
+# with many pages starting at once the output came later, was dropped, and no map ever showed.
 POOL          ?= 1
 CULL_IDLE     ?= 600
 CULL_INTERVAL ?= 60
@@ -34,7 +36,8 @@ app: install
 	    --Voila.tornado_settings=disable_check_xsrf=True \
 	    --MappingKernelManager.cull_idle_timeout=$(CULL_IDLE) \
 	    --MappingKernelManager.cull_interval=$(CULL_INTERVAL) \
-	    --MappingKernelManager.cull_connected=True $(VOILA_ARGS)
+	    --MappingKernelManager.cull_connected=True \
+	    --VoilaExecutor.iopub_timeout=60 $(VOILA_ARGS)
 
 test: install
 	$(BIN)/python -m pytest

@@ -1,0 +1,131 @@
+"""A class opening the app at once: seconds to the map for 5 and 10 simultaneous pages, kernels left, kernel memory.
+
+    .venv/bin/python benchmarks/app_load.py [--pages 1 5 10] [--timeout 180] [--linger 60]
+
+Starts ``make app`` itself on a free port (the Makefile's flags: preheated pool, kernel culling),
+then for each count N opens N pages at once in Debian's headless Chromium, one browser context
+(one user) each, and times from navigation to the map (``.skyrisk-map .leaflet-container``)
+being visible; the RSS of the pages' kernels is read once every page shows its map. Then it
+closes the pages as a user closes tabs (the page's beforeunload handler runs) and counts the
+server's kernel processes ``--linger`` seconds later (the preheated ones included). The first
+row (1 page) is the first render on a fresh server.
+Targets (issue 12): 5 pages show the map within 20 s on a 2-core machine, 10 within 60 s; a
+minute after the pages close at most the preheated kernels remain; a kernel's RSS after its
+first render ≤ 250 MiB.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import os
+import re
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from _common import fmt_seconds, table  # noqa: E402
+
+from tests.browser_support import CHROMIUM, CHROMIUM_ARGS, MakeAppServer  # noqa: E402
+
+MAP = ".skyrisk-map .leaflet-container"
+MIB = 2**20
+
+
+async def open_pages(browser, url: str, n: int, timeout_s: float):
+    """Open ``n`` pages at once; per page the seconds to the map (None: not within the timeout)."""
+    contexts = [await browser.new_context(viewport={"width": 1400, "height": 1200}) for _ in range(n)]
+    pages = [await c.new_page() for c in contexts]
+
+    async def one(page):
+        t0 = time.perf_counter()
+        stage = "page"
+        try:
+            await page.goto(url, timeout=timeout_s * 1000)
+            stage = "map"
+            await page.locator(MAP).wait_for(timeout=max(1.0, timeout_s - (time.perf_counter() - t0)) * 1000)
+        except Exception as e:  # noqa: BLE001 - a page that never shows the map counts as not loaded
+            print(f"a page did not show the map ({stage} after {time.perf_counter() - t0:.0f} s: "
+                  f"{type(e).__name__}); its text: {(await page.inner_text('body'))[:200]!r}", file=sys.stderr)
+            return None
+        return time.perf_counter() - t0
+
+    times = await asyncio.gather(*(one(p) for p in pages))
+    kernel_ids = []
+    for page in pages:
+        try:
+            m = re.search(r'"kernelId":\s*"([0-9a-f-]{36})"', await page.content())
+            kernel_ids.append(m.group(1) if m else None)
+        except Exception:  # noqa: BLE001
+            kernel_ids.append(None)
+    return contexts, pages, list(times), kernel_ids
+
+
+def kernel_rss_mib(server: MakeAppServer, kernel_ids) -> list[float]:
+    out = []
+    for proc in server.kernel_processes():
+        try:
+            cmd = " ".join(proc.cmdline())
+            if any(k and f"kernel-{k}.json" in cmd for k in kernel_ids):
+                out.append(proc.memory_info().rss / MIB)
+        except Exception:  # noqa: BLE001 - a kernel may end meanwhile
+            pass
+    return out
+
+
+async def run(server: MakeAppServer, counts, timeout_s: float, linger_s: float, pool: int):
+    from playwright.async_api import async_playwright
+
+    rows = []
+    async with async_playwright() as p:
+        browser = await p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS)
+        for n in counts:
+            contexts, pages, times, kernel_ids = await open_pages(browser, server.url, n, timeout_s)
+            rss = kernel_rss_mib(server, kernel_ids)
+            for page in pages:
+                await page.close(run_before_unload=True)  # as closing the tab: Voila's shutdown beacon
+            await asyncio.sleep(linger_s)
+            left = len(server.kernel_processes())
+            for c in contexts:
+                await c.close()
+            ok = [t for t in times if t is not None]
+            rows.append([n, fmt_seconds(statistics.median(ok)) if ok else "–", fmt_seconds(max(ok)) if ok else "–",
+                         n - len(ok), f"{left} (pool {pool})",
+                         f"{statistics.median(rss):.0f} (max {max(rss):.0f})" if rss else "–"])
+            print(f"{n} pages: {[None if t is None else round(t, 1) for t in times]}, kernels left {left}, "
+                  f"RSS MiB {[round(r) for r in rss]}", file=sys.stderr)
+        await browser.close()
+    return rows
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--pages", type=int, nargs="+", default=[1, 5, 10])
+    parser.add_argument("--timeout", type=float, default=180.0, help="seconds a page may take to show the map")
+    parser.add_argument("--linger", type=float, default=60.0, help="seconds after closing before kernels are counted")
+    parser.add_argument("--pool", type=int, default=1, help="make app's POOL")
+    parser.add_argument("--log", type=Path, help="keep the server's log there")
+    args = parser.parse_args(argv)
+    if not CHROMIUM.exists():
+        sys.exit(f"{CHROMIUM} is absent: install Debian's chromium package")
+    with tempfile.TemporaryDirectory() as tmp:
+        server = MakeAppServer(args.log or Path(tmp) / "make-app.log", env={"SKYRISK_OFFLINE": "1"},
+                               make_vars={"POOL": args.pool})
+        try:
+            server.wait_ready()
+            server.wait_pool()
+            time.sleep(5.0)  # the preheated kernel runs the notebook in advance
+            rows = asyncio.run(run(server, args.pages, args.timeout, args.linger, args.pool))
+        finally:
+            server.stop()
+    print(f"make app (POOL={args.pool}), {os.cpu_count()} cores; pages opened at once, one browser context each")
+    print(table(["pages", "median to map", "max to map", f"not loaded in {args.timeout:.0f} s",
+                 f"kernels {args.linger:.0f} s after closing", "kernel RSS MiB after first render"], rows))
+
+
+if __name__ == "__main__":
+    main()
