@@ -77,12 +77,13 @@ it (more than 5 % of its ground risk area outside the data). Two searches (``sea
   pruning ensures for people (spread out), while road crossings (narrow, high rate) are priced
   by μ and averaged by the segments that cross them. The route is smoothed (as above, on the
   same raster) and re-assessed with :func:`core.assess.assess`; while segments are over T it
-  is repaired, at most :data:`_REPAIR_ROUNDS` rounds each followed by a re-assessment: a
-  segment over T because of the risks that grow with its *length* (manned aircraft near
-  airports and TFRs, ``Σ ρ·A`` over its whole ground risk area per flight hour, [1] Eq. 29–32)
-  is cut into equal collinear pieces (the model's own dependence on segment length, not a
-  change of track); otherwise the few vertices around it are replaced by one straight segment
-  whose re-assessed risk is under T (candidates assessed together in one plan). The first
+  is repaired, at most :data:`_REPAIR_ROUNDS` rounds each followed by a re-assessment: the
+  few vertices around a segment over T are replaced by one straight segment whose
+  re-assessed risk is under T (candidates assessed together in one plan). A segment is never
+  cut into collinear pieces to get it under T: the air risk near airports and in TFRs counts
+  the aircraft over a segment's whole area per flight hour ([1] Eq. 29–32), so cutting a
+  segment would lower the risk without changing the track — a number the replanner must not
+  game. The first
   route whose segments are all under T is taken; else the next (μ, f); else the candidate of
   least largest segment risk, and the result says so. The rasters and G_σ are cached (one
   entry, keyed by the grid, layers, vehicle, altitude, speed, wind, σ and the raster options),
@@ -168,8 +169,8 @@ RISK_WEIGHTS = (0.3, 1.0, 3.0)
 rate cost twice its length (μ = 0: the shortest route under the budget)."""
 
 _REPAIR_ROUNDS = 8
-"""Rounds of repair of a budget route's segments over the threshold (splitting those whose risk
-grows with their length, merging short ones across hot spots), each followed by an assessment."""
+"""Rounds of repair of a budget route's segments over the threshold (short ones merged across hot
+spots into one straight segment), each followed by an assessment."""
 
 COMPARISON_COLUMNS = (
     "length_m",
@@ -1126,40 +1127,6 @@ def _near_breakpoints(graph, points, radius: float) -> np.ndarray:
     return out
 
 
-def _split_segments(xy: np.ndarray, pieces) -> np.ndarray:
-    """``xy`` with segment k cut into ``pieces[k]`` equal collinear pieces."""
-    out = [xy[0]]
-    for k in range(len(xy) - 1):
-        n = int(pieces[k])
-        for m in range(1, n):
-            out.append(xy[k] + (m / n) * (xy[k + 1] - xy[k]))
-        out.append(xy[k + 1])
-    return np.asarray(out, dtype=float)
-
-
-def _split_for_length_risk(table, xy: np.ndarray, limit: float, min_piece: float) -> np.ndarray | None:
-    """Pieces per segment so that the segments over ``limit`` because of the risks that grow
-    with a segment's area (manned aircraft near airports, TFRs: ``Σ ρ·A`` over the segment's
-    whole ground risk area per flight hour, [1] Eq. 29–32) fall under it, taking the rates of
-    people and vehicles (means along the segment) as they are; None when no split helps."""
-    over = table["over_threshold"].to_numpy(dtype=bool)
-    if not over.any():
-        return None
-    length = table["length_m"].to_numpy(dtype=float)
-    area_like = table["air_aircraft_per_fh"].to_numpy(dtype=float) + table["air_tfr_per_fh"].to_numpy(dtype=float)
-    rate_like = table["ground_people_per_fh"].to_numpy(dtype=float) + table["ground_vehicles_per_fh"].to_numpy(dtype=float)
-    pieces = np.ones(len(table), np.int64)
-    room = 0.9 * limit - rate_like
-    for k in np.flatnonzero(over):
-        if room[k] <= 0.0 or area_like[k] <= 0.0:
-            continue
-        n = int(math.ceil(area_like[k] / room[k]))
-        n = min(n, max(1, int(length[k] // min_piece)))
-        pieces[k] = max(n, 2) if length[k] >= 2.0 * min_piece else 1
-    if (pieces == 1).all() or len(xy) != len(table) + 1:
-        return None
-    return _split_segments(xy, pieces)
-
 # --- Pareto replanning --------------------------------------------------------------------------
 
 _RASTER_KEYS = ("half_width", "shelter_factor", "density_weights", "shelter_factors", "fatality_model",
@@ -1340,9 +1307,7 @@ def replan_pareto(
                     if got[0]["feasible"]:
                         chosen = got[:2]
                         break
-                    repaired = _split_for_length_risk(got[2], vertices, s.limit, grid.cell_size)
-                    if repaired is None:
-                        repaired = _merge_step(s, plan, a, b, vertices, got[2])
+                    repaired = _merge_step(s, plan, a, b, vertices, got[2])
                     if repaired is None:
                         break
                     vertices = repaired

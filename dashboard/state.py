@@ -218,7 +218,8 @@ class AppState(HasTraits):
     # --- comprehensive risk ---------------------------------------------------------------
     threshold = Float(DEFAULT_THRESHOLD_PER_FH,
                       help="Acceptable risk of a segment [expected fatalities per flight hour], > 0.")
-    replan_method = Enum(REPLAN_METHODS, default_value="obstacles", help="'obstacles' or 'pareto'.")
+    replan_method = Enum(REPLAN_METHODS, default_value="pareto",
+                         help="'pareto' (default: converges on the demo in seconds) or 'obstacles'.")
     zones_preset = Enum(ZONES_PRESETS, default_value=DEFAULT_ZONE_PRESET,
                         help="Zone classes and their density weights and shelter factors (core.zones.ZONE_PRESETS): "
                              "'su2022' (Su, Xu, Inalhan 2022, Tables I-II as published) or 'skyrisk'.")

@@ -464,15 +464,6 @@ def test_vehicle_raster_bounds_the_assessed_vehicle_risk():
     assert not vehicle_raster(grid, None, VEHICLE, 50.0).any()
 
 
-def test_split_segments_keeps_the_track():
-    from core.replan import _split_segments
-
-    xy = np.array([[0.0, 0.0], [30.0, 0.0], [30.0, 40.0]])
-    out = _split_segments(xy, [3, 1])
-    assert np.allclose(out, [[0, 0], [10, 0], [20, 0], [30, 0], [30, 40]])
-    assert LineString(out).equals(LineString(xy))
-
-
 @pytest.mark.parametrize(
     "kwargs, match",
     [
@@ -528,6 +519,15 @@ def test_default_scenario_replan_converges_with_pareto(default_replan):
     assert float(table["outside_fraction"].max()) == 0.0  # the border ring keeps it on the data
     assert _same_point(r.plan.takeoff, plan.takeoff) and _same_point(r.plan.landing, plan.landing)
     assert plan.length_m < r.length_m < 1.5 * plan.length_m
+    # No segment was cut into collinear pieces to get under the threshold (the air risk counts
+    # a segment's whole area per flight hour, so cutting would lower it without moving the
+    # track): every interior vertex of the replanned plan turns.
+    xy = np.asarray(r.plan.to_metric(epsg=sc.grid.crs).xy, dtype=float)
+    d1, d2 = xy[1:-1] - xy[:-2], xy[2:] - xy[1:-1]
+    cross = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+    dot = (d1 * d2).sum(axis=1)
+    straight = (cross <= 1e-6 * np.hypot(*d1.T) * np.hypot(*d2.T)) & (dot > 0)
+    assert not straight.any(), f"collinear interior vertices at {np.flatnonzero(straight) + 1}"
 
 
 def test_prepare_in_background_then_replan_waits_for_it(scenario):
