@@ -38,6 +38,7 @@ _CSS = """
 .skyrisk-risk-table th, .skyrisk-risk-table td { padding: 1px 6px; border-bottom: 1px solid #eee; }
 .skyrisk-risk-table tr.skyrisk-risk-over { background: #fdecea; }
 .skyrisk-risk-totals th, .skyrisk-risk-totals td { padding: 1px 6px; }
+body:has(.skyrisk-map .leaflet-container) .skyrisk-starting { display: none; }
 </style>
 """
 

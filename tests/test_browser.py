@@ -47,6 +47,9 @@ def test_draw_path_change_r_compute_and_select_a_route(page, app_url, shot, trac
     leaflet = page.locator(".skyrisk-map .leaflet-container")
     leaflet.wait_for(timeout=TIMEOUT)
     assert page.locator(".leaflet-image-layer").count() >= 1  # the population overlay
+    # The "starting…" line shows until the panel is live, then hides.
+    assert page.locator(".skyrisk-starting").count() == 1
+    expect(page.locator(".skyrisk-starting")).to_be_hidden(timeout=TIMEOUT)
 
     # Draw a new path by clicking on the map.
     page.locator(".skyrisk-clear-path").first.click()

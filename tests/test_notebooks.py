@@ -40,4 +40,6 @@ def test_the_workshop_hides_its_solutions():
 def test_app_notebook_only_builds_the_app():
     nb = nbformat.read(next(p for p in NOTEBOOKS if p.name == "app.ipynb"), as_version=4)
     code = [c.source.strip() for c in nb.cells if c.cell_type == "code"]
-    assert code == ["from dashboard.app import Dashboard\n\nDashboard.demo()"]
+    assert code[0] == "from dashboard.app import Dashboard\n\nDashboard.demo()"
+    # then only the preheated kernel's wait for its page (a no-op outside Voila's pool)
+    assert len(code) == 2 and code[1].endswith("from voila.utils import wait_for_request\n\nwait_for_request()")
