@@ -39,9 +39,9 @@ import numba
 import numpy as np
 
 from .correlate import Correlator
-from .exposure import WEIGHTS, offset_correlation, disc_kernel, kernel_reach, offset_kernel
+from .exposure import WEIGHTS, disc_kernel, kernel_reach, offset_correlation, offset_kernel
 from .grid import PopulationGrid
-from .validate import choice, finite_scalar, positive_scalar
+from .validate import choice, finite_scalar
 
 __all__ = [
     "Graph",
@@ -410,8 +410,11 @@ def build_graph(
 
     Notes
     -----
-    Cost: one correlation per offset, O(K · nrows · ncols · kernel size), plus one for the
-    vertices' discs with the buffer weight (whose kernels are larger by the end caps).
+    Cost: one correlation per pair of reversed offsets, plus one for the vertices' discs with
+    the buffer weight, each two small real FFTs of the padded grid (:class:`core.correlate.Correlator`;
+    kernels of few taps are summed directly), so about O(K · cells · log cells) whatever r.
+    ``r`` and ``sigma`` are at most the grid's larger side, and a G_σ estimated above
+    :data:`MAX_GRAPH_BYTES` (:func:`graph_bytes`) is refused before anything is allocated.
     """
     if not isinstance(grid, PopulationGrid):
         raise ValueError(f"grid must be a core.grid.PopulationGrid, got {type(grid).__name__}")
