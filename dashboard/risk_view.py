@@ -127,7 +127,7 @@ class RiskView:
                                       tooltip="acceptable risk of a segment, expected fatalities per flight hour",
                                       style={"description_width": "8em"}, layout=widgets.Layout(width="16em"))
         self.threshold.add_class("skyrisk-threshold")
-        self.method = widgets.ToggleButtons(options=[("obstacles", "obstacles"), ("Pareto", "pareto")],
+        self.method = widgets.ToggleButtons(options=[("Pareto", "pareto"), ("obstacles", "obstacles")],
                                             tooltips=["circles on the risky runs, shortest detour (replan_obstacles)",
                                                       "shortest Pareto hull route under the threshold (replan_pareto)"],
                                             style={"button_width": "6.5em"})

@@ -249,11 +249,11 @@ def test_replan_the_path_and_use_the_replanned_route(page, app_url, shot, traceb
     over = over_segments(page)
     assert over, "the default path must have a segment over the threshold to replan"
     expect(page.locator(".skyrisk-risk-totals th.skyrisk-totals-original")).to_have_text("path", timeout=TIMEOUT)
-    expect(page.locator(".skyrisk-replan-method button.mod-active")).to_have_text("obstacles", timeout=TIMEOUT)
+    expect(page.locator(".skyrisk-replan-method button.mod-active")).to_have_text("Pareto", timeout=TIMEOUT)
     expect(page.locator(".skyrisk-adopt-replanned")).to_be_disabled()
 
     page.locator(".skyrisk-replan").click()
-    expect(message(page)).to_contain_text("replanned the path (obstacles)", timeout=TIMEOUT)
+    expect(message(page)).to_contain_text("replanned the path (pareto)", timeout=TIMEOUT)
     text = message(page).inner_text()
     # Not converging is an error message, converging an info one; never a traceback.
     level = "error" if "not converged" in text else "info"
