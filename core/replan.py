@@ -283,6 +283,24 @@ def _report(progress, fraction, message):
         raise Cancelled(message)
 
 
+def _flight_inputs(v: Vehicle, grid: PopulationGrid, altitude, speed, sigma) -> tuple[float, float, float]:
+    """(altitude [m], detour speed [m/s], σ [m]) of a replanning: the vehicle's altitude and
+    cruise speed and 4 cells unless given; one home for :class:`_Setting` and
+    :func:`prepare_pareto`, whose caches must agree."""
+    h = v.altitude if altitude is None else positive_scalar("altitude", altitude, "m")
+    vg = v.cruise_speed if speed is None else positive_scalar("speed", speed, "m/s")
+    sg = 4.0 * grid.cell_size if sigma is None else positive_scalar("sigma", sigma, "m")
+    if sg < grid.cell_size:
+        raise ValueError(f"sigma must be at least the cell size {grid.cell_size:g} m, got {sg:g} m")
+    return h, vg, sg
+
+
+def _impact(v: Vehicle, altitude: float, wind_speed: float, speed: float, assess_options: dict):
+    """The ground-risk parameters (threat distance, drift) the assessment will use for ``v``."""
+    return ground_risk_parameters(v, altitude, wind_speed, speed, half_width=assess_options.get("half_width"),
+                                  descent_model=assess_options.get("descent_model", "su2022"))
+
+
 class _Setting:
     """Everything a replanning needs besides the plan, checked once."""
 
@@ -340,13 +358,7 @@ class _Setting:
             raise ValueError(f"wind_speed must be ≥ 0 m/s, got {wind_speed!r}")
         self.wind_from = finite_scalar("wind_from", wind_from)
         v = self.vehicle
-        self.altitude = v.altitude if altitude is None else positive_scalar("altitude", altitude, "m")
-        self.speed = v.cruise_speed if speed is None else positive_scalar("speed", speed, "m/s")
-        self.sigma = 4.0 * grid.cell_size if sigma is None else positive_scalar("sigma", sigma, "m")
-        if self.sigma < grid.cell_size:
-            raise ValueError(
-                f"sigma must be at least the cell size {grid.cell_size:g} m, got {self.sigma:g} m"
-            )
+        self.altitude, self.speed, self.sigma = _flight_inputs(v, grid, altitude, speed, sigma)
         if not isinstance(smooth, (bool, np.bool_)):
             raise ValueError(f"smooth must be True or False, got {smooth!r}")
         self.smooth = bool(smooth)
@@ -370,10 +382,7 @@ class _Setting:
         self.roads = roads
         self.airports = airports
         self.tfrs = tfrs
-        p = ground_risk_parameters(
-            v, self.altitude, self.wind_speed, self.speed, half_width=self.assess_options.get("half_width"),
-            descent_model=self.assess_options.get("descent_model", "su2022"),
-        )
+        p = _impact(v, self.altitude, self.wind_speed, self.speed, self.assess_options)
         self.threat_distance = p.half_width_m
         self.reach = p.half_width_m + p.drift_m
         if self.threat_distance <= 0:
@@ -1053,12 +1062,8 @@ def prepare_pareto(
         raise ValueError(f"grid must be a core.grid.PopulationGrid, got {type(grid).__name__}")
     choice("search", search, PARETO_SEARCHES)
     options = dict(assess_options or {})
-    h = v.altitude if altitude is None else positive_scalar("altitude", altitude, "m")
-    vg = v.cruise_speed if speed is None else positive_scalar("speed", speed, "m/s")
-    sg = 4.0 * grid.cell_size if sigma is None else positive_scalar("sigma", sigma, "m")
-    p = ground_risk_parameters(v, h, finite_scalar("wind_speed", wind_speed), vg,
-                               half_width=options.get("half_width"),
-                               descent_model=options.get("descent_model", "su2022"))
+    h, vg, sg = _flight_inputs(v, grid, altitude, speed, sigma)
+    p = _impact(v, h, finite_scalar("wind_speed", wind_speed), vg, options)
     out = _pareto_setup(grid, v, zones, roads, tfrs, h, vg, float(wind_speed), finite_scalar("wind_from", wind_from),
                         p.half_width_m, sg, options, search)
     return bool(out[4] and out[5])

@@ -14,9 +14,10 @@ import pytest
 from shapely.geometry import box
 
 from core.assess import OUTSIDE_LIMIT, assess, assessment_totals
-from core.cli import main
 from core.flightplan import FlightPlan
 from core.scenario import default_scenario
+
+from .test_cli import run
 
 
 @pytest.fixture(scope="module")
@@ -34,12 +35,6 @@ def write(tmp_path, doc, name="plan.geojson"):
     path = tmp_path / name
     path.write_text(json.dumps(doc))
     return path
-
-
-def run(capsys, *argv):
-    status = main(list(map(str, argv)))
-    out, err = capsys.readouterr()
-    return status, out, err
 
 
 def read(path):
