@@ -132,8 +132,8 @@ def _routes_geojson(grid, frontier) -> dict:
 
 
 def _cmd_pareto(args) -> int:
-    from core.routing.graph import build_graph
     from core.routing.exact import pareto_frontier
+    from core.routing.graph import build_graph
     from core.routing.smoothing import smooth_route
     from core.routing.workflow import frontier_certificate, route_rows, with_families
 
@@ -391,7 +391,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--wind-from", type=float, default=0.0, metavar="DEG", help="direction the wind blows from [deg]")
     p.add_argument("--threshold", type=float, default=None, metavar="X",
                    help="flag segments above this many expected fatalities per flight hour")
-    # The choices are core.models.zones.ZONE_PRESETS, core.models.ground_risk.CRITICAL_AREA_MODELS and
+    # The choices are core.models.zone_presets.ZONE_PRESETS, core.models.ground_risk.CRITICAL_AREA_MODELS and
     # core.models.impact.DESCENT_MODELS, written out so that the parser imports no model (tests/test_cli.py
     # checks that they agree).
     p.add_argument("--zones-preset", choices=_ZONES_PRESET_CHOICES, default="su2022",

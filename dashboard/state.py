@@ -112,7 +112,7 @@ REPLAN_METHODS = ("obstacles", "pareto")
 """Replanning methods: :func:`core.assessment.obstacles.replan_obstacles` and :func:`core.assessment.pareto_replan.replan_pareto`."""
 
 ZONES_PRESETS = tuple(ZONE_PRESETS)
-"""Zone presets the risk assessment can use (:data:`core.models.zones.ZONE_PRESETS`): ``"su2022"``, the
+"""Zone presets the risk assessment can use (:data:`core.models.zone_presets.ZONE_PRESETS`): ``"su2022"``, the
 paper's Tables I–II as published (default), and ``"skyrisk"``, this project's classes."""
 
 def _in_physical_range(name: str, value: float) -> float:
@@ -199,7 +199,7 @@ class AppState(HasTraits):
     replan_method = Enum(REPLAN_METHODS, default_value="pareto",
                          help="'pareto' (default: converges on the demo in seconds) or 'obstacles'.")
     zones_preset = Enum(ZONES_PRESETS, default_value=DEFAULT_ZONE_PRESET,
-                        help="Zone classes and their density weights and shelter factors (core.models.zones.ZONE_PRESETS): "
+                        help="Zone classes and their density weights and shelter factors (core.models.zone_presets.ZONE_PRESETS): "
                              "'su2022' (Su, Xu, Inalhan 2022, Tables I-II as published) or 'skyrisk'.")
     critical_area_model = Enum(CRITICAL_AREA_MODELS, default_value="dalamagkidis",
                                help="A person's exposed area of an impact (core.models.ground_risk.CRITICAL_AREA_MODELS).")

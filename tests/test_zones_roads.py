@@ -96,7 +96,7 @@ def test_eight_classes_with_a_weight_and_a_shelter_each():
 
 
 def test_the_papers_preset_tables_i_and_ii():
-    """Su, Xu and Inalhan (DASC 2022) Tables I–II as entered in core.models.zones (the CSV check is in
+    """Su, Xu and Inalhan (DASC 2022) Tables I–II as entered in core.models.zone_presets (the CSV check is in
     tests/test_published_tables.py)."""
     p = zone_preset("su2022")
     assert p is SU2022_PRESET and zone_preset() is SU2022_PRESET and DEFAULT_ZONE_PRESET == "su2022"

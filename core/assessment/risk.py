@@ -34,9 +34,9 @@ project's, stated in the modules cited):
   overlap area), ``occupancy`` persons each.
 * **P_fatality** (:func:`core.models.fatality.fatality_probability`, [1] Eq. 3): with the impact
   energy E and each zone's shelter factor from the zone preset (``zones_preset``: the paper's
-  Table II for ``"su2022"``, :data:`core.models.zones.SU2022_SHELTER_FACTORS`, used as published, where
+  Table II for ``"su2022"``, :data:`core.models.zone_presets.SU2022_SHELTER_FACTORS`, used as published, where
   a larger factor is more shelter, so a business district is sheltered less than a high street;
-  this project's :data:`core.models.zones.SKYRISK_SHELTER_FACTORS` for ``"skyrisk"``); for
+  this project's :data:`core.models.zone_presets.SKYRISK_SHELTER_FACTORS` for ``"skyrisk"``); for
   vehicles with the energy relative to the car, per direction of travel ([1] Eq. 27–28,
   :func:`core.models.roads.relative_impact_speed`), shelter 0.5 ([1] Table II, "Ground vehicles").
 * **Models** chosen by name: ``critical_area_model`` (the exposed area A_exp of a person,
@@ -44,7 +44,7 @@ project's, stated in the modules cited):
   model of SORA Annex F by casex), ``descent_model`` (a rotorcraft's fall,
   :data:`core.models.impact.DESCENT_MODELS`: [1] Eq. 11–16 by default, or casex's with drag on the
   whole velocity), ``fatality_model`` and, for dasymetric densities, ``weight_reading``
-  (:data:`core.models.zones.WEIGHT_READINGS`). The table's ``attrs`` name the ones used.
+  (:data:`core.models.zone_presets.WEIGHT_READINGS`). The table's ``attrs`` name the ones used.
 * **Air risk**: :func:`core.models.airspace.collision.air_risk` ([1] Eq. 29–31) and
   :func:`core.models.airspace.tfr.tfr_risk` ([1] Eq. 32) on the segment's ground risk area, at its
   altitude, speed and duration (their own readings, documented there).
@@ -99,15 +99,15 @@ from core.models.roads import (
     validate_roads,
 )
 from core.models.vehicles import as_vehicle
-from core.models.zones import (
+from core.models.zone_presets import (
     DEFAULT_SHELTER_FACTOR,
     WEIGHT_READINGS,
     ZONE_CLASS_COLUMN,
     check_shelter,
     resolved_shelter_factors,
-    validate_zones,
     zone_preset,
 )
+from core.models.zones import validate_zones
 from core.population.grid import PopulationGrid
 from core.validate import choice, finite_scalar, nonnegative_scalar, positive_scalar
 
@@ -401,14 +401,14 @@ def assess(
     air_options, tfr_options : dict, optional
         Extra keywords for :func:`core.models.airspace.collision.air_risk` / :func:`core.models.airspace.tfr.tfr_risk`
         (e.g. ``aircraft_density``).
-    zones_preset : str or core.models.zones.ZonePreset, optional
+    zones_preset : str or core.models.zone_presets.ZonePreset, optional
         The zone classes' preset, whose Tables I–II give the density weights and shelter
         factors: ``"su2022"`` (the paper's, as published), ``"skyrisk"`` (this project's) or a
-        user's :class:`core.models.zones.ZonePreset`; the zones' classes must be its. Default: the
-        built-in preset of the zones' classes (:func:`core.models.zones.preset_of_zones`).
+        user's :class:`core.models.zone_presets.ZonePreset`; the zones' classes must be its. Default: the
+        built-in preset of the zones' classes (:func:`core.models.zone_presets.preset_of_zones`).
     weight_reading : str, default "relative_density"
         How density weights become densities with ``regional_total``
-        (:data:`core.models.zones.WEIGHT_READINGS`, :func:`core.models.dasymetric.dasymetric_densities`).
+        (:data:`core.models.zone_presets.WEIGHT_READINGS`, :func:`core.models.dasymetric.dasymetric_densities`).
     critical_area_model : str, default "dalamagkidis"
         A person's exposed area: :data:`core.models.ground_risk.CRITICAL_AREA_MODELS`
         (``"dalamagkidis"``, this project's :func:`core.models.ground_risk.exposed_area`; ``"jarus"`` /

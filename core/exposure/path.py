@@ -123,7 +123,7 @@ def _segment_rectangle_people(vx, vy, r, people, x0, y0, d, out_people, out_area
 
 def _rectangles(grid, vertices, r):
     v = vertices_array("vertices", vertices)
-    r = grid.half_width("r", r)
+    r = grid.within_reach("r", r)
     n = v.shape[0] - 1
     people = np.empty(n)
     area = np.empty(n)
@@ -172,7 +172,7 @@ def _people_in(grid, vertices, r) -> float:
 def _buffer_parts(grid, vertices, r):
     """People in each segment's capsule (n − 1,) and in each vertex's disc (n,) [persons]."""
     v = vertices_array("vertices", vertices)
-    r = grid.half_width("r", r)
+    r = grid.within_reach("r", r)
     # Relative to the grid's corner, as buffer_cell_areas does for its sweep.
     local = v - (grid.x0, grid.y0)
     unique, back = np.unique(local, axis=0, return_inverse=True)
@@ -225,7 +225,7 @@ def buffer_bound(grid: PopulationGrid, vertices, r: float) -> float:
 
 def _union(grid, vertices, r):
     v = vertices_array("vertices", vertices, min_vertices=1)
-    r = grid.half_width("r", r)
+    r = grid.within_reach("r", r)
     rows, cols, areas, buffer_area = buffer_cell_areas(
         v, r, grid.x0, grid.y0, grid.cell_size, grid.shape
     )
@@ -315,7 +315,7 @@ def path_exposure(
     """
     grid = _grid_arg(grid)
     v = vertices_array("vertices", vertices)
-    r = grid.half_width("r", r)
+    r = grid.within_reach("r", r)
     length = path_length(v)
     if length == 0.0:
         raise ValueError("vertices must describe a path of positive length; all vertices coincide")
@@ -469,7 +469,7 @@ def offset_edge_weights(grid: PopulationGrid, di: int, dj: int, r: float, weight
     :func:`edge_weights` (or :func:`buffer_edge_weights`) of each edge.
     """
     grid = _grid_arg(grid)
-    kernel = offset_kernel(di, dj, grid.half_width("r", r), grid.cell_size, weight)
+    kernel = offset_kernel(di, dj, grid.within_reach("r", r), grid.cell_size, weight)
     return offset_correlation(Correlator(grid.people, kernel_reach([kernel])), int(di), int(dj), *kernel)
 
 
@@ -482,6 +482,6 @@ def vertex_disc_people(grid: PopulationGrid, r: float, correlator: Correlator | 
     ``½·(disc[s] + disc[t])``.
     """
     grid = _grid_arg(grid)
-    kernel = disc_kernel(grid.half_width("r", r), grid.cell_size)
+    kernel = disc_kernel(grid.within_reach("r", r), grid.cell_size)
     correlator = Correlator(grid.people, kernel_reach([kernel])) if correlator is None else correlator
     return correlator(*kernel)

@@ -9,14 +9,14 @@ from collections.abc import Mapping
 import numpy as np
 
 from core.crs import metric_epsg
-from core.models.zones import (
+from core.models.zone_presets import (
     DENSITY_COLUMN,
     WEIGHT_READINGS,
     ZONE_CLASS_COLUMN,
     resolved_density_weights,
-    validate_zones,
     zone_preset,
 )
+from core.models.zones import validate_zones
 from core.population.grid import PopulationGrid
 from core.validate import choice, finite_scalar
 

@@ -164,7 +164,7 @@ LANE_WIDTH = 3.5
 
 ROAD_SHELTER_FACTOR = 0.5
 """Shelter factor of the occupants of a road vehicle [-]: [1] Table II, "Ground vehicles" = 0.5
-(:data:`core.models.zones.SU2022_GROUND_VEHICLE_SHELTER`), the same under every zone preset."""
+(:data:`core.models.zone_presets.SU2022_GROUND_VEHICLE_SHELTER`), the same under every zone preset."""
 
 
 DEFAULT_OCCUPANCY = 1.0

@@ -114,13 +114,11 @@ class PopulationGrid:
         side, or 8 cells on a grid smaller than that (where large values cost nothing)."""
         return max(self.extent_m, 8.0 * self.cell_size)
 
-    def half_width(self, name: str, value, unit: str = "m") -> float:
+    def within_reach(self, name: str, value, unit: str = "m") -> float:
         """``value`` as an impact half-width or a neighbourhood radius on this grid [m]: finite,
         > 0 and at most :attr:`reach_m`. A strip (or a neighbourhood) as wide as the grid
         already covers all of it, so a larger value changes little; its kernels and offsets
         would grow as (value/δ)² (r = 1e6 m once asked for tens of GiB)."""
-        from core.validate import positive_scalar
-
         value = positive_scalar(name, value, unit)
         if value > self.reach_m:
             raise ValueError(

@@ -315,7 +315,7 @@ class Graph:
     def with_r(self, r: float) -> "Graph":
         """The same graph for another impact half-width; reuses the offsets, no-fly masks and
         weight kind."""
-        return _build(self.grid, self.grid.half_width("r", r), self.sigma, self.offsets, self.no_fly, self.no_fly_mode,
+        return _build(self.grid, self.grid.within_reach("r", r), self.sigma, self.offsets, self.no_fly, self.no_fly_mode,
                       self.weight)
 
 
@@ -418,8 +418,8 @@ def build_graph(
     """
     if not isinstance(grid, PopulationGrid):
         raise ValueError(f"grid must be a core.population.grid.PopulationGrid, got {type(grid).__name__}")
-    r = grid.half_width("r", r)
-    sigma = grid.half_width("sigma", sigma)
+    r = grid.within_reach("r", r)
+    sigma = grid.within_reach("sigma", sigma)
     if sigma < grid.cell_size:
         raise ValueError(
             f"sigma must be at least the cell size {grid.cell_size:g} m (the paper asks ≥ 2√2·δ = "

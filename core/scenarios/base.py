@@ -76,7 +76,7 @@ class Scenario:
         object.__setattr__(self, "preset_zones", dict(self.preset_zones or {}))
         object.__setattr__(self, "_zones_cache", {})
         if self.preset_zones:
-            from core.models.zones import ZONE_PRESETS, preset_of_zones
+            from core.models.zone_presets import ZONE_PRESETS, preset_of_zones
 
             for name, frame in self.preset_zones.items():
                 if name not in ZONE_PRESETS:
@@ -94,9 +94,9 @@ class Scenario:
 
         Parameters
         ----------
-        preset : str or core.models.zones.ZonePreset, optional
-            A name of :data:`core.models.zones.ZONE_PRESETS` or a user's preset; default
-            :data:`core.models.zones.DEFAULT_ZONE_PRESET` (``"su2022"``, the paper's classes).
+        preset : str or core.models.zone_presets.ZonePreset, optional
+            A name of :data:`core.models.zone_presets.ZONE_PRESETS` or a user's preset; default
+            :data:`core.models.zone_presets.DEFAULT_ZONE_PRESET` (``"su2022"``, the paper's classes).
 
         Returns
         -------
@@ -111,7 +111,8 @@ class Scenario:
             On an unknown preset, or one the zones cannot be reclassified into (a user's preset
             whose classes the zones do not use).
         """
-        from core.models.zones import ZONE_PRESETS, preset_of_zones, reclassify_zones, zone_preset
+        from core.models.zone_presets import ZONE_PRESETS, preset_of_zones, zone_preset
+        from core.models.zones import reclassify_zones
 
         target = zone_preset(preset)
         if self.zones is None:
@@ -135,9 +136,9 @@ class Scenario:
 
         Parameters
         ----------
-        zones_preset : str or core.models.zones.ZonePreset, optional
+        zones_preset : str or core.models.zone_presets.ZonePreset, optional
             The preset the zones are given in (:meth:`zones_for`); default
-            :data:`core.models.zones.DEFAULT_ZONE_PRESET` (``"su2022"``, the paper's Tables I–II).
+            :data:`core.models.zone_presets.DEFAULT_ZONE_PRESET` (``"su2022"``, the paper's Tables I–II).
             :func:`core.assessment.risk.assess` tells a built-in preset from the zones' classes; pass a
             user's preset to it as ``zones_preset`` too.
         """

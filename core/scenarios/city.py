@@ -105,10 +105,11 @@ def _su2022_city_zones(zones, layers: CityLayers):
     This project's own mapping, by the district's class and density level: the centre
     (``commercial``) → Central Business District; ``residential`` districts of 12,000 and 6,000
     residents/km² → Victorian Terraces, of 3,000 and 1,000 → Suburban Landscapes; the other
-    classes by :data:`core.models.zones.SKYRISK_TO_SU2022` (education, medical and industrial →
+    classes by :data:`core.models.zone_presets.SKYRISK_TO_SU2022` (education, medical and industrial →
     Suburban Landscapes, green and parks → Countryside Sceneries, water → ``none``).
     """
-    from core.models.zones import SKYRISK_TO_SU2022, validate_zones
+    from core.models.zone_presets import SKYRISK_TO_SU2022
+    from core.models.zones import validate_zones
 
     classes = []
     for cls, k in zip(zones["zone_class"], zones["district"]):
@@ -177,8 +178,8 @@ def _city_airport(grid: PopulationGrid):
     restricted zone lies just outside the grid (nobody lives on the runway) while its approach
     (altitude) zones and warning circles reach over the city. The thresholds are given in
     lon/lat (as OurAirports would) converted from these metric positions."""
-    from core.models.airspace.zones import AirportZones, runway_zones
     from core.models.airspace.runways import Runway
+    from core.models.airspace.zones import AirportZones, runway_zones
 
     xmin, ymin, xmax, _ = grid.bounds
     y = ymin - 100.0

@@ -13,7 +13,7 @@ What :func:`helsinki_parts` builds, all in ETRS89 / GK25FIN (EPSG:3879), clipped
   say it, classed by :func:`core.osm.zones_from_osm` into this project's ``"skyrisk"`` classes
   (overlaps resolved, smallest wins), with the ``osm_tag`` that decided each class, so that
   :meth:`core.scenarios.base.Scenario.zones_for` gives the same polygons in the paper's ``"su2022"``
-  classes (:data:`core.models.zones.SU2022_OSM_ZONE_TAGS`). The people are spread by this project's
+  classes (:data:`core.models.zone_tags.SU2022_OSM_ZONE_TAGS`). The people are spread by this project's
   class weights, not by the paper's Table I: against the HSY grid's residents (15 cells fully
   inside the bbox, land-use method) Table I's weights correlate less (Pearson r = 0.277 as relative
   densities, 0.235 as population shares) than this project's (0.357; 0.630 as population
@@ -28,7 +28,7 @@ What :func:`helsinki_parts` builds, all in ETRS89 / GK25FIN (EPSG:3879), clipped
 
   ``"landuse"``
       The regional total T is shared over the zones by the class weights
-      (:func:`core.models.dasymetric.dasymetric_densities`, :data:`core.models.zones.SKYRISK_DENSITY_WEIGHTS`):
+      (:func:`core.models.dasymetric.dasymetric_densities`, :data:`core.models.zone_presets.SKYRISK_DENSITY_WEIGHTS`):
       ρ_k = w_k·T / Σ_j w_j·A_j. Ground outside every zone (streets, untagged yards) holds nobody.
   ``"floor_area"`` (the default: it fits the HSY grid better, see :func:`validate_against_hsy`)
       Residential floor area carries the people. A building is housing when its ``building`` tag
@@ -116,7 +116,7 @@ STOREY_HEIGHT = 3.0
 
 FLOOR_WEIGHT = 1.0
 """Weight of a square metre of residential floor relative to a square metre of ground of class
-``residential`` (weight 1 in :data:`core.models.zones.SKYRISK_DENSITY_WEIGHTS`) [-]: an assumption."""
+``residential`` (weight 1 in :data:`core.models.zone_presets.SKYRISK_DENSITY_WEIGHTS`) [-]: an assumption."""
 
 RESIDENTIAL_BUILDING_TAGS = frozenset(
     {"apartments", "residential", "house", "detached", "semidetached_house", "terrace", "dormitory"}
@@ -253,7 +253,7 @@ def _parts_cached(path: str, method: str):
         pieces = list(zones.geometry.values)
         dens = [rho[k] for k in zones["zone_class"]]
     elif method == "floor_area":
-        from core.models.zones import resolved_density_weights
+        from core.models.zone_presets import resolved_density_weights
 
         w = resolved_density_weights(None, "skyrisk")
         housing = buildings[buildings["residential"]]
