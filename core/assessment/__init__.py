@@ -7,6 +7,9 @@ from core._exports import attach
 __getattr__, __dir__, __all__ = attach(__name__, {
     "core.assessment.compare": ("COMPARISON_COLUMNS", "compare_replanning",),
     "core.assessment.obstacles": ("replan_obstacles",),
+    "core.assessment.options": (
+        "MODEL_OPTIONS", "RASTER_OPTIONS", "VEHICLE_RASTER_OPTIONS", "ASSESS_ONLY_OPTIONS", "model_options",
+    ),
     "core.assessment.pareto_replan": (
         "replan_pareto", "PARETO_SEARCHES", "vehicle_raster", "prepare_pareto",
     ),

@@ -10,6 +10,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from core.assessment.options import ASSESS_ONLY_OPTIONS, RASTER_OPTIONS, VEHICLE_RASTER_OPTIONS, model_options
 from core.assessment.replanning import (
     ReplanResult,
     ReplanSetting,
@@ -22,16 +23,19 @@ from core.assessment.replanning import (
     route_xy,
     true_runs,
 )
-from core.assessment.risk import risk_raster
+from core.assessment.risk import risk_raster, shift_raster
 from core.flightplan.plan import FlightPlan, Waypoint
-from core.models.ground_risk import ground_risk_parameters
+from core.models.dasymetric import cell_overlaps
+from core.models.fatality import FATALITY_MODELS, fatality_probability
+from core.models.ground_risk import drift_offset, ground_risk_parameters
+from core.models.roads import DEFAULT_OCCUPANCY, ROAD_SHELTER_FACTOR
 from core.models.vehicles import as_vehicle
 from core.population.grid import PopulationGrid
 from core.routing.astar import astar_search, snap_endpoints, trace_path
 from core.routing.frontier import NoRouteError
 from core.routing.graph import build_graph, rasterise_no_fly
 from core.routing.hull import lower_hull
-from core.validate import choice, finite_scalar, positive_scalar
+from core.validate import choice, finite_scalar, nonnegative_scalar, positive_scalar
 
 __all__ = ["replan_pareto", "PARETO_SEARCHES", "vehicle_raster", "prepare_pareto"]
 
@@ -68,7 +72,7 @@ def vehicle_raster(
     *,
     speed: float | None = None,
     half_width: float | None = None,
-    occupancy: float | None = None,
+    occupancy: float = DEFAULT_OCCUPANCY,
     fatality_model: str = "dalamagkidis",
     critical_area_model: str = "dalamagkidis",
     descent_model: str = "su2022",
@@ -89,13 +93,6 @@ def vehicle_raster(
     ndarray, shape grid.shape
         [expected fatalities per flight], ≥ 0.
     """
-    from core.assessment.risk import shift_raster
-    from core.models.dasymetric import cell_overlaps
-    from core.models.fatality import fatality_probability
-    from core.models.ground_risk import drift_offset
-    from core.models.roads import DEFAULT_OCCUPANCY, ROAD_SHELTER_FACTOR
-    from core.validate import nonnegative_scalar
-
     if not isinstance(grid, PopulationGrid):
         raise ValueError(f"grid must be a core.population.grid.PopulationGrid, got {type(grid).__name__}")
     v = as_vehicle(vehicle)
@@ -105,6 +102,7 @@ def vehicle_raster(
     h = v.altitude if altitude is None else positive_scalar("altitude", altitude, "m")
     vg = v.cruise_speed if speed is None else positive_scalar("speed", speed, "m/s")
     occ = DEFAULT_OCCUPANCY if occupancy is None else nonnegative_scalar("occupancy", occupancy, "persons per vehicle")
+    choice("fatality_model", fatality_model, FATALITY_MODELS)
     p = ground_risk_parameters(v, h, wind_speed, vg, half_width=half_width,
                                critical_area_model=critical_area_model, descent_model=descent_model)
     if p.half_width_m <= 0:
@@ -203,20 +201,18 @@ def _pareto_setup(grid, vehicle, zones, roads, tfrs, altitude, speed, wind_speed
     routing raster — people + vehicles for the budget search — with the no-fly cells: the
     grid's border ring and, for the budget search, the TFRs at ``altitude``; raster cached?,
     graph cached?)."""
-    raster_kw = {k: assess_options[k] for k in _RASTER_KEYS if k in assess_options}
+    model = model_options(assess_options, extra=ASSESS_ONLY_OPTIONS)
+    raster_kw = {k: model[k] for k in RASTER_OPTIONS}
     with_vehicles = search == "budget"
     key = (grid, zones, roads if with_vehicles else None, vehicle.name, vehicle, float(altitude), float(speed),
-           float(wind_speed), float(wind_from), float(assess_options.get("occupancy", -1.0)),
-           bool(with_vehicles)) + _frozen(raster_kw)
+           float(wind_speed), float(wind_from), model["occupancy"], bool(with_vehicles)) + _frozen(raster_kw)
 
     def make_rasters():
         people = risk_raster(grid, vehicle, altitude, wind_speed, wind_from, zones, speed=speed, **raster_kw)
         vehicles = None
         if with_vehicles and roads is not None and len(roads):
-            vkw = {k: raster_kw[k] for k in ("half_width", "fatality_model", "critical_area_model", "descent_model")
-                   if k in raster_kw}
-            vehicles = vehicle_raster(grid, roads, vehicle, altitude, wind_speed, wind_from, speed=speed,
-                                      occupancy=assess_options.get("occupancy"), **vkw)
+            vkw = {k: model[k] for k in VEHICLE_RASTER_OPTIONS}
+            vehicles = vehicle_raster(grid, roads, vehicle, altitude, wind_speed, wind_from, speed=speed, **vkw)
         return people, vehicles
 
     (people, vehicles), raster_cached = _RASTERS.get(key, make_rasters)
@@ -285,7 +281,8 @@ def prepare_pareto(
     choice("search", search, PARETO_SEARCHES)
     options = dict(assess_options or {})
     h, vg, sg = flight_inputs(v, grid, altitude, speed, sigma)
-    p = impact_parameters(v, h, finite_scalar("wind_speed", wind_speed), vg, options)
+    p = impact_parameters(v, h, finite_scalar("wind_speed", wind_speed), vg,
+                          model_options(options, extra=ASSESS_ONLY_OPTIONS))
     out = _pareto_setup(grid, v, zones, roads, tfrs, h, vg, float(wind_speed), finite_scalar("wind_from", wind_from),
                         p.half_width_m, sg, options, search)
     return bool(out[4] and out[5])
@@ -354,10 +351,6 @@ def _near_breakpoints(graph, points, radius: float) -> np.ndarray:
     return out
 
 
-_RASTER_KEYS = ("half_width", "shelter_factor", "density_weights", "shelter_factors", "fatality_model",
-                "zones_preset", "weight_reading", "critical_area_model", "descent_model")
-
-
 def replan_pareto(
     plan: FlightPlan,
     vehicle,
@@ -401,9 +394,8 @@ def replan_pareto(
     epsg, altitude, speed, sigma, smooth, assess_options, progress
         As for :func:`replan_obstacles`; the raster is computed at ``altitude`` and ``speed``
         (the detour's), and with the ``assess_options`` it shares with
-        :func:`core.assessment.risk.risk_raster` (``half_width``, ``shelter_factor``,
-        ``density_weights``, ``shelter_factors``, ``fatality_model``, ``zones_preset``,
-        ``weight_reading``, ``critical_area_model``, ``descent_model``).
+        :func:`core.assessment.risk.risk_raster` (:data:`core.assessment.options.RASTER_OPTIONS`)
+        and :func:`vehicle_raster` (:data:`~core.assessment.options.VEHICLE_RASTER_OPTIONS`).
     max_candidates : int, optional
         Most hull routes re-assessed per run, ≥ 1; default all.
     workers : int, optional

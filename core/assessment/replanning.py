@@ -125,6 +125,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from core.assessment.options import ASSESS_ONLY_OPTIONS, model_options
 from core.assessment.risk import DEFAULT_THRESHOLD_PER_FH, assess, assessment_totals
 from core.crs import check_metric_crs
 from core.flightplan.plan import FlightPlan, Waypoint
@@ -232,10 +233,12 @@ def flight_inputs(v: Vehicle, grid: PopulationGrid, altitude, speed, sigma) -> t
     return h, vg, sg
 
 
-def impact_parameters(v: Vehicle, altitude: float, wind_speed: float, speed: float, assess_options: dict):
-    """The ground-risk parameters (threat distance, drift) the assessment will use for ``v``."""
-    return ground_risk_parameters(v, altitude, wind_speed, speed, half_width=assess_options.get("half_width"),
-                                  descent_model=assess_options.get("descent_model", "su2022"))
+def impact_parameters(v: Vehicle, altitude: float, wind_speed: float, speed: float, model: dict):
+    """The ground-risk parameters (threat distance, drift) the assessment will use for ``v``, with
+    the risk model's options ``model`` (:func:`core.assessment.options.model_options`)."""
+    return ground_risk_parameters(v, altitude, wind_speed, speed, half_width=model["half_width"],
+                                  critical_area_model=model["critical_area_model"],
+                                  descent_model=model["descent_model"])
 
 
 class ReplanSetting:
@@ -315,11 +318,12 @@ class ReplanSetting:
                 f"assess_options must not repeat the replanning's own arguments; remove {sorted(clash)}"
             )
         self.assess_options = dict(assess_options)
+        self.model = model_options(assess_options, extra=ASSESS_ONLY_OPTIONS)
         self.zones = zones
         self.roads = roads
         self.airports = airports
         self.tfrs = tfrs
-        p = impact_parameters(v, self.altitude, self.wind_speed, self.speed, self.assess_options)
+        p = impact_parameters(v, self.altitude, self.wind_speed, self.speed, self.model)
         self.threat_distance = p.half_width_m
         self.reach = p.half_width_m + p.drift_m
         if self.threat_distance <= 0:

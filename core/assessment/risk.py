@@ -73,6 +73,7 @@ import math
 import numpy as np
 
 import core.models.airspace as airspace
+from core.assessment.options import model_options
 from core.crs import check_metric_crs, metric_epsg
 from core.flightplan.plan import FlightPlan
 from core.geometry.convex import convex_cell_areas
@@ -81,15 +82,13 @@ from core.models.dasymetric import (
     dasymetric_densities,
     zone_densities,
 )
-from core.models.fatality import FATALITY_MODELS, fatality_probability
+from core.models.fatality import fatality_probability
 from core.models.ground_risk import (
-    CRITICAL_AREA_MODELS,
     GroundRiskParameters,
     drift_offset,
     ground_risk_corners,
     ground_risk_parameters,
 )
-from core.models.impact import DESCENT_MODELS
 from core.models.roads import (
     DEFAULT_OCCUPANCY,
     ROAD_SHELTER_FACTOR,
@@ -101,15 +100,13 @@ from core.models.roads import (
 from core.models.vehicles import as_vehicle
 from core.models.zone_presets import (
     DEFAULT_SHELTER_FACTOR,
-    WEIGHT_READINGS,
     ZONE_CLASS_COLUMN,
-    check_shelter,
     resolved_shelter_factors,
     zone_preset,
 )
 from core.models.zones import validate_zones
 from core.population.grid import PopulationGrid
-from core.validate import choice, finite_scalar, nonnegative_scalar, positive_scalar
+from core.validate import finite_scalar, nonnegative_scalar, positive_scalar
 
 __all__ = [
     "RISK_COMPONENTS",
@@ -459,15 +456,11 @@ def assess(
     wind_speed = nonnegative_scalar("wind_speed", wind_speed, "m/s")
     wind_from = finite_scalar("wind_from", wind_from)
     limit = _threshold(threshold)
-    shelter_default = check_shelter("shelter_factor", shelter_factor)
-    occupancy = nonnegative_scalar("occupancy", occupancy, "persons per vehicle")
-    choice("fatality_model", fatality_model, FATALITY_MODELS)
-    choice("weight_reading", weight_reading, WEIGHT_READINGS)
-    choice("critical_area_model", critical_area_model, CRITICAL_AREA_MODELS)
-    choice("descent_model", descent_model, DESCENT_MODELS)
+    model = model_options(dict(half_width=half_width, shelter_factor=shelter_factor, occupancy=occupancy,
+                               fatality_model=fatality_model, weight_reading=weight_reading,
+                               critical_area_model=critical_area_model, descent_model=descent_model))
+    half_width, shelter_default, occupancy = model["half_width"], model["shelter_factor"], model["occupancy"]
     preset = zone_preset(zones_preset, zones)
-    if half_width is not None:
-        half_width = positive_scalar("half_width", half_width, "m")
     if regional_total is not None:
         regional_total = nonnegative_scalar("regional_total", regional_total, "persons")
         if grid is not None:
@@ -877,11 +870,10 @@ def risk_raster(
     wind_speed = nonnegative_scalar("wind_speed", wind_speed, "m/s")
     wind_from = finite_scalar("wind_from", wind_from)
     vg = v.cruise_speed if speed is None else positive_scalar("speed", speed, "m/s")
-    shelter_default = check_shelter("shelter_factor", shelter_factor)
-    choice("fatality_model", fatality_model, FATALITY_MODELS)
-    choice("weight_reading", weight_reading, WEIGHT_READINGS)
-    choice("critical_area_model", critical_area_model, CRITICAL_AREA_MODELS)
-    choice("descent_model", descent_model, DESCENT_MODELS)
+    model = model_options(dict(half_width=half_width, shelter_factor=shelter_factor, fatality_model=fatality_model,
+                               weight_reading=weight_reading, critical_area_model=critical_area_model,
+                               descent_model=descent_model))
+    half_width, shelter_default = model["half_width"], model["shelter_factor"]
     preset = zone_preset(zones_preset, zones)
     p = ground_risk_parameters(v, h, wind_speed, vg, half_width=half_width,
                                critical_area_model=critical_area_model, descent_model=descent_model)

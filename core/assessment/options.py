@@ -1,0 +1,98 @@
+"""The risk model's options in one place: their names, defaults and checks.
+
+:func:`core.assessment.risk.assess`, :func:`core.assessment.risk.risk_raster` and
+:func:`core.assessment.pareto_replan.vehicle_raster` take these options as keywords (with the
+defaults of :data:`MODEL_OPTIONS`; a test holds their signatures to it). The replanners take
+them as one dict, ``assess_options``, check it once with :func:`model_options`, and hand each
+function its share (:data:`RASTER_OPTIONS`, :data:`VEHICLE_RASTER_OPTIONS`), so the raster they
+route on and the assessment they judge by use the same model.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from types import MappingProxyType
+
+from core.models.fatality import FATALITY_MODELS
+from core.models.ground_risk import CRITICAL_AREA_MODELS
+from core.models.impact import DESCENT_MODELS
+from core.models.roads import DEFAULT_OCCUPANCY
+from core.models.zone_presets import DEFAULT_SHELTER_FACTOR, WEIGHT_READINGS, check_shelter
+from core.validate import choice, nonnegative_scalar, positive_scalar
+
+__all__ = ["MODEL_OPTIONS", "RASTER_OPTIONS", "VEHICLE_RASTER_OPTIONS", "ASSESS_ONLY_OPTIONS", "model_options"]
+
+MODEL_OPTIONS = MappingProxyType({
+    "half_width": None,
+    "shelter_factor": DEFAULT_SHELTER_FACTOR,
+    "density_weights": None,
+    "shelter_factors": None,
+    "occupancy": DEFAULT_OCCUPANCY,
+    "fatality_model": "dalamagkidis",
+    "zones_preset": None,
+    "weight_reading": "relative_density",
+    "critical_area_model": "dalamagkidis",
+    "descent_model": "su2022",
+})
+"""Every option of the risk model and its default: the ground-risk rectangle's half side
+(``half_width`` [m], None: the vehicle's threat distance L_threat), the shelter factor of cells
+outside any zone, the zone preset and user tables over it (``density_weights``,
+``shelter_factors``), the reading of the weights, the occupants per road vehicle
+(``occupancy`` [persons]), and the fatality, critical-area and descent models."""
+
+RASTER_OPTIONS = ("half_width", "shelter_factor", "density_weights", "shelter_factors", "fatality_model",
+                  "zones_preset", "weight_reading", "critical_area_model", "descent_model")
+"""The options :func:`core.assessment.risk.risk_raster` takes."""
+
+VEHICLE_RASTER_OPTIONS = ("half_width", "occupancy", "fatality_model", "critical_area_model", "descent_model")
+"""The options :func:`core.assessment.pareto_replan.vehicle_raster` takes."""
+
+ASSESS_ONLY_OPTIONS = ("regional_total", "air_options", "tfr_options", "allow_outside")
+"""Keywords of :func:`core.assessment.risk.assess` that are not model options (checked by it)."""
+
+_CHOICES = {"fatality_model": FATALITY_MODELS, "weight_reading": WEIGHT_READINGS,
+            "critical_area_model": CRITICAL_AREA_MODELS, "descent_model": DESCENT_MODELS}
+
+
+def model_options(options: Mapping | None = None, name: str = "assess_options", extra: tuple = ()) -> dict:
+    """``options`` with every model option's default filled in and each value checked.
+
+    Parameters
+    ----------
+    options : mapping, optional
+        Some of :data:`MODEL_OPTIONS`'s keys, and of ``extra``'s.
+    name : str
+        What the caller calls the mapping, for the error messages.
+    extra : tuple of str
+        Other keys allowed through unchecked (their function checks them).
+
+    Returns
+    -------
+    dict
+        Every key of :data:`MODEL_OPTIONS` (checked; ``shelter_factor`` and ``occupancy`` as
+        floats), then the ``extra`` keys given. The zone preset and the user tables are checked
+        against the zones by :func:`core.assessment.risk.assess`, which has them.
+
+    Raises
+    ------
+    ValueError
+        For a key that is neither (the message lists the valid ones) or a bad value (the message
+        names the option).
+    """
+    if options is None:
+        options = {}
+    if not isinstance(options, Mapping):
+        raise ValueError(f"{name} must be a dict of risk-model options, got {options!r}")
+    unknown = [k for k in options if k not in MODEL_OPTIONS and k not in extra]
+    if unknown:
+        raise ValueError(f"{name}: unknown option(s) {', '.join(map(repr, unknown))}; the risk model's options are "
+                         f"{', '.join(MODEL_OPTIONS)}" + (f", and {', '.join(extra)}" if extra else ""))
+    out = {**MODEL_OPTIONS, **{k: v for k, v in options.items() if k in MODEL_OPTIONS}}
+    if out["half_width"] is not None:
+        out["half_width"] = positive_scalar("half_width", out["half_width"], "m")
+    out["shelter_factor"] = check_shelter("shelter_factor", out["shelter_factor"])
+    out["occupancy"] = nonnegative_scalar("occupancy", out["occupancy"], "persons per vehicle")
+    for key, valid in _CHOICES.items():
+        choice(key, out[key], valid)
+    out.update({k: options[k] for k in extra if k in options})
+    return out

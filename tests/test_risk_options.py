@@ -1,0 +1,67 @@
+"""The risk model's options have one home (core.assessment.options): the functions that take them
+as keywords default to the same values, and the replanners check them once, early."""
+
+from __future__ import annotations
+
+import inspect
+
+import pytest
+
+from core.assessment import (
+    ASSESS_ONLY_OPTIONS,
+    MODEL_OPTIONS,
+    RASTER_OPTIONS,
+    VEHICLE_RASTER_OPTIONS,
+    assess,
+    model_options,
+    risk_raster,
+    vehicle_raster,
+)
+from core.assessment.replanning import impact_parameters
+from core.models import ground_risk_parameters, get_vehicle
+
+
+@pytest.mark.parametrize("function, names", [
+    (assess, tuple(MODEL_OPTIONS)),
+    (risk_raster, RASTER_OPTIONS),
+    (vehicle_raster, VEHICLE_RASTER_OPTIONS),
+])
+def test_keyword_defaults_are_the_model_options(function, names):
+    params = inspect.signature(function).parameters
+    for name in names:
+        assert name in params, f"{function.__name__} does not take {name}"
+        assert params[name].default == MODEL_OPTIONS[name], (function.__name__, name)
+
+
+def test_assess_takes_every_option_and_every_assess_only_keyword():
+    params = inspect.signature(assess).parameters
+    assert set(MODEL_OPTIONS) | set(ASSESS_ONLY_OPTIONS) <= set(params)
+
+
+def test_model_options_fills_defaults_and_checks_values():
+    out = model_options({"fatality_model": "dalamagkidis", "half_width": 30})
+    assert set(out) == set(MODEL_OPTIONS)
+    assert out["half_width"] == 30.0 and out["shelter_factor"] == MODEL_OPTIONS["shelter_factor"]
+    with pytest.raises(ValueError, match="unknown option.*'fatality_modle'.*fatality_model"):
+        model_options({"fatality_modle": "dalamagkidis"})
+    with pytest.raises(ValueError, match="descent_model must be one of"):
+        model_options({"descent_model": "falling"})
+    with pytest.raises(ValueError, match=r"shelter_factor must lie in \(0, 1\]"):
+        model_options({"shelter_factor": 0.0})
+    with pytest.raises(ValueError, match="half_width"):
+        model_options({"half_width": -1})
+    with pytest.raises(ValueError, match="assess_options must be a dict"):
+        model_options([("half_width", 3)])
+    assert model_options({"allow_outside": True}, extra=ASSESS_ONLY_OPTIONS)["allow_outside"] is True
+
+
+def test_replanning_threat_distance_follows_every_impact_option():
+    """The replanning's ground-risk parameters are the assessment's for the same options, every
+    impact model included (before, the critical-area model was dropped: harmless for the threat
+    distance and drift the replanning uses, but not the assessment's parameters)."""
+    v = get_vehicle("delivery_drone")
+    for area in ("dalamagkidis", "jarus"):
+        model = model_options({"critical_area_model": area, "descent_model": "su2022"})
+        mine = impact_parameters(v, 60.0, 3.0, 12.0, model)
+        direct = ground_risk_parameters(v, 60.0, 3.0, 12.0, critical_area_model=area, descent_model="su2022")
+        assert mine == direct
