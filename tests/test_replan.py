@@ -17,7 +17,6 @@ from shapely.geometry import LineString
 
 from core.assessment import (
     COMPARISON_COLUMNS,
-    PARETO_SEARCHES,
     ReplanResult,
     assess,
     compare_replanning,
@@ -467,7 +466,8 @@ def test_vehicle_raster_bounds_the_assessed_vehicle_risk():
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        ({"search": "exhaustive"}, "search"),
+        ({"search": "exhaustive"}, "search must be one of 'budget', 'hull'"),
+        ({"assess_options": {"fatality_modle": "dalamagkidis"}}, "assess_options: unknown option.*'fatality_modle'"),
         ({"budget_fractions": (0.5, 0.7)}, "budget_fractions"),
         ({"budget_fractions": (1.5,)}, "budget_fractions"),
         ({"risk_weights": (-1.0,)}, "risk_weights"),
@@ -478,10 +478,6 @@ def test_budget_bad_arguments_name_themselves(scenario, kwargs, match):
     grid, plan = scenario
     with pytest.raises(ValueError, match=match):
         replan_pareto(plan, VEHICLE, THRESHOLD, grid, **kwargs)
-
-
-def test_searches_are_named():
-    assert PARETO_SEARCHES == ("budget", "hull")
 
 
 # --- the dashboard's default scenario (issue 12: the demo's replan button) ---------------------
