@@ -1,4 +1,4 @@
-"""Reading a path from GeoJSON and bringing it into a grid's CRS.
+"""Reading a path or a flight plan's Feature from GeoJSON, and bringing a path into a grid's CRS.
 
 A path file holds one LineString: a bare geometry, a Feature, or a FeatureCollection with one
 LineString feature. Its coordinates are lon/lat (RFC 7946) unless the legacy ``crs`` member names
@@ -11,13 +11,16 @@ or has ``NaN``/``Infinity`` or numbers beyond the float range (about ±1.8e308);
 wrong kind (``"features": null``, a string geometry); positions that are not ``[x, y]`` or
 ``[x, y, z]`` numbers; a ``crs`` member that is not ``{"type": "name", "properties": {"name":
 "EPSG:<code>"}}`` (or a CRS84 name), or names a code that is not a horizontal CRS of the EPSG
-database. :func:`parse_json` is the strict parser the flight-plan reader shares.
+database. :func:`parse_json` is the strict parser the flight-plan reader shares, and
+:func:`plan_feature` the document half of that reader (source, size limit, CRS, the one
+LineString); :meth:`core.flightplan.plan.FlightPlan.from_geojson` builds the plan from it.
 """
 
 from __future__ import annotations
 
 import functools
 import json
+import os
 import re
 from pathlib import Path
 
@@ -26,7 +29,7 @@ import numpy as np
 from core.crs import transformer
 from core.validate import vertices_array
 
-__all__ = ["read_linestring", "crs_of_geojson", "to_grid_crs", "parse_json", "json_kind", "LONLAT"]
+__all__ = ["read_linestring", "plan_feature", "crs_of_geojson", "to_grid_crs", "parse_json", "json_kind", "LONLAT"]
 
 LONLAT = "CRS84"
 """Marker for lon/lat coordinates (OGC CRS84: longitude first, degrees)."""
@@ -325,3 +328,126 @@ def to_grid_crs(vertices: np.ndarray, crs, grid_crs) -> np.ndarray:
             f"EPSG:{grid_crs} ({int(bad.sum())} such vertices)"
         )
     return out
+
+
+# --- a flight plan's Feature ---------------------------------------------------------------
+
+
+def short_repr(value, limit: int = 80) -> str:
+    """``repr(value)`` cut to ``limit`` characters, for messages that quote a file's member."""
+    try:
+        text = repr(value)
+    except ValueError:  # an int too long for str()
+        return f"<integer of {value.bit_length()} bits>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _max_bytes(value) -> int:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value <= 0:
+        raise ValueError(f"max_bytes must be a positive integer number of bytes, got {value!r}")
+    return int(value)
+
+
+def plan_feature(source, max_bytes: int) -> tuple[list, dict, str]:
+    """The coordinates and properties of the one LineString of a flight-plan GeoJSON, and how to
+    name the source in messages: the reading half of
+    :meth:`core.flightplan.plan.FlightPlan.from_geojson`, whose parameters ``source`` and
+    ``max_bytes`` these are (it also lists what is refused). The positions must be lon/lat."""
+    limit = _max_bytes(max_bytes)
+    if isinstance(source, dict):
+        obj, where = source, "GeoJSON"
+    elif isinstance(source, (str, os.PathLike)):
+        p = Path(source)
+        where = f"file {str(p)!r}"
+        if not p.is_file():
+            raise ValueError(f"path: {where} does not exist or is not a file")
+        size = p.stat().st_size
+        if size > limit:
+            raise ValueError(
+                f"path: {where} is {size:,} bytes, more than max_bytes={limit:,}; "
+                "a flight plan is a few kB, raise max_bytes if this one really is bigger"
+            )
+        try:
+            with p.open("rb") as fh:
+                data = fh.read(limit + 1)
+        except OSError as exc:
+            raise ValueError(f"path: {where} cannot be read ({exc.strerror or exc})") from None
+        if len(data) > limit:
+            raise ValueError(f"path: {where} holds more than max_bytes={limit:,} bytes")
+        obj = parse_json(data, where)
+    elif isinstance(source, (bytes, bytearray, memoryview)):
+        data = bytes(source)
+        where = "uploaded GeoJSON"
+        if len(data) > limit:
+            raise ValueError(
+                f"source: the {where} is {len(data):,} bytes, more than max_bytes={limit:,}"
+            )
+        obj = parse_json(data, where)
+    else:
+        raise ValueError(
+            f"source must be a GeoJSON dict, a file path or the bytes of a file, got {type(source).__name__}"
+        )
+    if not isinstance(obj, dict):
+        raise ValueError(f"{where}: expected a GeoJSON object, got {type(obj).__name__}")
+    try:
+        crs = crs_of_geojson(obj, where)
+        shown = f"EPSG:{crs}"
+    except ValueError:  # a member skyrisk cannot read: quote it
+        crs = obj.get("crs")
+        shown = short_repr(crs)
+    if crs != LONLAT:
+        raise ValueError(
+            f"{where}: a flight plan's positions must be lon/lat (RFC 7946), but the 'crs' member "
+            f"declares {shown}; reproject it, or build the plan with FlightPlan.from_vertices"
+        )
+    return (*_feature(obj, where), where)
+
+
+def _feature(obj: dict, where: str):
+    """The coordinates and properties of the one LineString in ``obj``."""
+    kind = obj.get("type")
+    if kind == "FeatureCollection":
+        features = obj.get("features")
+        if not isinstance(features, list):
+            raise ValueError(f"{where}: a FeatureCollection needs a 'features' list")
+        lines = [
+            f for f in features
+            if isinstance(f, dict) and isinstance(f.get("geometry"), dict) and f["geometry"].get("type") == "LineString"
+        ]
+        if len(lines) != 1:
+            raise ValueError(f"{where}: expected exactly one LineString feature, found {len(lines)}")
+        return _feature(lines[0], where)
+    if kind == "Feature":
+        geom = obj.get("geometry")
+        props = obj.get("properties")
+        if props is not None and not isinstance(props, dict):
+            raise ValueError(f"{where}: a Feature's 'properties' must be an object or null, got {props!r}")
+        if not isinstance(geom, dict) or geom.get("type") != "LineString":
+            got = f"{geom.get('type')!r}" if isinstance(geom, dict) else json_kind(geom)
+            raise ValueError(f"{where}: expected a LineString geometry, got {got}")
+        return _plan_coordinates(geom, where), props or {}
+    if kind == "LineString":
+        return _plan_coordinates(obj, where), {}
+    raise ValueError(f"{where}: expected a LineString geometry, Feature or FeatureCollection, got type {kind!r}")
+
+
+def _plan_coordinates(geom: dict, where: str) -> list:
+    coords = geom.get("coordinates")
+    if not isinstance(coords, list):
+        raise ValueError(f"{where}: a LineString's 'coordinates' must be a list, got {coords!r}")
+    if len(coords) < 2:
+        raise ValueError(
+            f"{where}: a flight plan needs at least two points (take-off and landing), got {len(coords)}"
+        )
+    dims = set()
+    for k, c in enumerate(coords):
+        if not isinstance(c, list) or len(c) not in (2, 3):
+            raise ValueError(
+                f"{where}: coordinates[{k}] must be [lon, lat] or [lon, lat, alt], got {c!r}"
+            )
+        dims.add(len(c))
+    if len(dims) > 1:
+        raise ValueError(
+            f"{where}: coordinates must be all [lon, lat] or all [lon, lat, alt]; this LineString mixes both"
+        )
+    return coords

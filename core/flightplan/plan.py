@@ -71,7 +71,7 @@ from typing import NamedTuple
 import numpy as np
 
 from core.crs import check_crs_scale, check_metric_crs, geod, transformer, utm_epsg_for
-from core.flightplan.geojson import LONLAT, crs_of_geojson, json_kind, parse_json
+from core.flightplan.geojson import plan_feature, short_repr
 from core.validate import vertices_array
 
 __all__ = [
@@ -111,25 +111,10 @@ def _number(name: str, value, unit: str = "") -> float:
     return out
 
 
-def _short(value, limit: int = 80) -> str:
-    """``repr(value)`` cut to ``limit`` characters, for messages that quote a file's member."""
-    try:
-        text = repr(value)
-    except ValueError:  # an int too long for str()
-        return f"<integer of {value.bit_length()} bits>"
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
 def _optional_str(name: str, value) -> str | None:
     if value is not None and not isinstance(value, str):
         raise ValueError(f"{name} must be a string or None, got {value!r}")
     return value
-
-
-def _max_bytes(value) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value <= 0:
-        raise ValueError(f"max_bytes must be a positive integer number of bytes, got {value!r}")
-    return int(value)
 
 
 # --- points and segments -------------------------------------------------------------------
@@ -691,112 +676,8 @@ class FlightPlan:
             and no ``default_altitude``, is plain and has no ``default_speed``, has malformed
             skyrisk properties, or as :class:`FlightPlan`.
         """
-        limit = _max_bytes(max_bytes)
-        if isinstance(source, dict):
-            obj, where = source, "GeoJSON"
-        elif isinstance(source, (str, os.PathLike)):
-            p = Path(source)
-            where = f"file {str(p)!r}"
-            if not p.is_file():
-                raise ValueError(f"path: {where} does not exist or is not a file")
-            size = p.stat().st_size
-            if size > limit:
-                raise ValueError(
-                    f"path: {where} is {size:,} bytes, more than max_bytes={limit:,}; "
-                    "a flight plan is a few kB, raise max_bytes if this one really is bigger"
-                )
-            try:
-                with p.open("rb") as fh:
-                    data = fh.read(limit + 1)
-            except OSError as exc:
-                raise ValueError(f"path: {where} cannot be read ({exc.strerror or exc})") from None
-            if len(data) > limit:
-                raise ValueError(f"path: {where} holds more than max_bytes={limit:,} bytes")
-            obj = _parse(data, where)
-        elif isinstance(source, (bytes, bytearray, memoryview)):
-            data = bytes(source)
-            where = "uploaded GeoJSON"
-            if len(data) > limit:
-                raise ValueError(
-                    f"source: the {where} is {len(data):,} bytes, more than max_bytes={limit:,}"
-                )
-            obj = _parse(data, where)
-        else:
-            raise ValueError(
-                f"source must be a GeoJSON dict, a file path or the bytes of a file, got {type(source).__name__}"
-            )
-        if not isinstance(obj, dict):
-            raise ValueError(f"{where}: expected a GeoJSON object, got {type(obj).__name__}")
-        try:
-            crs = crs_of_geojson(obj, where)
-            shown = f"EPSG:{crs}"
-        except ValueError:  # a member skyrisk cannot read: quote it
-            crs = obj.get("crs")
-            shown = _short(crs)
-        if crs != LONLAT:
-            raise ValueError(
-                f"{where}: a flight plan's positions must be lon/lat (RFC 7946), but the 'crs' member "
-                f"declares {shown}; reproject it, or build the plan with FlightPlan.from_vertices"
-            )
-        coords, props = _feature(obj, where)
+        coords, props, where = plan_feature(source, max_bytes)
         return _from_parts(coords, props, where, default_altitude, default_speed, name, vehicle)
-
-
-# --- GeoJSON reading helpers ---------------------------------------------------------------
-
-
-def _parse(data: bytes, where: str):
-    return parse_json(data, where)
-
-
-def _feature(obj: dict, where: str):
-    """The coordinates and properties of the one LineString in ``obj``."""
-    kind = obj.get("type")
-    if kind == "FeatureCollection":
-        features = obj.get("features")
-        if not isinstance(features, list):
-            raise ValueError(f"{where}: a FeatureCollection needs a 'features' list")
-        lines = [
-            f for f in features
-            if isinstance(f, dict) and isinstance(f.get("geometry"), dict) and f["geometry"].get("type") == "LineString"
-        ]
-        if len(lines) != 1:
-            raise ValueError(f"{where}: expected exactly one LineString feature, found {len(lines)}")
-        return _feature(lines[0], where)
-    if kind == "Feature":
-        geom = obj.get("geometry")
-        props = obj.get("properties")
-        if props is not None and not isinstance(props, dict):
-            raise ValueError(f"{where}: a Feature's 'properties' must be an object or null, got {props!r}")
-        if not isinstance(geom, dict) or geom.get("type") != "LineString":
-            got = f"{geom.get('type')!r}" if isinstance(geom, dict) else json_kind(geom)
-            raise ValueError(f"{where}: expected a LineString geometry, got {got}")
-        return _coordinates(geom, where), props or {}
-    if kind == "LineString":
-        return _coordinates(obj, where), {}
-    raise ValueError(f"{where}: expected a LineString geometry, Feature or FeatureCollection, got type {kind!r}")
-
-
-def _coordinates(geom: dict, where: str) -> list:
-    coords = geom.get("coordinates")
-    if not isinstance(coords, list):
-        raise ValueError(f"{where}: a LineString's 'coordinates' must be a list, got {coords!r}")
-    if len(coords) < 2:
-        raise ValueError(
-            f"{where}: a flight plan needs at least two points (take-off and landing), got {len(coords)}"
-        )
-    dims = set()
-    for k, c in enumerate(coords):
-        if not isinstance(c, list) or len(c) not in (2, 3):
-            raise ValueError(
-                f"{where}: coordinates[{k}] must be [lon, lat] or [lon, lat, alt], got {c!r}"
-            )
-        dims.add(len(c))
-    if len(dims) > 1:
-        raise ValueError(
-            f"{where}: coordinates must be all [lon, lat] or all [lon, lat, alt]; this LineString mixes both"
-        )
-    return coords
 
 
 def _from_parts(coords, props, where, default_altitude, default_speed, name, vehicle) -> FlightPlan:
@@ -867,7 +748,7 @@ def _from_parts(coords, props, where, default_altitude, default_speed, name, veh
                     agree = False
             if not agree:
                 raise ValueError(
-                    f"{where}: properties.{key} is {_short(got)} but times_s gives {expected!r}; they must agree"
+                    f"{where}: properties.{key} is {short_repr(got)} but times_s gives {expected!r}; they must agree"
                 )
     try:
         return FlightPlan.from_points(points, speeds, name=name, vehicle=vehicle)
