@@ -11,7 +11,11 @@ VOILA_ARGS ?=
 # (checked every CULL_INTERVAL s); a closed page's kernel is shut down at once.
 # Voila waits up to 60 s (nbclient's default: 4 s) for a cell's output once the cell has run:
 # with many pages starting at once the output came later, was dropped, and no map ever showed.
+# Once a visitor takes a pooled kernel, Voila refills the pool FILL_DELAY s later: a refill is a
+# kernel start (imports, the notebook), and started at once it takes the cores from the pages
+# being drawn (5 pooled pages at once: 15 s to the map with 30 s, 35-48 s with Voila's 1 s).
 POOL          ?= 1
+FILL_DELAY    ?= 10
 CULL_IDLE     ?= 600
 CULL_INTERVAL ?= 60
 BIN    := $(VENV)/bin
@@ -34,7 +38,7 @@ app: install
 	@echo "skyrisk dashboard: http://$(HOST):$(PORT)/"
 	$(BIN)/voila notebooks/app.ipynb --no-browser --port=$(PORT) \
 	    --Voila.ip=$(HOST) --show_tracebacks=False --strip_sources=True \
-	    --preheat_kernel=True --pool_size=$(POOL) \
+	    --preheat_kernel=True --pool_size=$(POOL) --VoilaKernelManager.fill_delay=$(FILL_DELAY) \
 	    --Voila.tornado_settings=disable_check_xsrf=True \
 	    --MappingKernelManager.cull_idle_timeout=$(CULL_IDLE) \
 	    --MappingKernelManager.cull_interval=$(CULL_INTERVAL) \

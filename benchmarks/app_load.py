@@ -1,9 +1,10 @@
 """A class opening the app at once: seconds to the map for 5 and 10 simultaneous pages, kernels left, kernel memory.
 
-    .venv/bin/python benchmarks/app_load.py [--pages 1 5 10] [--timeout 180] [--linger 60]
+    .venv/bin/python benchmarks/app_load.py [--pages 1 5 10] [--pool 1] [--fill-delay 10] [--timeout 180] [--linger 60]
 
-Starts ``make app`` itself on a free port (the Makefile's flags: preheated pool, kernel culling),
-then for each count N opens N pages at once in Debian's headless Chromium, one browser context
+Starts ``make app`` itself on a free port (the Makefile's flags: preheated pool of ``--pool``
+kernels refilled ``--fill-delay`` s after one is taken, kernel culling), waits until every pooled
+kernel has run the notebook (their processes idle), then for each count N opens N pages at once in Debian's headless Chromium, one browser context
 (one user) each, and times from navigation to the map (``.skyrisk-map .leaflet-container``)
 being visible; the RSS of the pages' kernels is read once every page shows its map. Then it
 closes the pages as a user closes tabs (the page's beforeunload handler runs) and counts the
@@ -113,27 +114,55 @@ async def run(server: MakeAppServer, counts, timeout_s: float, linger_s: float, 
     return rows
 
 
+def wait_pool_warm(server: MakeAppServer, pool: int, timeout_s: float = 900.0) -> float:
+    """Seconds until ``pool`` kernel processes exist and all are idle (< 2 % of a core over two
+    one-second samples): the preheated kernels have run the notebook. Voila's "pool is filled"
+    line comes when the kernels are started, before they have run it."""
+    t0 = time.monotonic()
+    quiet = 0
+    while quiet < 2:
+        if time.monotonic() - t0 > timeout_s:
+            raise RuntimeError(f"the {pool} pooled kernels did not become idle within {timeout_s:.0f} s")
+        procs = server.kernel_processes()
+        for proc in procs:
+            try:
+                proc.cpu_percent(None)
+            except Exception:  # noqa: BLE001 - a kernel may end meanwhile
+                pass
+        time.sleep(1.0)
+        busy = 0.0
+        for proc in procs:
+            try:
+                busy = max(busy, proc.cpu_percent(None))
+            except Exception:  # noqa: BLE001
+                pass
+        quiet = quiet + 1 if len(procs) >= pool and busy < 2.0 else 0
+    return time.monotonic() - t0
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--pages", type=int, nargs="+", default=[1, 5, 10])
     parser.add_argument("--timeout", type=float, default=180.0, help="seconds a page may take to show the map")
     parser.add_argument("--linger", type=float, default=60.0, help="seconds after closing before kernels are counted")
     parser.add_argument("--pool", type=int, default=1, help="make app's POOL")
+    parser.add_argument("--fill-delay", type=float, default=10.0, help="make app's FILL_DELAY [s]")
     parser.add_argument("--log", type=Path, help="keep the server's log there")
     args = parser.parse_args(argv)
     if not CHROMIUM.exists():
         sys.exit(f"{CHROMIUM} is absent: install Debian's chromium package")
     with tempfile.TemporaryDirectory() as tmp:
         server = MakeAppServer(args.log or Path(tmp) / "make-app.log", env={"SKYRISK_OFFLINE": "1"},
-                               make_vars={"POOL": args.pool})
+                               make_vars={"POOL": args.pool, "FILL_DELAY": args.fill_delay})
         try:
             server.wait_ready()
             server.wait_pool()
-            time.sleep(5.0)  # the preheated kernel runs the notebook in advance
+            warm = wait_pool_warm(server, args.pool)
             rows = asyncio.run(run(server, args.pages, args.timeout, args.linger, args.pool))
         finally:
             server.stop()
-    print(f"make app (POOL={args.pool}), {os.cpu_count()} cores; pages opened at once, one browser context each")
+    print(f"make app (POOL={args.pool}, FILL_DELAY={args.fill_delay:g}), {os.cpu_count()} cores; the pool ran the "
+          f"notebook in {warm:.0f} s; pages opened at once, one browser context each")
     print(table(["pages", "median to map", "max to map", f"not loaded in {args.timeout:.0f} s",
                  f"kernels {args.linger:.0f} s after closing", "kernel RSS MiB after first render",
                  "kernel USS MiB (its own)"], rows))
