@@ -102,7 +102,7 @@ def main(argv=None) -> None:
     print(f"Certified ε-cover (ε = 0.5 %, ε_l = 0.1 %, buffer weight, 2 threads), median of {args.repeat}, "
           "the methods alternating\n")
     print(table(["instance", "method", "cover (with hull)", "speed-up", "routes", "edges by hull line",
-                 "edges searched", "labels, all edges", "slowest edge", "proven cover", "peak RSS"], rows))
+                 "edges searched", "labels, all edges", "slowest edge (last run)", "proven cover", "peak RSS"], rows))
     print(f"\nload average at the end: {', '.join(f'{x:.1f}' for x in os.getloadavg())}")
 
 
