@@ -26,7 +26,7 @@ from core.assessment.replanning import (
 from core.assessment.risk import risk_raster, shift_raster
 from core.flightplan.plan import FlightPlan, Waypoint
 from core.models.dasymetric import cell_overlaps
-from core.models.fatality import FATALITY_MODELS, fatality_probability
+from core.models.fatality import fatality_probability
 from core.models.ground_risk import drift_offset, ground_risk_parameters
 from core.models.roads import DEFAULT_OCCUPANCY, ROAD_SHELTER_FACTOR
 from core.models.vehicles import as_vehicle
@@ -35,7 +35,7 @@ from core.routing.astar import astar_search, snap_endpoints, trace_path
 from core.routing.frontier import NoRouteError
 from core.routing.graph import build_graph, rasterise_no_fly
 from core.routing.hull import lower_hull
-from core.validate import choice, finite_scalar, nonnegative_scalar, positive_scalar
+from core.validate import choice, finite_scalar, positive_scalar
 
 __all__ = ["replan_pareto", "PARETO_SEARCHES", "vehicle_raster", "prepare_pareto"]
 
@@ -101,8 +101,10 @@ def vehicle_raster(
         return out
     h = v.altitude if altitude is None else positive_scalar("altitude", altitude, "m")
     vg = v.cruise_speed if speed is None else positive_scalar("speed", speed, "m/s")
-    occ = DEFAULT_OCCUPANCY if occupancy is None else nonnegative_scalar("occupancy", occupancy, "persons per vehicle")
-    choice("fatality_model", fatality_model, FATALITY_MODELS)
+    model = model_options(dict(half_width=half_width, occupancy=DEFAULT_OCCUPANCY if occupancy is None else occupancy,
+                               fatality_model=fatality_model, critical_area_model=critical_area_model,
+                               descent_model=descent_model))
+    half_width, occ = model["half_width"], model["occupancy"]
     p = ground_risk_parameters(v, h, wind_speed, vg, half_width=half_width,
                                critical_area_model=critical_area_model, descent_model=descent_model)
     if p.half_width_m <= 0:
@@ -194,14 +196,14 @@ def _frozen(options: dict) -> tuple:
 
 
 def _pareto_setup(grid, vehicle, zones, roads, tfrs, altitude, speed, wind_speed, wind_from, r, sigma,
-                  assess_options: dict, search: str):
-    """The rasters and G_σ a Pareto replanning routes on, cached across calls (one entry each).
+                  model: dict, search: str):
+    """The rasters and G_σ a Pareto replanning routes on, cached across calls (one entry each),
+    with the risk model's options ``model`` (:func:`core.assessment.options.model_options`).
 
     Returns (people raster, vehicles raster or None, G_σ of the people raster, G_σ of the
     routing raster — people + vehicles for the budget search — with the no-fly cells: the
     grid's border ring and, for the budget search, the TFRs at ``altitude``; raster cached?,
     graph cached?)."""
-    model = model_options(assess_options, extra=ASSESS_ONLY_OPTIONS)
     raster_kw = {k: model[k] for k in RASTER_OPTIONS}
     with_vehicles = search == "budget"
     key = (grid, zones, roads if with_vehicles else None, vehicle.name, vehicle, float(altitude), float(speed),
@@ -279,12 +281,11 @@ def prepare_pareto(
     if not isinstance(grid, PopulationGrid):
         raise ValueError(f"grid must be a core.population.grid.PopulationGrid, got {type(grid).__name__}")
     choice("search", search, PARETO_SEARCHES)
-    options = dict(assess_options or {})
+    model = model_options(assess_options, extra=ASSESS_ONLY_OPTIONS)
     h, vg, sg = flight_inputs(v, grid, altitude, speed, sigma)
-    p = impact_parameters(v, h, finite_scalar("wind_speed", wind_speed), vg,
-                          model_options(options, extra=ASSESS_ONLY_OPTIONS))
+    p = impact_parameters(v, h, finite_scalar("wind_speed", wind_speed), vg, model)
     out = _pareto_setup(grid, v, zones, roads, tfrs, h, vg, float(wind_speed), finite_scalar("wind_from", wind_from),
-                        p.half_width_m, sg, options, search)
+                        p.half_width_m, sg, model, search)
     return bool(out[4] and out[5])
 
 
@@ -451,7 +452,7 @@ def replan_pareto(
     t_start = time.perf_counter()
     people, vehicles, people_graph, graph, raster_cached, graph_cached = _pareto_setup(
         grid, s.vehicle, zones, roads, tfrs, s.altitude, s.speed, s.wind_speed, s.wind_from, r, s.sigma,
-        s.assess_options, search)
+        s.model, search)
     details["search"] = search
     details["raster_cached"] = raster_cached
     risk_grid = graph.grid

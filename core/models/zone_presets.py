@@ -353,8 +353,8 @@ project's own mapping (MODUM maps exist for England only).
 Housing land of unknown form is suburban (the commonest MODUM housing type); commercial land is
 the business district; industrial, school and hospital grounds are large buildings in their
 own grounds, suburban in form; green land is countryside; water holds nobody (``none``);
-transport land is railway buzz. :func:`reclassify_zones` prefers the finer
-:data:`SU2022_OSM_ZONE_TAGS` where a zone's ``osm_tag`` is known."""
+transport land is railway buzz. :func:`core.models.zones.reclassify_zones` prefers the finer
+:data:`core.models.zone_tags.SU2022_OSM_ZONE_TAGS` where a zone's ``osm_tag`` is known."""
 
 
 def zone_preset(preset=None, zones=None) -> ZonePreset:

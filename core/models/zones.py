@@ -25,9 +25,9 @@ This project implements the table as published and does not invert it; see
 :data:`SU2022_SHELTER_FACTORS`.
 
 **Where the classes come from.** MODUM class maps exist for England only. Elsewhere a class is
-assigned from OpenStreetMap land use, amenities and buildings by :data:`SU2022_OSM_ZONE_TAGS`
+assigned from OpenStreetMap land use, amenities and buildings by :data:`core.models.zone_tags.SU2022_OSM_ZONE_TAGS`
 (this project's own mapping, documented there) or from this project's classes by
-:data:`SKYRISK_TO_SU2022` (:func:`reclassify_zones`).
+:data:`core.models.zone_presets.SKYRISK_TO_SU2022` (:func:`reclassify_zones`).
 
 What the zone modules do (this one holds the zones themselves):
 
@@ -304,8 +304,8 @@ def reclassify_zones(zones, preset="su2022"):
 
     Only ``"skyrisk"`` → ``"su2022"`` is defined (this project's own mapping; MODUM class maps
     exist for England only): a zone with an ``osm_tag`` column value (``key=value``, as
-    :func:`zones_from_osm` records) takes that tag's class in :data:`SU2022_OSM_ZONE_TAGS`; any
-    other zone takes :data:`SKYRISK_TO_SU2022` of its class. Zones already in ``preset`` are
+    :func:`core.osm.zones_from_osm` records) takes that tag's class in :data:`core.models.zone_tags.SU2022_OSM_ZONE_TAGS`; any
+    other zone takes :data:`core.models.zone_presets.SKYRISK_TO_SU2022` of its class. Zones already in ``preset`` are
     returned as they are (a clean copy).
 
     Parameters
