@@ -14,8 +14,12 @@ VOILA_ARGS ?=
 # Once a visitor takes a pooled kernel, Voila refills the pool FILL_DELAY s later: a refill is a
 # kernel start (imports, the notebook), and started at once it takes the cores from the pages
 # being drawn (5 pooled pages at once: 15 s to the map with 30 s, 35-48 s with Voila's 1 s).
+# The numerics run in one compute worker shared by every page (dashboard/worker.py): a kernel then
+# holds the widgets and the results, about 180 MiB, instead of the whole numerical stack (about
+# 400 MiB). WORKER=0: each kernel computes itself.
 POOL          ?= 1
 FILL_DELAY    ?= 10
+WORKER        ?= 1
 CULL_IDLE     ?= 600
 CULL_INTERVAL ?= 60
 BIN    := $(VENV)/bin
@@ -36,7 +40,12 @@ $(STAMP): pyproject.toml
 
 app: install
 	@echo "skyrisk dashboard: http://$(HOST):$(PORT)/"
-	$(BIN)/voila notebooks/app.ipynb --no-browser --port=$(PORT) \
+	@if [ "$(WORKER)" != 0 ]; then \
+	    dir=$$(mktemp -d "$${TMPDIR:-/tmp}/skyrisk-XXXXXX") || exit 1; \
+	    $(BIN)/python -m dashboard.worker --socket "$$dir/worker.sock" --parent $$$$ --remove-dir & \
+	    export SKYRISK_WORKER="$$dir/worker.sock"; \
+	fi; \
+	exec $(BIN)/voila notebooks/app.ipynb --no-browser --port=$(PORT) \
 	    --Voila.ip=$(HOST) --show_tracebacks=False --strip_sources=True \
 	    --preheat_kernel=True --pool_size=$(POOL) --VoilaKernelManager.fill_delay=$(FILL_DELAY) \
 	    --Voila.tornado_settings=disable_check_xsrf=True \

@@ -17,7 +17,7 @@ import html
 
 import ipywidgets as widgets
 
-from core.scenarios import Scenario, default_scenario
+from core.scenarios.base import Scenario
 
 from .controls import ControlsView
 from .map_view import MapView
@@ -120,5 +120,9 @@ class Dashboard(widgets.VBox):
 
     @classmethod
     def demo(cls, offline: bool | None = None) -> "Dashboard":
-        """The default scenario (the synthetic city), its default start → goal as the path."""
-        return cls(default_scenario(), offline=offline)
+        """The default scenario (the synthetic city), its default start → goal as the path.
+
+        Computes in the worker of ``make app`` when there is one (:func:`dashboard.compute.default_compute`),
+        which also holds the scenario: the kernel then builds nothing itself.
+        """
+        return cls(offline=offline)

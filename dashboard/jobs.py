@@ -29,13 +29,10 @@ import math
 import threading
 import time
 
-from core.assessment import assess, assessment_totals, replan_obstacles, replan_pareto
-from core.routing import Cancelled, LabelBudgetExceeded, NoRouteError, certified_cover, exact_frontier, lower_hull
-from core.routing.workflow import refine_around, refine_range, route_index, route_rows, with_families
+from core.routing.frontier import Cancelled, LabelBudgetExceeded, NoRouteError
+from core.routing.route_table import refine_range, route_index
 
 from . import _format as fmt
-from .exports import plan_lonlat
-from .graphs import GraphCache
 
 __all__ = [
     "PROGRESS_INTERVAL",
@@ -244,10 +241,6 @@ class FrontierJob(BackgroundJob):
     failure = "could not compute the frontier"
     memory_hint = "; use the hull or a larger tolerance"
 
-    def __init__(self, state, graphs: GraphCache):
-        super().__init__(state)
-        self.graphs = graphs
-
     def compute(self) -> threading.Thread | None:
         """Start the search of ``state.method``; None (and a message) when nothing was started."""
         s = self.state
@@ -292,63 +285,39 @@ class FrontierJob(BackgroundJob):
     def run(self, request):
         s, cancel = self.state, request["cancel"]
         throttle = Throttle()
-        reports = [0]
 
-        def stage(fraction: float, text: str, force: bool = False) -> None:
+        def report(fraction, text, force=False) -> bool:
             if throttle.ready(force):
-                s.progress = min(1.0, max(0.0, fraction))
-                s.progress_message = text
-
-        def progress(fraction, text):
-            # The search takes 10 %…80 % of the bar; the hull reports no fraction, so it moves
-            # the bar by the number of reports instead.
-            if cancel.is_set():
-                return True
-            reports[0] += 1
-            if fraction is None:
-                fraction = 1.0 - math.exp(-reports[0] / 40.0)
-            stage(0.1 + 0.7 * float(fraction), text)
+                s.progress = min(1.0, max(0.0, float(fraction)))
+                s.progress_message = str(text)
             return cancel.is_set()
 
+        def publish(kind, frontier):
+            with self.lock:  # the inputs may have changed meanwhile: then the result is stale
+                if not self.is_current(request) or scenario is not s.scenario:
+                    raise Cancelled("inputs changed")
+                s.frontier = frontier
+                if method == "refine":  # keep the route selected that was refined around
+                    s.selected_route = route_index(frontier, request["selected"])
+            request["published"] = frontier
+            families = sorted({rt.family for rt in frontier.routes})
+            s.show_info(
+                f"{fmt.count(len(frontier.routes), 'route')} ({frontier.method}) in {time.perf_counter() - t0:.1f} s; "
+                f"start snapped {frontier.start_snap_m:.1f} m, goal {frontier.goal_snap_m:.1f} m; "
+                f"families: {', '.join(families)}"
+            )
+
         t0 = time.perf_counter()
-        scenario, r, method = request["scenario"], request["r"], request["method"]
-        stage(0.02, f"building G_σ (σ = {request['sigma']:g} m, r = {r:g} m)", force=True)
-        graph = self.graphs.get(scenario, request["sigma"], r, request["weight"])
-        if cancel.is_set():
-            raise Cancelled("graph")
-        if method == "hull":
-            frontier = lower_hull(graph, request["start"], request["goal"], progress=progress)
-        elif method == "cover":
-            frontier = certified_cover(graph, request["start"], request["goal"], progress=progress,
-                                       max_labels=MAX_LABELS)
-        elif method == "refine":
-            frontier = refine_around(graph, request["base"], request["k"], MAX_LABELS, REFINE_WARM_START, progress)
+        scenario, method = request["scenario"], request["method"]
+        args = {key: request[key] for key in ("scenario", "r", "sigma", "weight", "method", "start", "goal")}
+        if method == "refine":
+            args.update(base=request["base"], k=request["k"], known=request["known"])
         else:
-            frontier = exact_frontier(graph, request["start"], request["goal"], tolerance=request["tolerance"],
-                                      progress=progress, max_labels=MAX_LABELS)
-        if cancel.is_set():
-            raise Cancelled("search")
-        stage(0.82, f"grouping {fmt.count(len(frontier.routes), 'route')} into families", force=True)
-        frontier = with_families(scenario.grid, frontier)
-        with self.lock:  # the inputs may have changed meanwhile: then the result is stale
-            if not self.is_current(request) or scenario is not s.scenario:
-                raise Cancelled("inputs changed")
-            s.frontier = frontier
-            if method == "refine":  # keep the route selected that was refined around
-                s.selected_route = route_index(frontier, request["selected"])
-        request["published"] = frontier
-        families = sorted({rt.family for rt in frontier.routes})
-        s.show_info(
-            f"{fmt.count(len(frontier.routes), 'route')} ({frontier.method}) in {time.perf_counter() - t0:.1f} s; "
-            f"start snapped {frontier.start_snap_m:.1f} m, goal {frontier.goal_snap_m:.1f} m; "
-            f"families: {', '.join(families)}"
-        )
-        # The table's union exposure takes ~15 ms per lattice route of a few hundred
-        # vertices, so it follows the frontier instead of holding it back.
-        stage(0.9, f"union exposure and EFR of {fmt.count(len(frontier.routes), 'route')} (route table)", force=True)
-        rows = route_rows(scenario.grid, frontier, r, cancel, known=request.get("known"))
+            args.update(tolerance=request["tolerance"])
+        rows = s.compute.run("frontier", args, report=report, cancel=cancel, emit=publish)
+        frontier = request.get("published")
         with self.lock:
-            if s.frontier is frontier:
+            if frontier is not None and s.frontier is frontier:
                 s.route_table = rows
 
     def cancelled(self, request):
@@ -419,7 +388,8 @@ class RiskJob(BackgroundJob):
                 table = table.copy()
                 table["over_threshold"] = table["total_per_fh"].to_numpy() > s.threshold
                 table.attrs = dict(s.risk_table.attrs, threshold_per_fh=s.threshold)
-                self.publish(table, source, "", key=key, lonlat=s.risk_lonlat)
+                self.publish(table, source, "", key=key, lonlat=s.risk_lonlat,
+                             totals=s.compute.run("totals", {"table": table}))
                 return
             self.submit(dict(xy=xy, source=source, key=key, scenario=s.scenario, vehicle=s.vehicle,
                              wind_speed=s.wind_speed, wind_from=s.wind_from, threshold=s.threshold,
@@ -428,11 +398,11 @@ class RiskJob(BackgroundJob):
     def run(self, request):
         s, source, scenario = self.state, request["source"], request["scenario"]
         plan = s.make_plan(request["xy"], source)
-        table = assess(plan, request["vehicle"], grid=scenario.grid, **s.risk_layers(scenario, request["zones_preset"]),
-                       wind_speed=request["wind_speed"], wind_from=request["wind_from"],
-                       threshold=request["threshold"], critical_area_model=request["critical_area_model"],
-                       allow_outside=True)
-        lonlat = plan_lonlat(plan)
+        out = s.compute.run("assess", dict(
+            scenario=scenario, plan=plan, vehicle=request["vehicle"], zones_preset=request["zones_preset"],
+            wind_speed=request["wind_speed"], wind_from=request["wind_from"], threshold=request["threshold"],
+            critical_area_model=request["critical_area_model"]), cancel=request["cancel"])
+        table = out["table"]
         outside = table.attrs["outside_fraction"]
         note = ""
         if outside > 0:
@@ -440,7 +410,7 @@ class RiskJob(BackgroundJob):
                     "nobody: these risks are lower bounds")
         with self.lock:
             if self.is_current(request):  # else stale: a newer request is pending (or was answered at once)
-                self.publish(table, source, note, key=request["key"], lonlat=lonlat)
+                self.publish(table, source, note, key=request["key"], lonlat=out["lonlat"], totals=out["totals"])
 
     def error_text(self, request, exc):
         return f"could not assess the {request['source']}: {exc}"
@@ -450,13 +420,10 @@ class RiskJob(BackgroundJob):
             if self.is_current(request):
                 self.publish(None, "", text, key=None)
 
-    def publish(self, table, source: str, note: str, key, lonlat=()) -> None:
-        """Show ``table`` (or none) with its totals, source and note (call under the lock)."""
+    def publish(self, table, source: str, note: str, key, lonlat=(), totals=None) -> None:
+        """Show ``table`` (or none) with its ``totals`` (:func:`dashboard.ops.totals`), source and
+        note (call under the lock)."""
         s = self.state
-        totals = None
-        if table is not None:
-            totals = assessment_totals(table)
-            totals["max_segment_per_fh"] = float(table["total_per_fh"].max()) if len(table) else 0.0
         self.key = key
         s.risk_lonlat = [list(p) for p in lonlat]
         with s.hold_trait_notifications():
@@ -517,19 +484,16 @@ class ReplanJob(BackgroundJob):
         s, cancel = self.state, request["cancel"]
         throttle = Throttle()
 
-        def progress(fraction, text):
-            if throttle.ready():
+        def progress(fraction, text, force=False):
+            if throttle.ready(force):
                 s.replan_message = str(text)
             return cancel.is_set()
 
         t0 = time.perf_counter()
-        scenario = request["scenario"]
-        fn = replan_obstacles if request["method"] == "obstacles" else replan_pareto
-        result = fn(request["plan"], request["vehicle"], request["threshold"], scenario.grid,
-                    **s.risk_layers(scenario, request["zones_preset"]),
-                    wind_speed=request["wind_speed"], wind_from=request["wind_from"], altitude=request["altitude"],
-                    speed=request["speed"], sigma=request["sigma"], progress=progress,
-                    assess_options={"critical_area_model": request["critical_area_model"]})
+        args = {key: request[key] for key in ("scenario", "plan", "method", "vehicle", "threshold", "zones_preset",
+                                              "wind_speed", "wind_from", "altitude", "speed", "sigma",
+                                              "critical_area_model")}
+        result = s.compute.run("replan", args, report=progress, cancel=cancel)
         with self.lock:
             if not self.is_current(request):
                 raise Cancelled("inputs changed")

@@ -42,9 +42,10 @@ import numpy as np
 from core.population import PopulationGrid
 
 from . import _format as fmt
-from ._colormaps import COLORMAPS, log_norm
+from ._colormaps import COLORMAPS
 from ._guard import Syncing, guarded
 from ._risk_style import OVER_COLOUR, REPLANNED_COLOUR, risk_colours, risk_legend_html
+from .density import DENSITY_COLORMAP, density_range
 
 __all__ = [
     "population_overlay",
@@ -59,8 +60,6 @@ __all__ = [
     "SELECTED_COLOUR",
 ]
 
-_CMAP = "magma_r"
-
 PATH_COLOUR = "#e8175d"
 """Colour of the editable path."""
 
@@ -74,53 +73,15 @@ OFFLINE_ENV = "SKYRISK_OFFLINE"
 """Environment variable: 1 / true / yes / on → blank base layer only, no tile requests."""
 
 
-def _png_data_url(rgba: np.ndarray) -> str:
-    from PIL import Image
+def population_overlay(grid: PopulationGrid, opacity: float = 0.75, compute=None) -> ipyleaflet.ImageOverlay:
+    """The grid's density as an ImageOverlay in lon/lat bounds (:func:`dashboard.density.density_image`,
+    by ``compute``: default this process)."""
+    if compute is None:
+        from .compute import LocalCompute
 
-    buf = io.BytesIO()
-    Image.fromarray(rgba, mode="RGBA").save(buf, format="PNG", optimize=True)
-    return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
-
-
-def _mercator_density(grid: PopulationGrid):
-    """Density [persons/km²] resampled (nearest cell) onto a Web Mercator raster, and its lon/lat bounds."""
-    import pyproj
-    from rasterio.crs import CRS
-    from rasterio.transform import from_origin
-    from rasterio.warp import Resampling, calculate_default_transform, reproject
-
-    if grid.crs is None:
-        raise ValueError("grid has no CRS (a local frame), so it cannot be placed on a map")
-    density = grid.density * 1e6
-    src_transform = from_origin(grid.x0, grid.y0, grid.cell_size, grid.cell_size)
-    nrows, ncols = grid.shape
-    src_crs, dst_crs = CRS.from_epsg(grid.crs), CRS.from_epsg(3857)
-    transform, width, height = calculate_default_transform(src_crs, dst_crs, ncols, nrows, *grid.bounds)
-    out = np.full((height, width), np.nan)
-    reproject(density, out, src_transform=src_transform, src_crs=src_crs, dst_transform=transform,
-              dst_crs=dst_crs, resampling=Resampling.nearest, src_nodata=np.nan, dst_nodata=np.nan)
-    west, north = transform.c, transform.f  # north-up: no rotation terms
-    east, south = transform.c + transform.a * width, transform.f + transform.e * height
-    to_lonlat = pyproj.Transformer.from_crs(3857, 4326, always_xy=True)
-    (lon0, lon1), (lat0, lat1) = to_lonlat.transform([west, east], [south, north])
-    return out, ((lat0, lon0), (lat1, lon1))
-
-
-def _density_range(grid: PopulationGrid) -> tuple[float, float]:
-    """(vmin, vmax) [persons/km²] of the overlay's log colour scale: three decades below the densest cell."""
-    density = grid.density * 1e6
-    positive = density[density > 0]
-    vmax = float(positive.max()) if positive.size else 1.0
-    return max(vmax / 1e3, float(positive.min()) if positive.size else 1e-3), vmax
-
-
-def population_overlay(grid: PopulationGrid, opacity: float = 0.75) -> ipyleaflet.ImageOverlay:
-    """The grid's density as an ImageOverlay in lon/lat bounds; empty cells transparent."""
-    density, bounds = _mercator_density(grid)
-    vmin, vmax = _density_range(grid)
-    rgba = COLORMAPS[_CMAP](log_norm(np.where(density > 0, density, np.nan), vmin, vmax), bytes=True)
-    rgba[~(density > 0)] = 0
-    return ipyleaflet.ImageOverlay(url=_png_data_url(rgba), bounds=bounds, opacity=opacity, name="population density")
+        compute = LocalCompute()
+    url, bounds = compute.run("density_image", {"grid": grid})
+    return ipyleaflet.ImageOverlay(url=url, bounds=bounds, opacity=opacity, name="population density")
 
 
 def colour_bar_html(grid: PopulationGrid) -> widgets.HTML:
@@ -129,9 +90,9 @@ def colour_bar_html(grid: PopulationGrid) -> widgets.HTML:
     A CSS gradient through the colour map at the log-spaced stops of :func:`population_overlay`,
     with ticks at the powers of ten; CSS class ``skyrisk-colour-bar``.
     """
-    vmin, vmax = _density_range(grid)
+    vmin, vmax = density_range(grid)
     lo, hi = math.log10(vmin), math.log10(vmax)
-    cmap = COLORMAPS[_CMAP]
+    cmap = COLORMAPS[DENSITY_COLORMAP]
     stops = ", ".join(
         f"rgb({int(255 * r)},{int(255 * g)},{int(255 * b)}) {100 * k / 15:.1f}%"
         for k, (r, g, b, _) in enumerate(cmap(np.linspace(0.0, 1.0, 16))))
@@ -387,7 +348,7 @@ class MapView:
 
     def _build(self, grid: PopulationGrid):
         self.projection = Projection(grid.crs)
-        self.overlay = population_overlay(grid)
+        self.overlay = population_overlay(grid, compute=self.state.compute)
         bounds = self.overlay.bounds
         (lat0, lon0), (lat1, lon1) = bounds
         bases = (blank_basemap(),) if self.offline else (blank_basemap(), osm_basemap())

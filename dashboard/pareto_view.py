@@ -20,7 +20,7 @@ import bqplot
 import ipywidgets as widgets
 import numpy as np
 
-from core.routing.workflow import frontier_certificate
+from core.routing.route_table import frontier_certificate
 
 from . import _format as fmt
 from ._guard import Syncing, guarded

@@ -49,9 +49,9 @@ from traitlets import (
     validate,
 )
 
-from core.assessment import DEFAULT_THRESHOLD_PER_FH
-from core.exposure import WEIGHTS, path_exposure
-from core.flightplan import FlightPlan
+from core.assessment.options import DEFAULT_THRESHOLD_PER_FH
+from core.exposure.weights import DEFAULT_WEIGHT, WEIGHTS
+from core.flightplan.plan import FlightPlan
 from core.models import (
     CRITICAL_AREA_MODELS,
     DEFAULT_ZONE_PRESET,
@@ -61,14 +61,14 @@ from core.models import (
     impact_radius,
 )
 from core.ranges import check_range
-from core.routing import DEFAULT_WEIGHT, Frontier
-from core.routing.workflow import REFINED, frontier_certificate, route_rows
-from core.scenarios import Scenario, default_scenario
+from core.routing.frontier import Frontier
+from core.routing.route_table import REFINED, frontier_certificate, route_rows
+from core.scenarios.base import Scenario
 
 from . import _format as fmt
 from . import exports
+from .compute import default_compute
 from .exports import RISK_TABLE_COLUMNS
-from .graphs import GraphCache
 from .jobs import MAX_LABELS, REFINE_WARM_START, FrontierJob, ReplanJob, RiskJob
 
 __all__ = [
@@ -140,8 +140,11 @@ class AppState(HasTraits):
     Parameters
     ----------
     scenario : core.scenarios.base.Scenario, optional
-        Default :func:`core.scenarios.registry.default_scenario`. The path starts as the scenario's
-        start → goal, r and σ as its defaults.
+        Default :func:`core.scenarios.registry.default_scenario` (from the compute). The path starts
+        as the scenario's start → goal, r and σ as its defaults.
+    compute : dashboard.compute.LocalCompute or dashboard.compute.WorkerCompute, optional
+        Where the exposure, frontier, risk and replanning are computed (default
+        :func:`dashboard.compute.default_compute`: the worker of ``make app``, else this process).
     **kwargs
         Initial values of other traits (e.g. ``r=80.0``), applied after the scenario.
 
@@ -214,15 +217,16 @@ class AppState(HasTraits):
     replan_busy = Bool(False, help="Whether a replanning is running.")
     replan_message = Unicode("", help="What the running replanning is doing.")
 
-    def __init__(self, scenario: Scenario | None = None, **kwargs):
+    def __init__(self, scenario: Scenario | None = None, *, compute=None, **kwargs):
         super().__init__()
         self.lock = threading.RLock()
-        self.graphs = GraphCache()
+        self.compute = default_compute() if compute is None else compute
+        self.graphs = getattr(self.compute, "graphs", None)  # G_σ, when the kernel computes itself
         self.risk_lonlat: list = []
-        self._frontier_job = FrontierJob(self, self.graphs)
+        self._frontier_job = FrontierJob(self)
         self._risk_job = RiskJob(self)
         self._replan_job = ReplanJob(self)
-        self.load_scenario(default_scenario() if scenario is None else scenario)
+        self.load_scenario(self.compute.scenario() if scenario is None else scenario)
         if kwargs:
             with self.hold_trait_notifications():
                 for name, value in kwargs.items():
@@ -382,12 +386,10 @@ class AppState(HasTraits):
             self.exposure = None  # all vertices coincide: no length, no EFR
             return
         try:
-            e = path_exposure(self.grid, v, self.r)
+            self.exposure = self._exposure_of(v)
         except ValueError as exc:
             self.exposure = None
             self.show_error(exc)
-            return
-        self.exposure = {key: float(getattr(e, key)) for key in EXPOSURE_KEYS}
 
     @observe("r_mode", "vehicle", "altitude", "wind_speed", "impact_rule")
     def _update_r_from_vehicle(self, change=None):
@@ -434,11 +436,15 @@ class AppState(HasTraits):
             self.selected_exposure = None
             return
         route = self.frontier.routes[k]
-        e = path_exposure(self.grid, route.vertices, self.r)
-        out = {key: float(getattr(e, key)) for key in EXPOSURE_KEYS}
+        out = self._exposure_of(route.vertices)
         out.update(index=k, people=float(route.people), on_hull=bool(route.on_hull), family=route.family,
                    vertices=len(route.vertices))
         self.selected_exposure = out
+
+    def _exposure_of(self, vertices) -> dict:
+        """:data:`EXPOSURE_KEYS` of ``vertices`` [m] at ``r`` (:func:`core.exposure.path.path_exposure`, by the compute)."""
+        return self.compute.run("exposure", dict(scenario=self.scenario, vertices=np.asarray(vertices, dtype=np.float64),
+                                                 r=self.r, keys=EXPOSURE_KEYS))
 
     # --- comprehensive risk ---------------------------------------------------------------
     def risk_vertices(self):
@@ -481,16 +487,6 @@ class AppState(HasTraits):
         """
         xy, source = self.risk_vertices()
         return self.make_plan(xy, source), source
-
-    def risk_layers(self, scenario=None, zones_preset=None) -> dict:
-        """The scenario's risk layers besides the grid (absent ones None), its zones in the
-        classes of ``zones_preset`` (default :attr:`zones_preset`)."""
-        scenario = self.scenario if scenario is None else scenario
-        layers = {k: getattr(scenario, k, None) for k in ("zones", "roads", "airports", "tfrs")}
-        if layers["zones"] is not None and hasattr(scenario, "zones_for"):
-            layers["zones"] = scenario.zones_for(self.zones_preset if zones_preset is None else zones_preset)
-        return layers
-
 
     @observe("path", "selected_route", "frontier", "scenario", "vehicle", "altitude", "wind_speed",
              "wind_from", "threshold", "zones_preset", "critical_area_model")
@@ -566,7 +562,7 @@ class AppState(HasTraits):
                 self.vehicle = scenario.vehicle
             self.path = [list(map(float, scenario.start)), list(map(float, scenario.goal))]
             self.frontier = None
-        self.graphs.clear()
+        self.compute.forget()
 
     # --- the frontier -------------------------------------------------------------------
     def compute_frontier(self) -> threading.Thread | None:

@@ -42,4 +42,4 @@ def test_app_notebook_only_builds_the_app():
     code = [c.source.strip() for c in nb.cells if c.cell_type == "code"]
     assert code[0] == "from dashboard.app import Dashboard\n\nDashboard.demo()"
     # then only the preheated kernel's wait for its page (a no-op outside Voila's pool)
-    assert len(code) == 2 and code[1].endswith("from voila.utils import wait_for_request\n\nwait_for_request()")
+    assert len(code) == 2 and code[1].endswith("from dashboard.preheat import wait_for_visitor\n\nwait_for_visitor()")

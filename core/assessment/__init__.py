@@ -8,14 +8,14 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "core.assessment.compare": ("COMPARISON_COLUMNS", "compare_replanning",),
     "core.assessment.obstacles": ("replan_obstacles",),
     "core.assessment.options": (
-        "MODEL_OPTIONS", "RASTER_OPTIONS", "VEHICLE_RASTER_OPTIONS", "ASSESS_ONLY_OPTIONS", "model_options",
+        "DEFAULT_THRESHOLD_PER_FH", "MODEL_OPTIONS", "RASTER_OPTIONS", "VEHICLE_RASTER_OPTIONS", "ASSESS_ONLY_OPTIONS", "model_options",
     ),
     "core.assessment.pareto_replan": (
         "replan_pareto", "PARETO_SEARCHES", "vehicle_raster", "prepare_pareto",
     ),
-    "core.assessment.replanning": ("REPLAN_METHODS", "DEFAULT_MAX_ITERATIONS", "ReplanResult",),
+    "core.assessment.replan_result": ("REPLAN_METHODS", "DEFAULT_MAX_ITERATIONS", "ReplanResult",),
     "core.assessment.risk": (
-        "RISK_COMPONENTS", "RISK_COLUMNS", "ASSESSMENT_COLUMNS", "DEFAULT_THRESHOLD_PER_FH", "OUTSIDE_LIMIT",
+        "RISK_COMPONENTS", "RISK_COLUMNS", "ASSESSMENT_COLUMNS", "OUTSIDE_LIMIT",
         "assess", "assessment_totals", "risk_raster",
     ),
     "core.assessment.sora": (

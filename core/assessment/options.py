@@ -20,7 +20,15 @@ from core.models.roads import DEFAULT_OCCUPANCY
 from core.models.zone_presets import DEFAULT_SHELTER_FACTOR, WEIGHT_READINGS, check_shelter
 from core.validate import choice, nonnegative_scalar, positive_scalar
 
-__all__ = ["MODEL_OPTIONS", "RASTER_OPTIONS", "VEHICLE_RASTER_OPTIONS", "ASSESS_ONLY_OPTIONS", "model_options"]
+__all__ = ["DEFAULT_THRESHOLD_PER_FH", "MODEL_OPTIONS", "RASTER_OPTIONS", "VEHICLE_RASTER_OPTIONS", "ASSESS_ONLY_OPTIONS", "model_options"]
+
+DEFAULT_THRESHOLD_PER_FH = 1e-7
+"""Acceptable risk per flight hour [expected fatalities per flight hour] when ``threshold`` is
+not given: 1e-7, the order of magnitude of the rate of third-party ground fatalities of manned
+aviation that is commonly taken as the target level for unmanned aircraft (Dalamagkidis,
+Valavanis and Piegl, "On unmanned aircraft systems issues, challenges and operational
+restrictions preventing integration into the National Airspace System", Progress in Aerospace
+Sciences 44, 2008)."""
 
 MODEL_OPTIONS = MappingProxyType({
     "half_width": None,

@@ -73,7 +73,7 @@ import math
 import numpy as np
 
 import core.models.airspace as airspace
-from core.assessment.options import model_options
+from core.assessment.options import DEFAULT_THRESHOLD_PER_FH, model_options
 from core.crs import check_metric_crs, metric_epsg
 from core.flightplan.plan import FlightPlan
 from core.geometry.convex import convex_cell_areas
@@ -112,7 +112,6 @@ __all__ = [
     "RISK_COMPONENTS",
     "RISK_COLUMNS",
     "ASSESSMENT_COLUMNS",
-    "DEFAULT_THRESHOLD_PER_FH",
     "OUTSIDE_LIMIT",
     "assess",
     "assessment_totals",
@@ -156,22 +155,15 @@ it) [vehicles], the :data:`RISK_COLUMNS`, ``over_threshold`` (``total_per_fh`` a
 threshold), and ``outside_fraction`` (the share of the ground risk area outside the population
 data, where nobody is counted) [-]."""
 
-DEFAULT_THRESHOLD_PER_FH = 1e-7
-
 OUTSIDE_LIMIT = 0.05
 """Largest share [-] of a plan's ground risk area (area-weighted over its airborne segments)
 that may lie outside the population data before :func:`assess` refuses the plan: beyond the
 data nobody is counted, so such a plan would read as safer than it is (a plan in the wrong
 place, or with lon and lat swapped, would read as perfectly safe). ``allow_outside=True``
 assesses it anyway, each segment saying how much of it was outside."""
-"""Acceptable risk per flight hour [expected fatalities per flight hour] when ``threshold`` is
-not given: 1e-7, the order of magnitude of the rate of third-party ground fatalities of manned
-aviation that is commonly taken as the target level for unmanned aircraft (e.g. [2])."""
 
 
 # --- arguments ---------------------------------------------------------------------------------
-
-
 
 
 def _threshold(threshold) -> float:

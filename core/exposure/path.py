@@ -44,14 +44,14 @@ import numpy as np
 
 import core.exposure.efr as _efr
 from core.exposure.correlate import Correlator
+from core.exposure.weights import WEIGHTS
+from core.geometry import rectangle
 from core.geometry.buffer_area import buffer_cell_areas
 from core.geometry.convex import clip_convex_to_cells, convex_cell_areas
-from core.geometry.rectangle import rectangle_xy
 from core.population.grid import PopulationGrid
 from core.validate import choice, positive_scalar, vertices_array
 
 __all__ = [
-    "WEIGHTS",
     "PathExposure",
     "segment_lengths",
     "path_length",
@@ -69,10 +69,8 @@ __all__ = [
     "vertex_disc_people",
 ]
 
-WEIGHTS = ("buffer", "rectangle")
-"""The additive edge weights: the buffer weight (default, never undercounts) and the paper's
-no-cap rectangle."""
-
+# The segment rectangle's one formula (core.geometry.rectangle), compiled and inlined here.
+rectangle_xy = numba.njit(cache=True, inline="always")(rectangle.rectangle_xy)
 
 def _grid_arg(grid) -> PopulationGrid:
     if not isinstance(grid, PopulationGrid):

@@ -10,17 +10,17 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 __all__ = ["rectangle_corners", "rectangle_polygon"]
 
 
-@numba.njit(cache=True, inline="always")
 def rectangle_xy(ax, ay, bx, by, r, out_x, out_y):
     """Corners (counter-clockwise) of the width-2r rectangle with midline a→b, no end caps.
 
-    Returns False for a zero-length segment, whose rectangle is empty.
+    Returns False for a zero-length segment, whose rectangle is empty. Plain Python, so that
+    this module loads no compiled kernel: :mod:`core.exposure.path` compiles it with numba
+    (inlined) for its kernels, and :func:`rectangle_corners` calls it as it is.
     """
     dx = bx - ax
     dy = by - ay

@@ -43,7 +43,6 @@ References
 from __future__ import annotations
 
 import numpy as np
-from scipy.special import expit
 
 from core.validate import choice, positive_scalar
 
@@ -131,6 +130,8 @@ def fatality_probability(
         log_k = 0.5 * np.log(alpha / beta) + log_term
     else:
         log_k = 0.5 * (np.log(alpha / beta) + log_term)
+    from scipy.special import expit  # here: the model's names load without scipy
+
     p = np.where(positive, expit(-log_k), 0.0)  # 1 / (1 + e^log_k), finite for any log_k
     if zero_below_beta:
         p = np.where(e <= beta, 0.0, p)

@@ -6,9 +6,11 @@ from core._exports import attach
 
 __getattr__, __dir__, __all__ = attach(__name__, {
     "core.routing.astar": ("shortest_route", "suffix_costs", "people_distances",),
-    "core.routing.cover": (
-        "COVER_RELATIVE_TOLERANCE", "COVER_LENGTH_TOLERANCE", "Certificate", "certificate", "certified_cover",
+    "core.routing.cover_certificate": (
+        "COVER_RELATIVE_TOLERANCE", "COVER_LENGTH_TOLERANCE", "Certificate", "certificate", "cover_tolerances",
+        "hull_edge_gaps",
     ),
+    "core.routing.cover": ("certified_cover",),
     "core.routing.exact": ("DEFAULT_MAX_LABELS", "exact_frontier", "pareto_frontier",),
     "core.routing.families": ("DenseArea", "Family", "dense_areas", "winding_numbers", "route_families",),
     "core.routing.frontier": (
@@ -21,8 +23,9 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     ),
     "core.routing.hull": ("lower_hull",),
     "core.routing.smoothing": ("SmoothedRoute", "smooth_route",),
-    "core.routing.workflow": (
-        "REFINED", "ROUTE_ROW_KEYS", "with_families", "route_rows", "frontier_certificate", "hull_neighbours",
-        "exact_part", "splice_frontier", "route_index", "refine_range", "refine_around",
+    "core.routing.route_table": (
+        "REFINED", "ROUTE_ROW_KEYS", "route_rows", "frontier_certificate", "hull_neighbours", "route_index",
+        "refine_range",
     ),
+    "core.routing.workflow": ("with_families", "exact_part", "splice_frontier", "refine_around",),
 })

@@ -5,11 +5,12 @@ search.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from core.geometry.convex import merge_collinear
-from core.routing.graph import Graph
+if TYPE_CHECKING:  # the graph module loads the compiled kernels; a frontier's reader needs none
+    from core.routing.graph import Graph
 
 __all__ = [
     "REL_TOL",
@@ -96,6 +97,8 @@ class Frontier:
 
 def make_route(graph: Graph, path: list[int], length: float, people: float, on_hull: bool) -> Route:
     """A Route from a search's (length, summed edge weights, path): ``people`` gains the end term."""
+    from core.geometry.convex import merge_collinear
+
     xy = merge_collinear(graph.vertex_xy(path))
     return Route(float(length), float(people) + graph.end_people(path[0], path[-1]), xy, tuple(path), on_hull)
 

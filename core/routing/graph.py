@@ -39,7 +39,8 @@ import numba
 import numpy as np
 
 from core.exposure.correlate import Correlator
-from core.exposure.path import WEIGHTS, disc_kernel, kernel_reach, offset_correlation, offset_kernel
+from core.exposure.path import disc_kernel, kernel_reach, offset_correlation, offset_kernel
+from core.exposure.weights import DEFAULT_WEIGHT, WEIGHTS
 from core.population.grid import PopulationGrid
 from core.validate import choice, finite_scalar
 
@@ -55,9 +56,6 @@ __all__ = [
     "MAX_GRAPH_BYTES",
     "graph_bytes",
 ]
-
-DEFAULT_WEIGHT = "buffer"
-"""The edge weight :func:`build_graph` uses unless told otherwise."""
 
 NO_FLY_MODES = ("touch", "cross")
 """How a no-fly cell removes edges: if their rectangle touches it, or if their segment crosses it."""

@@ -1,0 +1,189 @@
+"""The dashboard's numerical operations, by name: what a :mod:`dashboard.compute` runs for the panel.
+
+Each operation takes a :class:`Context` and keyword arguments of plain data (a scenario, vertices,
+numbers, a flight plan) and returns plain data, so that it can run in the kernel
+(:class:`dashboard.compute.LocalCompute`) or in the shared worker
+(:class:`dashboard.compute.WorkerCompute`, :mod:`dashboard.worker`) with the same result. None
+of them reads or writes the panel's state: the jobs of :mod:`dashboard.jobs` publish what they
+return.
+
+:data:`OPS` maps the names to the functions: ``scenario``, ``exposure``, ``frontier``, ``assess``
+and ``replan``. This module imports the numerical core (numba, scipy, geopandas): a kernel
+that computes in a worker never imports it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from core.assessment import assess as assess_plan
+from core.assessment import assessment_totals, replan_obstacles, replan_pareto
+from core.exposure import path_exposure
+from core.routing import Cancelled, certified_cover, exact_frontier, lower_hull
+from core.routing.workflow import refine_around, route_rows, with_families
+from core.scenarios import default_scenario, get_scenario
+
+from . import _format as fmt
+from . import density
+from .exports import plan_lonlat
+from .graphs import GraphCache
+from .jobs import MAX_LABELS, REFINE_WARM_START
+
+__all__ = ["Context", "OPS", "scenario", "exposure", "frontier", "assess", "replan", "totals", "risk_layers", "density_image"]
+
+
+class _NeverSet:
+    @staticmethod
+    def is_set() -> bool:
+        return False
+
+
+def _no_report(fraction, text, force=False) -> bool:
+    return False
+
+
+def _no_emit(kind, value) -> None:
+    return None
+
+
+@dataclass
+class Context:
+    """What an operation may use besides its arguments.
+
+    Attributes
+    ----------
+    report : callable
+        ``report(fraction, text, force=False)`` → True to stop: progress, 0…1, and what is being done.
+    cancel : threading.Event-like
+        ``is_set()`` once the result is no longer wanted.
+    emit : callable
+        ``emit(kind, value)``: hands a value over before the operation ends.
+    graphs : GraphCache
+        G_σ reused between searches (a fresh one in each of the worker's children).
+    """
+
+    report: object = None
+    cancel: object = None
+    emit: object = None
+    graphs: GraphCache | None = None
+
+    def __post_init__(self):
+        self.report = self.report or _no_report
+        self.cancel = self.cancel or _NeverSet()
+        self.emit = self.emit or _no_emit
+        self.graphs = self.graphs if self.graphs is not None else GraphCache()
+
+
+def scenario(ctx: Context, name: str | None = None):
+    """The scenario ``name`` (:func:`core.scenarios.registry.get_scenario`; None: the default one)."""
+    return default_scenario() if name is None else get_scenario(name)
+
+
+def exposure(ctx: Context, scenario, vertices, r: float, keys) -> dict:
+    """:func:`core.exposure.path.path_exposure` of ``vertices`` [m] at ``r`` [m]: its fields ``keys``, as floats."""
+    e = path_exposure(scenario.grid, vertices, r)
+    return {key: float(getattr(e, key)) for key in keys}
+
+
+def frontier(ctx: Context, scenario, r: float, sigma: float, weight: str, method: str, start, goal,
+             tolerance: float = 0.0, base=None, k: int | None = None, known: dict | None = None) -> list[dict]:
+    """The Pareto search from ``start`` to ``goal`` on G_σ, its route families, then its route table.
+
+    ``method``: "hull" (:func:`core.routing.hull.lower_hull`), "exact" / "tolerance"
+    (:func:`core.routing.exact.exact_frontier` with ``tolerance`` [persons]), "cover"
+    (:func:`core.routing.cover.certified_cover`) or "refine" (:func:`core.routing.workflow.refine_around`
+    of route ``k`` of the frontier ``base``). The frontier, with families, is handed over as
+    ``emit("frontier", frontier)`` as soon as it is found; the route table
+    (:func:`core.routing.workflow.route_rows` with the union exposure and EFR at ``r``, reusing the
+    rows of ``known``) is returned. Progress: 2 % building G_σ, 10–80 % the search, 82 % the
+    families, 90 % the table.
+    """
+    reports = [0]
+
+    def progress(fraction, text):
+        # The hull reports no fraction: it moves the bar by the number of reports instead.
+        if ctx.cancel.is_set():
+            return True
+        reports[0] += 1
+        if fraction is None:
+            fraction = 1.0 - math.exp(-reports[0] / 40.0)
+        return bool(ctx.report(0.1 + 0.7 * min(1.0, max(0.0, float(fraction))), text))
+
+    ctx.report(0.02, f"building G_σ (σ = {sigma:g} m, r = {r:g} m)", True)
+    graph = ctx.graphs.get(scenario, sigma, r, weight)
+    if ctx.cancel.is_set():
+        raise Cancelled("graph")
+    if method == "hull":
+        found = lower_hull(graph, start, goal, progress=progress)
+    elif method == "cover":
+        found = certified_cover(graph, start, goal, progress=progress, max_labels=MAX_LABELS)
+    elif method == "refine":
+        found = refine_around(graph, base, k, MAX_LABELS, REFINE_WARM_START, progress)
+    else:
+        found = exact_frontier(graph, start, goal, tolerance=tolerance, progress=progress, max_labels=MAX_LABELS)
+    if ctx.cancel.is_set():
+        raise Cancelled("search")
+    ctx.report(0.82, f"grouping {fmt.count(len(found.routes), 'route')} into families", True)
+    found = with_families(scenario.grid, found)
+    ctx.emit("frontier", found)
+    # The table's union exposure takes ~15 ms per lattice route of a few hundred vertices, so
+    # it follows the frontier instead of holding it back.
+    ctx.report(0.9, f"union exposure and EFR of {fmt.count(len(found.routes), 'route')} (route table)", True)
+    return route_rows(scenario.grid, found, r, ctx.cancel, known=known)
+
+
+def risk_layers(scenario, zones_preset: str) -> dict:
+    """The scenario's risk layers besides the grid (absent ones None), its zones in the classes of ``zones_preset``."""
+    layers = {k: getattr(scenario, k, None) for k in ("zones", "roads", "airports", "tfrs")}
+    if layers["zones"] is not None and hasattr(scenario, "zones_for"):
+        layers["zones"] = scenario.zones_for(zones_preset)
+    return layers
+
+
+def assess(ctx: Context, scenario, plan, vehicle: str, zones_preset: str, wind_speed: float, wind_from: float,
+           threshold: float, critical_area_model: str) -> dict:
+    """:func:`core.assessment.risk.assess` of ``plan`` over ``scenario`` (outside parts allowed, counted as nobody).
+
+    Returns a dict: ``table`` (the GeoDataFrame), ``totals`` (:func:`core.assessment.risk.assessment_totals`
+    plus ``max_segment_per_fh``) and ``lonlat`` (the plan's points, [[lon, lat], ...]).
+    """
+    table = assess_plan(plan, vehicle, grid=scenario.grid, **risk_layers(scenario, zones_preset),
+                        wind_speed=wind_speed, wind_from=wind_from, threshold=threshold,
+                        critical_area_model=critical_area_model, allow_outside=True)
+    return {"table": table, "totals": totals(ctx, table), "lonlat": plan_lonlat(plan)}
+
+
+def totals(ctx: Context, table) -> dict:
+    """:func:`core.assessment.risk.assessment_totals` of ``table`` plus ``max_segment_per_fh``."""
+    out = assessment_totals(table)
+    out["max_segment_per_fh"] = float(table["total_per_fh"].max()) if len(table) else 0.0
+    return out
+
+
+def replan(ctx: Context, scenario, plan, method: str, vehicle: str, threshold: float, zones_preset: str,
+           wind_speed: float, wind_from: float, altitude: float, speed: float, sigma: float,
+           critical_area_model: str):
+    """Replanning of ``plan`` around its segments over ``threshold``: a :class:`core.assessment.replanning.ReplanResult`.
+
+    ``method`` "obstacles" (:func:`core.assessment.obstacles.replan_obstacles`) or "pareto"
+    (:func:`core.assessment.pareto_replan.replan_pareto`); progress texts go to ``ctx.report``.
+    """
+    fn = replan_obstacles if method == "obstacles" else replan_pareto
+
+    def progress(fraction, text):
+        return bool(ctx.report(fraction, str(text))) or ctx.cancel.is_set()
+
+    return fn(plan, vehicle, threshold, scenario.grid, **risk_layers(scenario, zones_preset),
+              wind_speed=wind_speed, wind_from=wind_from, altitude=altitude, speed=speed, sigma=sigma,
+              progress=progress, assess_options={"critical_area_model": critical_area_model})
+
+
+def density_image(ctx: Context, grid) -> tuple[str, tuple]:
+    """The population overlay's PNG data URL and lon/lat bounds (:func:`dashboard.density.density_image`)."""
+    return density.density_image(grid)
+
+
+OPS = {"scenario": scenario, "density_image": density_image, "exposure": exposure, "frontier": frontier, "assess": assess, "replan": replan,
+       "totals": totals}
+"""The operations a compute runs, by name."""
