@@ -86,7 +86,7 @@ def test_exposure_through_the_worker_is_the_kernel_s(worker, scenario):
 def test_the_worker_s_scenario_is_sent_by_name(worker, scenario):
     remote, _ = worker
     s = remote.scenario()
-    assert s.name == scenario.name and np.array_equal(s.grid.population, scenario.grid.population)
+    assert s.name == scenario.name and np.array_equal(s.grid.density, scenario.grid.density)
     assert remote._outgoing({"scenario": s}) == {"scenario": ScenarioRef(s.name)}
     other = default_scenario()  # not the worker's object: sent by value
     assert remote._outgoing({"scenario": other})["scenario"] is other
