@@ -1,12 +1,15 @@
 """A class opening the app at once: seconds to the map for 5 and 10 simultaneous pages, kernels left, kernel memory.
 
-    .venv/bin/python benchmarks/app_load.py [--pages 1 5 10] [--pool 1] [--fill-delay 10] [--timeout 180] [--linger 60]
+    .venv/bin/python benchmarks/app_load.py [--pages 1 5 10] [--pool 1] [--fill-delay 10] [--worker 1]
+        [--timeout 180] [--linger 60]
 
 Starts ``make app`` itself on a free port (the Makefile's flags: preheated pool of ``--pool``
 kernels refilled ``--fill-delay`` s after one is taken, kernel culling), waits until every pooled
 kernel has run the notebook (their processes idle), then for each count N opens N pages at once in Debian's headless Chromium, one browser context
 (one user) each, and times from navigation to the map (``.skyrisk-map .leaflet-container``)
-being visible; the RSS of the pages' kernels is read once every page shows its map. Then it
+being visible; the RSS of the pages' kernels (and of the compute worker, with ``--worker 1``,
+make app's default) is read once every page shows its map and its path's risk (the first
+render's last result). Then it
 closes the pages as a user closes tabs (the page's beforeunload handler runs) and counts the
 server's kernel processes ``--linger`` seconds later (the preheated ones included). The first
 row (1 page) is the first render on a fresh server. Kernel memory is given as RSS (what the
@@ -36,6 +39,7 @@ from _common import fmt_seconds, table  # noqa: E402
 from tests.browser_support import CHROMIUM, CHROMIUM_ARGS, MakeAppServer  # noqa: E402
 
 MAP = ".skyrisk-map .leaflet-container"
+RISK = ".skyrisk-risk-totals tr[data-total='total_per_fh'] td.skyrisk-totals-original"
 MIB = 2**20
 
 
@@ -51,11 +55,15 @@ async def open_pages(browser, url: str, n: int, timeout_s: float):
             await page.goto(url, timeout=timeout_s * 1000)
             stage = "map"
             await page.locator(MAP).wait_for(timeout=max(1.0, timeout_s - (time.perf_counter() - t0)) * 1000)
+            seconds = time.perf_counter() - t0
+            stage = "risk"  # the first render is done when the path's risk is shown too
+            await page.locator(RISK).filter(has_text="e-").wait_for(
+                timeout=max(1.0, timeout_s - (time.perf_counter() - t0)) * 1000)
         except Exception as e:  # noqa: BLE001 - a page that never shows the map counts as not loaded
-            print(f"a page did not show the map ({stage} after {time.perf_counter() - t0:.0f} s: "
+            print(f"a page did not show the {stage} ({stage} after {time.perf_counter() - t0:.0f} s: "
                   f"{type(e).__name__}); its text: {(await page.inner_text('body'))[:200]!r}", file=sys.stderr)
             return None
-        return time.perf_counter() - t0
+        return seconds
 
     times = await asyncio.gather(*(one(p) for p in pages))
     kernel_ids = []
@@ -66,6 +74,24 @@ async def open_pages(browser, url: str, n: int, timeout_s: float):
         except Exception:  # noqa: BLE001
             kernel_ids.append(None)
     return contexts, pages, list(times), kernel_ids
+
+
+def worker_memory_mib(server: MakeAppServer) -> tuple[float, float] | None:
+    """RSS and USS [MiB] of make app's compute worker (one for every page), or None without one."""
+    import psutil
+
+    try:
+        children = psutil.Process(server.proc.pid).children(recursive=True)
+    except psutil.NoSuchProcess:
+        return None
+    for child in children:
+        try:
+            if "dashboard.worker" in " ".join(child.cmdline()):
+                info = child.memory_full_info()
+                return info.rss / MIB, info.uss / MIB
+        except psutil.Error:
+            pass
+    return None
 
 
 def kernel_memory_mib(server: MakeAppServer, kernel_ids) -> tuple[list[float], list[float]]:
@@ -97,6 +123,7 @@ async def run(server: MakeAppServer, counts, timeout_s: float, linger_s: float, 
         for n in counts:
             contexts, pages, times, kernel_ids = await open_pages(browser, server.url, n, timeout_s)
             rss, uss = kernel_memory_mib(server, kernel_ids)
+            worker = worker_memory_mib(server)
             for page in pages:
                 await page.close(run_before_unload=True)  # as closing the tab: Voila's shutdown beacon
             await asyncio.sleep(linger_s)
@@ -107,7 +134,8 @@ async def run(server: MakeAppServer, counts, timeout_s: float, linger_s: float, 
             rows.append([n, fmt_seconds(statistics.median(ok)) if ok else "–", fmt_seconds(max(ok)) if ok else "–",
                          n - len(ok), f"{left} (pool {pool})",
                          f"{statistics.median(rss):.0f} (max {max(rss):.0f})" if rss else "–",
-                         f"{statistics.median(uss):.0f} (max {max(uss):.0f})" if uss else "–"])
+                         f"{statistics.median(uss):.0f} (max {max(uss):.0f})" if uss else "–",
+                         "–" if worker is None else f"{worker[0]:.0f} / {worker[1]:.0f}"])
             print(f"{n} pages: {[None if t is None else round(t, 1) for t in times]}, kernels left {left}, "
                   f"RSS MiB {[round(r) for r in rss]}, USS MiB {[round(u) for u in uss]}", file=sys.stderr)
         await browser.close()
@@ -147,13 +175,16 @@ def main(argv=None) -> None:
     parser.add_argument("--linger", type=float, default=60.0, help="seconds after closing before kernels are counted")
     parser.add_argument("--pool", type=int, default=1, help="make app's POOL")
     parser.add_argument("--fill-delay", type=float, default=10.0, help="make app's FILL_DELAY [s]")
+    parser.add_argument("--worker", type=int, choices=(0, 1), default=1,
+                        help="make app's WORKER: 1 (default) the numerics in one compute worker, 0 in each kernel")
     parser.add_argument("--log", type=Path, help="keep the server's log there")
     args = parser.parse_args(argv)
     if not CHROMIUM.exists():
         sys.exit(f"{CHROMIUM} is absent: install Debian's chromium package")
     with tempfile.TemporaryDirectory() as tmp:
         server = MakeAppServer(args.log or Path(tmp) / "make-app.log", env={"SKYRISK_OFFLINE": "1"},
-                               make_vars={"POOL": args.pool, "FILL_DELAY": args.fill_delay})
+                               make_vars={"POOL": args.pool, "FILL_DELAY": args.fill_delay,
+                                          "WORKER": args.worker})
         try:
             server.wait_ready()
             server.wait_pool()
@@ -161,11 +192,11 @@ def main(argv=None) -> None:
             rows = asyncio.run(run(server, args.pages, args.timeout, args.linger, args.pool))
         finally:
             server.stop()
-    print(f"make app (POOL={args.pool}, FILL_DELAY={args.fill_delay:g}), {os.cpu_count()} cores; the pool ran the "
+    print(f"make app (POOL={args.pool}, FILL_DELAY={args.fill_delay:g}, WORKER={args.worker}), {os.cpu_count()} cores; the pool ran the "
           f"notebook in {warm:.0f} s; pages opened at once, one browser context each")
     print(table(["pages", "median to map", "max to map", f"not loaded in {args.timeout:.0f} s",
                  f"kernels {args.linger:.0f} s after closing", "kernel RSS MiB after first render",
-                 "kernel USS MiB (its own)"], rows))
+                 "kernel USS MiB (its own)", "worker RSS / USS MiB"], rows))
 
 
 if __name__ == "__main__":

@@ -167,7 +167,8 @@ class WorkerCompute:
     address : str
         The worker's socket path.
     connect_timeout : float
-        Seconds to wait for the socket to appear (default :data:`CONNECT_TIMEOUT`).
+        Seconds the first connection waits for the socket to appear (default :data:`CONNECT_TIMEOUT`);
+        once the worker has answered, a failed connection raises :class:`WorkerGone` at once.
     """
 
     remote = True
@@ -177,13 +178,17 @@ class WorkerCompute:
         self.connect_timeout = float(connect_timeout)
         self._refs: dict[int, tuple[object, str]] = {}
         self._lock = threading.Lock()
+        self._reached = False
 
     def _connect(self) -> socket.socket:
-        end = time.monotonic() + self.connect_timeout
+        # Only the first connection waits for the worker to start: once it has answered, a
+        # missing socket means it has stopped, and the panel should say so at once.
+        end = time.monotonic() + (0.0 if self._reached else self.connect_timeout)
         while True:
             sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
             try:
                 sock.connect(self.address)
+                self._reached = True
                 return sock
             except (FileNotFoundError, ConnectionRefusedError) as exc:
                 sock.close()

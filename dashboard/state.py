@@ -67,7 +67,7 @@ from core.scenarios.base import Scenario
 
 from . import _format as fmt
 from . import exports
-from .compute import default_compute
+from .compute import WorkerGone, default_compute
 from .exports import RISK_TABLE_COLUMNS
 from .jobs import MAX_LABELS, REFINE_WARM_START, FrontierJob, ReplanJob, RiskJob
 
@@ -387,7 +387,7 @@ class AppState(HasTraits):
             return
         try:
             self.exposure = self._exposure_of(v)
-        except ValueError as exc:
+        except (ValueError, WorkerGone) as exc:
             self.exposure = None
             self.show_error(exc)
 

@@ -265,3 +265,19 @@ def test_a_kernel_on_the_worker_loads_no_numerics_and_shows_the_same(worker, sce
     assert here.wait_risk(TIMEOUT)
     assert got["exposure"] == here.exposure
     assert got["risk"] == json.loads(json.dumps(here.risk_totals))
+
+
+def test_a_worker_that_stops_is_named_at_once(tmp_path, scenario, monkeypatch):
+    proc = start_worker(tmp_path / "w.sock")
+    compute = WorkerCompute(str(tmp_path / "w.sock"), connect_timeout=TIMEOUT)
+    state = AppState(compute=compute)
+    assert state.exposure is not None
+    proc.terminate()
+    proc.wait(TIMEOUT)
+
+    def no_waiting(seconds):
+        raise AssertionError("waited for a worker that had answered before")
+
+    monkeypatch.setattr("dashboard.compute.time.sleep", no_waiting)
+    state.r = state.r / 2  # the exposure is asked again: the panel says the worker has gone
+    assert state.exposure is None and "compute worker" in state.message and state.message_level == "error"
