@@ -37,6 +37,7 @@ from dataclasses import dataclass
 __all__ = [
     "WORKER_VARIABLE",
     "CONNECT_TIMEOUT",
+    "QUICK_OPS",
     "ScenarioRef",
     "WorkerGone",
     "LocalCompute",
@@ -54,6 +55,9 @@ WORKER_VARIABLE = "SKYRISK_WORKER"
 CONNECT_TIMEOUT = 120.0
 """Seconds a kernel waits for the worker's socket to appear (the worker starts with Voila and
 warms up for a few seconds; pooled kernels start at the same time)."""
+
+QUICK_OPS = frozenset({"exposure", "totals"})
+"""Operations the kernel asks on its main thread while the user edits: one shared connection."""
 
 _HEADER = struct.Struct("!Q")
 
@@ -157,8 +161,9 @@ class LocalCompute:
 class WorkerCompute:
     """Runs the operations of :mod:`dashboard.ops` in the :mod:`dashboard.worker` at ``address``.
 
-    Each :meth:`run` is one connection: the request, then progress, handed-over values and the
-    result (or the exception, raised here as it was raised there). Setting ``cancel``, a
+    A run sends the request, then receives progress, handed-over values and the result (or the
+    exception, raised here as it was raised there), over a connection of its own or, for the
+    quick operations, over the kernel's one shared connection. Setting ``cancel``, a
     ``report`` that returns True, or an exception in ``emit`` stops the worker's child (it
     stops at its next check, as the same work in the kernel would).
 
@@ -179,6 +184,8 @@ class WorkerCompute:
         self._refs: dict[int, tuple[object, str]] = {}
         self._lock = threading.Lock()
         self._reached = False
+        self._session: socket.socket | None = None  # the quick operations' connection
+        self._session_lock = threading.Lock()
 
     def _connect(self) -> socket.socket:
         # Only the first connection waits for the worker to start: once it has answered, a
@@ -215,35 +222,67 @@ class WorkerCompute:
         return out
 
     def run(self, op: str, kwargs: dict, *, report=None, cancel=None, emit=None):
-        """As :meth:`LocalCompute.run`, in the worker; :class:`WorkerGone` if it cannot be reached or stops."""
-        report, cancel, emit = report or _no_report, cancel or _NoCancel(), emit or _no_emit
-        sock = self._connect()
+        """As :meth:`LocalCompute.run`, in the worker; :class:`WorkerGone` if it cannot be reached or stops.
+
+        The quick operations (:data:`QUICK_OPS`, asked on the kernel's main thread as the user
+        edits) share one connection, so one child serves them all; every other run has a
+        connection, and a child, of its own.
+        """
+        if op in QUICK_OPS and report is None and cancel is None and emit is None:
+            outcome = self._quick(op, kwargs)
+        else:
+            sock = self._connect()
+            try:
+                outcome = self._exchange(sock, op, kwargs, report or _no_report, cancel or _NoCancel(),
+                                         emit or _no_emit)
+            finally:
+                sock.close()
+        kind, value = outcome
+        if kind == "error":
+            raise value
+        return value
+
+    def _quick(self, op: str, kwargs: dict):
+        with self._session_lock:
+            for attempt in (0, 1):
+                if self._session is None:
+                    self._session = self._connect()
+                try:
+                    return self._exchange(self._session, op, kwargs, _no_report, _NoCancel(), _no_emit)
+                except BaseException as exc:
+                    # Whatever broke the exchange, the connection may hold half an answer: drop it.
+                    self._session.close()
+                    self._session = None
+                    if not isinstance(exc, WorkerGone) or attempt:  # a fresh connection failed too
+                        raise
+
+    def _exchange(self, sock, op: str, kwargs: dict, report, cancel, emit) -> tuple[str, object]:
+        """One request on ``sock``: ("result", value) or ("error", the exception the worker raised);
+        a broken connection raises :class:`WorkerGone`."""
         try:
             send(sock, ("run", op, self._outgoing(kwargs)))
-            stopping = False
-            while True:
-                if not stopping and cancel.is_set():
+        except OSError as exc:
+            raise WorkerGone(f"the compute worker stopped before {op!r} ({exc})") from None
+        stopping = False
+        while True:
+            if not stopping and cancel.is_set():
+                stopping = _ask_to_stop(sock)
+            if not select.select([sock], [], [], 0.05)[0]:
+                continue
+            try:
+                message = recv(sock)
+            except (EOFError, ConnectionError) as exc:
+                raise WorkerGone(f"the compute worker stopped during {op!r} ({exc})") from None
+            kind = message[0]
+            if kind == "progress":
+                if report(*message[1:]) and not stopping:
                     stopping = _ask_to_stop(sock)
-                if not select.select([sock], [], [], 0.05)[0]:
-                    continue
-                try:
-                    message = recv(sock)
-                except (EOFError, ConnectionError) as exc:
-                    raise WorkerGone(f"the compute worker stopped during {op!r} ({exc})") from None
-                kind = message[0]
-                if kind == "progress":
-                    if report(*message[1:]) and not stopping:
-                        stopping = _ask_to_stop(sock)
-                elif kind == "emit":
-                    emit(message[1], message[2])
-                elif kind == "result":
-                    return message[1]
-                elif kind == "error":
-                    raise message[1]
-                else:
-                    raise WorkerGone(f"the compute worker sent an unknown message {kind!r}")
-        finally:
-            sock.close()
+            elif kind == "emit":
+                emit(message[1], message[2])
+            elif kind in ("result", "error"):
+                return kind, message[1]
+            else:
+                raise WorkerGone(f"the compute worker sent an unknown message {kind!r}")
 
     def forget(self) -> None:
         """Nothing to drop: the worker's children build what they need per request."""

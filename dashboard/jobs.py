@@ -6,7 +6,9 @@ when it was made and its own cancel event; :meth:`BackgroundJob.invalidate` (an 
 moves the generation on and sets the event, so a result that arrives afterwards is dropped instead
 of shown. Progress goes to the state at most every :data:`PROGRESS_INTERVAL` s (:class:`Throttle`).
 An exception becomes one line for the user (a message or a note), never a traceback; unexpected
-ones are logged with theirs.
+ones are logged with theirs. The work itself is an operation of :mod:`dashboard.ops`, run by the
+state's compute (:attr:`dashboard.state.AppState.compute`: the kernel, or the shared worker of
+``make app``); the jobs only say what to run and publish what comes back.
 
 Results are published under the state's lock (:attr:`dashboard.state.AppState.lock`), which every
 trait assignment and every hold of notifications takes too, so a job never interleaves with the

@@ -5,10 +5,10 @@
 It imports the numerical core once, builds the default scenario and runs the first render's
 work on it (the default path's exposure and risk), so that numba's kernels, geopandas and the
 scenario are in memory. Then it listens on the Unix socket ``PATH`` and *forks one child per
-request* (:class:`dashboard.compute.WorkerCompute` makes one connection per operation): each
-child starts from the warm state, shares its memory with the worker page by page until it
-writes, runs one operation of :data:`dashboard.ops.OPS`, sends back progress, handed-over values
-and the result, and exits. Children run side by side, as many as there are requests; the
+connection* (:class:`dashboard.compute.WorkerCompute` makes one connection per long operation,
+and one for all of a kernel's quick calls): each child starts from the warm state, shares its memory with the worker page by page until it
+writes, runs the connection's operations of :data:`dashboard.ops.OPS` one after the other, sends back
+progress, handed-over values and results, and exits when the kernel closes it. Children run side by side, as many as there are requests; the
 kernels' own memory stays that of the widgets and the results.
 
 * **Cancelling:** a ``("cancel",)`` message, or the kernel closing the connection, sets the
@@ -18,9 +18,11 @@ kernels' own memory stays that of the widgets and the results.
   directory. Requests are pickles, as between Jupyter and its kernels: only the user's own
   processes can send them.
 * **Stopping:** SIGTERM or SIGINT, or the process ``--parent`` (Voila, in ``make app``) ending;
-  the socket is removed (and, with ``--remove-dir``, its directory if empty).
-* **Forking safely:** the worker itself never runs a request and starts no thread; it checks
-  that it has only its main thread (and OpenBLAS's, which fork safely) before serving.
+  the children are stopped and the socket is removed (and, with ``--remove-dir``, its directory
+  if empty). A child also ends when the worker ends without clean-up (Linux's parent-death signal).
+* **Forking safely:** the worker itself never runs a request; its warm-up joins the threads it
+  starts and runs no parallel numba kernel, and it checks both before serving (OpenBLAS's
+  threads remain: OpenBLAS handles a fork itself).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ import argparse
 import logging
 import os
 import pickle
+import queue
 import select
 import signal
 import socket
@@ -56,6 +59,17 @@ def _portable(exc: BaseException) -> BaseException:
         return exc
     except Exception:
         return RuntimeError(f"{type(exc).__name__}: {exc}")
+
+
+def _end_with_parent() -> None:
+    """Ask Linux to send this child SIGTERM when the worker ends, however it ends (prctl
+    PR_SET_PDEATHSIG); elsewhere :meth:`Worker.close` stops the children it knows."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM))  # 1: PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
 
 
 def _alive(pid: int) -> bool:
@@ -108,17 +122,33 @@ class Worker:
             from .compute import LocalCompute
             from .state import AppState
 
-            # The first render's own work, as a kernel does it: the drawn path's exposure and risk.
+            # A visitor's first work, as a kernel does it: the drawn path's exposure, its risk, the
+            # overlay image and the default hull (its graph, search and route-table kernels).
             state = AppState(scenario, compute=LocalCompute())
             state.wait_risk(300)
             if state.risk_table is None:
                 log.warning("skyrisk worker: the warm-up assessment failed: %s", state.risk_note)
+            ops.density_image(ops.Context(), scenario.grid)
+            if state.compute_frontier() is None or not state.wait(300) or state.frontier is None:
+                log.warning("skyrisk worker: the warm-up frontier failed: %s", state.message)
             del state
+        self._check_fork_safe()
+        log.info("skyrisk worker ready on %s in %.1f s (scenario %r)", self.address, time.perf_counter() - tic,
+                 scenario.name)
+
+    @staticmethod
+    def _check_fork_safe() -> None:
+        """Refuse to serve with threads that a fork would leave half-copied in the children."""
         threads = [t.name for t in threading.enumerate() if t is not threading.main_thread()]
         if threads:
             raise RuntimeError(f"the worker must not fork with threads running; it has {threads}")
-        log.info("skyrisk worker ready on %s in %.1f s (scenario %r)", self.address, time.perf_counter() - tic,
-                 scenario.name)
+        import numba
+
+        try:  # numba's parallel kernels start a thread pool that is not fork-safe once it runs
+            layer = numba.threading_layer()
+        except ValueError:
+            return
+        raise RuntimeError(f"the worker must not fork after numba's {layer!r} thread pool has started")
 
     # --- serving ----------------------------------------------------------------------------
     def serve(self) -> None:
@@ -163,11 +193,12 @@ class Worker:
             conn.close()
             return
         pid = os.fork()
-        if pid == 0:  # the child: one request, then exit without running the parent's clean-up
+        if pid == 0:  # the child: the connection's requests, then exit without the parent's clean-up
             code = 1
             try:
                 signal.signal(signal.SIGTERM, signal.SIG_DFL)
                 signal.signal(signal.SIGINT, signal.SIG_DFL)
+                _end_with_parent()
                 self.sock.close()
                 self._answer(conn)
                 code = 0
@@ -179,25 +210,42 @@ class Worker:
         conn.close()
 
     def _answer(self, conn: socket.socket) -> None:
-        """Run the one request on ``conn`` (in the child)."""
-        try:
-            message = recv(conn)
-        except (EOFError, OSError):
-            return
-        _, op, kwargs = message
-        kwargs = {k: self._scenario(v.name) if isinstance(v, ScenarioRef) else v for k, v in kwargs.items()}
+        """Run the requests of ``conn`` one after the other until the kernel closes it (in the child).
+
+        A one-shot connection (a search, an assessment) carries one request; the kernel's quick
+        calls (the drawn path's exposure) share one connection, so they pay the fork once.
+        """
+        requests: queue.SimpleQueue = queue.SimpleQueue()
         cancel = threading.Event()
         sending = threading.Lock()  # the cover reports from its search threads
 
         def listen():
+            # Messages arrive in order: a request's cancel always before the next request.
             while True:
                 try:
-                    if recv(conn)[0] == "cancel":
-                        cancel.set()
+                    message = recv(conn)
                 except (EOFError, OSError):
                     cancel.set()  # the kernel has gone: nobody wants the result
+                    requests.put(None)
                     return
+                if message[0] == "cancel":
+                    cancel.set()
+                else:
+                    requests.put(message)
 
+        threading.Thread(target=listen, name="skyrisk-worker-listen", daemon=True).start()
+        while True:
+            message = requests.get()
+            if message is None:
+                return
+            cancel.clear()
+            _, op, kwargs = message
+            try:
+                self._run_one(conn, sending, cancel, op, kwargs)
+            except OSError:  # the kernel has gone while we answered
+                return
+
+    def _run_one(self, conn, sending, cancel, op: str, kwargs: dict) -> None:
         def reply(*message) -> None:
             with sending:
                 send(conn, message)
@@ -214,9 +262,9 @@ class Worker:
                     cancel.set()
             return cancel.is_set()
 
-        threading.Thread(target=listen, name="skyrisk-worker-listen", daemon=True).start()
         ctx = self.ops.Context(report=report, cancel=cancel, emit=lambda kind, value: reply("emit", kind, value))
         try:
+            kwargs = {k: self._scenario(v.name) if isinstance(v, ScenarioRef) else v for k, v in kwargs.items()}
             result = self.ops.OPS[op](ctx, **kwargs)
         except BaseException as exc:  # noqa: BLE001  (every error goes back to the kernel)
             if not isinstance(exc, (ValueError, MemoryError)) and type(exc).__name__ != "Cancelled":
@@ -231,8 +279,15 @@ class Worker:
         return self.scenarios[name]
 
     def close(self) -> None:
-        """Stop listening and remove the socket (children finish their requests)."""
+        """Stop listening, stop the children (their kernels then hear that the worker has gone)
+        and remove the socket."""
         self.sock.close()
+        for pid in list(self._children):
+            try:
+                os.kill(pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+        self._reap()
         try:
             if os.stat(self.address).st_ino == self._inode:  # not a newer worker's socket
                 os.unlink(self.address)

@@ -160,16 +160,17 @@ def test_errors_arrive_as_they_were_raised(worker, scenario):
     assert messages[0] == messages[1]
 
 
-def children_of(proc) -> list:
+def children_of(proc) -> set[int]:
     try:
-        return psutil.Process(proc.pid).children()
+        return {c.pid for c in psutil.Process(proc.pid).children()}
     except psutil.NoSuchProcess:
-        return []
+        return set()
 
 
-def wait_no_children(proc, what: str) -> None:
+def wait_children(proc, allowed: set[int], what: str) -> None:
+    """Wait until the worker has no children besides ``allowed`` (the quick calls' connection's)."""
     t0 = time.monotonic()
-    while children_of(proc):
+    while children_of(proc) - allowed:
         assert time.monotonic() - t0 < TIMEOUT, what
         time.sleep(0.1)
 
@@ -188,10 +189,11 @@ def test_cancelling_stops_the_worker_s_child(worker):
 
     args = dict(scenario=s, r=s.r, sigma=s.sigma, weight="buffer", method="exact", tolerance=0.0,
                 start=s.start, goal=s.goal)
+    before = children_of(proc)
     with pytest.raises(Cancelled):
         remote.run("frontier", args, report=report, cancel=cancel)
     assert reports
-    wait_no_children(proc, "the cancelled search's child is still running")
+    wait_children(proc, before, "the cancelled search's child is still running")
 
 
 def test_a_kernel_that_leaves_stops_the_worker_s_child(worker):
@@ -202,9 +204,23 @@ def test_a_kernel_that_leaves_stops_the_worker_s_child(worker):
         raise Cancelled("the kernel has gone")
 
     args = dict(scenario=s, r=s.r, sigma=s.sigma, weight="buffer", method="hull", start=s.start, goal=s.goal)
+    before = children_of(proc)
     with pytest.raises(Cancelled):
         remote.run("frontier", args, emit=leave)  # the route table was next: nobody reads it now
-    wait_no_children(proc, "the child of a connection closed early is still running")
+    wait_children(proc, before, "the child of a connection closed early is still running")
+
+
+def test_the_quick_calls_share_one_child_and_survive_errors(worker, scenario):
+    remote, proc = worker
+    s = remote.scenario()
+    args = dict(scenario=s, vertices=[s.start, s.goal], r=s.r, keys=EXPOSURE_KEYS)
+    first = remote.run("exposure", args)
+    children = children_of(proc)
+    with pytest.raises(ValueError):  # an error answered on the shared connection leaves it usable
+        remote.run("exposure", dict(args, r=-1.0))
+    for _ in range(5):
+        assert remote.run("exposure", args) == first
+    assert children_of(proc) == children  # no child per call
 
 
 def test_a_missing_worker_is_named():
