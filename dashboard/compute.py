@@ -96,20 +96,6 @@ class WorkerGone(RuntimeError):
     """The compute worker could not be reached, or stopped during a request."""
 
 
-class _NoCancel:
-    @staticmethod
-    def is_set() -> bool:
-        return False
-
-
-def _no_report(fraction, text, force=False) -> bool:
-    return False
-
-
-def _no_emit(kind, value) -> None:
-    return None
-
-
 def _ask_to_stop(sock) -> bool:
     try:
         send(sock, ("cancel",))
@@ -233,8 +219,7 @@ class WorkerCompute:
         else:
             sock = self._connect()
             try:
-                outcome = self._exchange(sock, op, kwargs, report or _no_report, cancel or _NoCancel(),
-                                         emit or _no_emit)
+                outcome = self._exchange(sock, op, kwargs, report, cancel, emit)
             finally:
                 sock.close()
         kind, value = outcome
@@ -248,7 +233,7 @@ class WorkerCompute:
                 if self._session is None:
                     self._session = self._connect()
                 try:
-                    return self._exchange(self._session, op, kwargs, _no_report, _NoCancel(), _no_emit)
+                    return self._exchange(self._session, op, kwargs, None, None, None)
                 except BaseException as exc:
                     # Whatever broke the exchange, the connection may hold half an answer: drop it.
                     self._session.close()
@@ -265,7 +250,7 @@ class WorkerCompute:
             raise WorkerGone(f"the compute worker stopped before {op!r} ({exc})") from None
         stopping = False
         while True:
-            if not stopping and cancel.is_set():
+            if not stopping and cancel is not None and cancel.is_set():
                 stopping = _ask_to_stop(sock)
             if not select.select([sock], [], [], 0.05)[0]:
                 continue
@@ -275,10 +260,11 @@ class WorkerCompute:
                 raise WorkerGone(f"the compute worker stopped during {op!r} ({exc})") from None
             kind = message[0]
             if kind == "progress":
-                if report(*message[1:]) and not stopping:
+                if report is not None and report(*message[1:]) and not stopping:
                     stopping = _ask_to_stop(sock)
             elif kind == "emit":
-                emit(message[1], message[2])
+                if emit is not None:
+                    emit(message[1], message[2])
             elif kind in ("result", "error"):
                 return kind, message[1]
             else:

@@ -109,7 +109,11 @@ class Worker:
         os.chmod(self.address, 0o600)
         self._inode = os.stat(self.address).st_ino
         self.sock.listen(256)
-        self._warm_up(warm)
+        try:
+            self._warm_up(warm)
+        except BaseException:
+            self.close()
+            raise
 
     def _warm_up(self, warm: bool) -> None:
         tic = time.perf_counter()
@@ -139,6 +143,9 @@ class Worker:
     @staticmethod
     def _check_fork_safe() -> None:
         """Refuse to serve with threads that a fork would leave half-copied in the children."""
+        for thread in threading.enumerate():  # the warm-up's jobs have finished: let them exit
+            if thread is not threading.main_thread():
+                thread.join(10.0)
         threads = [t.name for t in threading.enumerate() if t is not threading.main_thread()]
         if threads:
             raise RuntimeError(f"the worker must not fork with threads running; it has {threads}")
