@@ -47,6 +47,7 @@ from _common import table  # noqa: E402
 
 import core.assessment as replan_module  # noqa: E402
 import core.assessment.pareto_replan as pareto_replan  # noqa: E402
+from dashboard.ops import risk_layers  # noqa: E402
 from dashboard.state import AppState  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -112,7 +113,7 @@ def direct(module, state: AppState, method: str, **extra):
     fn = module.replan_obstacles if method == "obstacles" else module.replan_pareto
     t, c = time.perf_counter(), time.process_time()
     try:
-        result = fn(plan, state.vehicle, state.threshold, sc.grid, **state.risk_layers(sc, state.zones_preset),
+        result = fn(plan, state.vehicle, state.threshold, sc.grid, **risk_layers(sc, state.zones_preset),
                     wind_speed=state.wind_speed, wind_from=state.wind_from, altitude=state.altitude,
                     speed=state.cruise_speed(), sigma=state.sigma,
                     assess_options={"critical_area_model": state.critical_area_model}, **extra)
