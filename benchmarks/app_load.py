@@ -192,7 +192,8 @@ def main(argv=None) -> None:
             rows = asyncio.run(run(server, args.pages, args.timeout, args.linger, args.pool))
         finally:
             server.stop()
-    print(f"make app (POOL={args.pool}, FILL_DELAY={args.fill_delay:g}, WORKER={args.worker}), {os.cpu_count()} cores; the pool ran the "
+    print(f"make app (POOL={args.pool}, FILL_DELAY={args.fill_delay:g}, WORKER={args.worker}), "
+          f"{os.cpu_count()} cores; the pool ran the "
           f"notebook in {warm:.0f} s; pages opened at once, one browser context each")
     print(table(["pages", "median to map", "max to map", f"not loaded in {args.timeout:.0f} s",
                  f"kernels {args.linger:.0f} s after closing", "kernel RSS MiB after first render",

@@ -1,4 +1,4 @@
-"""Latency from a map click (a new path vertex) to the exposure numbers in the panel, in the kernel and through the worker.
+"""Latency from a map click (a new path vertex) to the panel's exposure numbers: in the kernel, and through the worker.
 
     .venv/bin/python benchmarks/dashboard_edits.py
 

@@ -7,8 +7,8 @@ numbers, a flight plan) and returns plain data, so that it can run in the kernel
 of them reads or writes the panel's state: the jobs of :mod:`dashboard.jobs` publish what they
 return.
 
-:data:`OPS` maps the names to the functions: ``scenario``, ``exposure``, ``frontier``, ``assess``
-and ``replan``. This module imports the numerical core (numba, scipy, geopandas): a kernel
+:data:`OPS` maps the names to the functions: ``scenario``, ``exposure``, ``frontier``, ``assess``,
+``replan``, ``totals`` and ``density_image``. This module imports the numerical core (numba, scipy, geopandas): a kernel
 that computes in a worker never imports it.
 """
 
@@ -21,7 +21,8 @@ from core.assessment import assess as assess_plan
 from core.assessment import assessment_totals, replan_obstacles, replan_pareto
 from core.exposure import path_exposure
 from core.routing import Cancelled, certified_cover, exact_frontier, lower_hull
-from core.routing.workflow import refine_around, route_rows, with_families
+from core.routing.route_table import route_rows
+from core.routing.workflow import refine_around, with_families
 from core.scenarios import default_scenario, get_scenario
 
 from . import _format as fmt
@@ -30,7 +31,8 @@ from .exports import plan_lonlat
 from .graphs import GraphCache
 from .jobs import MAX_LABELS, REFINE_WARM_START
 
-__all__ = ["Context", "OPS", "scenario", "exposure", "frontier", "assess", "replan", "totals", "risk_layers", "density_image"]
+__all__ = ["Context", "OPS", "scenario", "exposure", "frontier", "assess", "replan", "totals", "risk_layers",
+           "density_image"]
 
 
 class _NeverSet:
@@ -164,7 +166,8 @@ def totals(ctx: Context, table) -> dict:
 def replan(ctx: Context, scenario, plan, method: str, vehicle: str, threshold: float, zones_preset: str,
            wind_speed: float, wind_from: float, altitude: float, speed: float, sigma: float,
            critical_area_model: str):
-    """Replanning of ``plan`` around its segments over ``threshold``: a :class:`core.assessment.replanning.ReplanResult`.
+    """Replanning of ``plan`` around its segments over ``threshold``: a
+    :class:`core.assessment.replan_result.ReplanResult`.
 
     ``method`` "obstacles" (:func:`core.assessment.obstacles.replan_obstacles`) or "pareto"
     (:func:`core.assessment.pareto_replan.replan_pareto`); progress texts go to ``ctx.report``.
@@ -184,6 +187,6 @@ def density_image(ctx: Context, grid) -> tuple[str, tuple]:
     return density.density_image(grid)
 
 
-OPS = {"scenario": scenario, "density_image": density_image, "exposure": exposure, "frontier": frontier, "assess": assess, "replan": replan,
-       "totals": totals}
+OPS = {"scenario": scenario, "density_image": density_image, "exposure": exposure, "frontier": frontier,
+       "assess": assess, "replan": replan, "totals": totals}
 """The operations a compute runs, by name."""

@@ -2,14 +2,16 @@
 
     .venv/bin/python -m dashboard.worker --socket PATH [--parent PID] [--remove-dir]
 
-It imports the numerical core once, builds the default scenario and runs the first render's
-work on it (the default path's exposure and risk), so that numba's kernels, geopandas and the
-scenario are in memory. Then it listens on the Unix socket ``PATH`` and *forks one child per
-connection* (:class:`dashboard.compute.WorkerCompute` makes one connection per long operation,
-and one for all of a kernel's quick calls): each child starts from the warm state, shares its memory with the worker page by page until it
-writes, runs the connection's operations of :data:`dashboard.ops.OPS` one after the other, sends back
-progress, handed-over values and results, and exits when the kernel closes it. Children run side by side, as many as there are requests; the
-kernels' own memory stays that of the widgets and the results.
+It imports the numerical core once, builds the default scenario and runs a visitor's first work
+on it (the default path's exposure and risk, the overlay image, the default hull), so that
+numba's kernels, geopandas and the scenario are in memory. Then it listens on the Unix socket
+``PATH`` and *forks one child per connection* (:class:`dashboard.compute.WorkerCompute` makes one
+connection per long operation, and one for all of a kernel's quick calls): each child starts
+from the warm state, shares its memory with the worker page by page until it writes, runs the
+connection's operations of :data:`dashboard.ops.OPS` one after the other, sends back progress,
+handed-over values and results, and exits when the kernel closes it. Children run side by side,
+as many as there are connections; the kernels' own memory stays that of the widgets and the
+results.
 
 * **Cancelling:** a ``("cancel",)`` message, or the kernel closing the connection, sets the
   child's cancel event, which the operation checks as it would in the kernel.
@@ -306,7 +308,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m dashboard.worker", description=__doc__.splitlines()[0])
     parser.add_argument("--socket", required=True, help="path of the Unix socket to listen on (in a private directory)")
     parser.add_argument("--parent", type=int, default=None, help="stop when this process has ended")
-    parser.add_argument("--remove-dir", action="store_true", help="remove the socket's directory too when stopping (if empty)")
+    parser.add_argument("--remove-dir", action="store_true",
+                        help="remove the socket's directory too when stopping (if empty)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
     try:

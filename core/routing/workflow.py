@@ -4,11 +4,12 @@ A frontier from :func:`core.routing.hull.lower_hull`, :func:`core.routing.exact.
 :func:`core.routing.cover.certified_cover` becomes what both show:
 
 * :func:`with_families`: every route named by its family (:func:`core.routing.families.route_families`);
-* :func:`route_rows`: the route table, one row per route with its union exposure and EFR;
-* :func:`frontier_certificate`: what the frontier proves about the routes it leaves out;
+* the route table and the certificate (:func:`core.routing.route_table.route_rows`,
+  :func:`core.routing.route_table.frontier_certificate`; imported here too, their home before);
 * :func:`refine_around`: a hull whose part between one route's hull neighbours is replaced by the
-  exact frontier there (:func:`hull_neighbours`, :func:`exact_part`, :func:`splice_frontier`), so
-  that a large instance, whose whole exact frontier is out of reach, is exact where one looks.
+  exact frontier there (:func:`core.routing.route_table.hull_neighbours`, :func:`exact_part`,
+  :func:`splice_frontier`), so that a large instance, whose whole exact frontier is out of reach,
+  is exact where one looks.
 """
 
 from __future__ import annotations
