@@ -239,10 +239,9 @@ class ControlsView:
     def _on_scenario_choice(self, change):
         if self._sync.active or change["new"] == self.state.scenario.name:
             return
-        from core.scenarios import get_scenario
-
-        name = change["new"]
-        self.state.load_scenario(self._scenarios[name] if name in self._scenarios else get_scenario(name))
+        name = change["new"]  # built where the numerics run (make app's worker holds them all)
+        scenario = self._scenarios[name] if name in self._scenarios else self.state.compute.scenario(name)
+        self.state.load_scenario(scenario)
         self.state.show_info(f"scenario {self.state.scenario.name!r}: {self.state.scenario.description}")
 
     def _on_upload(self, change):

@@ -138,9 +138,29 @@ class Worker:
             if state.compute_frontier() is None or not state.wait(300) or state.frontier is None:
                 log.warning("skyrisk worker: the warm-up frontier failed: %s", state.message)
             del state
+        self._preload_scenarios()
         self._check_fork_safe()
-        log.info("skyrisk worker ready on %s in %.1f s (scenario %r)", self.address, time.perf_counter() - tic,
-                 scenario.name)
+        log.info("skyrisk worker ready on %s in %.1f s (scenarios %s)", self.address, time.perf_counter() - tic,
+                 ", ".join(map(repr, self.scenarios)))
+
+    def _preload_scenarios(self) -> None:
+        """Build every other scenario the panel offers that this machine has, so that each child
+        inherits it (a child that built one would build it for its own request only)."""
+        from core.scenarios import SCENARIOS
+
+        try:  # pyrosm (the Helsinki scenario) reports with tqdm, whose monitor thread would block the fork
+            import tqdm
+
+            tqdm.tqdm.monitor_interval = 0
+        except ImportError:
+            pass
+        for name in SCENARIOS:
+            if name in self.scenarios:
+                continue
+            try:
+                self.scenarios[name] = self.ops.scenario(self.ops.Context(), name=name)
+            except (ValueError, OSError) as exc:  # an SCB grid that is not on this machine
+                log.info("skyrisk worker: scenario %r is not available here: %s", name, exc)
 
     @staticmethod
     def _check_fork_safe() -> None:

@@ -22,7 +22,7 @@ import psutil
 import pytest
 
 from core.routing import Cancelled, NoRouteError
-from core.scenarios import default_scenario
+from core.scenarios import default_scenario, get_scenario
 from dashboard.compute import LocalCompute, ScenarioRef, WorkerCompute, WorkerGone, default_compute
 from dashboard.state import EXPOSURE_KEYS, AppState
 
@@ -263,9 +263,13 @@ import json, sys
 from dashboard.app import Dashboard
 d = Dashboard.demo(offline=True)
 assert d.state.wait_risk(120)
-heavy = [m for m in ("numba", "llvmlite", "scipy", "rasterio") if m in sys.modules]
-print(json.dumps({"heavy": heavy, "exposure": d.state.exposure, "risk": d.state.risk_totals,
-                  "overlay": d.map_view.overlay.url[:200]}))
+first = {"heavy": [m for m in ("numba", "llvmlite", "scipy", "rasterio") if m in sys.modules],
+         "exposure": d.state.exposure, "risk": d.state.risk_totals}
+d.controls_view.scenario.value = "helsinki"  # another scenario of the panel's list: the worker's too
+assert d.state.wait_risk(120)
+print(json.dumps(dict(first, heavy_after_switch=[m for m in ("numba", "llvmlite", "scipy", "rasterio")
+                                                  if m in sys.modules],
+                      switched=d.state.scenario.name, switched_risk=d.state.risk_totals)))
 """
 
 
@@ -276,11 +280,14 @@ def test_a_kernel_on_the_worker_loads_no_numerics_and_shows_the_same(worker, sce
                          timeout=TIMEOUT)
     assert out.returncode == 0, out.stderr
     got = json.loads(out.stdout.strip().splitlines()[-1])
-    assert got["heavy"] == []
+    assert got["heavy"] == [] and got["heavy_after_switch"] == []
     here = AppState(scenario, compute=LocalCompute())
     assert here.wait_risk(TIMEOUT)
     assert got["exposure"] == here.exposure
     assert got["risk"] == json.loads(json.dumps(here.risk_totals))
+    here.load_scenario(get_scenario("helsinki"))
+    assert here.wait_risk(TIMEOUT)
+    assert got["switched"] == "helsinki" and got["switched_risk"] == json.loads(json.dumps(here.risk_totals))
 
 
 def test_a_worker_that_stops_is_named_at_once(tmp_path, scenario, monkeypatch):
