@@ -54,6 +54,10 @@ PROGRESS_INTERVAL = 0.1
 _PEERCRED = struct.Struct("3i")
 
 
+class _Stopped(Exception):
+    """SIGTERM or SIGINT reached the worker."""
+
+
 def _portable(exc: BaseException) -> BaseException:
     """``exc`` if it survives pickling, else a RuntimeError with its type and message."""
     try:
@@ -101,7 +105,6 @@ class Worker:
         self.address = str(address)
         self.parent = parent
         self.scenarios: dict = {}
-        self._stop = False
         self._children: set[int] = set()
         if os.path.exists(self.address):
             raise FileExistsError(f"--socket {self.address!r} exists already: is another worker running?")
@@ -185,22 +188,23 @@ class Worker:
         signal.signal(signal.SIGTERM, self._on_signal)
         signal.signal(signal.SIGINT, self._on_signal)
         try:
-            while not self._stop:
+            while True:
                 self._reap()
                 if self.parent is not None and not _alive(self.parent):
                     log.info("skyrisk worker: its parent %d has ended; stopping", self.parent)
                     break
-                try:
-                    ready = select.select([self.sock], [], [], 1.0)[0]
-                except InterruptedError:
-                    continue
-                if ready:
+                if select.select([self.sock], [], [], 1.0)[0]:
                     self._accept()
+        except _Stopped:
+            pass
         finally:
             self.close()
 
-    def _on_signal(self, signum, frame) -> None:
-        self._stop = True
+    @staticmethod
+    def _on_signal(signum, frame) -> None:
+        # Raised, not flagged: the clean-up runs at once, not after select's next timeout (a
+        # SIGKILL that follows a SIGTERM closely, as a server's shutdown does, would leave the socket).
+        raise _Stopped(signum)
 
     def _reap(self) -> None:
         for pid in list(self._children):

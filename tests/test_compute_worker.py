@@ -304,3 +304,12 @@ def test_a_worker_that_stops_is_named_at_once(tmp_path, scenario, monkeypatch):
     monkeypatch.setattr("dashboard.compute.time.sleep", no_waiting)
     state.r = state.r / 2  # the exposure is asked again: the panel says the worker has gone
     assert state.exposure is None and "compute worker" in state.message and state.message_level == "error"
+
+
+def test_sigterm_stops_the_worker_and_removes_its_socket(tmp_path):
+    proc = start_worker(tmp_path / "w.sock")
+    compute = WorkerCompute(str(tmp_path / "w.sock"), connect_timeout=TIMEOUT)
+    assert compute.scenario().name  # serving
+    proc.terminate()
+    proc.wait(TIMEOUT)
+    assert proc.returncode == 0 and not (tmp_path / "w.sock").exists()
