@@ -13,11 +13,12 @@ import io
 
 import numpy as np
 
+from core.crs import transformer
 from core.population.grid import PopulationGrid
 
 from ._colormaps import COLORMAPS, log_norm
 
-__all__ = ["DENSITY_COLORMAP", "density_range", "density_image"]
+__all__ = ["DENSITY_COLORMAP", "density_range", "density_image", "png_data_url"]
 
 DENSITY_COLORMAP = "magma_r"
 """The overlay's colour map (:data:`dashboard._colormaps.COLORMAPS`)."""
@@ -31,17 +32,17 @@ def density_range(grid: PopulationGrid) -> tuple[float, float]:
     return max(vmax / 1e3, float(positive.min()) if positive.size else 1e-3), vmax
 
 
-def _png_data_url(rgba: np.ndarray) -> str:
+def png_data_url(pixels) -> str:
+    """An (h, w, 3) RGB or (h, w, 4) RGBA uint8 image as a ``data:image/png;base64`` URL."""
     from PIL import Image
 
     buf = io.BytesIO()
-    Image.fromarray(rgba, mode="RGBA").save(buf, format="PNG", optimize=True)
+    Image.fromarray(np.asarray(pixels, dtype=np.uint8)).save(buf, format="PNG", optimize=True)
     return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
 
 
 def _mercator_density(grid: PopulationGrid):
     """Density [persons/km²] resampled (nearest cell) onto a Web Mercator raster, and its lon/lat bounds."""
-    import pyproj
     from rasterio.crs import CRS
     from rasterio.transform import from_origin
     from rasterio.warp import Resampling, calculate_default_transform, reproject
@@ -58,7 +59,7 @@ def _mercator_density(grid: PopulationGrid):
               dst_crs=dst_crs, resampling=Resampling.nearest, src_nodata=np.nan, dst_nodata=np.nan)
     west, north = transform.c, transform.f  # north-up: no rotation terms
     east, south = transform.c + transform.a * width, transform.f + transform.e * height
-    to_lonlat = pyproj.Transformer.from_crs(3857, 4326, always_xy=True)
+    to_lonlat = transformer(3857, 4326)
     (lon0, lon1), (lat0, lat1) = to_lonlat.transform([west, east], [south, north])
     return out, ((lat0, lon0), (lat1, lon1))
 
@@ -73,4 +74,4 @@ def density_image(grid: PopulationGrid) -> tuple[str, tuple]:
     vmin, vmax = density_range(grid)
     rgba = COLORMAPS[DENSITY_COLORMAP](log_norm(np.where(density > 0, density, np.nan), vmin, vmax), bytes=True)
     rgba[~(density > 0)] = 0
-    return _png_data_url(rgba), bounds
+    return png_data_url(rgba), bounds

@@ -30,8 +30,6 @@ is a dashed orange line, ``path.skyrisk-replanned-route``; the legend ``.skyrisk
 
 from __future__ import annotations
 
-import base64
-import io
 import math
 import os
 
@@ -45,7 +43,7 @@ from . import _format as fmt
 from ._colormaps import COLORMAPS
 from ._guard import Syncing, guarded
 from ._risk_style import OVER_COLOUR, REPLANNED_COLOUR, risk_colours, risk_legend_html
-from .density import DENSITY_COLORMAP, density_range
+from .density import DENSITY_COLORMAP, density_range, png_data_url
 
 __all__ = [
     "population_overlay",
@@ -173,11 +171,7 @@ def scenario_layers(scenario) -> list:
 
 
 def _blank_tile_url() -> str:
-    from PIL import Image
-
-    buf = io.BytesIO()
-    Image.new("RGB", (256, 256), BLANK_COLOUR).save(buf, format="PNG", optimize=True)
-    return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+    return png_data_url(np.full((256, 256, 3), BLANK_COLOUR, dtype=np.uint8))
 
 
 def blank_basemap() -> ipyleaflet.TileLayer:

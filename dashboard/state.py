@@ -221,7 +221,6 @@ class AppState(HasTraits):
         super().__init__()
         self.lock = threading.RLock()
         self.compute = default_compute() if compute is None else compute
-        self.graphs = getattr(self.compute, "graphs", None)  # G_σ, when the kernel computes itself
         self.risk_lonlat: list = []
         self._frontier_job = FrontierJob(self)
         self._risk_job = RiskJob(self)
@@ -254,6 +253,12 @@ class AppState(HasTraits):
         lock = self.__dict__.get("lock")
         with lock if lock is not None else contextlib.nullcontext(), super().hold_trait_notifications():
             yield
+
+    @property
+    def graphs(self):
+        """The compute's G_σ cache (:class:`dashboard.graphs.GraphCache`) when the kernel computes
+        itself; None when a worker does (its children build their own)."""
+        return getattr(self.compute, "graphs", None)
 
     # --- messages -----------------------------------------------------------------------
     def show_info(self, text: str) -> None:

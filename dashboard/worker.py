@@ -43,13 +43,11 @@ import threading
 import time
 
 from .compute import ScenarioRef, recv, send
+from .jobs import Throttle
 
 __all__ = ["Worker", "main"]
 
 log = logging.getLogger("skyrisk.worker")
-
-PROGRESS_INTERVAL = 0.1
-"""Seconds between the progress messages a child sends (forced ones go at once)."""
 
 _PEERCRED = struct.Struct("3i")
 
@@ -84,7 +82,7 @@ def _alive(pid: int) -> bool:
     except ProcessLookupError:
         return False
     except PermissionError:
-        return True
+        pass  # alive, another user's
     return True
 
 
@@ -283,12 +281,10 @@ class Worker:
             with sending:
                 send(conn, message)
 
-        last = [0.0]
+        throttle = Throttle()  # the kernel's job throttles again; this spares the socket
 
         def report(fraction, text, force=False) -> bool:
-            now = time.monotonic()
-            if force or now - last[0] >= PROGRESS_INTERVAL:
-                last[0] = now
+            if throttle.ready(force):
                 try:
                     reply("progress", fraction, text)
                 except OSError:
@@ -339,7 +335,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         worker = Worker(args.socket, parent=args.parent)
     except (OSError, RuntimeError) as exc:
-        print(f"skyrisk worker: {exc}", file=sys.stderr)
+        log.error("skyrisk worker: %s", exc)
         return 1
     try:
         worker.serve()
