@@ -26,6 +26,7 @@ __all__ = [
     "real_array",
     "vertices_array",
     "choice",
+    "printable",
 ]
 
 
@@ -173,3 +174,40 @@ def choice(name: str, value, valid: Iterable[str]):
         got = repr(value) if isinstance(value, str) else _describe(value)
         raise ValueError(f"{name} must be one of {', '.join(map(repr, valid))}; got {got}")
     return value
+
+
+_ESCAPES = {"\n": "\\n", "\r": "\\r", "\t": "\\t"}
+
+
+def printable(text) -> str:
+    """``text`` with every character that is not printable escaped as Python's ``repr`` does.
+
+    For a terminal: an ANSI escape (``\\x1b[2J`` clears the screen), a newline that starts a
+    forged line, a carriage return that overwrites one, or a right-to-left override in a plan's
+    name or a file's quoted content is shown as its escape (``\\x1b``, ``\\n``, ``\\r``,
+    ``\\u202e``) instead of acting. Printable characters, non-ASCII letters and backslashes
+    (Windows paths) are kept as they are.
+
+    Parameters
+    ----------
+    text : object
+        Converted with ``str`` first.
+
+    Returns
+    -------
+    str
+        One line of printable characters (``str.isprintable``; the space is printable).
+    """
+    text = str(text)
+    if text.isprintable():
+        return text
+    out = []
+    for ch in text:
+        if ch.isprintable():
+            out.append(ch)
+        elif ch in _ESCAPES:
+            out.append(_ESCAPES[ch])
+        else:
+            code = ord(ch)
+            out.append(f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}" if code < 0x10000 else f"\\U{code:08x}")
+    return "".join(out)
