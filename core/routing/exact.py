@@ -7,6 +7,8 @@ split search of wide hull edges.
 from __future__ import annotations
 
 import math
+import os
+import resource
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
@@ -32,6 +34,8 @@ from core.routing.graph import Graph
 from core.routing.hull import hull_cone_points, hull_flags, lower_hull
 from core.validate import integer_scalar
 
+# LABEL_BYTES and LabelMemoryError are public too, but core.routing does not re-export them yet (the
+# architecture test holds __all__ to what it does); LabelMemoryError is a LabelBudgetExceeded, which it does.
 __all__ = ["DEFAULT_MAX_LABELS", "exact_frontier", "pareto_frontier"]
 
 
@@ -54,7 +58,125 @@ _MAX_LABEL_ID = 2**31 - 1
 
 DEFAULT_MAX_LABELS = (2 << 30) // LABEL_BYTES
 """:func:`exact_frontier` stops with a clear error rather than hold more than 2 GiB of labels
-(the label arrays; the process's own memory — Python, the grid, G_σ — comes on top)."""
+(the label arrays; the process's own memory — Python, the grid, G_σ — comes on top): a tenth of
+a 24 GiB, 2-core machine, so both cores can run one search each beside a served dashboard."""
+
+
+WHOLE_ALLOCATION_SHARE = 0.5
+"""The label arrays are allocated whole at once only when they take at most this share of the
+address space the process has left under its limit (``RLIMIT_AS``); else they grow by doubling,
+so a small search still runs under a tight limit."""
+
+
+FIRST_CAPACITY = 1 << 16
+"""Labels the arrays hold at first when they grow by doubling."""
+
+
+class LabelMemoryError(LabelBudgetExceeded):
+    """The exact search reached its label memory bound (``max_labels`` labels of
+    :data:`LABEL_BYTES` each), or the system refused the memory for more labels.
+
+    Attributes
+    ----------
+    labels : int
+        Labels the search held when it stopped.
+    max_labels : int
+        The bound it ran under (per search; ``split`` shares ``max_labels`` among the workers).
+    refused : bool
+        True when the system refused the memory (a ``MemoryError``) before the bound was reached.
+    """
+
+    def __init__(self, message: str, labels: int, max_labels: int, refused: bool = False):
+        super().__init__(message)
+        self.labels, self.max_labels, self.refused = int(labels), int(max_labels), bool(refused)
+
+    @property
+    def label_bytes(self) -> int:
+        """Memory of the labels held [bytes]."""
+        return self.labels * LABEL_BYTES
+
+
+def _size(n_bytes: float) -> str:
+    """A memory size for a message: '1.50 GiB', '64.0 MiB'."""
+    if n_bytes >= 1 << 30:
+        return f"{n_bytes / (1 << 30):.2f} GiB"
+    return f"{n_bytes / (1 << 20):.1f} MiB"
+
+
+def _physical_memory() -> float:
+    """This machine's memory [bytes] (inf when the system does not say)."""
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return math.inf
+
+
+def _address_space_headroom() -> float:
+    """Address space the process may still map under its ``RLIMIT_AS`` [bytes] (inf: no limit)."""
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft == resource.RLIM_INFINITY:
+        return math.inf
+    try:
+        with open("/proc/self/statm") as fh:
+            mapped = int(fh.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError):
+        return 0.0  # unknown: grow by doubling, which asks only for what the search holds
+    return max(0.0, float(soft - mapped))
+
+
+def _label_limit(max_labels: int | None) -> int:
+    """The labels one search may hold: ``max_labels``, or with None as many as this machine's
+    memory holds (a search beyond it would be killed by the system, not stopped)."""
+    if max_labels is not None:
+        return min(int(max_labels), _MAX_LABEL_ID)
+    return int(min(_MAX_LABEL_ID, _physical_memory() // LABEL_BYTES))
+
+
+def _checked_max_labels(max_labels) -> int | None:
+    """``max_labels`` validated: an integer ≥ 1 whose label arrays fit in this machine's memory."""
+    if max_labels is None:
+        return None
+    max_labels = integer_scalar("max_labels", max_labels, minimum=1)
+    ram = _physical_memory()
+    if min(max_labels, _MAX_LABEL_ID) * LABEL_BYTES > ram:
+        raise ValueError(
+            f"max_labels = {max_labels:,} allows {_size(min(max_labels, _MAX_LABEL_ID) * LABEL_BYTES)} of label "
+            f"arrays ({LABEL_BYTES} bytes per label), more than this machine's {_size(ram)} of memory: the "
+            f"system would kill the search before it stopped; give max_labels ≤ {int(ram // LABEL_BYTES):,} "
+            f"(the default, DEFAULT_MAX_LABELS = {DEFAULT_MAX_LABELS:,}, is 2 GiB)"
+        )
+    return max_labels
+
+
+_RELIEF = ("raise max_labels (the default, DEFAULT_MAX_LABELS = {:,}, is 2 GiB), give a tolerance "
+           "(tolerance, relative_tolerance or length_tolerance), a length_range, or split=True")
+
+
+def _budget_error(labels: int, limit: int, where: str = "the search", shared: str = "") -> LabelMemoryError:
+    """The error of a search that reached its bound of ``limit`` labels."""
+    return LabelMemoryError(
+        f"max_labels: {where} needs more than {limit:,} labels ({_size(limit * LABEL_BYTES)} of label arrays at "
+        f"{LABEL_BYTES} bytes per label), the bound max_labels = {limit:,}{shared}; "
+        + _RELIEF.format(DEFAULT_MAX_LABELS), labels, limit)
+
+
+def _refused_error(labels: int, wanted: int, limit: int) -> LabelMemoryError:
+    """The error of a search whose label arrays the system refused to grow to ``wanted`` labels."""
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    why = "" if soft == resource.RLIM_INFINITY else f" (the process's address-space limit is {_size(soft)})"
+    return LabelMemoryError(
+        f"max_labels: the system refused memory for {wanted:,} labels ({_size(wanted * LABEL_BYTES)} of label "
+        f"arrays at {LABEL_BYTES} bytes per label){why} after {labels:,} labels, below the bound max_labels = "
+        f"{limit:,} ({_size(limit * LABEL_BYTES)}); lower max_labels to what this process can hold, give a "
+        "tolerance (tolerance, relative_tolerance or length_tolerance), a length_range, or split=True",
+        labels, limit, refused=True)
+
+
+def _label_arrays(cap: int) -> list:
+    """Empty label arrays for ``cap`` labels: a1, a2, r1, r2, v, parent, next, heap keys 1 and 2,
+    heap items (:data:`LABEL_BYTES` per label)."""
+    return [np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap, np.int32),
+            np.empty(cap, np.int32), np.empty(cap, np.int32), np.empty(cap), np.empty(cap), np.empty(cap, np.int32)]
 
 
 def _cuts(graph: Graph, t: int, hull: list, pool, max_cuts: int, delta: float = 0.0, eps: float = 0.0,
@@ -207,8 +329,12 @@ def exact_frontier(
         advanced in length between the shortest and the least-exposed route. Returning True
         cancels (raises :class:`Cancelled`).
     max_labels : int or None, default DEFAULT_MAX_LABELS
-        Stop with a ValueError rather than hold more labels than this (memory guard; each label
-        takes :data:`LABEL_BYTES`; the default is 2 GiB). None: no limit.
+        The label memory bound: stop with :class:`LabelMemoryError` (a ValueError) rather than
+        hold more labels than this; each label takes :data:`LABEL_BYTES` = 64 bytes, so the
+        default, 33,554,432 labels, is 2 GiB. A bound whose arrays exceed this machine's memory
+        is refused. None: as many labels as the machine's memory holds. If the system refuses
+        the memory before the bound (an address-space limit), the search stops with
+        :class:`LabelMemoryError` too (``refused``), not a ``MemoryError``.
     workers : int, optional
         Threads for the hull and the cuts (see :func:`lower_hull`).
     cuts : bool, default True
@@ -260,6 +386,9 @@ def exact_frontier(
     ------
     ValueError, NoRouteError
         As :func:`lower_hull`, and for a negative or non-finite tolerance.
+    LabelMemoryError
+        When the search needs more labels than ``max_labels``, or more memory than the system
+        grants; its message gives the labels, the bytes, the bound and how to raise it.
 
     Notes
     -----
@@ -284,8 +413,7 @@ def exact_frontier(
         if isinstance(value, (bool, np.bool_)) or not (
                 isinstance(value, (int, float, np.integer, np.floating)) and math.isfinite(value) and value >= 0):
             raise ValueError(f"{name} must be a finite number ≥ 0, got {value!r}")
-    if max_labels is not None:
-        max_labels = integer_scalar("max_labels", max_labels, minimum=1)
+    max_labels = _checked_max_labels(max_labels)
     if length_range is not None:
         length_range = _length_range(length_range)
     steps = _warm_steps(warm_start, length_tolerance) if warm_start else []
@@ -355,6 +483,9 @@ def _split_search(graph: Graph, s: int, t: int, hl, hw, hull: list, upper, tol, 
     """:func:`_label_search` one hull edge at a time, ``workers`` edges at once (``split``)."""
     n = len(hull) - 1
     budget = None if max_labels is None else max(graph.offsets.shape[0] + 1, int(max_labels) // workers)
+    shared = ""
+    if max_labels is not None and workers > 1:
+        shared = f" per hull edge ({int(max_labels):,} shared by {workers} workers)"
     stop = threading.Event()
 
     def stopped(fraction, message):
@@ -368,22 +499,23 @@ def _split_search(graph: Graph, s: int, t: int, hl, hw, hull: list, upper, tol, 
 
         def search(steps, cap):
             found, _, passes, _ = _passes(graph, s, t, hl, hw, list(ends), known, tol, steps, cap, stopped, None, 1,
-                                          completions=completions)
+                                          completions=completions, shared=shared)
             return found, max(q["labels"] for q in passes)
 
         try:
             return search([tol[2]], direct)
-        except LabelBudgetExceeded:
-            if direct == budget:
-                raise
+        except LabelBudgetExceeded as exc:
+            if direct == budget or getattr(exc, "refused", False):
+                raise  # a larger budget cannot help when the system refuses the memory
         # Too large to search at once: passes of decreasing length tolerance, each one's routes
         # known to the next (a warm start); if even that is too large, the part is halved at a
         # route found inside it (any two known routes bound a part: every frontier route between
         # them in length lies below the first in people) and each half is searched alike.
         try:
             return search([e for e in warm_start if e > tol[2]] + [tol[2]], budget)
-        except LabelBudgetExceeded:
-            pass
+        except LabelBudgetExceeded as exc:
+            if getattr(exc, "refused", False):
+                raise
         found = known[given:]  # the routes of the passes that succeeded
         most = 0
         # A split point must be strictly between the ends in both length and people (a tolerance
@@ -393,9 +525,8 @@ def _split_search(graph: Graph, s: int, t: int, hl, hw, hull: list, upper, tol, 
                   and w_lo + REL_TOL * abs(w_lo) < q[1] < w_hi - REL_TOL * abs(w_hi)]
         inside = [inside[j] for j in nondominated(inside)]
         if not inside:
-            raise LabelBudgetExceeded(f"max_labels: the search between routes of {lo:,.1f} m and {hi:,.1f} m needs more "
-                             f"than {budget:,} labels and no route inside was found to split it at; raise "
-                             "max_labels or give a tolerance")
+            raise _budget_error(budget, budget, f"the search between routes of {lo:,.1f} m and {hi:,.1f} m (no route "
+                                "inside was found to split it at)", shared)
         middle = inside[len(inside) // 2]
         for part in ((ends[0], middle), (middle, ends[1])):
             more, labels = window(part, direct, known)
@@ -538,7 +669,7 @@ def _without_loops(path: list[int]) -> list[int]:
 
 
 def _label_search(graph: Graph, s: int, t: int, hl, hw, tol, cut_arrays, max_labels, progress, lo, hi,
-                  bounds: _BoundSet | None = None):
+                  bounds: _BoundSet | None = None, shared: str = ""):
     """The BOA* search of :func:`exact_frontier`: the routes found [(length, people, path)] and
     the final state [heap size, labels, solutions, pops, cut, merged, ·]; ``lo``, ``hi`` [m] scale
     the progress fraction. With ``bounds`` each expanded label's completions join the bound set
@@ -547,12 +678,26 @@ def _label_search(graph: Graph, s: int, t: int, hl, hw, tol, cut_arrays, max_lab
     With a budget the label arrays are allocated at their full size at once: the operating
     system maps their pages only as the search writes them, so memory follows the labels held,
     and no growth ever copies them (doubling arrays held the old and the new copy at once, half
-    as much again as the budget). Without one they grow by doubling."""
+    as much again as the budget). Without one, or when the whole would take more than
+    :data:`WHOLE_ALLOCATION_SHARE` of the address space left under ``RLIMIT_AS`` (or the system
+    refuses it), they grow by doubling. A ``MemoryError`` while they grow becomes
+    :class:`LabelMemoryError`."""
     nk = graph.offsets.shape[0]
-    cap = 1 << 16 if max_labels is None else max(nk + 1, min(int(max_labels), _MAX_LABEL_ID))
-    lab_a1, lab_a2, lab_r1, lab_r2 = np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap)
-    lab_v, lab_parent, lab_next = np.empty(cap, np.int32), np.empty(cap, np.int32), np.empty(cap, np.int32)
-    hk1, hk2, hit = np.empty(cap), np.empty(cap), np.empty(cap, np.int32)
+    limit = max(nk + 1, _label_limit(max_labels))
+    arrays = None
+    if max_labels is not None and limit * LABEL_BYTES <= WHOLE_ALLOCATION_SHARE * _address_space_headroom():
+        try:
+            arrays = _label_arrays(limit)
+        except MemoryError:
+            arrays = None  # the system would not map it all: grow as needed instead
+    if arrays is None:
+        cap = min(limit, max(nk + 1, FIRST_CAPACITY))
+        try:
+            arrays = _label_arrays(cap)
+        except MemoryError:
+            raise _refused_error(0, cap, limit) from None
+    lab_a1, lab_a2, lab_r1, lab_r2, lab_v, lab_parent, lab_next, hk1, hk2, hit = arrays
+    del arrays
     sols = np.empty(1024, np.int64)
     g2min = np.full(graph.n_vertices, np.inf)
     open_at = np.full(graph.n_vertices, -1, np.int64)
@@ -577,27 +722,32 @@ def _label_search(graph: Graph, s: int, t: int, hl, hw, tol, cut_arrays, max_lab
             extra = bounds.kernel_args()
             state[6] = 0
         if status == STATUS_DONE:
-            report_progress(progress, 1.0, f"exact frontier: {int(state[2])} routes, {int(state[1]):,} labels")
+            report_progress(progress, 1.0, f"exact frontier: {int(state[2])} routes, {int(state[1]):,} labels "
+                                           f"({_size(int(state[1]) * LABEL_BYTES)})")
             break
         if status == STATUS_GROW:
             nlab = int(state[1])
             if nlab + graph.offsets.shape[0] > lab_a1.shape[0]:
-                limit = _MAX_LABEL_ID if max_labels is None else min(int(max_labels), _MAX_LABEL_ID)
                 if lab_a1.shape[0] >= limit:
-                    raise LabelBudgetExceeded(
-                        f"max_labels: the search needs more than {limit:,} labels; raise "
-                        "max_labels or give a tolerance"
-                    )
+                    raise _budget_error(nlab, limit, shared=shared)
                 new = min(2 * lab_a1.shape[0], limit)
-                lab_a1, lab_a2 = grown_array(lab_a1, new), grown_array(lab_a2, new)
-                lab_r1, lab_r2 = grown_array(lab_r1, new), grown_array(lab_r2, new)
-                lab_v, lab_parent, lab_next = grown_array(lab_v, new), grown_array(lab_parent, new), grown_array(lab_next, new)
-                hk1, hk2, hit = grown_array(hk1, new), grown_array(hk2, new), grown_array(hit, new)
+                try:
+                    lab_a1, lab_a2 = grown_array(lab_a1, new), grown_array(lab_a2, new)
+                    lab_r1, lab_r2 = grown_array(lab_r1, new), grown_array(lab_r2, new)
+                    lab_v, lab_parent = grown_array(lab_v, new), grown_array(lab_parent, new)
+                    lab_next = grown_array(lab_next, new)
+                    hk1, hk2, hit = grown_array(hk1, new), grown_array(hk2, new), grown_array(hit, new)
+                except MemoryError:
+                    raise _refused_error(nlab, new, limit) from None
             if state[2] >= sols.shape[0]:
-                sols = grown_array(sols, 2 * sols.shape[0])
+                try:
+                    sols = grown_array(sols, 2 * sols.shape[0])
+                except MemoryError:
+                    raise _refused_error(int(state[1]), int(state[1]), limit) from None
         front = float(hk1[0]) if state[0] > 0 else hi
         fraction = min(1.0, max(0.0, (front - lo) / (hi - lo))) if hi > lo else 1.0
-        report_progress(progress, fraction, f"exact frontier: {int(state[2])} routes, {int(state[1]):,} labels")
+        report_progress(progress, fraction, f"exact frontier: {int(state[2])} routes, {int(state[1]):,} labels "
+                                            f"({_size(int(state[1]) * LABEL_BYTES)} of {_size(limit * LABEL_BYTES)})")
 
     found = []
     for lab in sols[: state[2]]:
@@ -624,7 +774,7 @@ def _warm_steps(warm_start, length_tolerance: float) -> list[float]:
 
 
 def _passes(graph: Graph, s: int, t: int, hl, hw, hull: list, known: list, tol, steps: list, cap, progress,
-            pool, max_cuts: int, cut_c=None, l_max: float = math.inf, completions: bool = False):
+            pool, max_cuts: int, cut_c=None, l_max: float = math.inf, completions: bool = False, shared: str = ""):
     """:func:`_label_search` once per length tolerance of ``steps`` (the last one ``tol``'s), each
     pass's routes known to the next (a warm start). Completions longer than ``l_max`` [m] are
     not sought (the nadirs' lengths are capped there). With ``completions`` each pass's bound
@@ -673,7 +823,7 @@ def _passes(graph: Graph, s: int, t: int, hl, hw, hull: list, known: list, tol, 
                                suffixes)
             suffixes = bounds.suffixes
         more, state = _label_search(graph, s, t, hl, hw, (tol[0], tol[1], eps_l), arrays, cap, stage, lo, hi,
-                                    bounds)
+                                    bounds, shared)
         found += more
         known += more
         passes.append({"length_tolerance": eps_l, "routes": len(more), "labels": int(state[1]),
@@ -686,8 +836,10 @@ def _passes(graph: Graph, s: int, t: int, hl, hw, hull: list, known: list, tol, 
 
 def pareto_frontier(graph: Graph, start, goal, method: str = "hull", tolerance: float = 0.0,
                     relative_tolerance: float = 0.0, progress=None, length_tolerance: float = 0.0,
-                    length_range: tuple[float, float] | None = None, split: bool = False) -> Frontier:
-    """:func:`lower_hull` or :func:`exact_frontier` chosen by name (``FRONTIER_METHODS``)."""
+                    length_range: tuple[float, float] | None = None, split: bool = False,
+                    max_labels: int | None = DEFAULT_MAX_LABELS) -> Frontier:
+    """:func:`lower_hull` or :func:`exact_frontier` chosen by name (``FRONTIER_METHODS``);
+    ``max_labels`` is the exact search's label memory bound (see :func:`exact_frontier`)."""
     if method not in FRONTIER_METHODS:
         raise ValueError(f"method must be one of {', '.join(map(repr, FRONTIER_METHODS))}; got {method!r}")
     if method == "hull":
@@ -696,5 +848,5 @@ def pareto_frontier(graph: Graph, start, goal, method: str = "hull", tolerance: 
         if length_range is not None or split:
             raise ValueError("length_range and split apply to method 'exact' only; the hull is always whole")
         return lower_hull(graph, start, goal, progress)
-    return exact_frontier(graph, start, goal, tolerance, relative_tolerance, progress,
+    return exact_frontier(graph, start, goal, tolerance, relative_tolerance, progress, max_labels=max_labels,
                           length_tolerance=length_tolerance, length_range=length_range, split=split)
