@@ -29,7 +29,10 @@ import numpy as np
 from core.crs import transformer
 from core.validate import vertices_array
 
-__all__ = ["read_linestring", "plan_feature", "crs_of_geojson", "to_grid_crs", "parse_json", "json_kind", "LONLAT"]
+__all__ = [
+    "read_linestring", "plan_feature", "crs_of_geojson", "to_grid_crs", "parse_json", "json_kind", "LONLAT",
+    "KeywordError", "DEFAULT_MAX_PATH_VERTICES",
+]
 
 LONLAT = "CRS84"
 """Marker for lon/lat coordinates (OGC CRS84: longitude first, degrees)."""
@@ -39,6 +42,44 @@ _EPSG = re.compile(r"EPSG:{1,2}(?:[\d.]*:)?(\d+)$", re.IGNORECASE)
 _MAX_INT_DIGITS = 400  # a longer integer literal is beyond the float range whatever its digits
 
 _CRS_FORM = '{"type": "name", "properties": {"name": "EPSG:<code>"}} or a CRS84 name'
+
+DEFAULT_MAX_PATH_VERTICES = 100_000
+"""Most vertices :func:`read_linestring` reads by default: a GPS log at 1 Hz for 28 hours.
+``skyrisk exposure`` takes about 90 µs per vertex (100,000 vertices: 9 s; the 1.5 million of
+an unbounded file ran past two minutes); raise it with ``max_vertices`` (``--max-vertices``)."""
+
+
+class KeywordError(ValueError):
+    """A refusal that one keyword argument lifts, worded for the interface that shows it.
+
+    ``str(exc)`` is ``detail`` and the ``remedy`` naming the library's keyword argument
+    (``"pass altitude=M to fly ..."``); a front end with its own option for that keyword words
+    the same remedy with it (``exc.worded("--altitude ")`` gives ``"pass --altitude M to
+    fly ..."``), so that every message names only what exists where it is shown.
+
+    Parameters
+    ----------
+    detail : str
+        What is refused and why: the size and the bound, or the value.
+    keyword : str
+        The keyword argument that lifts the refusal (``"altitude"``, ``"max_points"``).
+    remedy : str
+        The remedy, with ``{option}`` where the keyword goes (``"pass {option}M to fly every
+        point M m above ground"``). Written by skyrisk, never from user text.
+    """
+
+    def __init__(self, detail: str, keyword: str, remedy: str):
+        self.detail = detail
+        self.keyword = keyword
+        self.remedy = remedy
+        super().__init__(self.worded(f"{keyword}="))
+
+    def worded(self, option: str) -> str:
+        """The message with ``option`` (``"--altitude "``, ``"altitude="``) in the remedy."""
+        return f"{self.detail}; {self.remedy.format(option=option)}"
+
+    def __reduce__(self):  # picklable across processes (the dashboard's compute worker)
+        return (type(self), (self.detail, self.keyword, self.remedy))
 
 
 def json_kind(value) -> str:
@@ -236,8 +277,16 @@ def _coordinates(geom: dict, where: str, member: str) -> list:
     return coords
 
 
-def read_linestring(path) -> tuple[np.ndarray, object]:
+def read_linestring(path, *, max_vertices: int = DEFAULT_MAX_PATH_VERTICES) -> tuple[np.ndarray, object]:
     """Read the one LineString of a GeoJSON file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    max_vertices : int, default :data:`DEFAULT_MAX_PATH_VERTICES`
+        Most vertices read; a LineString with more is refused before any array is built (the
+        exposure of a path costs time in proportion to its vertices).
 
     Returns
     -------
@@ -253,8 +302,10 @@ def read_linestring(path) -> tuple[np.ndarray, object]:
         :func:`parse_json`), holds no single LineString, has a member of the wrong kind, a
         ``crs`` member skyrisk does not read (see :func:`crs_of_geojson`), positions that are
         not [x, y] or [x, y, z] numbers, fewer than two vertices or non-finite coordinates.
-        The message names the file and the member.
+        The message names the file and the member. :class:`KeywordError` (a ValueError) if it
+        has more than ``max_vertices`` vertices.
     """
+    limit = _positive_count("max_vertices", max_vertices)
     try:
         p = Path(path)
     except TypeError:
@@ -273,6 +324,10 @@ def read_linestring(path) -> tuple[np.ndarray, object]:
         raise ValueError(f"{where} is not a GeoJSON object (got {json_kind(obj)})")
     crs = crs_of_geojson(obj, where)
     coords = _linestring(obj, where)
+    if len(coords) > limit:
+        raise KeywordError(
+            f"{where} has {len(coords):,} vertices, more than the bound of {limit:,} (about 90 µs of "
+            f"exposure per vertex)", "max_vertices", "pass {option}N to raise the bound")
     arr = np.array([c[:2] for c in coords], dtype=np.float64).reshape(-1, 2)
     return vertices_array(f"{where}: path vertices", arr), crs
 
@@ -342,10 +397,14 @@ def short_repr(value, limit: int = 80) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-def _max_bytes(value) -> int:
+def _positive_count(name: str, value, what: str = "") -> int:
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value <= 0:
-        raise ValueError(f"max_bytes must be a positive integer number of bytes, got {value!r}")
+        raise ValueError(f"{name} must be a positive integer{what}, got {short_repr(value)}")
     return int(value)
+
+
+def _max_bytes(value) -> int:
+    return _positive_count("max_bytes", value, " number of bytes")
 
 
 def plan_feature(source, max_bytes: int) -> tuple[list, dict, str]:

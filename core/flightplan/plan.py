@@ -16,6 +16,13 @@ Conventions
   since the plan's start, or since the Unix epoch; only differences are used. Either every point
   (take-off, waypoints, landing) carries a time or none does. ISO-8601 strings are not read:
   convert them first, e.g. ``datetime.fromisoformat(s).timestamp()``.
+* Times lie within ±:data:`MAX_TIME_S` (10¹⁰ s, the year 2286 as Unix time: a clock in
+  milliseconds is refused, not read as 1,000 times slower), and a plan lasts at most
+  :data:`MAX_DURATION_S` (7 days), timed or not, so that no time or duration can overflow.
+* Every speed a plan implies lies in :data:`SPEED_RANGE`, 0.01 ≤ v ≤ 200 m/s: its cruise
+  speeds, and for a timed plan each segment's ``length3d / duration``. Below 1 cm/s a segment
+  is a hover in all but name (write a hover as a zero-length segment with a duration); above
+  200 m/s it is no drone (:data:`core.ranges.PHYSICAL_RANGES`).
 * Times must not decrease along the plan. Two consecutive points may carry the same time only
   when the segment between them has zero length (the same longitude, latitude and altitude).
   A segment of zero horizontal length with increasing times is a vertical climb or descent, or
@@ -71,12 +78,19 @@ from typing import NamedTuple
 import numpy as np
 
 from core.crs import check_crs_scale, check_metric_crs, geod, transformer, utm_epsg_for
-from core.flightplan.geojson import plan_feature, short_repr
+from core.flightplan.geojson import KeywordError, plan_feature, short_repr
+from core.ranges import PHYSICAL_RANGES, PhysicalRange, check_range
 from core.validate import vertices_array
 
 __all__ = [
     "SCHEMA",
     "DEFAULT_MAX_BYTES",
+    "DEFAULT_MAX_POINTS",
+    "DEFAULT_MAX_EXTENT_M",
+    "MAX_TIME_S",
+    "MAX_DURATION_S",
+    "MIN_SPEED_M_S",
+    "SPEED_RANGE",
     "Waypoint",
     "Segment",
     "MetricPlan",
@@ -88,6 +102,35 @@ SCHEMA = "flightplan/1"
 
 DEFAULT_MAX_BYTES = 1_000_000
 """Largest flight-plan file or upload read by default [bytes]."""
+
+DEFAULT_MAX_POINTS = 10_000
+"""Most points of a flight plan read by default. An assessment takes about 1.5 ms per segment
+(synthetic-city: 10,000 points in some 15 s); raise it with ``max_points`` (``--max-points``)."""
+
+DEFAULT_MAX_EXTENT_M = 1_000_000.0
+"""Farthest a point of a flight plan read by default may lie from its take-off [m] (1,000 km).
+A plan is computed in one projected CRS, which keeps the 1 % scale of
+:data:`core.crs.MAX_SCALE_ERROR` only within some 900 km of a transverse Mercator's central
+meridian; a plan to the antipode once asked numpy for 115 GiB. Raise it with ``max_extent_m``
+(``--max-extent``)."""
+
+MAX_TIME_S = 1e10
+"""Largest magnitude of a plan's time [s]: 10¹⁰ s after the Unix epoch is the year 2286."""
+
+MAX_DURATION_S = 7 * 86_400.0
+"""Longest plan [s]: 7 days. No battery or fuel drone of :data:`core.models.vehicles.VEHICLES`
+stays up for a day; the bound keeps every duration, and so every per-flight figure, finite."""
+
+MIN_SPEED_M_S = 0.01
+"""Slowest speed a plan may imply on a segment that moves [m/s]: 1 cm/s."""
+
+_SLOW = ("below 1 cm/s a segment is a hover in all but name (write a hover as a zero-length segment with a "
+         "duration)")
+
+SPEED_RANGE = PhysicalRange(MIN_SPEED_M_S, PHYSICAL_RANGES["speed"].high, "m/s",
+                            f"{_SLOW}; {PHYSICAL_RANGES['speed'].reason}", closed_low=True)
+"""Range of every speed a plan implies: its cruise speeds and, timed, each moving segment's
+``length3d / duration`` [m/s]."""
 
 def _number(name: str, value, unit: str = "") -> float:
     """``value`` as a finite float; strings and booleans are refused rather than converted."""
@@ -109,6 +152,16 @@ def _number(name: str, value, unit: str = "") -> float:
     if not math.isfinite(out):
         raise ValueError(f"{name} must be a finite number{suffix}, got {value!r}")
     return out
+
+
+def _speed_reason(speed: float) -> str:
+    return _SLOW if speed < SPEED_RANGE.low else PHYSICAL_RANGES["speed"].reason
+
+
+def _speed_in_range(name: str, speed: float) -> float:
+    if not SPEED_RANGE.low <= speed <= SPEED_RANGE.high:
+        raise ValueError(f"{name} must be {SPEED_RANGE.describe()}, got {speed!r}: {_speed_reason(speed)}")
+    return speed
 
 
 def _optional_str(name: str, value) -> str | None:
@@ -134,13 +187,14 @@ class Waypoint:
         Altitude above ground level [m], ≥ 0.
     time : float or None, default None
         Time the point is reached [s], on the plan's clock (seconds since the plan's start or
-        since the Unix epoch; only differences are used). ``None`` for an untimed plan.
+        since the Unix epoch; only differences are used), within ±:data:`MAX_TIME_S`.
+        ``None`` for an untimed plan.
 
     Raises
     ------
     ValueError
         On a non-numeric, NaN or infinite value, a longitude or latitude out of range, a
-        negative altitude, or a string time (ISO-8601 is not read).
+        negative altitude, a string time (ISO-8601 is not read) or one beyond ±:data:`MAX_TIME_S`.
     """
 
     lon: float
@@ -159,6 +213,12 @@ class Waypoint:
         if alt < 0.0:
             raise ValueError(f"alt must be ≥ 0 m above ground, got {self.alt!r}")
         time = None if self.time is None else _number("time", self.time, "s")
+        if time is not None and abs(time) > MAX_TIME_S:
+            raise ValueError(
+                f"time must lie within ±{MAX_TIME_S:,.0f} s (seconds since the plan's start or since the Unix "
+                f"epoch; {MAX_TIME_S:,.0f} s is the year 2286), got {self.time!r}; a clock in milliseconds must "
+                "be divided by 1000"
+            )
         object.__setattr__(self, "lon", lon)
         object.__setattr__(self, "lat", lat)
         object.__setattr__(self, "alt", alt)
@@ -266,7 +326,7 @@ class FlightPlan:
     landing : Waypoint
         Last point.
     speeds : float or sequence of float
-        Cruise speed of each segment [m/s], finite and > 0: one value per segment
+        Cruise speed of each segment [m/s], in :data:`SPEED_RANGE`: one value per segment
         (``len(waypoints) + 1`` values) or one value for all. Stored as a tuple of one value
         per segment.
     name : str or None, default None
@@ -277,10 +337,11 @@ class FlightPlan:
     Raises
     ------
     ValueError
-        If a point is not a :class:`Waypoint`, the number of speeds is wrong, a speed is not
-        finite and > 0, some points carry a time and others not, times decrease, two
-        consecutive points with equal times are not the same point, or ``name`` / ``vehicle``
-        is not a string.
+        If a point is not a :class:`Waypoint`, the number of speeds is wrong, a speed lies
+        outside :data:`SPEED_RANGE`, some points carry a time and others not, times decrease,
+        two consecutive points with equal times are not the same point, the times imply a
+        segment speed outside :data:`SPEED_RANGE`, the plan lasts longer than
+        :data:`MAX_DURATION_S`, or ``name`` / ``vehicle`` is not a string.
 
     See Also
     --------
@@ -327,12 +388,12 @@ class FlightPlan:
                 s = _number(f"speeds[{k}]", v, "m/s")
                 if s <= 0.0:
                     raise ValueError(f"speeds[{k}] must be a finite number > 0 [m/s], got {v!r}")
-                out.append(s)
+                out.append(_speed_in_range(f"speeds[{k}]", s))
             return tuple(out) * n_segments if len(out) == 1 else tuple(out)
         s = _number("speeds", speeds, "m/s")
         if s <= 0.0:
             raise ValueError(f"speeds must be a finite number > 0 [m/s], got {speeds!r}")
-        return (s,) * n_segments
+        return (_speed_in_range("speeds", s),) * n_segments
 
     def _check_times(self):
         pts = self.points
@@ -345,9 +406,17 @@ class FlightPlan:
                 f"times must be given for every point or for none: {_label(k_with, n)} has a time "
                 f"but {_label(k_without, n)} has none"
             )
-        if not any(timed):
-            return
         _, length3d, _, _, _ = _geometry(*self._lonlatalt())
+        if not any(timed):
+            # Each speed ≥ 1 cm/s and each segment shorter than half the Earth: finite.
+            duration = math.fsum(float(length) / v for length, v in zip(length3d, self.speeds))
+            if duration > MAX_DURATION_S:
+                raise ValueError(
+                    f"speeds: the plan lasts {duration:,.0f} s ({duration / 86_400:,.1f} days) at its speeds, longer "
+                    f"than {MAX_DURATION_S:,.0f} s ({MAX_DURATION_S / 86_400:g} days), the longest flight skyrisk "
+                    "assesses; check the speeds"
+                )
+            return
         for k in range(n - 1):
             t0, t1 = pts[k].time, pts[k + 1].time
             if t1 < t0:
@@ -361,6 +430,21 @@ class FlightPlan:
                     f"{float(length3d[k])!r} m apart; equal times are allowed only for a "
                     "zero-length segment (the same point twice)"
                 )
+            if length3d[k] > 0.0:  # a hover (zero length, any duration) implies no speed
+                speed = float(length3d[k]) / (t1 - t0)  # |times| ≤ 1e10 s: no overflow
+                if not SPEED_RANGE.low <= speed <= SPEED_RANGE.high:
+                    raise ValueError(
+                        f"times: {_label(k, n)} at {t0!r} s and {_label(k + 1, n)} at {t1!r} s imply "
+                        f"{float(length3d[k]):,.6g} m in {t1 - t0:.6g} s, a speed of {speed:.6g} m/s; every speed a "
+                        f"plan implies must be {SPEED_RANGE.describe()}: {_speed_reason(speed)}"
+                    )
+        duration = pts[-1].time - pts[0].time
+        if duration > MAX_DURATION_S:
+            raise ValueError(
+                f"times: the plan lasts {duration:,.0f} s ({duration / 86_400:,.1f} days) from {_label(0, n)} to "
+                f"{_label(n - 1, n)}, longer than {MAX_DURATION_S:,.0f} s ({MAX_DURATION_S / 86_400:g} days), the "
+                "longest flight skyrisk assesses"
+            )
 
     # --- alternative constructors ----------------------------------------------------------
     @classmethod
@@ -519,6 +603,19 @@ class FlightPlan:
             )
         return out
 
+    @staticmethod
+    def _distances_from_takeoff(lon, lat) -> np.ndarray:
+        n = lon.size
+        _, _, dist = geod().inv(np.full(n, lon[0]), np.full(n, lat[0]), lon, lat)
+        return np.asarray(dist, dtype=np.float64).reshape(-1)
+
+    @property
+    def extent_m(self) -> float:
+        """Farthest distance of a point from the take-off [m] (geodesic, WGS 84): what
+        ``max_extent_m`` of :meth:`from_geojson` bounds."""
+        lon, lat, _ = self._lonlatalt()
+        return float(self._distances_from_takeoff(lon, lat).max())
+
     @property
     def length_m(self) -> float:
         """Total horizontal length [m]."""
@@ -618,6 +715,9 @@ class FlightPlan:
         name: str | None = None,
         vehicle: str | None = None,
         max_bytes: int = DEFAULT_MAX_BYTES,
+        altitude: float | None = None,
+        max_points: int = DEFAULT_MAX_POINTS,
+        max_extent_m: float = DEFAULT_MAX_EXTENT_M,
     ) -> FlightPlan:
         """Read a plan from a GeoJSON file; see :meth:`from_geojson` for the arguments.
 
@@ -635,6 +735,9 @@ class FlightPlan:
             name=name,
             vehicle=vehicle,
             max_bytes=max_bytes,
+            altitude=altitude,
+            max_points=max_points,
+            max_extent_m=max_extent_m,
         )
 
     @classmethod
@@ -647,6 +750,9 @@ class FlightPlan:
         name: str | None = None,
         vehicle: str | None = None,
         max_bytes: int = DEFAULT_MAX_BYTES,
+        altitude: float | None = None,
+        max_points: int = DEFAULT_MAX_POINTS,
+        max_extent_m: float = DEFAULT_MAX_EXTENT_M,
     ) -> FlightPlan:
         """A plan from GeoJSON: a skyrisk flight-plan Feature, or a plain LineString.
 
@@ -666,6 +772,15 @@ class FlightPlan:
             when it is a string) and vehicle. Unused for skyrisk files.
         max_bytes : int, default 1_000_000
             Largest file or byte string read [bytes]; bigger ones are refused, unread.
+        altitude : float, optional
+            Fly every point at this altitude above ground [m], 0 < altitude ≤ 2,000, whatever
+            heights the file holds: for a plan whose heights are all 0 (GIS tools write 2.5-D
+            LineStrings with z = 0), which is refused without it, or to override the file's
+            heights. Takes precedence over ``default_altitude``.
+        max_points : int, default :data:`DEFAULT_MAX_POINTS`
+            Most points read; a plan with more is refused before any point is built.
+        max_extent_m : float, default :data:`DEFAULT_MAX_EXTENT_M`
+            Farthest a point may lie from the take-off (geodesic, WGS 84) [m].
 
         Raises
         ------
@@ -674,13 +789,48 @@ class FlightPlan:
             no single LineString, declares a CRS other than lon/lat, has positions that are not
             ``[lon, lat]`` or ``[lon, lat, alt]`` numbers or lie out of range, has 2-D positions
             and no ``default_altitude``, is plain and has no ``default_speed``, has malformed
-            skyrisk properties, or as :class:`FlightPlan`.
+            skyrisk properties, or as :class:`FlightPlan`. :class:`core.flightplan.geojson.KeywordError`
+            (a ValueError naming the keyword that lifts it) if every height in the file is 0 and
+            no ``altitude`` is given, if it has more than ``max_points`` points, or if a point lies
+            farther than ``max_extent_m`` from the take-off.
         """
+        point_limit = _count("max_points", max_points)
+        extent_limit = _number("max_extent_m", max_extent_m, "m")
+        if extent_limit <= 0.0:
+            raise ValueError(f"max_extent_m must be a finite number > 0 [m], got {max_extent_m!r}")
+        if altitude is not None:
+            altitude = _number("altitude", altitude, "m")
+            check_range("altitude", altitude)
         coords, props, where = plan_feature(source, max_bytes)
-        return _from_parts(coords, props, where, default_altitude, default_speed, name, vehicle)
+        if len(coords) > point_limit:
+            raise KeywordError(
+                f"{where} has {len(coords):,} points, more than the bound of {point_limit:,} (an assessment takes "
+                "about 1.5 ms per segment)", "max_points", "pass {option}N to raise the bound")
+        return _from_parts(coords, props, where, default_altitude, default_speed, name, vehicle, altitude,
+                           extent_limit)
 
 
-def _from_parts(coords, props, where, default_altitude, default_speed, name, vehicle) -> FlightPlan:
+def _check_extent(points, limit: float, where: str) -> None:
+    lon = np.array([p.lon for p in points])
+    lat = np.array([p.lat for p in points])
+    far = FlightPlan._distances_from_takeoff(lon, lat)
+    k = int(np.argmax(far))
+    if far[k] > limit:
+        raise KeywordError(
+            f"{where}: {_label(k, len(lon))} at ({float(lon[k])!r}, {float(lat[k])!r}) deg lies {far[k] / 1000:,.1f} km from the "
+            f"take-off, farther than the bound of {limit / 1000:,.1f} km (a plan is computed in one projected CRS, "
+            "true to scale only near the take-off)",
+            "max_extent_m", "pass {option}METRES to raise the bound")
+
+
+def _count(name: str, value) -> int:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value <= 0:
+        raise ValueError(f"{name} must be a positive integer, got {short_repr(value)}")
+    return int(value)
+
+
+def _from_parts(coords, props, where, default_altitude, default_speed, name, vehicle, altitude=None,
+                max_extent_m=DEFAULT_MAX_EXTENT_M) -> FlightPlan:
     marker = props.get("skyrisk")
     skyrisk = marker is not None
     if skyrisk and marker != SCHEMA:
@@ -704,7 +854,7 @@ def _from_parts(coords, props, where, default_altitude, default_speed, name, veh
         vehicle = props.get("vehicle")
         label_speeds = "properties.speeds_m_s"
     else:
-        if not three_d and default_altitude is None:
+        if not three_d and default_altitude is None and altitude is None:
             raise ValueError(
                 f"default_altitude: {where} has 2-D [lon, lat] positions and no altitudes; "
                 "pass default_altitude (m above ground, ≥ 0)"
@@ -716,14 +866,19 @@ def _from_parts(coords, props, where, default_altitude, default_speed, name, veh
             )
         if name is None and isinstance(props.get("name"), str):
             name = props["name"]
-        if not three_d:
+        if not three_d and altitude is None:
             _number("default_altitude", default_altitude, "m")
         speeds = default_speed
         times = None
         label_speeds = "default_speed"
+    if altitude is None and three_d and all(c[2] == 0 for c in coords):
+        raise KeywordError(
+            f"{where}: every point's altitude is 0 m above ground (GIS tools write 2.5-D LineStrings with "
+            "z = 0); flown on the ground the plan would have no risk at all",
+            "altitude", "pass {option}M to fly every point at M m above ground")
     points = []
     for k, c in enumerate(coords):
-        alt = c[2] if three_d else default_altitude
+        alt = altitude if altitude is not None else c[2] if three_d else default_altitude
         t = None if times is None else times[k]
         try:
             points.append(Waypoint(c[0], c[1], alt, t))
@@ -734,6 +889,7 @@ def _from_parts(coords, props, where, default_altitude, default_speed, name, veh
             if field == "alt" and not three_d:
                 raise ValueError(f"default_altitude: {exc}") from None
             raise ValueError(f"{where}: coordinates[{k}]: {exc}") from None
+    _check_extent(points, max_extent_m, where)
     if skyrisk:  # the redundant take-off and landing times must agree with times_s
         for key, k in (("takeoff_time_s", 0), ("landing_time_s", n - 1)):
             if key not in props:
@@ -756,4 +912,6 @@ def _from_parts(coords, props, where, default_altitude, default_speed, name, veh
         msg = str(exc)
         if msg.startswith("speeds"):
             msg = label_speeds + msg[len("speeds"):]
+        elif msg.startswith("times:"):
+            msg = "properties.times_s" + msg[len("times"):]
         raise ValueError(f"{where}: {msg}") from None
