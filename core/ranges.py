@@ -59,6 +59,10 @@ PHYSICAL_RANGES: dict[str, PhysicalRange] = {
     "air_density": PhysicalRange(0.3, 1.6, "kg/m³", "the standard atmosphere from 11 km altitude to a −50 °C "
                                                     "sea level"),
     "gravity": PhysicalRange(9.7, 9.9, "m/s²", "Earth's surface gravity lies between 9.76 and 9.84 m/s²"),
+    "persons_per_area": PhysicalRange(0.0, 10.0, "persons/m²", "no cell holds more than 10 persons per m² of its "
+                                      "area: people pressed together in a crowd crush reach 6–9 persons/m² (G. K. "
+                                      "Still, Introduction to Crowd Science, 2014) and the densest city districts "
+                                      "about 0.1 persons/m² (10⁵ per km²)", closed_low=True),
 }
 """The valid range of each physical input, by its argument name."""
 

@@ -20,7 +20,11 @@ pixels) each source cell's count is spread over the target cells by exact area f
 
 Files that do not exist, cannot be parsed or are of an unknown kind raise
 :class:`GridFileError` (a :class:`ValueError`); bad contents raise :class:`ValueError` naming
-the cell, pixel or line. Nothing else escapes a loader, whatever the file holds: GDAL, PROJ and
+the cell, pixel or line. A cell holding more than 10 persons per m² of its area is refused by
+every reader (``core.ranges.PHYSICAL_RANGES["persons_per_area"]``); a raster band's scale,
+offset, nodata, units and pixel type are honoured or refused, and a file of several bands needs
+``band`` (:class:`RasterBandError`); a warp onto a metric lattice is bounded by ``max_cells``
+(default :data:`MAX_WARP_CELLS`; :class:`GridSizeError` beyond). Nothing else escapes a loader, whatever the file holds: GDAL, PROJ and
 Pillow failures are turned into these, and sizes are checked before anything is allocated
 (tests/test_fuzz.py feeds each loader 5,000 broken and extreme files).
 """
@@ -28,13 +32,13 @@ Pillow failures are turned into these, and sizes are checked before anything is 
 from core._exports import attach
 
 __getattr__, __dir__, __all__ = attach(__name__, {
-    "core.population.io._common": ("GridFileError",),
+    "core.population.io._common": ("GridFileError", "GridSizeError", "MAX_WARP_CELLS", "RasterBandError"),
     "core.population.io.array": ("from_array",),
     "core.population.io.class_image": (
         "PAPER_DENSITY_CLASSES", "PAPER_PERSONS_PER_WEIGHT", "PAPER_PIXEL_SIZE", "load_class_image",
     ),
-    "core.population.io.dispatch": ("SUPPORTED_SUFFIXES", "load",),
-    "core.population.io.geotiff": ("load_geotiff",),
+    "core.population.io.dispatch": ("SUPPORTED_SUFFIXES", "grid_kind", "load",),
+    "core.population.io.geotiff": ("PERSON_UNITS", "load_geotiff",),
     "core.population.io.ssb_csv": ("load_ssb_csv",),
-    "core.population.io.vector": ("NATIVE_GRID_CANDIDATES", "load_vector_grid",),
+    "core.population.io.vector": ("NATIVE_GRID_CANDIDATES", "SCB_DERIVED_COLUMNS", "SCB_PERSONS_COLUMN", "load_vector_grid",),
 })

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 from core.population.grid import PopulationGrid
+from core.population.io._common import check_persons_per_area
 
 __all__ = ["from_array"]
 
@@ -25,6 +26,11 @@ def from_array(people, x0: float, y0: float, cell_size: float, crs) -> Populatio
     Raises
     ------
     ValueError
-        As :class:`~core.population.grid.PopulationGrid`.
+        As :class:`~core.population.grid.PopulationGrid`, and on a cell holding more than 10
+        persons per m² of its area (``core.ranges.PHYSICAL_RANGES["persons_per_area"]``): what a
+        reader refuses in a file is refused in an array too. (A PopulationGrid made directly
+        takes any finite count ≥ 0, e.g. abstract test grids of 1 m cells.)
     """
-    return PopulationGrid(people, x0, y0, cell_size, crs)
+    grid = PopulationGrid(people, x0, y0, cell_size, crs)
+    check_persons_per_area(grid.people, grid.cell_size * grid.cell_size, "people")
+    return grid

@@ -11,7 +11,7 @@ import numpy as np
 
 from core.crs import check_metric_crs
 from core.population.grid import PopulationGrid
-from core.population.io._common import MAX_IMAGE_PIXELS, GridFileError, existing_file
+from core.population.io._common import MAX_IMAGE_PIXELS, GridFileError, check_persons_per_area, existing_file
 from core.validate import finite_scalar, positive_scalar
 
 __all__ = ["PAPER_DENSITY_CLASSES", "PAPER_PERSONS_PER_WEIGHT", "PAPER_PIXEL_SIZE", "load_class_image"]
@@ -122,7 +122,8 @@ def load_class_image(
         If the file does not exist or is not an image Pillow reads (truncated or corrupt files
         included), or has several frames.
     ValueError
-        On a bad table, size, factor, origin or CRS, an image of more than 5·10⁷ pixels, or on
+        On a bad table, size, factor, origin or CRS, an image of more than 5·10⁷ pixels, a
+        pixel of more than 10 persons per m² (``core.ranges.PHYSICAL_RANGES["persons_per_area"]``), or on
         colours missing from the table: the message lists each missing colour with its pixel
         count.
     """
@@ -171,7 +172,9 @@ def load_class_image(
             f"colour_weights has no weight for {found.size} colour(s) found in {p.name} "
             f"(colour: pixel count): {listed}{more}"
         )
-    people = weights[idx] * factor
+    with np.errstate(over="ignore"):  # an overflow to inf is refused just below
+        people = weights[idx] * factor
+    check_persons_per_area(people, d * d, f"{p.name} (colour_weights × persons_per_weight)", "pixel")
     nrows = people.shape[0]
     y0 = nrows * d if y0 is None else finite_scalar("y0", y0)
     return PopulationGrid(people, x0, y0, d, crs)

@@ -13,7 +13,7 @@ from core.population.io.geotiff import load_geotiff
 from core.population.io.ssb_csv import SSB_HEADER, load_ssb_csv
 from core.population.io.vector import load_vector_grid
 
-__all__ = ["SUPPORTED_SUFFIXES", "load"]
+__all__ = ["SUPPORTED_SUFFIXES", "grid_kind", "load"]
 
 
 SUPPORTED_SUFFIXES: dict[str, str] = {
@@ -61,14 +61,46 @@ def _sniff(p: Path) -> str | None:
     return None
 
 
+def grid_kind(path) -> str:
+    """The kind of population file at ``path`` (a value of :data:`SUPPORTED_SUFFIXES`), from its
+    suffix and first bytes, as :func:`load` decides it.
+
+    Raises
+    ------
+    GridFileError
+        If the file does not exist, cannot be read, its kind is unknown, or its suffix and
+        content disagree; the message names the path and the supported kinds.
+    """
+    p = existing_file(path)
+    by_suffix = SUPPORTED_SUFFIXES.get(p.suffix.lower())
+    by_content = _sniff(p)
+    supported = ", ".join(f"{s} ({k})" for s, k in SUPPORTED_SUFFIXES.items())
+    if by_suffix is None and by_content is None:
+        raise GridFileError(
+            f"path {str(p)!r} is of an unknown kind (suffix {p.suffix!r}, content not "
+            f"recognised); supported: {supported}"
+        )
+    if by_suffix is not None and by_content is not None and by_suffix != by_content:
+        raise GridFileError(
+            f"path {str(p)!r} has the suffix of a {by_suffix} but the content of a {by_content}"
+        )
+    kind = by_suffix or by_content
+    if kind == "SSB rute CSV" and by_content is None:
+        raise GridFileError(
+            f"path {str(p)!r} is a CSV without the SSB header 'rute_<size>m sum'; the only CSV "
+            f"format supported is Statistics Norway's grid file. Supported: {supported}"
+        )
+    return kind
+
+
 def load(path, column: str | None = None, **options) -> PopulationGrid:
     """Load any supported population file, choosing the loader from its suffix and content.
 
     ============================  ==================  ======================================
     suffix                        loader              needs
     ============================  ==================  ======================================
-    .tif .tiff                    load_geotiff        (band=, cell_size=)
-    .geojson .json .gpkg .shp     load_vector_grid    ``column``
+    .tif .tiff                    load_geotiff        (band=, cell_size=, max_cells=)
+    .geojson .json .gpkg .shp     load_vector_grid    ``column`` (max_cells=, ...)
     .csv (SSB ``rute_…m sum``)    load_ssb_csv        (cell_size=)
     .png .gif .bmp                load_class_image    colour_weights=, pixel_size=
     ============================  ==================  ======================================
@@ -99,24 +131,7 @@ def load(path, column: str | None = None, **options) -> PopulationGrid:
         On options the chosen loader does not take, and whatever that loader raises.
     """
     p = existing_file(path)
-    by_suffix = SUPPORTED_SUFFIXES.get(p.suffix.lower())
-    by_content = _sniff(p)
-    supported = ", ".join(f"{s} ({k})" for s, k in SUPPORTED_SUFFIXES.items())
-    if by_suffix is None and by_content is None:
-        raise GridFileError(
-            f"path {str(p)!r} is of an unknown kind (suffix {p.suffix!r}, content not "
-            f"recognised); supported: {supported}"
-        )
-    if by_suffix is not None and by_content is not None and by_suffix != by_content:
-        raise GridFileError(
-            f"path {str(p)!r} has the suffix of a {by_suffix} but the content of a {by_content}"
-        )
-    kind = by_suffix or by_content
-    if kind == "SSB rute CSV" and by_content is None:
-        raise GridFileError(
-            f"path {str(p)!r} is a CSV without the SSB header 'rute_<size>m sum'; the only CSV "
-            f"format supported is Statistics Norway's grid file. Supported: {supported}"
-        )
+    kind = grid_kind(p)
     loader = _LOADERS[kind]
     params = inspect.signature(loader).parameters
     if column is not None:

@@ -10,6 +10,7 @@ import numpy as np
 
 from core.population.grid import PopulationGrid
 from core.population.io._common import MAX_TARGET_CELLS, GridFileError, existing_file
+from core.ranges import PHYSICAL_RANGES
 from core.validate import positive_scalar
 
 __all__ = ["load_ssb_csv"]
@@ -53,7 +54,8 @@ def load_ssb_csv(path, cell_size: float = 100.0) -> PopulationGrid:
     ValueError
         If ``cell_size`` is not > 0 or differs from the header, a line cannot be parsed as
         ``<id> <count>`` (an id of 1 to 15 ASCII digits, a decimal count: no ``nan``, ``inf``,
-        underscores or other scripts' digits), a count is negative or beyond the float range, a
+        underscores or other scripts' digits), a count is negative or beyond the float range or
+        more than 10 persons per m² of the cell (``core.ranges.PHYSICAL_RANGES["persons_per_area"]``), a
         corner is not on the δ lattice, an id occurs twice (line numbers are given), the cells
         span more than 2·10⁸ lattice cells, or there are no cells.
     """
@@ -77,6 +79,8 @@ def load_ssb_csv(path, cell_size: float = 100.0) -> PopulationGrid:
         raise ValueError(
             f"cell_size must match the header of {p.name} ({header!r}), got {cell_size!r}"
         )
+    density = PHYSICAL_RANGES["persons_per_area"]
+    most = density.high * d * d  # [persons] the most one cell can hold
     ids, people, line_no = [], [], []
     for n, line in enumerate(lines[1:], start=2):
         parts = line.split()
@@ -92,6 +96,11 @@ def load_ssb_csv(path, cell_size: float = 100.0) -> PopulationGrid:
         if not math.isfinite(count) or count < 0.0:
             raise ValueError(
                 f"{p.name} line {n}: persons must be finite and ≥ 0, got {line.strip()[:60]!r}"
+            )
+        if count > most:
+            raise ValueError(
+                f"{p.name} line {n}: cell {parts[0]} holds {count:.6g} persons, more than the {most:.6g} a "
+                f"{d:g} m cell can hold at {density.high:g} persons/m²: {density.reason}"
             )
         ids.append(cell_id)
         people.append(count)

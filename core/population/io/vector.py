@@ -19,14 +19,18 @@ from core.population.io._common import (
     MIN_PERSONS,
     GridFileError,
     area_weighted_grid,
+    boundary_corners,
+    check_persons_per_area,
+    check_warp_size,
     crs_from_wkt,
     epsg_of,
     existing_file,
     local_utm,
+    max_cells_or_default,
 )
 from core.validate import finite_scalar, positive_scalar
 
-__all__ = ["NATIVE_GRID_CANDIDATES", "load_vector_grid"]
+__all__ = ["NATIVE_GRID_CANDIDATES", "SCB_DERIVED_COLUMNS", "SCB_PERSONS_COLUMN", "load_vector_grid"]
 
 logger = logging.getLogger(__name__)
 
@@ -40,6 +44,21 @@ Finland), ETRS89 / GK25FIN (EPSG:3879, the Helsinki region's HSY grids), ETRS89 
 (EPSG:25832–25835, Norway, Denmark, Germany, the Baltics) and ETRS89-LAEA (EPSG:3035, the
 European GEOSTAT / Eurostat grids).
 """
+
+
+SCB_PERSONS_COLUMN = "B"
+"""The persons column of Statistics Sweden's 100 m grid files (``Totalbefolkning på 100x100 m ruta``
+as redistributed: columns ``B``, ``T``, ``v``, ``p``; see ../shared/data/README.md)."""
+
+
+SCB_DERIVED_COLUMNS: tuple[str, ...] = ("T", "v", "p")
+"""Columns of those files that are derived fields, not persons: a file with all of them and
+:data:`SCB_PERSONS_COLUMN` is read as an SCB grid, whose only count column is ``B`` (``v`` sums
+to ≈ 270,000 over Norrköping's 117,180 persons, so the one-person floor cannot tell it)."""
+
+
+def _is_scb(columns) -> bool:
+    return {SCB_PERSONS_COLUMN, *SCB_DERIVED_COLUMNS} <= set(columns)
 
 
 def _snap(value: float, tol: float, span: float) -> tuple[float, int | None]:
@@ -319,6 +338,7 @@ def load_vector_grid(
     tolerance: float = 1e-3,
     cell_size: float | None = None,
     layer=None,
+    max_cells: int | None = None,
 ) -> PopulationGrid:
     """A vector file of square grid cells with a count column as a population grid.
 
@@ -348,7 +368,8 @@ def load_vector_grid(
     column : str
         Name of the column of persons per cell; it must hold at least one person in all (a
         column of densities or fractions, such as SCB's ``T``, is refused, naming the numeric
-        columns that do hold people).
+        columns that do hold people). In a Statistics Sweden grid (a file with the columns
+        ``B``, ``T``, ``v`` and ``p``) it must be ``B`` (:data:`SCB_PERSONS_COLUMN`).
     candidates : sequence of int, optional
         EPSG codes of projected CRSs to try for a file whose own CRS is not projected; default
         :data:`NATIVE_GRID_CANDIDATES`. The local UTM zone is always tried last.
@@ -362,6 +383,10 @@ def load_vector_grid(
         significant figures. For a native square lattice it must equal δ if given.
     layer : str or int, optional
         Layer of a multi-layer file (GeoPackage); default the first.
+    max_cells : int, optional
+        Largest number of source plus target cells the warp of step 3 may hold [cells]; default
+        :data:`core.population.io._common.MAX_WARP_CELLS` (2·10⁷). Cells on a native lattice
+        are not warped and not bounded by it.
 
     Returns
     -------
@@ -375,8 +400,11 @@ def load_vector_grid(
         read its CRS.
     ValueError
         If the file has no features or no CRS, ``column`` is not a string naming a column (the
-        available columns are listed), a count is not a number, negative or NaN (the feature is
-        named), the column holds less than one person in all, a geometry is empty or not a
+        available columns are listed; in an SCB grid anything but ``B``), a count is not a
+        number, negative or NaN (the feature is named), a cell holds more than 10 persons per
+        m² of its area (``core.ranges.PHYSICAL_RANGES["persons_per_area"]``), the column holds
+        less than one person in all, a warp would hold more than ``max_cells`` cells
+        (:class:`~core.population.io.GridSizeError`), a geometry is empty or not a
         polygon, two features are the same cell, the cells lie more than 10⁹ m from the origin
         or span more than 2·10⁸ lattice cells, or the cells form no lattice (irregular,
         non-square, mixed sizes, rotated): the message gives each CRS tried and why it failed.
@@ -401,12 +429,21 @@ def load_vector_grid(
         raise ValueError(f"layer must be a layer name, a layer index or None, got {layer!r}")
     if column is not None and not isinstance(column, str):
         raise ValueError(f"column must be the name of the count column of {p.name} (a string), got {column!r}")
+    max_cells = max_cells_or_default(max_cells)
     columns, geoms, file_crs = _read_vector(p, layer)
     available = list(columns)
+    scb = _is_scb(available)
     if column is None or column not in available:
+        hint = f" (a Statistics Sweden grid: its persons column is {SCB_PERSONS_COLUMN!r})" if scb else ""
         raise ValueError(
             f"column must name the count column of {p.name}, got {column!r}; available columns: "
-            f"{', '.join(map(repr, available)) or 'none'}"
+            f"{', '.join(map(repr, available)) or 'none'}{hint}"
+        )
+    if scb and column != SCB_PERSONS_COLUMN:
+        derived = ", ".join(repr(c) for c in SCB_DERIVED_COLUMNS)
+        raise ValueError(
+            f"column {column!r} of {p.name} is not its count of persons: the file is a Statistics Sweden (SCB) "
+            f"grid, whose only persons column is {SCB_PERSONS_COLUMN!r} ({derived} are derived fields)"
         )
     if len(geoms) == 0:
         raise ValueError(f"{p.name} has no features")
@@ -518,6 +555,7 @@ def load_vector_grid(
                 f"given, got {cell_size!r}; use PopulationGrid.aggregate to coarsen"
             )
         people, c0, r_top = _lattice_counts(fit, g, counts, p)
+        check_persons_per_area(people, d * d, f"{p.name} column {column!r} on the {d:g} m lattice of EPSG:{code}")
         try:
             grid = PopulationGrid(people, fit["ox"] + c0 * d, fit["oy"] + (r_top + 1) * d, d, code)
         except ValueError as exc:  # e.g. a candidate CRS off scale where the cells lie
@@ -531,18 +569,29 @@ def load_vector_grid(
     if src_crs.is_geographic or (src_crs.is_projected and own is None):
         fit = _fit_lattice(shapely.bounds(geoms), shapely.area(geoms), rtol, square=False)
         if not isinstance(fit, str) and utm is not None:
+            # the warp's size from the lattice's outline, before the lattice is allocated
+            c0, r_top = int(fit["col"].min()), int(fit["row"].max())
+            nrows, ncols = r_top - int(fit["row"].min()) + 1, int(fit["col"].max()) - c0 + 1
+            to_utm = transformer(src_crs, utm)
+
+            def corners():
+                return (fit["ox"] + (c0 + np.arange(ncols + 1)) * fit["dx"],
+                        fit["oy"] + (r_top + 1 - np.arange(nrows + 1)) * fit["dy"])
+
+            def outline():
+                with np.errstate(all="ignore"):
+                    return to_utm.transform(*boundary_corners(*corners()))
+
+            check_warp_size(outline, nrows, ncols, cell_size, utm, f"{p.name} column {column!r}", max_cells)
             people, c0, r_top = _lattice_counts(fit, geoms, counts, p)
-            nrows, ncols = people.shape
-            xs = fit["ox"] + (c0 + np.arange(ncols + 1)) * fit["dx"]
-            ys = fit["oy"] + (r_top + 1 - np.arange(nrows + 1)) * fit["dy"]
-            gx, gy = np.meshgrid(xs, ys)
+            gx, gy = np.meshgrid(*corners())
             with np.errstate(all="ignore"):
-                cx, cy = transformer(src_crs, utm).transform(gx, gy)
+                cx, cy = to_utm.transform(gx, gy)
             logger.info(
                 "%s: %g × %g lattice of %s warped onto EPSG:%d", p.name, fit["dx"], fit["dy"], src_crs.name, utm
             )
             cx, cy = np.asarray(cx), np.asarray(cy)
-            return area_weighted_grid(people, cx, cy, utm, cell_size, p.name)
+            return area_weighted_grid(people, cx, cy, utm, cell_size, f"{p.name} column {column!r}", max_cells)
         why = fit if isinstance(fit, str) else "no UTM zone contains the cells"
         tried.append((f"rectangles in {src_crs.name}", why))
 
