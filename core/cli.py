@@ -30,12 +30,33 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _load_grid(args):
-    from core.population.io.dispatch import load
+    """The grid of --grid, with --column, --band and --max-cells; the loaders' refusals of band and
+    size reworded to name these flags."""
+    from core.population.io import GridSizeError, RasterBandError, grid_kind, load
 
+    kind = grid_kind(args.grid)
+    name = os.path.basename(args.grid)
     options = {}
-    if args.column is not None:
-        options["column"] = args.column
-    return load(args.grid, **options)
+    for flag, key, kinds in (("--column", "column", ("vector grid",)), ("--band", "band", ("GeoTIFF",)),
+                             ("--max-cells", "max_cells", ("GeoTIFF", "vector grid"))):
+        value = getattr(args, key, None)
+        if value is None:
+            continue
+        if kind not in kinds:
+            raise ValueError(f"{flag} applies to {' and '.join(k + 's' for k in kinds)} only; {name} is a {kind}")
+        if key in ("band", "max_cells") and value < 1:
+            raise ValueError(f"{flag} must be an integer ≥ 1, got {value}")
+        options[key] = value
+    try:
+        return load(args.grid, **options)
+    except RasterBandError as exc:
+        if exc.band is None:
+            raise ValueError(f"{exc.file} has {exc.count} bands; give --band N (1 to {exc.count}) to say which "
+                             "one holds persons per pixel") from None
+        raise ValueError(f"--band must be 1 to {exc.count} for {exc.file}, got {exc.band}") from None
+    except GridSizeError as exc:
+        raise ValueError(f"{exc.size}, more than --max-cells {exc.max_cells}; crop the file, or pass a larger "
+                         "--max-cells to raise the bound") from None
 
 
 def _grid_and_defaults(args, needed: tuple[str, ...]):
@@ -310,6 +331,11 @@ def _cmd_assess(args) -> int:
 def _grid_arguments(p) -> None:
     p.add_argument("--grid", metavar="FILE", help="population grid (GeoTIFF, GeoJSON/GPKG cells, SSB CSV)")
     p.add_argument("--column", metavar="NAME", help="count column of a vector grid")
+    p.add_argument("--band", type=int, metavar="N",
+                   help="band of persons of a GeoTIFF grid (1-based; needed when the file has several)")
+    p.add_argument("--max-cells", type=int, metavar="N",
+                   help="largest warp of a lon/lat or non-square grid onto a metric lattice, in source plus "
+                        "target cells (default 20000000, about 1-5 GiB)")
     p.add_argument("--scenario", metavar="NAME", help="an embedded scenario; its defaults fill what is not given")
 
 
