@@ -32,7 +32,10 @@ from pathlib import Path
 import numpy as np
 
 from core import PopulationGrid
+from core.population.io._common import check_persons_per_area
+from core.population.io.geotiff import pixel_persons
 from core.population.io.ssb_csv import SSB_COUNT, SSB_HEADER, SSB_ID
+from core.ranges import PHYSICAL_RANGES
 
 __all__ = [
     "Lattice",
@@ -186,13 +189,14 @@ class GeoTiffSource(GridSource):
 
     kind = "GeoTIFF, windowed reads"
 
-    def __init__(self, path, band: int = 1):
+    def __init__(self, path, band: int | None = None):
         import rasterio
 
+        from core.population.io.geotiff import raster_band
+
         self.path = str(path)
-        with rasterio.open(self.path) as src:
-            if isinstance(band, bool) or not isinstance(band, (int, np.integer)) or not 1 <= band <= src.count:
-                raise ValueError(f"band must be an integer in 1..{src.count} for {Path(self.path).name}, got {band!r}")
+        with rasterio.open(self.path) as src:  # band, pixel type, units, scale and offset as load_geotiff
+            band, self.scale, self.offset = raster_band(src, band, Path(self.path).name)
             t = src.transform
             epsg = src.crs.to_epsg() if src.crs is not None else None
             height, width = src.height, src.width
@@ -218,11 +222,7 @@ class GeoTiffSource(GridSource):
         with rasterio.open(self.path) as src:
             data = src.read(self.band, window=Window(j0, r0, j1 - j0, i1 - i0), masked=True)
             nodata = src.nodatavals[self.band - 1]
-        values = np.array(data.data, dtype=np.float64)
-        mask = np.ma.getmaskarray(data).copy()
-        if nodata is not None and math.isnan(nodata):
-            mask |= np.isnan(values)
-        values[mask] = 0.0
+        values = pixel_persons(data, nodata, self.scale, self.offset)
         if self.south_up:
             values = values[::-1]
         bad = ~np.isfinite(values) | (values < 0.0)
@@ -233,6 +233,9 @@ class GeoTiffSource(GridSource):
                 f"{Path(self.path).name} band {self.band}: pixel (row {row}, column {j0 + j}) holds "
                 f"{float(values[i, j])!r}, but pixels must be ≥ 0 persons or nodata (nodata = {nodata!r})"
             )
+        d = self.lattice.cell_size
+        check_persons_per_area(values, d * d, f"{Path(self.path).name} band {self.band} (window from row {i0}, "
+                               f"column {j0})", "window pixel")
         return self._grid(values, i0, j0)
 
 
@@ -352,6 +355,7 @@ class SsbCsvSource(GridSource):
         """(x, y, persons) of the lower-left corners of the file's cells, chunk by chunk."""
         name = Path(self.path).name
         d = self.cell_size
+        most = PHYSICAL_RANGES["persons_per_area"].high * d * d  # [persons] as load_ssb_csv
         ids, counts = [], []
 
         def flush():
@@ -372,6 +376,10 @@ class SsbCsvSource(GridSource):
                 count = float(parts[1])
                 if not math.isfinite(count) or count < 0.0:
                     raise ValueError(f"{name} line {n}: persons must be finite and ≥ 0, got {line.strip()[:60]!r}")
+                if count > most:
+                    raise ValueError(f"{name} line {n}: cell {parts[0]} holds {count:.6g} persons, more than the "
+                                     f"{most:.6g} a {d:g} m cell can hold: "
+                                     f"{PHYSICAL_RANGES['persons_per_area'].reason}")
                 cell = int(parts[0])
                 if ((cell // 10**7 - 2_000_000) % d) != 0 or ((cell % 10**7) % d) != 0:
                     raise ValueError(f"{name} line {n}: cell id {cell} has a lower-left corner that is not on the "
