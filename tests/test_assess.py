@@ -277,7 +277,9 @@ def test_risk_raster_sums_to_the_assessment_without_wind():
     r = ground_risk_parameters("delivery_drone", 50.0, 0.0, speed).half_width_m
     w = edge_weights(grid.with_people(raster), metric, r)
     # the Pareto engine's edge weights on the raster are the segments' expected fatalities per flight
-    np.testing.assert_allclose(w, table["ground_people_per_flight"], rtol=1e-9)
+    # assess follows the projection's scale along each segment (core.assessment.exposure_time), the raster
+    # does not: they differ by its drift over a segment, here below 1e-8.
+    np.testing.assert_allclose(w, table["ground_people_per_flight"], rtol=1e-8)
     assert w.sum() == pytest.approx(assessment_totals(table)["ground_people_per_flight"], rel=1e-9)
     # and per flight hour: the weight over the segment's flight time L/v
     lengths = np.hypot(*np.diff(metric, axis=0).T)
@@ -302,7 +304,9 @@ def test_risk_raster_with_cell_aligned_zones_matches():
     raster = risk_raster(grid, "delivery_drone", 50.0, zones=zones, shelter_factor=0.3)
     r = ground_risk_parameters("delivery_drone", 50.0).half_width_m
     w = edge_weights(grid.with_people(raster), plan.to_metric(EPSG).xy, r)
-    np.testing.assert_allclose(w, table["ground_people_per_flight"], rtol=1e-9)
+    # assess follows the projection's scale along each segment (core.assessment.exposure_time), the raster
+    # does not: they differ by its drift over a segment, here below 1e-8.
+    np.testing.assert_allclose(w, table["ground_people_per_flight"], rtol=1e-8)
     # dasymetric people instead of the grid's
     dasy = risk_raster(grid, "delivery_drone", 50.0, zones=zones, regional_total=1e5)
     assert dasy.sum() > 0 and dasy[30, 5] == 0.0  # that cell is in no zone
@@ -342,7 +346,7 @@ def test_air_components_come_from_airspace():
     plan = _plan(ROUTE, timed=True)
     airports = airspace.runway_zones((X0 + 2500.0, Y0 - 600.0), (X0 + 4500.0, Y0 - 600.0), 45.0, epsg=EPSG)
     tfr = airspace.TemporaryFlightRestriction(X0 + 900.0, Y0 - 500.0, 300.0, 0.0, 200.0, epsg=EPSG)
-    table = assess(plan, "delivery_drone", grid=grid, airports=airports, tfrs=[tfr, tfr])
+    table = assess(plan, "delivery_drone", grid=grid, airports=airports, tfrs=[tfr, tfr], air_model="su2022")
     for seg, row in zip(plan.segments(), table.itertuples()):
         air = airspace.air_risk(row.geometry, row.altitude_m, airports, "delivery_drone", drone_speed=seg.speed_m_s, duration_s=seg.duration_s)
         assert row.air_aircraft_per_fh == pytest.approx(air.risk_per_flight_hour, rel=1e-12)
@@ -636,4 +640,6 @@ def test_risk_raster_follows_the_models_and_the_preset():
     raster = risk_raster(grid, "delivery_drone", 50.0, zones=zones, **kw)
     r = ground_risk_parameters("delivery_drone", 50.0, descent_model="casex").half_width_m
     w = edge_weights(grid.with_people(raster), plan.to_metric(EPSG).xy, r)
-    np.testing.assert_allclose(w, table["ground_people_per_flight"], rtol=1e-9)
+    # assess follows the projection's scale along each segment (core.assessment.exposure_time), the raster
+    # does not: they differ by its drift over a segment, here below 1e-8.
+    np.testing.assert_allclose(w, table["ground_people_per_flight"], rtol=1e-8)

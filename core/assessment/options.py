@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from types import MappingProxyType
 
+from core.assessment.components import AIR_MODELS
 from core.models.fatality import FATALITY_MODELS
 from core.models.ground_risk import CRITICAL_AREA_MODELS
 from core.models.impact import DESCENT_MODELS
@@ -41,12 +42,14 @@ MODEL_OPTIONS = MappingProxyType({
     "weight_reading": "relative_density",
     "critical_area_model": "dalamagkidis",
     "descent_model": "su2022",
+    "air_model": "skyrisk",
 })
 """Every option of the risk model and its default: the ground-risk rectangle's half side
 (``half_width`` [m], None: the vehicle's threat distance L_threat), the shelter factor of cells
 outside any zone, the zone preset and user tables over it (``density_weights``,
 ``shelter_factors``), the reading of the weights, the occupants per road vehicle
-(``occupancy`` [persons]), and the fatality, critical-area and descent models."""
+(``occupancy`` [persons]), the fatality, critical-area and descent models, and the reading of the
+air risk (``air_model``, :data:`core.assessment.components.AIR_MODELS`)."""
 
 RASTER_OPTIONS = ("half_width", "shelter_factor", "density_weights", "shelter_factors", "fatality_model",
                   "zones_preset", "weight_reading", "critical_area_model", "descent_model")
@@ -59,7 +62,7 @@ ASSESS_ONLY_OPTIONS = ("regional_total", "air_options", "tfr_options", "allow_ou
 """Keywords of :func:`core.assessment.risk.assess` that are not model options (checked by it)."""
 
 _CHOICES = {"fatality_model": FATALITY_MODELS, "weight_reading": WEIGHT_READINGS,
-            "critical_area_model": CRITICAL_AREA_MODELS, "descent_model": DESCENT_MODELS}
+            "critical_area_model": CRITICAL_AREA_MODELS, "descent_model": DESCENT_MODELS, "air_model": AIR_MODELS}
 
 
 def model_options(options: Mapping | None = None, name: str = "assess_options", extra: tuple = ()) -> dict:

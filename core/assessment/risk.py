@@ -71,32 +71,18 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from shapely.geometry import Polygon
 
-import core.models.airspace as airspace
+from core.assessment.components import airport_rate, people_rate, road_vehicle_rate, tfr_rate
+from core.assessment.exposure_time import SegmentArea, time_profiles
 from core.assessment.options import DEFAULT_THRESHOLD_PER_FH, model_options
+from core.assessment.people import PeopleSource
 from core.crs import check_metric_crs, metric_epsg
 from core.flightplan.plan import FlightPlan
-from core.geometry.convex import convex_cell_areas
-from core.models.dasymetric import (
-    cell_overlaps,
-    dasymetric_densities,
-    zone_densities,
-)
+from core.models.dasymetric import cell_overlaps, dasymetric_densities
 from core.models.fatality import fatality_probability
-from core.models.ground_risk import (
-    GroundRiskParameters,
-    drift_offset,
-    ground_risk_corners,
-    ground_risk_parameters,
-)
-from core.models.roads import (
-    DEFAULT_OCCUPANCY,
-    ROAD_SHELTER_FACTOR,
-    relative_impact_speed,
-    reproject_roads,
-    road_overlaps,
-    validate_roads,
-)
+from core.models.ground_risk import drift_offset, ground_risk_corners, ground_risk_parameters
+from core.models.roads import DEFAULT_OCCUPANCY, reproject_roads, validate_roads
 from core.models.vehicles import as_vehicle
 from core.models.zone_presets import (
     DEFAULT_SHELTER_FACTOR,
@@ -214,104 +200,15 @@ def _to_epsg(frame, code, label):
     return None if own is None else frame.to_crs(epsg=code)
 
 
-# --- people in an area --------------------------------------------------------------------------
-
-
-class _People:
-    """Where the people and their shelter come from, set up once for a plan or a raster."""
-
-    def __init__(self, grid, zones, regional_total, density_weights, shelter_factors, shelter_default,
-                 preset, reading):
-        import shapely
-
-        self.grid = grid
-        self.zones = zones
-        self.shelter_default = shelter_default
-        self.shelters = resolved_shelter_factors(shelter_factors, preset)
-        self.source = "none"
-        if zones is not None:
-            self.zone_c = np.array([self.shelters[k] for k in zones[ZONE_CLASS_COLUMN]], dtype=np.float64)
-            self.zone_geoms = np.asarray(zones.geometry.values, dtype=object)
-        if grid is not None:
-            self.source = "grid"
-            if zones is not None:
-                origin = np.array([grid.x0, grid.y0])
-                self.zone_local = shapely.transform(self.zone_geoms, lambda xy: xy - origin)
-                # Prepared: the covers / intersects tests of every cell against a zone use its index.
-                shapely.prepare(self.zone_local)
-                self.tree = shapely.STRtree(self.zone_local)
-        elif zones is not None:
-            self.source = "zones"
-            self.rho = zone_densities(zones, regional_total, density_weights, preset=preset, reading=reading)
-
-    def pieces(self, corners_local, polygon):
-        """(people, shelter factor) of the pieces of an area; corners relative to the grid."""
-        import shapely
-
-        if self.source == "grid":
-            g = self.grid
-            d = g.cell_size
-            d2 = d * d
-            rows, cols, areas, _ = convex_cell_areas(corners_local, 0.0, 0.0, d, g.shape)
-            people_cells = g.people[rows, cols]
-            if self.zones is None:
-                return np.array([float((people_cells * areas).sum() / d2)]), np.array([self.shelter_default])
-            local_poly = shapely.Polygon(corners_local)
-            boxes = shapely.box(cols * d, -(rows + 1) * d, (cols + 1) * d, -rows * d)
-            covered = np.zeros(areas.shape)
-            people, shelter = [], []
-            for z in self.tree.query(local_poly, predicate="intersects"):
-                a = _zone_cell_areas(self.zone_local[z], local_poly, boxes, areas)
-                if a is None:
-                    continue
-                covered += a
-                people.append(float((people_cells * a).sum() / d2))
-                shelter.append(self.zone_c[z])
-            # Rounding only (a cell's zone pieces add up to its area to ~1e-16 relative): no
-            # cell holds fewer than no people outside the zones.
-            rest = np.clip(areas - covered, 0.0, None)
-            people.append(float((people_cells * rest).sum() / d2))
-            shelter.append(self.shelter_default)
-            return np.array(people), np.array(shelter)
-        if self.source == "zones":
-            idx = self.zones.sindex.query(polygon, predicate="intersects")
-            if idx.size == 0:
-                return np.zeros(0), np.zeros(0)
-            a = shapely.area(shapely.intersection(self.zone_geoms[idx], polygon))
-            return self.rho[idx] * a, self.zone_c[idx]
-        return np.zeros(0), np.zeros(0)
-
-
-def _zone_cell_areas(zone, area_polygon, boxes, cell_areas):
-    """Area [m²] of ``zone ∩ area_polygon`` in each cell, or None when they share no area.
-
-    ``boxes`` are the cells the (convex) area polygon overlaps and ``cell_areas`` the area of
-    the polygon in each (:func:`core.geometry.convex.convex_cell_areas`). A cell the zone covers
-    holds exactly the polygon's part of the cell; only the cells the zone's boundary crosses
-    need a polygon intersection. ``zone`` should be prepared (``shapely.prepare``).
-    """
-    import shapely
-
-    out = np.zeros(cell_areas.shape)
-    hit = np.flatnonzero(shapely.intersects(zone, boxes))
-    if hit.size == 0:
-        return None
-    inside = shapely.covers(zone, boxes[hit])
-    out[hit[inside]] = cell_areas[hit[inside]]
-    # Cells the zone only touches (a shared edge or corner) hold none of it.
-    edge = hit[~inside]
-    edge = edge[~shapely.touches(zone, boxes[edge])]
-    if edge.size:
-        piece = shapely.intersection(zone, area_polygon)
-        if piece.is_empty:
-            return None
-        out[edge] = shapely.area(shapely.intersection(boxes[edge], piece))
-    elif not inside.any():
-        return None
-    return out
-
-
 # --- the assessment -----------------------------------------------------------------------------
+
+
+class _Setup:
+    """Everything :func:`assess` checks and prepares once for a plan, before its segments."""
+
+    __slots__ = ("vehicle", "model", "threshold", "preset", "zones", "roads", "airport_zones", "tfrs",
+                 "air_options", "tfr_options", "code", "metric", "people", "origin", "extent",
+                 "wind_speed", "wind_from", "omega", "regional_total")
 
 
 def assess(
@@ -340,6 +237,7 @@ def assess(
     weight_reading: str = "relative_density",
     critical_area_model: str = "dalamagkidis",
     descent_model: str = "su2022",
+    air_model: str = "skyrisk",
     allow_outside: bool = False,
 ):
     """Ground and air risk of each segment of a flight plan ([1]; see the module docstring).
@@ -357,9 +255,9 @@ def assess(
     roads : geopandas.GeoDataFrame, optional
         Road pieces (:func:`core.models.roads.make_roads`) for the vehicle risk.
     airports : AirportZones, Zone or sequence of them, optional
-        Airport zones for :func:`core.models.airspace.collision.air_risk`, in the assessment's CRS.
+        Airport zones for the air risk ([1] Eq. 29–31), in the assessment's CRS.
     tfrs : TemporaryFlightRestriction or sequence of them, optional
-        TFRs for :func:`core.models.airspace.tfr.tfr_risk` (their risks add up), in the assessment's CRS.
+        TFRs ([1] Eq. 32; their risks add up), in the assessment's CRS.
     wind_speed : float, default 0
         v_w [m/s], ≥ 0.
     wind_from : float, default 0
@@ -388,8 +286,8 @@ def assess(
     fatality_model : str, default "dalamagkidis"
         One of :data:`core.models.fatality.FATALITY_MODELS`.
     air_options, tfr_options : dict, optional
-        Extra keywords for :func:`core.models.airspace.collision.air_risk` / :func:`core.models.airspace.tfr.tfr_risk`
-        (e.g. ``aircraft_density``).
+        Extra keywords of the air model's functions (:func:`core.assessment.components.airport_rate`,
+        :func:`core.assessment.components.tfr_rate`; e.g. ``aircraft_density``).
     zones_preset : str or core.models.zone_presets.ZonePreset, optional
         The zone classes' preset, whose Tables I–II give the density weights and shelter
         factors: ``"su2022"`` (the paper's, as published), ``"skyrisk"`` (this project's) or a
@@ -405,6 +303,11 @@ def assess(
     descent_model : str, default "su2022"
         A rotorcraft's descent: :data:`core.models.impact.DESCENT_MODELS` (``"su2022"``, [1] Eq.
         11–16; ``"casex"``, casex's ballistic descent with horizontal drag; rotorcraft only).
+    air_model : str, default "skyrisk"
+        The reading of [1] Eq. 29–32 (:data:`core.assessment.components.AIR_MODELS`): ``"skyrisk"``,
+        a crashing drone striking the aircraft under its ground risk area, additive over any
+        partition of the plan (:mod:`core.models.airspace.strike`); ``"su2022"``, the paper's per
+        segment reading, whose per-flight value falls as 1/k when a segment is cut in k.
     allow_outside : bool, default False
         Assess a plan even when more than :data:`OUTSIDE_LIMIT` of its ground risk area lies
         outside the population data (the grid's extent, else the zones' bounding box), where
@@ -419,40 +322,69 @@ def assess(
         ``people_source`` (``"grid"``, ``"zones"`` or ``"none"``), ``vehicle``, and the models
         used: ``zones_preset`` (its name; None without zones), ``weight_reading`` (None unless
         the densities come from ``regional_total``), ``critical_area_model``,
-        ``descent_model`` and ``fatality_model``; and ``outside_fraction``, the plan's
-        (area-weighted over the airborne segments; 0 without population data).
+        ``descent_model``, ``fatality_model`` and ``air_model``; and ``outside_fraction``, the
+        plan's (area-weighted over the airborne segments; 0 without population data).
 
     Raises
     ------
     ValueError
         When more than :data:`OUTSIDE_LIMIT` of the plan's ground risk area lies outside the
         population data (unless ``allow_outside``); for a plan that takes no time; on a bad argument (the message names it), zones or roads that fail their validation,
-        a grid in another CRS than ``epsg``, or airports / TFRs without :mod:`core.models.airspace` or
-        in another CRS.
+        a grid in another CRS than ``epsg``, or airports / TFRs in another CRS.
     """
-    import geopandas as gpd
-    from shapely.geometry import Polygon
+    model = dict(half_width=half_width, shelter_factor=shelter_factor, density_weights=density_weights,
+                 shelter_factors=shelter_factors, occupancy=occupancy, fatality_model=fatality_model,
+                 zones_preset=zones_preset, weight_reading=weight_reading, critical_area_model=critical_area_model,
+                 descent_model=descent_model, air_model=air_model)
+    setup = _setup(plan, vehicle, dict(grid=grid, zones=zones, roads=roads, airports=airports, tfrs=tfrs),
+                   dict(wind_speed=wind_speed, wind_from=wind_from, threshold=threshold, epsg=epsg,
+                        regional_total=regional_total, air_options=air_options, tfr_options=tfr_options,
+                        allow_outside=allow_outside), model)
+    rows = [_segment_row(setup, seg) for seg in plan.segments()]
+    _check_outside(setup, rows, allow_outside)
+    return _assessment_table(setup, rows)
 
+
+def _setup(plan, vehicle, layers: dict, conditions: dict, model: dict) -> _Setup:
+    """Check every argument of :func:`assess` once and bring the layers into one CRS."""
     if not isinstance(plan, FlightPlan):
         raise ValueError(f"plan must be a core.flightplan.plan.FlightPlan, got {type(plan).__name__}")
-    if not isinstance(allow_outside, (bool, np.bool_)):
-        raise ValueError(f"allow_outside must be True or False, got {allow_outside!r}")
+    if not isinstance(conditions["allow_outside"], (bool, np.bool_)):
+        raise ValueError(f"allow_outside must be True or False, got {conditions['allow_outside']!r}")
     if not plan.duration_s > 0:
         raise ValueError(
             f"plan: it takes no time (duration {plan.duration_s!r} s: its vertices coincide and it has no "
             "times), so it has no risk per flight hour; give it two distinct positions or times (a hover)"
         )
-    v = as_vehicle(vehicle)
+    s = _Setup()
+    s.vehicle = as_vehicle(vehicle)
+    grid = layers["grid"]
     if grid is not None and not isinstance(grid, PopulationGrid):
         raise ValueError(f"grid must be a core.population.grid.PopulationGrid or None, got {type(grid).__name__}")
-    wind_speed = nonnegative_scalar("wind_speed", wind_speed, "m/s")
-    wind_from = finite_scalar("wind_from", wind_from)
-    limit = _threshold(threshold)
-    model = model_options(dict(half_width=half_width, shelter_factor=shelter_factor, occupancy=occupancy,
-                               fatality_model=fatality_model, weight_reading=weight_reading,
-                               critical_area_model=critical_area_model, descent_model=descent_model))
-    half_width, shelter_default, occupancy = model["half_width"], model["shelter_factor"], model["occupancy"]
-    preset = zone_preset(zones_preset, zones)
+    s.wind_speed = nonnegative_scalar("wind_speed", conditions["wind_speed"], "m/s")
+    s.wind_from = finite_scalar("wind_from", conditions["wind_from"])
+    s.threshold = _threshold(conditions["threshold"])
+    s.model = model_options(model)
+    s.preset = zone_preset(model["zones_preset"], layers["zones"])
+    s.regional_total = _regional_total(conditions["regional_total"], grid, layers["zones"], model["density_weights"])
+    zones = validate_zones(layers["zones"], preset=s.preset) if layers["zones"] is not None else None
+    resolved_shelter_factors(model["shelter_factors"], s.preset)  # fail early on a bad user table
+    roads = validate_roads(layers["roads"]) if layers["roads"] is not None else None
+    code = _pick_epsg(conditions["epsg"], grid, zones, roads)
+    s.metric = plan.to_metric(code)
+    s.code = code = s.metric.epsg
+    s.zones, s.roads = _layers_in_crs(s, zones, roads)
+    s.airport_zones, s.tfrs = _air_layers(layers["airports"], layers["tfrs"], code)
+    s.air_options, s.tfr_options = dict(conditions["air_options"] or {}), dict(conditions["tfr_options"] or {})
+    s.people = PeopleSource(grid, s.zones, s.regional_total, model["density_weights"], model["shelter_factors"],
+                            s.model["shelter_factor"], s.preset, model["weight_reading"])
+    s.origin = np.array([grid.x0, grid.y0]) if grid is not None else s.metric.xy[0].copy()
+    s.extent = _data_extent(grid, s.zones)
+    s.omega = time_profiles(s.metric.xy, code)
+    return s
+
+
+def _regional_total(regional_total, grid, zones, density_weights):
     if regional_total is not None:
         regional_total = nonnegative_scalar("regional_total", regional_total, "persons")
         if grid is not None:
@@ -467,159 +399,131 @@ def assess(
             "density_weights apply only to the dasymetric densities from regional_total (with zones and no "
             "grid); pass regional_total or drop density_weights"
         )
-    if zones is not None:
-        zones = validate_zones(zones, preset=preset)
-    resolved_shelter_factors(shelter_factors, preset)  # fail early on a bad user table
-    if roads is not None:
-        roads = validate_roads(roads)
+    return regional_total
 
-    code = _pick_epsg(epsg, grid, zones, roads)
-    metric = plan.to_metric(code)
-    code = metric.epsg
-    if zones is not None:
-        zones = _to_epsg(zones, code, "zones.crs")
-        if regional_total is not None:
-            dasymetric_densities(zones, regional_total, density_weights, preset=preset, reading=weight_reading)
-    if roads is not None and roads.crs is not None and metric_epsg(roads.crs, "roads.crs") != code:
-        roads = reproject_roads(roads, code)
 
-    airport_list = _as_list(airports)
+def _layers_in_crs(s: _Setup, zones, roads):
+    """Zones and roads in the assessment's CRS (the zones' dasymetric densities checked there)."""
+    if zones is not None:
+        zones = _to_epsg(zones, s.code, "zones.crs")
+        if s.regional_total is not None:
+            dasymetric_densities(zones, s.regional_total, s.model["density_weights"], preset=s.preset,
+                                 reading=s.model["weight_reading"])
+    if roads is not None and roads.crs is not None and metric_epsg(roads.crs, "roads.crs") != s.code:
+        roads = reproject_roads(roads, s.code)
+    return zones, roads
+
+
+def _air_layers(airports, tfrs, code):
+    """Every airport's zones in priority order, and the TFRs, checked to be in EPSG:``code``."""
+    from core.models.airspace.tfr import TemporaryFlightRestriction
+
+    zones = []
+    for k, item in enumerate(_as_list(airports)):
+        own = getattr(item, "epsg", None)
+        if own is not None and own != code:
+            raise ValueError(f"airports[{k}] are in EPSG:{own} but the assessment is in EPSG:{code}; "
+                             f"build them with epsg={code}")
+        zones.extend(list(item) if hasattr(item, "zones") else [item])
     tfr_list = _as_list(tfrs)
-    if airport_list or tfr_list:
-        air = airspace
-        for k, item in enumerate(airport_list):
-            own = getattr(item, "epsg", None)
-            if own is not None and own != code:
-                raise ValueError(
-                    f"airports[{k}] are in EPSG:{own} but the assessment is in EPSG:{code}; "
-                    f"build them with epsg={code}"
-                )
-        for k, item in enumerate(tfr_list):
-            if not isinstance(item, air.TemporaryFlightRestriction):
-                raise ValueError(f"tfrs[{k}] must be a TemporaryFlightRestriction, got {type(item).__name__}")
-            if item.epsg is not None and item.epsg != code:
-                raise ValueError(
-                    f"tfrs[{k}] is in EPSG:{item.epsg} but the assessment is in EPSG:{code}; "
-                    f"build it with epsg={code}"
-                )
-    air_kw = dict(air_options or {})
-    tfr_kw = dict(tfr_options or {})
+    for k, item in enumerate(tfr_list):
+        if not isinstance(item, TemporaryFlightRestriction):
+            raise ValueError(f"tfrs[{k}] must be a TemporaryFlightRestriction, got {type(item).__name__}")
+        if item.epsg is not None and item.epsg != code:
+            raise ValueError(f"tfrs[{k}] is in EPSG:{item.epsg} but the assessment is in EPSG:{code}; "
+                             f"build it with epsg={code}")
+    return zones, tfr_list
 
-    people = _People(grid, zones, regional_total, density_weights, shelter_factors, shelter_default,
-                     preset, weight_reading)
-    origin = np.array([grid.x0, grid.y0]) if grid is not None else metric.xy[0].copy()
-    xy_local = metric.xy - origin
-    lam = v.crash_rate
 
-    extent = _data_extent(grid, zones)
-    records = []
-    geoms = []
-    for seg in plan.segments():
-        k = seg.index
-        alt = float(max(metric.altitude[k], metric.altitude[k + 1]))
-        rec = {
-            "segment": k,
-            "start_time_s": seg.start_time_s,
-            "end_time_s": seg.end_time_s,
-            "length_m": seg.length_m,
-            "duration_s": seg.duration_s,
-            "altitude_m": alt,
-            "speed_m_s": seg.speed_m_s,
-        }
-        hours = seg.duration_s / 3600.0
-        if alt <= 0.0:
-            rec.update(half_width_m=0.0, drift_m=0.0, area_m2=0.0, impact_energy_j=0.0, people_exposed=0.0, vehicles_exposed=0.0)
-            rec.update({c: 0.0 for c in RISK_COLUMNS})
-            rec["outside_fraction"] = 0.0
-            records.append(rec)
-            geoms.append(Polygon())
-            continue
-        a_loc, b_loc = xy_local[k], xy_local[k + 1]
-        horizontal = seg.speed_m_s * (seg.length_m / seg.length3d_m) if seg.length3d_m > 0 else 0.0
-        p = ground_risk_parameters(v, alt, wind_speed, horizontal, half_width=half_width,
-                                   critical_area_model=critical_area_model, descent_model=descent_model)
-        zero = bool(np.array_equal(a_loc, b_loc))
-        r = p.area_half_width(zero)
-        corners, area = _area_corners(a_loc, b_loc, r, p.drift_m, wind_from, zero)
-        world = corners + origin
-        polygon = Polygon(world)
-        heading = _heading(a_loc, b_loc, seg.heading_deg)
+def _on_the_ground_row(rec: dict):
+    rec.update(half_width_m=0.0, drift_m=0.0, area_m2=0.0, impact_energy_j=0.0, people_exposed=0.0,
+               vehicles_exposed=0.0, outside_fraction=0.0)
+    rec.update({c: 0.0 for c in RISK_COLUMNS})
+    return rec, Polygon()
 
-        counts, shelters = people.pieces(corners, polygon)
-        if counts.size:
-            pf = fatality_probability(p.impact_energy_j, shelters, fatality_model)
-            expected = float(np.dot(counts, pf))
-        else:
-            expected = 0.0
-        people_rate = lam * (p.person_exposed_area_m2 / area) * expected
 
-        vehicles_exposed = 0.0
-        vehicle_rate = 0.0
-        if roads is not None and len(roads):
-            vehicles_exposed, struck = _vehicle_fatalities(roads, polygon, p, heading, fatality_model)
-            vehicle_rate = lam * (p.car_exposed_area_m2 / area) * struck * occupancy
+def _segment_area(s: _Setup, k: int, r: float, drift: float) -> tuple[SegmentArea, np.ndarray]:
+    """Segment k's ground risk area, and its corners relative to the population grid's origin."""
+    a, b = s.metric.xy[k] - s.origin, s.metric.xy[k + 1] - s.origin
+    zero = bool(np.array_equal(a, b))
+    corners, area = _area_corners(a, b, r, drift, s.wind_from, zero)
+    dx, dy = drift_offset(drift, s.wind_from)
+    length = 0.0 if zero else float(math.hypot(*(b - a)))
+    axis = np.zeros(2) if zero else (b - a) / length
+    start = s.metric.xy[k] + np.array([dx, dy])
+    return SegmentArea(Polygon(corners + s.origin), corners + s.origin, area, start, axis, length, s.omega[k]), corners
 
-        air_rate = 0.0
-        if airport_list:
-            zones_all = []
-            for item in airport_list:
-                zones_all.extend(list(item) if hasattr(item, "zones") else [item])
-            res = air.air_risk(polygon, alt, zones_all, v, drone_speed=seg.speed_m_s, duration_s=seg.duration_s, **air_kw)
-            air_rate = float(res.risk_per_flight_hour)
-        tfr_rate = 0.0
-        for item in tfr_list:
-            res = air.tfr_risk(polygon, alt, item, v, drone_speed=seg.speed_m_s, duration_s=seg.duration_s, **tfr_kw)
-            tfr_rate += float(res.risk_per_flight_hour)
 
-        total = people_rate + vehicle_rate + air_rate + tfr_rate
-        rec.update(
-            half_width_m=r,
-            drift_m=p.drift_m,
-            area_m2=area,
-            impact_energy_j=p.impact_energy_j,
-            people_exposed=float(counts.sum()) if counts.size else 0.0,
-            vehicles_exposed=vehicles_exposed,
-            outside_fraction=_outside(polygon, extent),
-        )
-        for name, rate in (
-            ("ground_people", people_rate),
-            ("ground_vehicles", vehicle_rate),
-            ("air_aircraft", air_rate),
-            ("air_tfr", tfr_rate),
-            ("total", total),
-        ):
-            rec[f"{name}_per_fh"] = rate
-            rec[f"{name}_per_flight"] = rate * hours
-        records.append(rec)
-        geoms.append(polygon)
+def _segment_row(s: _Setup, seg) -> tuple[dict, object]:
+    """One row of the table: the segment's geometry, exposure and the four risks."""
+    k = seg.index
+    alt = float(max(s.metric.altitude[k], s.metric.altitude[k + 1]))
+    rec = {"segment": k, "start_time_s": seg.start_time_s, "end_time_s": seg.end_time_s, "length_m": seg.length_m,
+           "duration_s": seg.duration_s, "altitude_m": alt, "speed_m_s": seg.speed_m_s}
+    if alt <= 0.0:
+        return _on_the_ground_row(rec)
+    m = s.model
+    horizontal = seg.speed_m_s * (seg.length_m / seg.length3d_m) if seg.length3d_m > 0 else 0.0
+    p = ground_risk_parameters(s.vehicle, alt, s.wind_speed, horizontal, half_width=m["half_width"],
+                               critical_area_model=m["critical_area_model"], descent_model=m["descent_model"])
+    a_loc, b_loc = s.metric.xy[k] - s.origin, s.metric.xy[k + 1] - s.origin
+    r = p.area_half_width(bool(np.array_equal(a_loc, b_loc)))
+    area, corners = _segment_area(s, k, r, p.drift_m)
+    people, people_fh = people_rate(area, s.people, corners, p, m["fatality_model"])
+    vehicles, vehicle_fh = 0.0, 0.0
+    if s.roads is not None and len(s.roads):
+        vehicles, vehicle_fh = road_vehicle_rate(area, s.roads, p, _heading(a_loc, b_loc, seg.heading_deg),
+                                                 m["fatality_model"], m["occupancy"])
+    air_fh = airport_rate(area, alt, s.airport_zones, s.vehicle, p, seg.speed_m_s, m["air_model"], s.air_options)
+    tfr_fh = tfr_rate(area, alt, s.tfrs, s.vehicle, p, seg.speed_m_s, m["air_model"], s.tfr_options) if s.tfrs else 0.0
+    rec.update(half_width_m=r, drift_m=p.drift_m, area_m2=area.area_m2, impact_energy_j=p.impact_energy_j,
+               people_exposed=people, vehicles_exposed=vehicles, outside_fraction=_outside(area.polygon, s.extent))
+    hours = seg.duration_s / 3600.0
+    rates = {"ground_people": people_fh, "ground_vehicles": vehicle_fh, "air_aircraft": air_fh, "air_tfr": tfr_fh}
+    rates["total"] = people_fh + vehicle_fh + air_fh + tfr_fh
+    for name, rate in rates.items():
+        rec[f"{name}_per_fh"] = rate
+        rec[f"{name}_per_flight"] = rate * hours
+    return rec, area.polygon
 
-    outside = _plan_outside(records)
+
+def _check_outside(s: _Setup, rows, allow_outside: bool) -> None:
+    outside = _plan_outside([rec for rec, _ in rows])
     if outside > OUTSIDE_LIMIT and not allow_outside:
-        x0, y0, x1, y1 = extent.bounds
+        x0, y0, x1, y1 = s.extent.bounds
         raise ValueError(
             f"plan: {outside:.1%} of its ground risk area lies outside the population data (the "
-            f"{people.source}, x {x0:,.0f}…{x1:,.0f} m, y {y0:,.0f}…{y1:,.0f} m in EPSG:{code}), where nobody "
+            f"{s.people.source}, x {x0:,.0f}…{x1:,.0f} m, y {y0:,.0f}…{y1:,.0f} m in EPSG:{s.code}), where nobody "
             f"is counted; more than {OUTSIDE_LIMIT:.0%} would read as safer than it is. Check that the plan "
             "is where the data is (and lon/lat not swapped), or pass allow_outside=True (--allow-outside) to "
             "assess it anyway"
         )
+
+
+def _assessment_table(s: _Setup, rows):
+    """The rows as a GeoDataFrame with :data:`ASSESSMENT_COLUMNS` and the models in ``attrs``."""
+    import geopandas as gpd
+
+    records = [rec for rec, _ in rows]
     for rec in records:
-        rec["over_threshold"] = bool(rec["total_per_fh"] > limit)
+        rec["over_threshold"] = bool(rec["total_per_fh"] > s.threshold)
     columns = {c: [rec[c] for rec in records] for c in ASSESSMENT_COLUMNS}
-    table = gpd.GeoDataFrame(columns, geometry=geoms, crs=f"EPSG:{code}")
+    table = gpd.GeoDataFrame(columns, geometry=[g for _, g in rows], crs=f"EPSG:{s.code}")
     table["segment"] = table["segment"].astype(np.int64)
     table["over_threshold"] = table["over_threshold"].astype(bool)
+    m = s.model
     table.attrs.update(
-        threshold_per_fh=limit,
-        epsg=code,
-        people_source=people.source,
-        vehicle=v.name,
-        zones_preset=None if zones is None else preset.name,
-        weight_reading=weight_reading if people.source == "zones" and regional_total is not None else None,
-        critical_area_model=critical_area_model,
-        descent_model=descent_model,
-        fatality_model=fatality_model,
-        outside_fraction=outside,
+        threshold_per_fh=s.threshold,
+        epsg=s.code,
+        people_source=s.people.source,
+        vehicle=s.vehicle.name,
+        zones_preset=None if s.zones is None else s.preset.name,
+        weight_reading=m["weight_reading"] if s.people.source == "zones" and s.regional_total is not None else None,
+        critical_area_model=m["critical_area_model"],
+        descent_model=m["descent_model"],
+        fatality_model=m["fatality_model"],
+        air_model=m["air_model"],
+        outside_fraction=_plan_outside(records),
     )
     return table
 
@@ -661,27 +565,6 @@ def _heading(a, b, fallback) -> float:
     if np.array_equal(a, b):
         return float(fallback) if math.isfinite(fallback) else 0.0
     return math.degrees(math.atan2(b[0] - a[0], b[1] - a[1])) % 360.0
-
-
-def _vehicle_fatalities(roads, polygon, p: GroundRiskParameters, heading, fatality_model):
-    """Vehicles in the area, and Σ vehicles · P_fatality(relative energy, 0.5) over directions."""
-    ov = road_overlaps(roads, polygon)
-    if ov.empty:
-        return 0.0, 0.0
-    idx = ov["piece"].to_numpy()
-    vehicles = ov["vehicles"].to_numpy()
-    oneway = roads["oneway"].to_numpy()[idx]
-    speed = roads["speed_m_s"].to_numpy()[idx]
-    road_heading = roads["heading_deg"].to_numpy()[idx]
-    struck = 0.0
-    for direction, share in ((0.0, np.where(oneway, 1.0, 0.5)), (180.0, np.where(oneway, 0.0, 0.5))):
-        v_rel = relative_impact_speed(
-            p.horizontal_speed_m_s, p.vertical_speed_m_s, heading, speed, (road_heading + direction) % 360.0
-        )
-        energy = 0.5 * p.mass_kg * np.asarray(v_rel) ** 2
-        pf = fatality_probability(energy, ROAD_SHELTER_FACTOR, fatality_model)
-        struck += float(np.dot(vehicles * share, pf))
-    return float(vehicles.sum()), struck
 
 
 def assessment_totals(table) -> dict:

@@ -521,23 +521,26 @@ def road_overlaps(roads, polygon):
     Returns
     -------
     pandas.DataFrame
-        Columns ``piece`` (row of ``roads``), ``area_m2`` (> 0) and ``vehicles`` (expected
-        vehicles on that area: ``n_dir · density_veh_m / width_m · area_m2``), one row per
-        overlapped piece.
+        Columns ``piece`` (row of ``roads``), ``area_m2`` (> 0), ``vehicles`` (expected
+        vehicles on that area: ``n_dir · density_veh_m / width_m · area_m2``) and ``geometry``
+        (the overlap, a shapely geometry), one row per overlapped piece.
     """
     import pandas as pd
     import shapely
 
     geoms = np.asarray(roads.geometry.values, dtype=object)
     if polygon is None or polygon.is_empty or len(geoms) == 0:
-        return pd.DataFrame({"piece": np.empty(0, np.int64), "area_m2": np.empty(0), "vehicles": np.empty(0)})
+        return pd.DataFrame({"piece": np.empty(0, np.int64), "area_m2": np.empty(0), "vehicles": np.empty(0),
+                             "geometry": np.empty(0, dtype=object)})
     idx = roads.sindex.query(polygon, predicate="intersects")
-    areas = shapely.area(shapely.intersection(geoms[idx], polygon)) if idx.size else np.empty(0)
+    pieces = shapely.intersection(geoms[idx], polygon) if idx.size else np.empty(0, dtype=object)
+    areas = shapely.area(pieces) if idx.size else np.empty(0)
     keep = areas > 0.0
-    idx, areas = idx[keep], areas[keep]
+    idx, areas, pieces = idx[keep], areas[keep], pieces[keep]
     n_dir = np.where(roads["oneway"].to_numpy()[idx], 1.0, 2.0)
     per_m2 = n_dir * roads["density_veh_m"].to_numpy()[idx] / roads["width_m"].to_numpy()[idx]
-    return pd.DataFrame({"piece": idx.astype(np.int64), "area_m2": areas, "vehicles": per_m2 * areas})
+    return pd.DataFrame({"piece": idx.astype(np.int64), "area_m2": areas, "vehicles": per_m2 * areas,
+                         "geometry": pieces})
 
 
 def vehicles_in(roads, polygon) -> float:

@@ -1,7 +1,9 @@
 """Air risk near airports and in temporary flight restrictions (Su, Xu and Inalhan [1]).
 
 One module per part: :mod:`~core.models.airspace.runways`, :mod:`~core.models.airspace.zones`,
-:mod:`~core.models.airspace.collision` (air risk near airports), :mod:`~core.models.airspace.tfr`.
+:mod:`~core.models.airspace.collision` (air risk near airports, [1]'s per-segment reading),
+:mod:`~core.models.airspace.tfr`, and :mod:`~core.models.airspace.strike` (this project's
+additive reading of both, the default of :func:`core.assessment.risk.assess`).
 
 Computed in metres in a projected CRS (by default the local WGS 84 UTM zone,
 :func:`core.crs.utm_epsg_for`); longitude and latitude appear only at the edges: a
@@ -95,6 +97,11 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     ),
     "core.models.airspace.collision": (
         "AIRCRAFT_DENSITY", "AIR_RISK_DEFAULTS", "closing_speed", "collision_energy", "AirRisk", "air_risk",
+        "zone_pieces",
+    ),
+    "core.models.airspace.strike": (
+        "AIRCRAFT_DIMENSIONS", "aircraft_exposed_area", "strike_risk_per_flight", "AirStrike", "air_strike_risk",
+        "tfr_density",
     ),
     "core.models.airspace.tfr": (
         "circle_overlap_area", "TemporaryFlightRestriction", "tfr_for_emergency", "TFRRisk", "tfr_risk",

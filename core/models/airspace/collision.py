@@ -15,7 +15,9 @@ from core.models.fatality import fatality_probability
 from core.models.vehicles import Vehicle, as_vehicle
 from core.validate import nonnegative_scalar
 
-__all__ = ["AIRCRAFT_DENSITY", "AIR_RISK_DEFAULTS", "closing_speed", "collision_energy", "AirRisk", "air_risk"]
+__all__ = [
+    "AIRCRAFT_DENSITY", "AIR_RISK_DEFAULTS", "closing_speed", "collision_energy", "AirRisk", "air_risk", "zone_pieces",
+]
 
 
 AIRCRAFT_DENSITY = {
@@ -190,6 +192,38 @@ def _zone_list(zones) -> list[Zone]:
     return out
 
 
+def zone_pieces(area, altitude: float, zones) -> list[tuple[str, object]]:
+    """The parts of an area in each zone that covers the altitude, each point in the first one.
+
+    Parameters
+    ----------
+    area : shapely Polygon or MultiPolygon
+        E.g. a segment's ground risk area [m].
+    altitude : float
+        [m above ground].
+    zones : sequence of Zone
+        In priority order (:attr:`AirportZones.zones`: the most restrictive first).
+
+    Returns
+    -------
+    list of (str, shapely geometry)
+        (zone name, the part of ``area`` counted in it), for every zone met at this altitude
+        (the part may be empty), in the order of ``zones``.
+    """
+    out = []
+    remaining = area
+    for zone in zones:
+        if remaining.is_empty:
+            break
+        if not zone.covers_altitude(altitude):
+            continue
+        piece = remaining.intersection(zone.polygon)
+        if piece.area > 0.0:
+            remaining = remaining.difference(zone.polygon)
+        out.append((zone.name, piece))
+    return out
+
+
 def composition(vehicle, crash_rate, drone_speed, aircraft_speed, encounter_angle_deg, shelter_factor, occupants, duration_s):
     v = as_vehicle(vehicle)
     lam = v.crash_rate if crash_rate is None else nonnegative_scalar("crash_rate", crash_rate, "per flight hour")
@@ -284,22 +318,15 @@ def air_risk(
     )
     areas: dict[str, float] = {}
     n_aircraft = 0.0
-    remaining = seg
-    for zone in zone_list:
-        if remaining.is_empty:
-            break
-        if not zone.covers_altitude(h):
-            continue
-        if zone.name not in density:
+    for name, piece in zone_pieces(seg, h, zone_list):
+        if name not in density:
             raise ValueError(
-                f"aircraft_density has no value for zone {zone.name!r}; known zones: "
+                f"aircraft_density has no value for zone {name!r}; known zones: "
                 f"{', '.join(map(repr, sorted(density)))}"
             )
-        rho = nonnegative_scalar(f"aircraft_density[{zone.name!r}]", density[zone.name], "aircraft/m²")
-        area = float(remaining.intersection(zone.polygon).area)
-        if area > 0.0:
-            remaining = remaining.difference(zone.polygon)
-        areas[zone.name] = areas.get(zone.name, 0.0) + area
+        rho = nonnegative_scalar(f"aircraft_density[{name!r}]", density[name], "aircraft/m²")
+        area = float(piece.area)
+        areas[name] = areas.get(name, 0.0) + area
         n_aircraft += rho * area
     r_hour = lam * n_aircraft * p_fatal * occ
     return AirRisk(

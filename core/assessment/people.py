@@ -1,0 +1,180 @@
+"""Where the people under a ground risk area come from, and their shelter ([1] Eq. 26, 3).
+
+:class:`PeopleSource` is set up once for a plan (or a raster) from a population grid and/or
+functional zones, and then gives, for any ground risk area, the people in each of its pieces
+(cell ∩ zone) with the shelter factor of the piece, and the same people weighted by how long
+the segment threatens them (:class:`core.assessment.exposure_time.SegmentArea`).
+
+References
+----------
+.. [1] Su, Y., Xu, Y., Inalhan, G. "A comprehensive flight plan risk assessment and
+   optimization method considering air and ground risk of UAM", DASC 2022, Eq. 3, 26.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from core.geometry.convex import convex_cell_areas
+from core.models.dasymetric import zone_densities
+from core.models.zone_presets import ZONE_CLASS_COLUMN, resolved_shelter_factors
+
+__all__ = ["PeopleSource", "PeoplePieces"]
+
+
+class PeoplePieces:
+    """The people of one ground risk area by piece.
+
+    Attributes
+    ----------
+    people : ndarray
+        People in each piece [persons].
+    weighted : ndarray
+        The same, each times the mean time weight ω over the piece [persons].
+    shelter : ndarray
+        Shelter factor of each piece [-].
+    """
+
+    __slots__ = ("people", "weighted", "shelter")
+
+    def __init__(self, people, weighted, shelter):
+        self.people = np.asarray(people, dtype=np.float64)
+        self.weighted = np.asarray(weighted, dtype=np.float64)
+        self.shelter = np.asarray(shelter, dtype=np.float64)
+
+
+_NONE = PeoplePieces(np.zeros(0), np.zeros(0), np.zeros(0))
+
+
+class PeopleSource:
+    """Where the people and their shelter come from, set up once for a plan or a raster.
+
+    Parameters
+    ----------
+    grid : PopulationGrid or None
+        People per cell; when given, the people come from it and zones only set the shelter of
+        the part of each cell inside them (people outside every zone get ``shelter_default``).
+    zones : geopandas.GeoDataFrame or None
+        Functional zones, validated, in the assessment's CRS.
+    regional_total, density_weights, preset, reading
+        The zones' dasymetric densities when there is no grid
+        (:func:`core.models.dasymetric.zone_densities`).
+    shelter_factors : mapping or None
+        User shelter factors over the preset's.
+    shelter_default : float
+        Shelter factor of people outside every zone [-].
+    """
+
+    def __init__(self, grid, zones, regional_total, density_weights, shelter_factors, shelter_default,
+                 preset, reading):
+        import shapely
+
+        self.grid = grid
+        self.zones = zones
+        self.shelter_default = shelter_default
+        self.shelters = resolved_shelter_factors(shelter_factors, preset)
+        self.source = "none"
+        if zones is not None:
+            self.zone_c = np.array([self.shelters[k] for k in zones[ZONE_CLASS_COLUMN]], dtype=np.float64)
+            self.zone_geoms = np.asarray(zones.geometry.values, dtype=object)
+        if grid is not None:
+            self.source = "grid"
+            if zones is not None:
+                origin = np.array([grid.x0, grid.y0])
+                self.zone_local = shapely.transform(self.zone_geoms, lambda xy: xy - origin)
+                # Prepared: the covers / intersects tests of every cell against a zone use its index.
+                shapely.prepare(self.zone_local)
+                self.tree = shapely.STRtree(self.zone_local)
+        elif zones is not None:
+            self.source = "zones"
+            self.rho = zone_densities(zones, regional_total, density_weights, preset=preset, reading=reading)
+
+    def pieces(self, corners_local, area) -> PeoplePieces:
+        """The people of a ground risk area by piece.
+
+        Parameters
+        ----------
+        corners_local : ndarray, shape (4, 2)
+            The area's corners relative to the grid's origin (x0, y0) [m].
+        area : core.assessment.exposure_time.SegmentArea
+            The area (its polygon in the assessment's CRS, and its time weights).
+        """
+        if self.source == "grid":
+            return self._grid_pieces(corners_local, area)
+        if self.source == "zones":
+            return self._zone_pieces(area)
+        return _NONE
+
+    def _grid_pieces(self, corners_local, area) -> PeoplePieces:
+        import shapely
+
+        g = self.grid
+        d = g.cell_size
+        d2 = d * d
+        rows, cols, areas, _ = convex_cell_areas(corners_local, 0.0, 0.0, d, g.shape)
+        people_cells = g.people[rows, cols]
+        omega = area.weights_at(g.x0 + (cols + 0.5) * d, g.y0 - (rows + 0.5) * d)
+        if self.zones is None:
+            people = float((people_cells * areas).sum() / d2)
+            weighted = float((people_cells * areas * omega).sum() / d2)
+            return PeoplePieces([people], [weighted], [self.shelter_default])
+        local_poly = shapely.Polygon(corners_local)
+        boxes = shapely.box(cols * d, -(rows + 1) * d, (cols + 1) * d, -rows * d)
+        covered = np.zeros(areas.shape)
+        people, weighted, shelter = [], [], []
+        for z in self.tree.query(local_poly, predicate="intersects"):
+            a = zone_cell_areas(self.zone_local[z], local_poly, boxes, areas)
+            if a is None:
+                continue
+            covered += a
+            people.append(float((people_cells * a).sum() / d2))
+            weighted.append(float((people_cells * a * omega).sum() / d2))
+            shelter.append(self.zone_c[z])
+        # Rounding only (a cell's zone pieces add up to its area to ~1e-16 relative): no
+        # cell holds fewer than no people outside the zones.
+        rest = np.clip(areas - covered, 0.0, None)
+        people.append(float((people_cells * rest).sum() / d2))
+        weighted.append(float((people_cells * rest * omega).sum() / d2))
+        shelter.append(self.shelter_default)
+        return PeoplePieces(people, weighted, shelter)
+
+    def _zone_pieces(self, area) -> PeoplePieces:
+        import shapely
+
+        polygon = area.polygon
+        idx = self.zones.sindex.query(polygon, predicate="intersects")
+        if idx.size == 0:
+            return _NONE
+        parts = shapely.intersection(self.zone_geoms[idx], polygon)
+        a = shapely.area(parts)
+        shares = np.array([area.time_share(part) for part in parts])
+        return PeoplePieces(self.rho[idx] * a, self.rho[idx] * shares * area.area_m2, self.zone_c[idx])
+
+
+def zone_cell_areas(zone, area_polygon, boxes, cell_areas):
+    """Area [m²] of ``zone ∩ area_polygon`` in each cell, or None when they share no area.
+
+    ``boxes`` are the cells the (convex) area polygon overlaps and ``cell_areas`` the area of
+    the polygon in each (:func:`core.geometry.convex.convex_cell_areas`). A cell the zone covers
+    holds exactly the polygon's part of the cell; only the cells the zone's boundary crosses
+    need a polygon intersection. ``zone`` should be prepared (``shapely.prepare``).
+    """
+    import shapely
+
+    out = np.zeros(cell_areas.shape)
+    hit = np.flatnonzero(shapely.intersects(zone, boxes))
+    if hit.size == 0:
+        return None
+    inside = shapely.covers(zone, boxes[hit])
+    out[hit[inside]] = cell_areas[hit[inside]]
+    # Cells the zone only touches (a shared edge or corner) hold none of it.
+    edge = hit[~inside]
+    edge = edge[~shapely.touches(zone, boxes[edge])]
+    if edge.size:
+        piece = shapely.intersection(zone, area_polygon)
+        if piece.is_empty:
+            return None
+        out[edge] = shapely.area(shapely.intersection(boxes[edge], piece))
+    elif not inside.any():
+        return None
+    return out
