@@ -1,0 +1,73 @@
+"""The k-cut table of issue 21: one straight line cut into k collinear pieces, both air readings.
+
+    .venv/bin/python benchmarks/kcut.py [--grid ../shared/data/norrkoping_scb_100m.geojson]
+
+A straight 4.8 km line near Norrköping's airport ESSP (SWEREF 99 TM, 60 m above ground,
+15 m/s, the scenario's vehicle and every layer of the ``norrkoping`` scenario), cut into k
+equal collinear pieces (in the grid's CRS), assessed with the default air model
+(``air_model="skyrisk"``, additive) and with the paper's per-segment reading
+(``air_model="su2022"``). Each row gives the per-flight components and, in brackets, their
+change relative to k = 1. With the default every column is constant (to ~1e-9); with
+``"su2022"`` the air risk falls as 1/k. Not a timing: the figures are the result.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _common import table  # noqa: E402
+
+from core.assessment.risk import assess, assessment_totals  # noqa: E402
+from core.flightplan.plan import FlightPlan  # noqa: E402
+from core.scenarios.registry import get_scenario  # noqa: E402
+
+COLUMNS = ("ground_people", "ground_vehicles", "air_aircraft", "air_tfr", "total")
+DEFAULT_GRID = Path(__file__).resolve().parents[2] / "shared" / "data" / "norrkoping_scb_100m.geojson"
+
+
+def line_near_essp(scenario) -> tuple[np.ndarray, np.ndarray]:
+    """The ends of the 4.8 km line [m], in the scenario's CRS."""
+    centre = np.array(scenario.airports[0]["runway_restricted"].polygon.centroid.coords[0])
+    a = centre + np.array([-3400.0, -1500.0])
+    return a, a + np.array([4400.0, 1900.0])
+
+
+def per_flight(scenario, a, b, k: int, air_model: str) -> dict:
+    xy = a + np.linspace(0.0, 1.0, k + 1)[:, None] * (b - a)
+    plan = FlightPlan.from_vertices(xy, scenario.grid.crs, 60.0, 15.0)
+    table_ = assess(plan, scenario.vehicle, **scenario.assess_layers(), air_model=air_model)
+    totals = assessment_totals(table_)
+    return {c: totals[f"{c}_per_flight"] for c in COLUMNS}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--grid", type=Path, default=DEFAULT_GRID, help="Statistics Sweden's Norrköping grid")
+    args = parser.parse_args(argv)
+    if not args.grid.exists():
+        print(f"skipped: {args.grid} is absent (the shared data sits beside the project)")
+        return 0
+    scenario = get_scenario("norrkoping", grid_path=args.grid)
+    a, b = line_near_essp(scenario)
+    print(f"a straight {np.hypot(*(b - a)):,.0f} m line near ESSP, cut into k equal collinear pieces; "
+          "expected fatalities per flight (relative change from k = 1)\n")
+    for model in ("skyrisk", "su2022"):
+        rows, base = [], None
+        for k in (1, 2, 4, 16):
+            values = per_flight(scenario, a, b, k, model)
+            base = base or values
+            rows.append([k] + [f"{values[c]:.4e} ({(values[c] / base[c] - 1) if base[c] else 0.0:+.1e})" for c in COLUMNS])
+        print(f"air_model={model!r}")
+        print(table(["k", *(f"{c}_per_flight" for c in COLUMNS)], rows))
+        print()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
