@@ -102,21 +102,69 @@ class _ProgressBar:
             self.drawn = False
 
 
-def batch_command(args) -> int:
-    """Run ``skyrisk batch``; returns the exit status 0 (failed pairs are in the summary, not a failure of the run)."""
-    from .run import output_format, pair_parameters, read_pairs, run_pairs, summary_path
+def _cli_names(args) -> dict:
+    """How ``check_output``'s messages name the inputs on the command line."""
+    return {"out": "--out", "grid": "--grid" if args.grid is not None else "--scenario", "pairs": "--pairs",
+            "r_m": "--r", "sigma_m": "--sigma", "method": "--method", "weight": "--weight",
+            "max_detour": "--max-detour", "no_fly": "--scenario's no-fly areas"}
 
+
+class _Step:
+    """What the command is doing, with the size that drives its memory, for a ``MemoryError``'s message."""
+
+    def __init__(self):
+        self.doing = "starting"
+
+    def __call__(self, doing: str) -> None:
+        self.doing = doing
+
+
+def _file_size(path) -> str:
+    try:
+        return f"{os.path.getsize(path) / 2**20:,.1f} MiB"
+    except OSError:
+        return "size unknown"
+
+
+def batch_command(args) -> int:
+    """Run ``skyrisk batch``; returns the exit status 0 (failed pairs are in the summary, not a failure of the run).
+
+    A ``MemoryError`` anywhere in it ends as a ValueError saying what was being done and its size
+    (a pair's own is caught inside it and is that pair's error)."""
+    step = _Step()
+    try:
+        return _batch(args, step)
+    except MemoryError:
+        raise ValueError(f"out of memory while {step.doing}; free memory, or split the work (fewer pairs per "
+                         "--pairs file, a smaller --max-window-cells)") from None
+
+
+def _batch(args, step) -> int:
+    from .provenance import run_marker
+    from .run import check_output, output_format, pair_parameters, read_pairs, run_pairs, summary_path
+    from .scheduler import connect_scheduler
+
+    step(f"reading the grid ({_file_size(args.grid)} in {args.grid!r})" if args.grid else
+         f"building the scenario {args.scenario!r}")
     source, r, sigma, no_fly = _source_and_defaults(args)
     output_format(args.out)
     # bad parameters and a pairs file without its columns are refused before a cluster starts
-    pair_parameters(source, r, sigma, args.method, args.weight, no_fly, args.max_detour, args.max_window_cells, None)
+    params = pair_parameters(source, r, sigma, args.method, args.weight, no_fly, args.max_detour,
+                             args.max_window_cells, None)
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be at least 1, got {args.workers}")
     if not os.path.isfile(args.pairs):
         raise ValueError(f"--pairs {args.pairs!r} does not exist or is not a file")
     if args.chunk_size < 1:
         raise ValueError(f"--chunk-size must be at least 1, got {args.chunk_size}")
-    read_pairs(args.pairs, source.lattice.crs)
+    step(f"reading --pairs {args.pairs!r} ({_file_size(args.pairs)})")
+    good, bad = read_pairs(args.pairs, source.lattice.crs)
+    lat = source.lattice
+    step(f"checking --out {args.out!r} against the grid ({lat.nrows:,} × {lat.ncols:,} cells)")
+    # --out: not an input, writable, written by skyrisk batch, of the same inputs; before any work
+    check_output(args.out, source, args.pairs, [*good, *bad], run_marker(source, params), _cli_names(args))
+    n_pairs = len(good) + len(bad)
+    del good, bad
     progress = None if args.no_progress else _ProgressBar()
     cluster = client = None
     t0 = time.perf_counter()
@@ -126,13 +174,12 @@ def batch_command(args) -> int:
     quiet = _Quiet()
     try:
         if args.scheduler is not None:
-            try:
-                client = Client(args.scheduler, timeout=30)
-            except (OSError, TimeoutError, ValueError) as exc:
-                raise ValueError(f"--scheduler {args.scheduler!r}: no Dask scheduler answers there ({exc})") from None
+            step(f"connecting to --scheduler {args.scheduler}")
+            client = connect_scheduler(args.scheduler, name="--scheduler")
         else:
             from distributed import LocalCluster
 
+            step("starting a local Dask cluster")
             workers = args.workers or os.cpu_count() or 1
             with warnings.catch_warnings():  # "port 8787 in use": the cluster then takes another
                 warnings.simplefilter("ignore")
@@ -142,6 +189,7 @@ def batch_command(args) -> int:
             from .plugins import IgnoreInterrupt
 
             client.register_plugin(IgnoreInterrupt())
+        step(f"running {n_pairs:,} pairs on a grid of {lat.nrows:,} × {lat.ncols:,} cells into --out {args.out!r}")
         routes, summary = run_pairs(source, args.pairs, r, sigma, method=args.method, weight=args.weight,
                                     no_fly=no_fly, max_detour=args.max_detour, max_window_cells=args.max_window_cells,
                                     out=args.out, client=client, chunk_size=args.chunk_size, progress=progress,
@@ -160,8 +208,14 @@ def batch_command(args) -> int:
     print(f"{len(summary)} pairs: {counts.get('ok', 0)} ok, {counts.get('incomplete', 0)} incomplete, "
           f"{counts.get('error', 0)} failed; {len(routes)} routes in {time.perf_counter() - t0:.1f} s -> {where}")
     for _, row in summary[summary["status"] != "ok"].head(10).iterrows():
-        print(f"  {row['pair_id']}: {row['status']}: {row['error']}")
+        print(f"  {_printable(row['pair_id'])}: {row['status']}: {_printable(row['error'])}")
     return 0
+
+
+def _printable(text) -> str:
+    """User text (a pair's id, an error quoting a file) with control characters escaped, so that
+    it cannot move the cursor, clear the screen or forge a line."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
 
 
 class _Quiet:

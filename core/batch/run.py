@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import shutil
 import time
 import uuid
@@ -31,6 +32,7 @@ from core import DEFAULT_MAX_LABELS, WEIGHTS, Cancelled
 from core.routing.frontier import FRONTIER_METHODS
 
 from .defaults import DEFAULT_CHUNK_SIZE, DEFAULT_MAX_WINDOW_CELLS
+from .provenance import gpkg_layer_metadata, marker_differences, read_marker, run_marker, write_parquet
 from .sources import GridSource
 from .sources import grid_source as open_grid_source
 from .window import PairParameters, solve_pair
@@ -213,9 +215,9 @@ def _summary_frame(rows: list[dict], crs):
                          **{c: float for c in floats}})
 
 
-def _atomic_parquet(frame, path: Path) -> None:
+def _atomic_parquet(frame, path: Path, marker: dict) -> None:
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
-    frame.to_parquet(tmp, index=False)
+    write_parquet(frame, tmp, marker)
     os.replace(tmp, path)
 
 
@@ -266,9 +268,10 @@ def read_results(out):
 class _Writer:
     """Buffers finished pairs and writes them to ``out`` chunk by chunk."""
 
-    def __init__(self, out, crs, chunk_size: int):
+    def __init__(self, out, crs, chunk_size: int, marker: dict | None = None):
         self.out = None if out is None else Path(out)
         self.crs = crs
+        self.marker = marker
         self.chunk_size = chunk_size
         self.routes: list[dict] = []
         self.summaries: list[dict] = []
@@ -293,8 +296,8 @@ class _Writer:
             parts.mkdir(parents=True, exist_ok=True)
             stem = f"{time.time_ns():020d}-{uuid.uuid4().hex[:8]}"
             # routes first, summary last: a chunk counts once its summary exists
-            _atomic_parquet(_routes_frame(self.routes, self.crs), parts / f"{stem}-routes.parquet")
-            _atomic_parquet(_summary_frame(self.summaries, self.crs), parts / f"{stem}-summary.parquet")
+            _atomic_parquet(_routes_frame(self.routes, self.crs), parts / f"{stem}-routes.parquet", self.marker)
+            _atomic_parquet(_summary_frame(self.summaries, self.crs), parts / f"{stem}-summary.parquet", self.marker)
         self.routes, self.summaries = [], []
 
     def merge(self, order: dict):
@@ -319,16 +322,213 @@ class _Writer:
         tag = uuid.uuid4().hex
         if output_format(out) == "parquet":
             tr, ts = out.with_name(f".{out.name}.{tag}.tmp"), out.with_name(f".{out.name}.summary.{tag}.tmp")
-            routes.to_parquet(tr, index=False)
-            summary.to_parquet(ts, index=False)
+            write_parquet(routes, tr, self.marker)
+            write_parquet(summary, ts, self.marker)
             os.replace(tr, out)
             os.replace(ts, summary_path(out))
         else:
             tmp = out.with_name(f".{out.name}.{tag}.tmp.gpkg")
-            routes.to_file(tmp, layer="routes", driver="GPKG")
-            summary.to_file(tmp, layer="summary", driver="GPKG")
+            metadata = gpkg_layer_metadata(self.marker)
+            routes.to_file(tmp, layer="routes", driver="GPKG", layer_metadata=metadata)
+            summary.to_file(tmp, layer="summary", driver="GPKG", layer_metadata=metadata)
             os.replace(tmp, out)
         shutil.rmtree(_parts_dir(out), ignore_errors=True)
+
+
+# --- what out may be -------------------------------------------------------------------------------
+
+
+LIBRARY_NAMES = {"out": "out", "grid": "grid_source", "pairs": "pairs", "r_m": "r", "sigma_m": "sigma",
+                 "method": "method", "weight": "weight", "max_detour": "max_detour", "no_fly": "no_fly"}
+"""How :func:`check_output`'s messages name the inputs: :func:`run_pairs`'s keyword arguments
+(``skyrisk batch`` passes its flags instead)."""
+
+_PART = re.compile(r"^\d{20}-[0-9a-f]{8}-(routes|summary)\.parquet$")
+_TEMPORARY = re.compile(r"^\..+\.tmp$")  # a chunk or a probe being written (or left by a crash)
+_SAME_COORDINATE_M = 1e-6
+"""Coordinates of one id that differ by at most this [m] are the same (a reprojection by another
+PROJ may move a lon/lat pair by far less)."""
+
+
+def _output_files(out: Path) -> list[Path]:
+    return [out, summary_path(out)] if output_format(out) == "parquet" else [out]
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        if a.resolve() == b.resolve():
+            return True
+    except OSError:
+        pass
+    try:
+        return a.exists() and b.exists() and os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def _probe_write(folder: Path, what: str, out_name: str) -> None:
+    """Create and remove a file in ``folder``: the one test of writability that also holds for
+    root, read-only mounts and network shares."""
+    probe = folder / f".skyrisk-probe.{uuid.uuid4().hex}.tmp"
+    try:
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise ValueError(f"{what}: cannot write in the folder {str(folder)!r} ({exc.strerror or exc}); choose "
+                         f"another {out_name}") from None
+
+
+def _previous_summary(out: Path):
+    """The summary rows ``out`` holds (as :func:`read_results` counts them), only the columns a
+    resume compares."""
+    import pandas as pd
+
+    columns = ["pair_id", *_XY, *_PARAMETER_COLUMNS]
+    frames = []
+    if output_format(out) == "parquet":
+        if out.exists() and summary_path(out).exists():
+            frames.append(pd.read_parquet(summary_path(out), columns=columns))
+    elif out.exists():
+        import pyogrio
+
+        frames.append(pyogrio.read_dataframe(out, layer="summary", columns=columns, read_geometry=False))
+    parts = _parts_dir(out)
+    if parts.is_dir():
+        frames += [pd.read_parquet(path, columns=columns) for path in sorted(parts.glob("*-summary.parquet"))]
+    if not frames:
+        return pd.DataFrame({c: [] for c in columns})
+    return pd.concat(frames, ignore_index=True).drop_duplicates("pair_id", keep="last").reset_index(drop=True)
+
+
+def _same_coordinate(a: float, b: float) -> bool:
+    if math.isnan(a) or math.isnan(b):
+        return math.isnan(a) and math.isnan(b)
+    return abs(a - b) <= _SAME_COORDINATE_M
+
+
+def _where(coords) -> str:
+    if all(math.isnan(v) for v in coords):
+        return "none (a bad row)"
+    sx, sy, gx, gy = coords
+    return f"start ({sx:.3f}, {sy:.3f}), goal ({gx:.3f}, {gy:.3f})"
+
+
+def _same_coordinates(previous, items, what: str, names: dict) -> None:
+    """Refuse when a pair id of ``items`` (read_pairs' good and bad rows) is in ``previous``
+    with other coordinates."""
+    if previous.empty:
+        return
+    stored = {pid: tuple(float(v) for v in row) for pid, *row in
+              previous[["pair_id", *_XY]].itertuples(index=False, name=None)}
+    moved = []
+    for item in items:
+        then = stored.get(item["pair_id"])
+        if then is None:
+            continue
+        now = tuple(float(item.get(c, math.nan)) for c in _XY)
+        if not all(_same_coordinate(a, b) for a, b in zip(then, now)):
+            moved.append((item["pair_id"], then, now))
+    if moved:
+        shown = "; ".join(f"{pid!r}: {_where(then)} there, {_where(now)} now" for pid, then, now in moved[:3])
+        more = f"; and {len(moved) - 3:,} more" if len(moved) > 3 else ""
+        raise ValueError(f"{what} holds results for {len(moved):,} pair id(s) whose coordinates in {names['pairs']} "
+                         f"differ: {shown}{more}; resume with the same pairs, give the moved pairs new ids, or choose "
+                         f"another {names['out']}")
+
+
+def check_output(out, source, pairs, items, marker: dict, names: dict | None = None):
+    """Refuse an ``out`` a run must not write to, before any work; return what it holds.
+
+    Parameters
+    ----------
+    out : str or path-like
+        ``.parquet`` or ``.gpkg``.
+    source : GridSource
+        The run's grid (its files are inputs).
+    pairs : str, path-like or pandas.DataFrame
+        The run's pairs (a file is an input).
+    items : list of dict
+        The pairs as :func:`read_pairs` read them (good and bad rows).
+    marker : dict
+        This run's marker (:func:`core.batch.provenance.run_marker`).
+    names : dict, optional
+        How messages name ``out``, ``grid``, ``pairs`` and the parameters (default
+        :data:`LIBRARY_NAMES`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        The summary rows ``out`` holds already (pair_id, coordinates, parameters); empty when
+        it holds nothing.
+
+    Raises
+    ------
+    ValueError
+        When ``out`` (or its summary, or its chunk folder) is an input file; its folder does not
+        exist or cannot be written; a file there exists and was not written by ``skyrisk batch``
+        (no marker); or it holds results of other inputs (grid, no-fly areas, r, σ, method,
+        weight, max_detour, or a pair id's coordinates): each message says which.
+    """
+    names = {**LIBRARY_NAMES, **(names or {})}
+    out = Path(out)
+    what = f"{names['out']} {str(out)!r}"
+    files = _output_files(out)
+    parts = _parts_dir(out)
+    inputs = [(names["grid"], Path(p)) for p in source.input_paths()]
+    if isinstance(pairs, (str, os.PathLike)):
+        inputs.append((names["pairs"], Path(pairs)))
+    for target in [*files, parts]:
+        for name, path in inputs:
+            if _same_file(target, path):
+                written = "" if target == out else f" (as {str(target)!r})"
+                raise ValueError(f"{what} would write over the {name} file {str(path)!r}{written}; write the results "
+                                 f"to another file")
+    folder = out.parent
+    if not folder.is_dir():
+        raise ValueError(f"{what}: the folder {str(folder)!r} does not exist; create it, or choose another "
+                         f"{names['out']}")
+    _probe_write(folder, what, names["out"])
+    for path in files:
+        if path.exists() and not path.is_file():
+            raise ValueError(f"{what}: {str(path)!r} exists and is not a file; choose another {names['out']}")
+        if path.exists() and not os.access(path, os.W_OK):
+            raise ValueError(f"{what}: {str(path)!r} is read-only; make it writable, or choose another "
+                             f"{names['out']}")
+    if parts.exists():
+        if not parts.is_dir():
+            raise ValueError(f"{what}: {str(parts)!r}, where a run keeps its finished chunks, exists and is not a "
+                             f"folder; choose another {names['out']}")
+        _probe_write(parts, what, names["out"])
+    markers = []
+    for path in files:
+        if path.exists():
+            found = read_marker(path)
+            if found is None:
+                role = "" if path == out else f", where {what} keeps its summary,"
+                raise ValueError(f"{str(path)!r}{role} exists and is not a skyrisk batch result (its metadata has "
+                                 f"no skyrisk marker); a batch writes only over its own results: choose another "
+                                 f"{names['out']}, or delete {str(path)!r} if it is not needed")
+            markers.append(found)
+    if parts.is_dir():
+        for entry in sorted(parts.iterdir()):
+            if _TEMPORARY.match(entry.name):
+                continue
+            found = read_marker(entry) if _PART.match(entry.name) and entry.is_file() else None
+            if found is None:
+                raise ValueError(f"{str(parts)!r}, where {what} keeps the chunks of an unfinished run, holds "
+                                 f"{entry.name!r}, which skyrisk batch did not write; choose another {names['out']}, "
+                                 f"or move that file away")
+            markers.append(found)
+    differences = []
+    for found in markers:
+        differences += [d for d in marker_differences(found, marker, names) if d not in differences]
+    if differences:
+        raise ValueError(f"{what} holds results {'; and '.join(differences)}; resume with the same inputs, or choose "
+                         f"another {names['out']} (or delete the old results)")
+    previous = _previous_summary(out)
+    _same_coordinates(previous, items, what, names)
+    return previous
 
 
 # --- the run ---------------------------------------------------------------------------------------
@@ -403,26 +603,12 @@ def _stamp(result: dict, pair: dict, params: PairParameters) -> dict:
     return result
 
 
-def _same_parameters(summary, params: PairParameters, out) -> None:
-    if summary.empty:
-        return
-    want = {"r_m": params.r, "sigma_m": params.sigma, "method": params.method, "weight": params.weight,
-            "max_detour": math.nan if params.max_detour is None else params.max_detour}
-    for column, value in want.items():
-        have = summary[column].iloc[0]
-        same = (isinstance(value, float) and math.isnan(value) and isinstance(have, float) and math.isnan(have)) \
-            or have == value
-        if not same:
-            raise ValueError(f"out {str(out)!r} holds results computed with {column} = {have!r}, not {value!r}; "
-                             "resume with the same parameters, or write to another out")
-
-
-def _report(progress, done, failed, total, t0, computed):
+def _report(progress, done, failed, total, t0, computed, tasks_left):
     if progress is None:
         return
     left = total - done - failed
     elapsed = time.perf_counter() - t0
-    eta = elapsed / computed * left if computed else math.nan
+    eta = elapsed / computed * tasks_left if computed else math.nan
     eta_text = "" if not math.isfinite(eta) else f", about {_duration(eta)} left"
     message = f"{done} done, {failed} failed, {left} left{eta_text}"
     if progress((done + failed) / total if total else 1.0, message):
@@ -522,15 +708,20 @@ def run_pairs(grid_source, pairs, r: float, sigma: float, *, method: str = "hull
     order = {}
     for item in [*good, *bad]:
         order.setdefault(item["pair_id"], len(order))
-    writer = _Writer(out, crs, chunk_size)
+    marker = None
     already = set()
     if out is not None:
-        _, previous = read_results(out)
-        _same_parameters(previous, params, out)
-        already = set(previous["pair_id"])
+        marker = run_marker(source, params)
+        already = set(check_output(out, source, pairs, [*good, *bad], marker)["pair_id"])
+    writer = _Writer(out, crs, chunk_size, marker)
     bad = [b for b in bad if b["pair_id"] not in already]
-    todo = [p for p in good if p["pair_id"] not in already]
-    total = len(todo) + len(bad)
+    # pairs with the same coordinates are one computation, shared by their ids
+    groups: dict[tuple, list[dict]] = {}
+    for p in good:
+        if p["pair_id"] not in already:
+            groups.setdefault(tuple(p[c] for c in _XY), []).append(p)
+    todo = [group[0] for group in groups.values()]
+    total = sum(map(len, groups.values())) + len(bad)
     done = failed = computed = 0
     t0 = time.perf_counter()
 
@@ -542,24 +733,34 @@ def run_pairs(grid_source, pairs, r: float, sigma: float, *, method: str = "hull
         else:
             done += 1
 
+    def record_shared(pair, result):
+        for same in groups[tuple(pair[c] for c in _XY)]:
+            record(_stamp(_shared(result, same["pair_id"]), same, params))
+
     try:
         for item in bad:
             record(_stamp(_failed(item, item["error"], params), item, params))
-        _report(progress, done, failed, total, t0, computed)
+        _report(progress, done, failed, total, t0, computed, len(todo))
         if client is None:
             for pair in todo:
-                record(_stamp(solve_pair(source, pair, params), pair, params))
+                record_shared(pair, solve_pair(source, pair, params))
                 computed += 1
-                _report(progress, done, failed, total, t0, computed)
+                _report(progress, done, failed, total, t0, computed, len(todo) - computed)
         elif todo:
             for pair, result in _on_cluster(client, source, todo, params):
-                record(_stamp(result, pair, params))
+                record_shared(pair, result)
                 computed += 1
-                _report(progress, done, failed, total, t0, computed)
+                _report(progress, done, failed, total, t0, computed, len(todo) - computed)
     finally:
         writer.flush()
     routes, summary = writer.merge(order)
     return (routes, summary) if return_summary else routes
+
+
+def _shared(result: dict, pair_id: str) -> dict:
+    """``result`` under another pair's id: the same summary and routes (the route rows, vertex
+    arrays included, are shared, not copied: nothing changes them)."""
+    return {"summary": {**result["summary"], "pair_id": pair_id}, "routes": result["routes"]}
 
 
 def _on_cluster(client, source, todo, params):

@@ -24,6 +24,8 @@ to every worker.
 from __future__ import annotations
 
 import abc
+import hashlib
+import json
 import math
 import os
 from dataclasses import dataclass
@@ -126,6 +128,39 @@ class GridSource(abc.ABC):
         lat = self.lattice
         return f"{self.kind}: {lat.nrows} × {lat.ncols} cells of {lat.cell_size:g} m"
 
+    def input_paths(self) -> tuple[Path, ...]:
+        """The files this source reads (none for a grid in memory)."""
+        return ()
+
+    def _digest(self, h) -> str:
+        """Feed what identifies the people exactly into the hash ``h``; return what was hashed.
+        The base reads the whole grid once (a subclass of a file hashes the file instead)."""
+        lat = self.lattice
+        h.update(memoryview(np.ascontiguousarray(self.read(0, lat.nrows, 0, lat.ncols).people, dtype=np.float64)))
+        return "people array [persons per cell, float64]"
+
+    def fingerprint(self) -> dict:
+        """What identifies this grid exactly, for a batch result's marker (computed once per source).
+
+        Returns
+        -------
+        dict
+            ``sha256``: hex digest over the people (a file's bytes and its sidecars, with the
+            reading options; a grid in memory: its people array) and the lattice;
+            ``of``: what was hashed; ``lattice``: [x0, y0, cell_size, nrows, ncols, crs];
+            ``description``: :meth:`describe`.
+        """
+        cached = self.__dict__.get("_fingerprint")
+        if cached is None:
+            lat = self.lattice
+            h = hashlib.sha256()
+            of = self._digest(h)
+            lattice = [lat.x0, lat.y0, lat.cell_size, lat.nrows, lat.ncols, lat.crs]
+            h.update(json.dumps(lattice).encode())
+            cached = {"sha256": h.hexdigest(), "of": of, "lattice": lattice, "description": self.describe()}
+            self._fingerprint = cached
+        return dict(cached)
+
 
 class InMemorySource(GridSource):
     """A :class:`core.PopulationGrid` held in memory; windows are slices of it."""
@@ -141,6 +176,38 @@ class InMemorySource(GridSource):
     def read(self, i0, i1, j0, j1) -> PopulationGrid:
         self._check(i0, i1, j0, j1)
         return self._grid(self.grid.people[i0:i1, j0:j1], i0, j0)
+
+    def _digest(self, h) -> str:
+        h.update(memoryview(np.ascontiguousarray(self.grid.people, dtype=np.float64)))
+        return "people array of the grid in memory [persons per cell, float64]"
+
+
+def _files_of(path) -> tuple[Path, ...]:
+    """A grid file and the sidecars GDAL reads with it (``.aux.xml`` may hold a scale or nodata;
+    a shapefile's counts are in its ``.dbf``)."""
+    p = Path(path)
+    files = [p]
+    aux = p.with_name(p.name + ".aux.xml")
+    if aux.is_file():
+        files.append(aux)
+    if p.suffix.lower() == ".shp":
+        for ext in (".shx", ".dbf", ".prj", ".cpg"):
+            for candidate in (p.with_suffix(ext), p.with_suffix(ext.upper())):
+                if candidate.is_file():
+                    files.append(candidate)
+                    break
+    return tuple(files)
+
+
+def _digest_files(h, path, options: dict) -> str:
+    """Hash the bytes of ``path`` and its sidecars, then the reading ``options``; say what."""
+    files = _files_of(path)
+    for f in files:
+        with open(f, "rb") as fh:
+            h.update(hashlib.file_digest(fh, "sha256").digest())
+    h.update(json.dumps(options, sort_keys=True, default=str).encode())
+    names = " + ".join(f.name for f in files)
+    return f"bytes of {names}" + (f" read with {json.dumps(options, sort_keys=True, default=str)}" if options else "")
 
 
 _PROCESS_CACHE: dict = {}
@@ -175,6 +242,12 @@ class WholeFileSource(GridSource):
     def read(self, i0, i1, j0, j1) -> PopulationGrid:
         self._check(i0, i1, j0, j1)
         return self._grid(self._load().people[i0:i1, j0:j1], i0, j0)
+
+    def input_paths(self) -> tuple[Path, ...]:
+        return _files_of(self.path)
+
+    def _digest(self, h) -> str:
+        return _digest_files(h, self.path, self.options)
 
 
 class GeoTiffSource(GridSource):
@@ -237,6 +310,12 @@ class GeoTiffSource(GridSource):
         check_persons_per_area(values, d * d, f"{Path(self.path).name} band {self.band} (window from row {i0}, "
                                f"column {j0})", "window pixel")
         return self._grid(values, i0, j0)
+
+    def input_paths(self) -> tuple[Path, ...]:
+        return _files_of(self.path)
+
+    def _digest(self, h) -> str:
+        return _digest_files(h, self.path, {"band": self.band})
 
 
 class _NotWindowable(ValueError):
@@ -310,6 +389,12 @@ class VectorGridSource(GridSource):
         keep = (i >= 0) & (i < i1 - i0) & (j >= 0) & (j < j1 - j0)
         np.add.at(people, (i[keep], j[keep]), counts[keep])
         return self._grid(people, i0, j0)
+
+    def input_paths(self) -> tuple[Path, ...]:
+        return _files_of(self.path)
+
+    def _digest(self, h) -> str:
+        return _digest_files(h, self.path, {"column": self.column, "layer": self.layer})
 
 
 _SSB_CHUNK = 1 << 16  # lines parsed at a time
@@ -403,6 +488,12 @@ class SsbCsvSource(GridSource):
             keep = (i >= 0) & (i < i1 - i0) & (j >= 0) & (j < j1 - j0)
             np.add.at(people, (i[keep], j[keep]), c[keep])
         return self._grid(people, i0, j0)
+
+    def input_paths(self) -> tuple[Path, ...]:
+        return _files_of(self.path)
+
+    def _digest(self, h) -> str:
+        return _digest_files(h, self.path, {})
 
 
 def grid_source(grid, column: str | None = None, **options) -> GridSource:
