@@ -1,7 +1,10 @@
 """The ``skyrisk`` command.
 
 Every sub-command prints a short readable table, or one JSON object with ``--json``. Bad input
-exits with status 2 and a one-line message naming the argument; never a traceback.
+exits with status 2 and a one-line message naming the argument; never a traceback. Text that
+comes from the user or a file (a plan's name, a path, a message quoting a file) is printed with
+its control characters escaped (:func:`core.validate.printable`), so that it cannot move the
+cursor, clear the screen or start a line of its own; JSON escapes them by itself.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import os
 import sys
 
 from core.batch.cli import add_batch_parser
+from core.validate import printable
 
 __all__ = ["main"]
 
@@ -22,6 +26,20 @@ log = logging.getLogger("skyrisk")
 _ZONES_PRESET_CHOICES = ("su2022", "skyrisk")
 _CRITICAL_AREA_CHOICES = ("dalamagkidis", "jarus", "jarus_no_obstacles")
 _DESCENT_CHOICES = ("su2022", "casex")
+
+# The library's keyword arguments that lift a refusal (core.flightplan.geojson.KeywordError) and
+# the options that pass them here: a message names the option, never the keyword.
+_OPTION_OF_KEYWORD = {
+    "altitude": "--altitude ",
+    "max_points": "--max-points ",
+    "max_extent_m": "--max-extent ",
+    "max_vertices": "--max-vertices ",
+}
+# The defaults of those options, written out so that the parser imports no model (tests check
+# that they agree with core.flightplan).
+_MAX_POINTS_DEFAULT = 10_000
+_MAX_EXTENT_DEFAULT_M = 1_000_000.0
+_MAX_VERTICES_DEFAULT = 100_000
 
 
 class _Parser(argparse.ArgumentParser):
@@ -87,7 +105,7 @@ def _grid_and_defaults(args, needed: tuple[str, ...]):
 
 def _table(rows: list[tuple[str, str]]) -> str:
     width = max(len(k) for k, _ in rows)
-    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+    return "\n".join(f"{k:<{width}}  {printable(v)}" for k, v in rows)
 
 
 def _cmd_exposure(args) -> int:
@@ -95,8 +113,9 @@ def _cmd_exposure(args) -> int:
     from core.flightplan.geojson import read_linestring, to_grid_crs
 
     grid = _grid_and_defaults(args, ("r",))
-    vertices, crs = read_linestring(args.path)
+    vertices, crs = read_linestring(args.path, max_vertices=args.max_vertices)
     vertices = to_grid_crs(vertices, crs, grid.crs)
+    _check_r(grid, args.r, vertices)
     result = path_exposure(grid, vertices, args.r)
     if args.json:
         print(json.dumps(result.as_dict()))
@@ -119,6 +138,19 @@ def _cmd_exposure(args) -> int:
     return 0
 
 
+def _check_r(grid, r, vertices=None) -> None:
+    """--r at least the smallest half-width the buffer counts keep exact (before any work)."""
+    from core.exposure.path import MIN_R_RELATIVE, minimum_r
+
+    low = minimum_r(grid, vertices)
+    if r is not None and math.isfinite(r) and 0 < r < low:
+        raise ValueError(
+            f"--r must be at least {low:.3g} m on this grid and path ({MIN_R_RELATIVE:g} × {low / MIN_R_RELATIVE:,.0f} m, "
+            f"the size of the coordinates), got {r:g} m: below it, rounding can put the buffer bound below the "
+            "people under the path"
+        )
+
+
 def _progress_printer(enabled: bool):
     """A progress callback that writes one updating line to stderr (never cancels)."""
     if not enabled:
@@ -126,7 +158,7 @@ def _progress_printer(enabled: bool):
 
     def report(fraction, message):
         pct = "" if fraction is None else f"{fraction:6.1%} "
-        sys.stderr.write(f"\r{pct}{message}\033[K")
+        sys.stderr.write(f"\r{pct}{printable(message)}\033[K")
         sys.stderr.flush()
         return False
 
@@ -159,6 +191,7 @@ def _cmd_pareto(args) -> int:
     from core.routing.workflow import frontier_certificate, route_rows, with_families
 
     grid = _grid_and_defaults(args, ("r", "sigma", "start", "goal"))
+    _check_r(grid, args.r)  # the routes' union exposure is counted at the end
     graph = build_graph(grid, args.r, args.sigma, no_fly=getattr(args, "no_fly", None) or None, weight=args.weight)
     progress = _progress_printer(args.verbose)
     if args.method == "cover":
@@ -216,7 +249,7 @@ def _cmd_pareto(args) -> int:
     print(header)
     for k, r in enumerate(routes):
         print(f"{k:>4}  {r['length_m']:>10,.1f}  {r['people']:>10,.1f}  {r['people_union']:>10,.1f}  "
-              f"{r['efr_per_flight_hour']:>9.2e}  {'*' if r['on_hull'] else ' ':^4}  {r['family']}")
+              f"{r['efr_per_flight_hour']:>9.2e}  {'*' if r['on_hull'] else ' ':^4}  {printable(r['family'])}")
         if args.smooth:
             sm = r["smoothed"]
             print(f"{'':>4}  {sm['length_m']:>10,.1f}  {sm['people']:>10,.1f}  (smoothed, {len(sm['vertices'])} vertices)")
@@ -269,7 +302,7 @@ def _cmd_vehicles(args) -> int:
         return 0
     print(f"{'name':<20} {'kind':<11} {'mass kg':>9} {'cruise m/s':>10} {'alt m':>6}  crash rate /fh")
     for r in rows:
-        print(f"{r['name']:<20} {r['kind']:<11} {r['mass_kg']:>9,.1f} {r['cruise_speed_m_s']:>10.1f} "
+        print(f"{printable(r['name']):<20} {printable(r['kind']):<11} {r['mass_kg']:>9,.1f} {r['cruise_speed_m_s']:>10.1f} "
               f"{r['altitude_m']:>6.0f}  {r['crash_rate_per_flight_hour']:.0e} ({r['crash_rate_class']})")
     return 0
 
@@ -290,8 +323,25 @@ def _cmd_assess(args) -> int:
     from core.scenarios.registry import get_scenario
 
     scenario = get_scenario(args.scenario)
+    # A plain LineString takes the defaults of --vehicle or the scenario's vehicle; a skyrisk plan
+    # carries its speeds and heights, and names its own vehicle, which --vehicle overrides.
     vehicle = get_vehicle(args.vehicle or scenario.vehicle)
-    plan = FlightPlan.read(args.plan, default_altitude=vehicle.altitude, default_speed=vehicle.cruise_speed)
+    plan = FlightPlan.read(args.plan, default_altitude=vehicle.altitude, default_speed=vehicle.cruise_speed,
+                           altitude=args.altitude, max_points=args.max_points, max_extent_m=args.max_extent)
+    if args.vehicle is not None:
+        vehicle_source = "--vehicle"
+    elif plan.vehicle is not None:
+        from core.models.vehicles import VEHICLES
+
+        if plan.vehicle not in VEHICLES:
+            raise ValueError(
+                f"{args.plan}: the plan's vehicle {plan.vehicle!r} is not in the catalogue "
+                f"({', '.join(sorted(VEHICLES))}; see skyrisk vehicles); pass --vehicle NAME to assess it with one"
+            )
+        vehicle = get_vehicle(plan.vehicle)
+        vehicle_source = "plan"
+    else:
+        vehicle_source = "scenario"
     # All of the scenario's layers (zones, roads, airports, TFRs), as the dashboard assesses;
     # the zones in the classes of the chosen preset.
     table = assess(plan, vehicle, **scenario.assess_layers(args.zones_preset), wind_speed=args.wind_speed,
@@ -305,10 +355,13 @@ def _cmd_assess(args) -> int:
     models = {k: table.attrs[k] for k in ("zones_preset", "critical_area_model", "descent_model", "fatality_model")}
     if args.json:
         print(json.dumps({"segments": segments, "totals": {k: _json_value(v) for k, v in totals.items()},
-                          "threshold": args.threshold, **models}))
+                          "threshold": args.threshold, **models, "vehicle": vehicle.name,
+                          "vehicle_source": vehicle_source}))
         return 0
-    print(f"{plan.name or args.plan}: {len(segments)} segments, {totals['length_m']:,.0f} m, "
-          f"{totals['duration_s'] / 60:.1f} min, vehicle {vehicle.name}, scenario {scenario.name}")
+    whose = {"--vehicle": "from --vehicle", "plan": "the plan's", "scenario": "the scenario's"}[vehicle_source]
+    print(f"{printable(plan.name or args.plan)}: {len(segments)} segments, {totals['length_m']:,.0f} m, "
+          f"{totals['duration_s'] / 60:.1f} min, vehicle {printable(vehicle.name)} ({whose}), "
+          f"scenario {printable(scenario.name)}")
     print(f"zones preset {models['zones_preset'] or '(no zones)'}, critical area {models['critical_area_model']}, "
           f"descent {models['descent_model']}, fatality {models['fatality_model']}")
     outside = totals["outside_fraction"] > 0
@@ -353,7 +406,8 @@ def _cmd_scenarios(args) -> int:
         shape = "x".join(map(str, r["grid_shape"])) if r.get("grid_shape") else "(no file)"
         persons = f"{r['persons']:,.0f}" if r.get("persons") is not None else "-"
         cell = f"{r['cell_size_m']:g}" if r.get("cell_size_m") else "-"
-        print(f"{r['name']:<16} {shape:>9} {cell:>7} {persons:>10}  {layers:<22}  {r['description'][:60]}")
+        print(f"{printable(r['name']):<16} {shape:>9} {cell:>7} {persons:>10}  {layers:<22}  "
+              f"{printable(r['description'][:60])}")
     return 0
 
 
@@ -366,6 +420,8 @@ def _parser() -> argparse.ArgumentParser:
     _grid_arguments(p)
     p.add_argument("--path", required=True, metavar="PATH.geojson", help="a LineString, lon/lat unless its 'crs' says otherwise")
     p.add_argument("--r", type=float, metavar="METRES", help="impact half-width r [m] (default: the scenario's)")
+    p.add_argument("--max-vertices", type=int, default=_MAX_VERTICES_DEFAULT, metavar="N",
+                   help=f"refuse a path of more vertices (default {_MAX_VERTICES_DEFAULT:,}; about 90 µs each)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=_cmd_exposure)
 
@@ -412,7 +468,16 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("assess", help="ground and air risk of a flight plan, segment by segment")
     p.add_argument("--plan", required=True, metavar="PLAN.geojson", help="a flight plan (or a plain LineString)")
     p.add_argument("--scenario", required=True, metavar="NAME", help="an embedded scenario (synthetic-city, ...)")
-    p.add_argument("--vehicle", metavar="NAME", help="a catalogue vehicle (default: the scenario's)")
+    p.add_argument("--vehicle", metavar="NAME",
+                   help="a catalogue vehicle (default: the plan's own \"vehicle\", else the scenario's)")
+    p.add_argument("--altitude", type=float, metavar="M",
+                   help="fly every point at M m above ground, whatever heights the plan holds; needed for a plan "
+                        "whose heights are all 0 (default: the plan's heights; a 2-D LineString flies at the "
+                        "vehicle's altitude)")
+    p.add_argument("--max-points", type=int, default=_MAX_POINTS_DEFAULT, metavar="N",
+                   help=f"refuse a plan of more points (default {_MAX_POINTS_DEFAULT:,}; about 1.5 ms each)")
+    p.add_argument("--max-extent", type=float, default=_MAX_EXTENT_DEFAULT_M, metavar="METRES",
+                   help=f"refuse a plan with a point farther from the take-off (default {_MAX_EXTENT_DEFAULT_M:,.0f} m)")
     p.add_argument("--wind-speed", type=float, default=0.0, metavar="M_S", help="wind speed [m/s]")
     p.add_argument("--wind-from", type=float, default=0.0, metavar="DEG", help="direction the wind blows from [deg]")
     p.add_argument("--threshold", type=float, default=None, metavar="X",
@@ -463,16 +528,28 @@ def _interrupted(exc: BaseException) -> bool:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status (0 ok, 2 bad input, 130 interrupted)."""
+    """Run the command line; returns the exit status (0 ok, 1 out of memory, 2 bad input, 130
+    interrupted)."""
+    from core.flightplan.geojson import KeywordError
+
     args = _parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(message)s")
     try:
         return args.run(args)
     except (ValueError, OSError) as exc:
+        if isinstance(exc, KeywordError) and exc.keyword in _OPTION_OF_KEYWORD:
+            text = exc.worded(_OPTION_OF_KEYWORD[exc.keyword])  # the remedy names our option
+        else:
+            text = str(exc)
         # one line, whatever the message holds (a reader may quote a file's broken text)
-        message = " ".join(str(exc).split()) or type(exc).__name__
+        message = printable(text.strip()) or type(exc).__name__
         print(f"skyrisk {args.command}: error: {message}", file=sys.stderr)
         return 2
+    except MemoryError as exc:
+        detail = printable(str(exc).strip()) or "no detail"
+        print(f"{chr(10) if args.verbose else ''}skyrisk {args.command}: error: out of memory ({detail}); the input "
+              "needs more memory than this machine can give", file=sys.stderr)
+        return 1
     except (KeyboardInterrupt, SystemError) as exc:
         if not _interrupted(exc):
             raise

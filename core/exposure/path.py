@@ -31,7 +31,13 @@ the population raster with a fixed area-fraction kernel (:func:`offset_kernel`,
 :func:`offset_edge_weights`); the discs at the vertices are one more (:func:`vertex_disc_people`).
 
 All areas are exact up to floating-point rounding (see :mod:`core.geometry.convex` and
-:mod:`core.geometry.buffer_area`).
+:mod:`core.geometry.buffer_area`). That rounding is absolute, about ε·X per boundary point with X
+the coordinates' size relative to the grid's corner, so relative to a strip of width 2r it is
+about ε·X/r (measured: at most 0.03·ε·X/r on seeded random paths). The buffer functions
+(:func:`buffer_edge_weights`, :func:`buffer_bound`, :func:`union_exposure`,
+:func:`path_exposure`) therefore take r ≥ :func:`minimum_r` = :data:`MIN_R_RELATIVE` · X (1 mm
+on a 10 km grid), where the buffer bound stays above the union exposure to within 1e-9 of it;
+below, at r = 1e-6 m, it fell short by 4e-5.
 """
 
 from __future__ import annotations
@@ -67,7 +73,15 @@ __all__ = [
     "kernel_reach",
     "disc_kernel",
     "vertex_disc_people",
+    "MIN_R_RELATIVE",
+    "minimum_r",
 ]
+
+MIN_R_RELATIVE = 1e-7
+"""Smallest impact half-width of the buffer functions, relative to the size X of the
+coordinates [-] (see :func:`minimum_r`). The rounding measured at r is at most 0.03·ε·X/r
+relative (ε = 2.2e-16); at r = 1e-7·X that is 7e-11, 15 times below the 1e-9 to which the
+buffer bound is kept above the union exposure."""
 
 # The segment rectangle's one formula (core.geometry.rectangle), compiled and inlined here.
 rectangle_xy = numba.njit(cache=True, inline="always")(rectangle.rectangle_xy)
@@ -76,6 +90,41 @@ def _grid_arg(grid) -> PopulationGrid:
     if not isinstance(grid, PopulationGrid):
         raise ValueError(f"grid must be a core.population.grid.PopulationGrid, got {type(grid).__name__}")
     return grid
+
+
+def minimum_r(grid: PopulationGrid, vertices=None) -> float:
+    """Smallest impact half-width r [m] that the buffer functions take for ``vertices`` on ``grid``.
+
+    ``MIN_R_RELATIVE · X``, with X the larger of the grid's larger side and the farthest
+    coordinate of ``vertices`` from the grid's top-left corner (the sweep works relative to
+    it) [m]: 1 mm on a 10 km grid. Below it, rounding of order ε·X/r could put the buffer bound
+    below the union exposure, against its invariant (module docstring).
+
+    Parameters
+    ----------
+    grid : PopulationGrid
+    vertices : array_like, shape (n, 2), optional
+        Polyline in the grid's CRS [m]; default: paths inside the grid (graph routes).
+    """
+    grid = _grid_arg(grid)
+    size = max(grid.extent_m, grid.cell_size)
+    if vertices is not None:
+        v = vertices_array("vertices", vertices, min_vertices=1)
+        size = max(size, float(np.abs(v - (grid.x0, grid.y0)).max()))
+    return MIN_R_RELATIVE * size
+
+
+def _buffer_r(grid, v, r) -> float:
+    """``r`` checked for the buffer functions: within the grid's reach and ≥ :func:`minimum_r`."""
+    r = grid.within_reach("r", r)
+    low = minimum_r(grid, v)
+    if r < low:
+        raise ValueError(
+            f"r must be at least {low:.3g} m here ({MIN_R_RELATIVE:g} × {low / MIN_R_RELATIVE:,.0f} m, the larger of "
+            f"the grid's larger side and the path's farthest vertex from the grid's corner), got {r:g} m: below "
+            "it, rounding in the buffer areas (about ε·X/r relative) can put the buffer bound below the union exposure"
+        )
+    return r
 
 
 def segment_lengths(vertices) -> np.ndarray:
@@ -170,7 +219,7 @@ def _people_in(grid, vertices, r) -> float:
 def _buffer_parts(grid, vertices, r):
     """People in each segment's capsule (n − 1,) and in each vertex's disc (n,) [persons]."""
     v = vertices_array("vertices", vertices)
-    r = grid.within_reach("r", r)
+    r = _buffer_r(grid, v, r)
     # Relative to the grid's corner, as buffer_cell_areas does for its sweep.
     local = v - (grid.x0, grid.y0)
     unique, back = np.unique(local, axis=0, return_inverse=True)
@@ -196,7 +245,7 @@ def buffer_edge_weights(grid: PopulationGrid, vertices, r: float) -> np.ndarray:
     vertices : array_like, shape (n, 2)
         Polyline in the grid's CRS [m], n ≥ 2.
     r : float
-        Impact half-width [m], > 0.
+        Impact half-width [m], from :func:`minimum_r` to the grid's reach.
 
     Returns
     -------
@@ -214,7 +263,8 @@ def buffer_bound(grid: PopulationGrid, vertices, r: float) -> float:
     :func:`union_exposure` (up to rounding), equal to it on a straight path, above it only by
     the inner overlaps at turns and where non-adjacent segments overlap (module docstring).
     What the Pareto engine's default weight sums to for a whole route (``Route.people``), and
-    ``people_buffer`` of ``skyrisk exposure --json``.
+    ``people_buffer`` of ``skyrisk exposure --json``. ``r`` ≥ :func:`minimum_r`, where
+    rounding keeps that invariant.
     """
     capsules, discs = _buffer_parts(_grid_arg(grid), vertices, r)
     c = np.maximum(capsules - 0.5 * (discs[:-1] + discs[1:]), 0.0)
@@ -223,7 +273,7 @@ def buffer_bound(grid: PopulationGrid, vertices, r: float) -> float:
 
 def _union(grid, vertices, r):
     v = vertices_array("vertices", vertices, min_vertices=1)
-    r = grid.within_reach("r", r)
+    r = _buffer_r(grid, v, r)
     rows, cols, areas, buffer_area = buffer_cell_areas(
         v, r, grid.x0, grid.y0, grid.cell_size, grid.shape
     )
@@ -243,7 +293,7 @@ def union_exposure(grid: PopulationGrid, vertices, r: float) -> float:
     vertices : array_like, shape (n, 2)
         Polyline in the grid's CRS [m], n ≥ 1 (a single point gives a disc).
     r : float
-        Impact half-width [m], > 0.
+        Impact half-width [m], from :func:`minimum_r` to the grid's reach.
 
     Returns
     -------
@@ -293,7 +343,7 @@ def path_exposure(
     vertices : array_like, shape (n, 2)
         Polyline in the grid's CRS [m], n ≥ 2, with a positive total length.
     r : float
-        Impact half-width [m], > 0.
+        Impact half-width [m], from :func:`minimum_r` to the grid's reach.
     fatality_probability, mtbf_hours : float
         P [-] and MTBF [h] of :func:`core.exposure.efr.expected_fatality_rate`.
 
@@ -313,7 +363,7 @@ def path_exposure(
     """
     grid = _grid_arg(grid)
     v = vertices_array("vertices", vertices)
-    r = grid.within_reach("r", r)
+    r = _buffer_r(grid, v, r)
     length = path_length(v)
     if length == 0.0:
         raise ValueError("vertices must describe a path of positive length; all vertices coincide")
