@@ -22,6 +22,13 @@ FILL_DELAY    ?= 10
 WORKER        ?= 1
 CULL_IDLE     ?= 600
 CULL_INTERVAL ?= 60
+# A visitor's kernel that no page has connected to (a link preview, curl) is shut down once it has
+# exchanged no message for CONNECT_TIMEOUT s, i.e. that long after its page was sent (0: left to the
+# idle culler). At most MAX_KERNELS visitors' kernels at once (the POOL comes on top; about 180 MiB
+# each with the worker): the next visitor gets "the server is full, try again in a minute" (HTTP 503).
+# The server is dashboard/serve.py: Voila with these two rules; every other option is Voila's own.
+CONNECT_TIMEOUT ?= 40
+MAX_KERNELS   ?= 8
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
@@ -45,13 +52,15 @@ app: install
 	    $(BIN)/python -m dashboard.worker --socket "$$dir/worker.sock" --parent $$$$ --remove-dir & \
 	    export SKYRISK_WORKER="$$dir/worker.sock"; \
 	fi; \
-	exec $(BIN)/voila notebooks/app.ipynb --no-browser --port=$(PORT) \
+	exec $(BIN)/python -m dashboard.serve notebooks/app.ipynb --no-browser --port=$(PORT) \
 	    --Voila.ip=$(HOST) --show_tracebacks=False --strip_sources=True \
 	    --preheat_kernel=True --pool_size=$(POOL) --VoilaKernelManager.fill_delay=$(FILL_DELAY) \
 	    --Voila.tornado_settings=disable_check_xsrf=True \
 	    --MappingKernelManager.cull_idle_timeout=$(CULL_IDLE) \
 	    --MappingKernelManager.cull_interval=$(CULL_INTERVAL) \
 	    --MappingKernelManager.cull_connected=True \
+	    --SkyriskKernelManager.max_kernels=$(MAX_KERNELS) \
+	    --SkyriskKernelManager.connect_timeout=$(CONNECT_TIMEOUT) \
 	    --VoilaExecutor.iopub_timeout=60 $(VOILA_ARGS)
 
 test: install

@@ -1,0 +1,187 @@
+"""Issue 22: the served app's kernels are bounded, without a browser.
+
+* A page nobody opens (a link preview, ``curl``: a plain GET, no websocket) has its kernel shut
+  down within a minute (``make app``'s CONNECT_TIMEOUT, 40 s after its page was sent), where it
+  used to be held for CULL_IDLE = 600 s.
+* Beyond MAX_KERNELS visitors' kernels, a new visitor gets "the server is full, try again in a
+  minute" (HTTP 503, ``Retry-After``) and no kernel.
+
+The server is ``make app`` itself (tests.browser_support.MakeAppServer) with its defaults but
+MAX_KERNELS = 2 and a short FILL_DELAY; the unit tests drive dashboard.serve's kernel manager
+with stand-in kernels.
+"""
+
+from __future__ import annotations
+
+import time
+import urllib.error
+import urllib.request
+from datetime import datetime, timedelta, timezone
+from types import SimpleNamespace
+
+import pytest
+
+from .browser_support import MakeAppServer, page_kernel_id, require_make
+
+MAX_KERNELS = 2
+CULL_WITHIN = 70  # s: CONNECT_TIMEOUT (40 s) + its check (5 s) + the shutdown, with room for a loaded machine
+TIMEOUT = 180  # s: a hang guard for one page (a cold kernel runs the notebook)
+
+
+# --- the kernel manager alone -------------------------------------------------------------------
+
+
+def _manager(**traits):
+    from dashboard.serve import SkyriskKernelManager
+
+    return SkyriskKernelManager(**traits)
+
+
+def _kernel(idle_s: float, state: str = "idle"):
+    return SimpleNamespace(last_activity=datetime.now(timezone.utc) - timedelta(seconds=idle_s), execution_state=state)
+
+
+class _Done:
+    """A finished pool task of Voila's VoilaKernelManager."""
+
+    def __init__(self, kernel_id):
+        self.kernel_id = kernel_id
+
+    def done(self):
+        return True
+
+    def cancelled(self):
+        return False
+
+    def exception(self):
+        return None
+
+    def result(self):
+        return {"kernel_id": self.kernel_id}
+
+
+def test_pooled_kernels_are_not_visitors_and_the_cap_counts_the_rest():
+    km = _manager(max_kernels=2)
+    km._kernels = {"pooled": _kernel(500), "starting": _kernel(0), "a": _kernel(1)}
+    km._pools = {"app.ipynb": [_Done("pooled")]}
+    km._preheating.add("starting")
+    assert km.visitor_kernel_ids() == ["a"]
+    assert not km.is_full()
+    km._kernels["b"] = _kernel(1)
+    assert km.is_full() and km.visitor_kernels() == 2
+    km._kernels.pop("b")
+    km._visitor_starts = 1  # one being started, not yet in the map
+    assert km.is_full()
+
+
+def test_only_unconnected_idle_visitors_kernels_are_shut_down():
+    km = _manager(connect_timeout=40.0)
+    km._kernels = {
+        "curl": _kernel(45),  # its page was sent 45 s ago, nobody connected
+        "fresh": _kernel(10),  # sent 10 s ago: its browser may still be loading the page
+        "rendering": _kernel(100, "busy"),  # still running its notebook for the request
+        "browser": _kernel(300),  # a page connected to it once: the idle culler's business
+        "pooled": _kernel(900),  # nobody asked for it yet
+    }
+    km._pools = {"app.ipynb": [_Done("pooled")]}
+    km._ever_connected.add("browser")
+    assert km.unconnected_kernel_ids() == ["curl"]
+
+
+def test_a_connection_is_remembered_until_the_kernel_goes():
+    km = _manager()
+    km._kernel_connections["k"] = 0
+    km.notify_connect("k")
+    km.notify_disconnect("k")
+    assert "k" in km._ever_connected  # a page that connected once is not a link preview
+    km._kernels = {}
+    km.remove_kernel("k")
+    assert "k" not in km._ever_connected
+
+
+def test_a_visitor_kernel_beyond_the_cap_is_refused_by_start_kernel_too():
+    import asyncio
+
+    from dashboard.serve import ServerFull
+
+    km = _manager(max_kernels=1)
+    km._kernels = {"a": _kernel(1)}
+    km.connect_timeout = 0.0  # no checker: there is no loop to run it on here
+    with pytest.raises(ServerFull) as info:
+        asyncio.run(km.start_kernel(kernel_name="python3", env={"VOILA_PREHEAT": "False"}))
+    assert info.value.status_code == 503 and info.value.kernels == 1
+
+
+def test_the_full_page_says_so_and_retries():
+    from dashboard.serve import FULL_PAGE, RETRY_AFTER
+
+    page = FULL_PAGE.format(kernels=8, retry=RETRY_AFTER)
+    assert "The server is full, try again in a minute" in page
+    assert f'http-equiv="refresh" content="{RETRY_AFTER}"' in page and RETRY_AFTER == 60
+
+
+# --- make app, served ---------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    require_make()
+    app = MakeAppServer(tmp_path_factory.mktemp("make-app") / "make-app.log", env={"SKYRISK_OFFLINE": "1"},
+                        make_vars={"MAX_KERNELS": MAX_KERNELS, "FILL_DELAY": 2})
+    try:
+        app.wait_ready()
+        app.wait_pool()
+        yield app
+    finally:
+        app.stop()
+
+
+def _get(url: str):
+    """(status, html, headers) of a plain GET: no browser, so nobody connects to the kernel."""
+    try:
+        with urllib.request.urlopen(url, timeout=TIMEOUT) as r:
+            return r.status, r.read().decode("utf-8", "replace"), r.headers
+    except urllib.error.HTTPError as e:
+        return e.code, e.read().decode("utf-8", "replace"), e.headers
+
+
+def _wait_until(predicate, deadline: float, what: str, server) -> None:
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"{what}; server log:\n{server.log()}")
+        time.sleep(0.5)
+
+
+@pytest.mark.slow
+def test_plain_gets_hold_no_kernel_past_a_minute_and_the_cap_answers_full(server):
+    pooled = len(server.kernel_processes())
+    held = []
+    for _ in range(MAX_KERNELS):
+        status, html, _ = _get(server.url)
+        assert status == 200, html[-2000:]
+        held.append((page_kernel_id(html), time.monotonic()))
+    assert all(server.kernel_alive(k) for k, _ in held)
+
+    # The cap: one more visitor gets the friendly page, and no kernel.
+    before = len(server.kernel_processes())
+    status, html, headers = _get(server.url)
+    assert status == 503, html[-2000:]
+    assert "The server is full, try again in a minute" in html and '"kernelId"' not in html
+    assert headers["Retry-After"] == "60"
+    assert len(server.kernel_processes()) <= before
+    assert "Server full (2 visitors' kernels)" in server.full_log()
+
+    # Nobody connected: each page's kernel goes within a minute of its page, not after CULL_IDLE.
+    for kernel_id, sent in held:
+        _wait_until(lambda k=kernel_id: not server.kernel_alive(k), sent + CULL_WITHIN,
+                    f"the kernel {kernel_id} of a page nobody opened is still there {CULL_WITHIN} s after its page",
+                    server)
+    log = server.full_log()
+    for kernel_id, _ in held:
+        assert f"Culling kernel {kernel_id}: no page connected to it" in log
+    _wait_until(lambda: len(server.kernel_processes()) <= pooled, time.monotonic() + 60,
+                "more kernels than the pool remain", server)
+
+    # Seats are free again.
+    status, html, _ = _get(server.url)
+    assert status == 200 and page_kernel_id(html)
