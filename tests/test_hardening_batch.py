@@ -559,7 +559,9 @@ def test_a_real_scheduler_passes_the_probe_quietly(caplog):
 
     from distributed import LocalCluster
 
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as lc:
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp://",
+                      dashboard_address=None) as lc:
+        assert lc.scheduler_address.startswith("tcp://")  # probed as --scheduler's would be
         with caplog.at_level(logging.INFO, logger="distributed"):
             probe_scheduler(lc.scheduler_address)
             time.sleep(0.3)

@@ -1,7 +1,11 @@
 """``skyrisk batch``: the command-line face of :func:`core.batch.run_pairs`.
 
 ``core.cli`` adds the sub-command with :func:`add_batch_parser`; :func:`batch_command` runs it.
-Bad input raises ``ValueError`` (``core.cli.main`` prints it as one line, status 2); Ctrl-C
+Bad input raises ``ValueError`` (``core.cli.main`` prints it as one line, status 2): also an
+``--out`` that is an input, cannot be written, was not written by ``skyrisk batch`` or holds
+results of other inputs (:func:`core.batch.run.check_output`, before any work), a ``--scheduler``
+where no Dask scheduler answers (:func:`core.batch.scheduler.connect_scheduler`, within 10 s),
+and a ``MemoryError`` (with what was being done and its size). Ctrl-C
 cancels the cluster's tasks, closes the cluster, and lets ``KeyboardInterrupt`` through
 (``main`` prints ``skyrisk batch: interrupted``, status 130).
 """
@@ -39,7 +43,8 @@ def add_batch_parser(subparsers) -> None:
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, metavar="N",
                        help="worker processes of a local Dask cluster (default: the machine's cores)")
-    where.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster, e.g. tcp://host:8786")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster, e.g. tcp://host:8786 "
+                                                             "(an address where no scheduler answers fails within 10 s)")
     p.add_argument("--max-detour", type=float, default=None, metavar="D",
                    help="only routes up to D times the straight distance (default: each pair's whole hull, "
                         "as on the whole grid)")
@@ -49,7 +54,8 @@ def add_batch_parser(subparsers) -> None:
                    help=f"pairs per chunk written to --out (default {DEFAULT_CHUNK_SIZE})")
     p.add_argument("--out", required=True, metavar="RESULTS",
                    help="RESULTS.parquet (GeoParquet, summary in RESULTS.summary.parquet) or RESULTS.gpkg (layers "
-                        "routes and summary); the same --out again resumes")
+                        "routes and summary); the same --out again resumes (with the same inputs only); a file "
+                        "skyrisk batch did not write is never overwritten")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(run=batch_command)
 
@@ -106,7 +112,7 @@ def _cli_names(args) -> dict:
     """How ``check_output``'s messages name the inputs on the command line."""
     return {"out": "--out", "grid": "--grid" if args.grid is not None else "--scenario", "pairs": "--pairs",
             "r_m": "--r", "sigma_m": "--sigma", "method": "--method", "weight": "--weight",
-            "max_detour": "--max-detour", "no_fly": "--scenario's no-fly areas"}
+            "max_detour": "--max-detour", "no_fly": "--scenario"}
 
 
 class _Step:
@@ -142,8 +148,11 @@ def batch_command(args) -> int:
 def _batch(args, step) -> int:
     from .provenance import run_marker
     from .run import check_output, output_format, pair_parameters, read_pairs, run_pairs, summary_path
-    from .scheduler import connect_scheduler
+    from .scheduler import connect_scheduler, probe_scheduler
 
+    if args.scheduler is not None:  # an address where no scheduler is fails first, in seconds
+        step(f"probing --scheduler {args.scheduler}")
+        probe_scheduler(args.scheduler, name="--scheduler")
     step(f"reading the grid ({_file_size(args.grid)} in {args.grid!r})" if args.grid else
          f"building the scenario {args.scenario!r}")
     source, r, sigma, no_fly = _source_and_defaults(args)

@@ -1,7 +1,9 @@
 """Many start–goal pairs at once: :func:`run_pairs`, on a Dask cluster or in this process.
 
 Each pair is one task (:func:`core.batch.window.solve_pair`) that reads only its window of the
-grid and returns routes certified equal to the whole grid's. Results are written chunk by chunk
+grid and returns routes certified equal to the whole grid's. Pairs with the same coordinates
+(start and goal, to the bit) are one task, whose result every one of their ids gets (each id its
+own rows, equal but for ``pair_id``). Results are written chunk by chunk
 (each chunk's files written under a temporary name and renamed, the summary last), so an
 interrupted run loses at most the chunk in flight, and a run with the same ``out`` resumes:
 pairs already in it are skipped.
@@ -14,6 +16,13 @@ Output, chosen by the extension of ``out``:
 While a run is under way, finished chunks sit in the folder ``RESULTS.parts`` (GeoParquet);
 at the end they are merged into the files above (written whole under a temporary name, then
 renamed) and the folder is removed. :func:`read_results` reads either.
+
+Every file written carries a marker (:mod:`core.batch.provenance`: the grid's SHA-256, the
+parameters, the no-fly areas). :func:`check_output` runs before any work: ``out`` (its summary,
+its chunk folder) must be no input file, its folder must exist and be writable, any file already
+there must carry the marker (a batch never writes over a file it did not write), and a resume
+must have the same grid, no-fly areas, r, σ, method, weight and max_detour, and the same
+coordinates under every pair id ``out`` holds already. Otherwise it raises, saying what differs.
 """
 
 from __future__ import annotations
@@ -38,7 +47,8 @@ from .sources import grid_source as open_grid_source
 from .window import PairParameters, solve_pair
 
 __all__ = ["BATCH_METHODS", "ROUTE_COLUMNS", "SUMMARY_COLUMNS", "run_pairs", "read_pairs", "read_results",
-           "summary_path", "output_format", "pair_parameters", "DEFAULT_CHUNK_SIZE", "DEFAULT_MAX_WINDOW_CELLS"]
+           "summary_path", "output_format", "pair_parameters", "check_output", "LIBRARY_NAMES", "DEFAULT_CHUNK_SIZE",
+           "DEFAULT_MAX_WINDOW_CELLS"]
 
 BATCH_METHODS = FRONTIER_METHODS
 """Frontier methods of a batch: the lower convex hull (:func:`core.lower_hull`) or the exact
@@ -659,7 +669,8 @@ def run_pairs(grid_source, pairs, r: float, sigma: float, *, method: str = "hull
         Label budget of the exact search (:func:`core.exact_frontier`); a pair over it fails.
     out : str or path-like, optional
         ``.parquet`` or ``.gpkg`` to write the results to, chunk by chunk; a run with the same
-        ``out`` and parameters resumes (pairs already in it are skipped, failed ones too).
+        ``out`` and inputs resumes (pairs already in it are skipped, failed ones too). Checked
+        before any work by :func:`check_output`.
     client : distributed.Client, optional
         Run the pairs as tasks on this Dask cluster (one task per pair; the grid source is sent
         to every worker once). None: one after another in this process.
@@ -685,8 +696,10 @@ def run_pairs(grid_source, pairs, r: float, sigma: float, *, method: str = "hull
     ------
     ValueError
         On a bad parameter, a pairs file without the needed columns, an ``out`` of another
-        extension or holding results of other parameters. Bad rows and failing pairs do not
-        raise: each gets its error in the summary.
+        extension, or one :func:`check_output` refuses (an input file, not writable, not
+        written by a batch, holding results of another grid, other parameters or no-fly areas,
+        or of pair ids whose coordinates moved). Bad rows and failing pairs do not raise: each
+        gets its error in the summary.
     core.Cancelled
         When ``progress`` asks to stop.
 
@@ -695,7 +708,8 @@ def run_pairs(grid_source, pairs, r: float, sigma: float, *, method: str = "hull
     What each pair's routes are, exactly, and why they do not depend on the window: see
     :mod:`core.batch.window`. A task's cost is that of :func:`core.build_graph` and the search
     on its window, so a pair costs about what ``skyrisk pareto`` costs on a crop of its size,
-    not on the whole grid.
+    not on the whole grid. Pairs with the same coordinates are computed once: their ids share
+    the result (summary times included), so 10,000 copies of a pair cost one pair.
     """
     source = grid_source if isinstance(grid_source, GridSource) else open_grid_source(grid_source,
                                                                                               column=column)

@@ -115,8 +115,9 @@ def probe_scheduler(address: str, *, connect_timeout: float = _CONNECT, greeting
             rest = _recv_exactly(sock, total - 8, deadline)
         except (TimeoutError, socket.timeout, OSError):
             rest = b""
-        lengths = struct.unpack(f"<{frames}Q", rest[8:8 + 8 * frames]) if len(rest) >= 8 + 8 * frames else ()
-        payload = rest[8 + 8 * frames:]
+        # rest: each frame's length, then the frames
+        lengths = struct.unpack(f"<{frames}Q", rest[:8 * frames]) if len(rest) >= 8 * frames else (-1,)
+        payload = rest[8 * frames:]
         if len(rest) != total - 8 or sum(lengths) != len(payload) or b"pickle-protocol" not in payload:
             raise ValueError(f"{not_dask} (it greeted with {_shown(head + rest)}, not a Dask handshake)")
         try:  # its own handshake back: the scheduler logs no failed connection
