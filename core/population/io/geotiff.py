@@ -173,7 +173,7 @@ def load_geotiff(path, band: int | None = None, cell_size: float | None = None, 
         the pixel size keeps them as they are.
     max_cells : int, optional
         Largest number of source pixels plus target cells a warp or resample may hold [cells];
-        default :data:`core.population.io._common.MAX_WARP_CELLS` (2·10⁷, ≈ 1–5 GiB of working
+        default :data:`core.population.io.MAX_WARP_CELLS` (2·10⁷, ≈ 1–5 GiB of working
         memory). Raise it to warp a larger raster on a machine with the memory for it.
 
     Returns

@@ -385,7 +385,7 @@ def load_vector_grid(
         Layer of a multi-layer file (GeoPackage); default the first.
     max_cells : int, optional
         Largest number of source plus target cells the warp of step 3 may hold [cells]; default
-        :data:`core.population.io._common.MAX_WARP_CELLS` (2·10⁷). Cells on a native lattice
+        :data:`core.population.io.MAX_WARP_CELLS` (2·10⁷). Cells on a native lattice
         are not warped and not bounded by it.
 
     Returns
