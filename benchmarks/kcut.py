@@ -23,6 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _common import table  # noqa: E402
 
+from core.assessment.model import RiskModel  # noqa: E402
 from core.assessment.risk import assess, assessment_totals  # noqa: E402
 from core.flightplan.plan import FlightPlan  # noqa: E402
 from core.scenarios.registry import get_scenario  # noqa: E402
@@ -41,7 +42,7 @@ def line_near_essp(scenario) -> tuple[np.ndarray, np.ndarray]:
 def per_flight(scenario, a, b, k: int, air_model: str) -> dict:
     xy = a + np.linspace(0.0, 1.0, k + 1)[:, None] * (b - a)
     plan = FlightPlan.from_vertices(xy, scenario.grid.crs, 60.0, 15.0)
-    table_ = assess(plan, scenario.vehicle, **scenario.assess_layers(), air_model=air_model)
+    table_ = assess(plan, scenario.vehicle, scenario, model=RiskModel(air_model=air_model))
     totals = assessment_totals(table_)
     return {c: totals[f"{c}_per_flight"] for c in COLUMNS}
 

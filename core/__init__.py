@@ -34,7 +34,8 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "core.osm": ("zones_from_osm", "roads_from_osm"),
     "core.flightplan": ("read_linestring", "FlightPlan", "Waypoint", "Segment"),
     "core.assessment": (
-        "ASSESSMENT_COLUMNS", "DEFAULT_THRESHOLD_PER_FH", "assess", "assessment_totals", "risk_raster",
+        "ASSESSMENT_COLUMNS", "DEFAULT_THRESHOLD_PER_FH", "assess", "assessment_totals", "risk_raster", "RiskModel",
+        "Layers",
         "igrc", "segment_igrc", "ReplanResult", "replan_obstacles", "replan_pareto", "compare_replanning",
     ),
     "core.scenarios": (

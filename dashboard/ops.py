@@ -18,7 +18,7 @@ import math
 from dataclasses import dataclass
 
 from core.assessment import assess as assess_plan
-from core.assessment import assessment_totals, replan_obstacles, replan_pareto
+from core.assessment import Layers, RiskModel, assessment_totals, replan_obstacles, replan_pareto
 from core.exposure import path_exposure
 from core.routing import Cancelled, certified_cover, exact_frontier, lower_hull
 from core.routing.route_table import route_rows
@@ -150,9 +150,9 @@ def assess(ctx: Context, scenario, plan, vehicle: str, zones_preset: str, wind_s
     Returns a dict: ``table`` (the GeoDataFrame), ``totals`` (:func:`core.assessment.risk.assessment_totals`
     plus ``max_segment_per_fh``) and ``lonlat`` (the plan's points, [[lon, lat], ...]).
     """
-    table = assess_plan(plan, vehicle, grid=scenario.grid, **risk_layers(scenario, zones_preset),
-                        wind_speed=wind_speed, wind_from=wind_from, threshold=threshold,
-                        critical_area_model=critical_area_model, allow_outside=True)
+    model = RiskModel(zones_preset=zones_preset, critical_area_model=critical_area_model)
+    table = assess_plan(plan, vehicle, Layers(scenario.grid, **risk_layers(scenario, zones_preset)), model=model,
+                        wind_speed=wind_speed, wind_from=wind_from, threshold=threshold, allow_outside=True)
     return {"table": table, "totals": totals(ctx, table), "lonlat": plan_lonlat(plan)}
 
 

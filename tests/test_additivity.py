@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from core.assessment.model import RiskModel
 from core.assessment.risk import RISK_COMPONENTS, assess, assessment_totals
 from core.flightplan.plan import FlightPlan
 from core.scenarios.registry import get_scenario
@@ -64,7 +65,7 @@ def _cut(xy, speeds, k_segment, fractions):
 
 
 def _totals(plan, scenario, **kw):
-    table = assess(plan, scenario.vehicle, **scenario.assess_layers(), allow_outside=True, **kw)
+    table = assess(plan, scenario.vehicle, scenario, model=RiskModel(**kw), allow_outside=True)
     return assessment_totals(table)
 
 

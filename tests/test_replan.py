@@ -17,8 +17,11 @@ from shapely.geometry import LineString
 
 from core.assessment import (
     COMPARISON_COLUMNS,
+    Layers,
     ReplanResult,
+    RiskModel,
     assess,
+    assessment_totals,
     compare_replanning,
     prepare_pareto,
     replan_obstacles,
@@ -508,22 +511,28 @@ def test_default_scenario_replan_converges_with_pareto(default_replan):
     assert r.history[0]["segments_over_threshold"] >= 1  # the straight line is over
     assert r.converged and r.reason.startswith("converged"), r.reason
     # Re-assessed independently: every segment at or under the threshold.
-    table = assess(r.plan, sc.vehicle, sc.grid, **{k: kw[k] for k in ("zones", "roads", "airports", "tfrs")},
-                   threshold=DEFAULT_THRESHOLD_PER_FH, critical_area_model="dalamagkidis")
+    table = assess(r.plan, sc.vehicle, Layers(sc.grid, **{k: kw[k] for k in ("zones", "roads", "airports", "tfrs")}),
+                   threshold=DEFAULT_THRESHOLD_PER_FH, model=RiskModel(critical_area_model="dalamagkidis"))
     assert (table["total_per_fh"].to_numpy() <= DEFAULT_THRESHOLD_PER_FH).all()
     assert not table["over_threshold"].any()
     assert float(table["outside_fraction"].max()) == 0.0  # the border ring keeps it on the data
     assert _same_point(r.plan.takeoff, plan.takeoff) and _same_point(r.plan.landing, plan.landing)
     assert plan.length_m < r.length_m < 1.5 * plan.length_m
-    # No segment was cut into collinear pieces to get under the threshold (the air risk counts
-    # a segment's whole area per flight hour, so cutting would lower it without moving the
-    # track): every interior vertex of the replanned plan turns.
+    # Nothing is gained by cutting a segment: joining the replanned plan's collinear vertices (a
+    # breakpoint where a replaced section continues straight on) leaves every component as it is.
     xy = np.asarray(r.plan.to_metric(epsg=sc.grid.crs).xy, dtype=float)
     d1, d2 = xy[1:-1] - xy[:-2], xy[2:] - xy[1:-1]
     cross = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
     dot = (d1 * d2).sum(axis=1)
     straight = (cross <= 1e-6 * np.hypot(*d1.T) * np.hypot(*d2.T)) & (dot > 0)
-    assert not straight.any(), f"collinear interior vertices at {np.flatnonzero(straight) + 1}"
+    assert len(set(r.plan.speeds)) == 1
+    joined = FlightPlan.from_vertices(np.vstack([xy[:1], xy[1:-1][~straight], xy[-1:]]), sc.grid.crs, 50.0,
+                                      r.plan.speeds[0])
+    layers = Layers(sc.grid, **{k: kw[k] for k in ("zones", "roads", "airports", "tfrs")})
+    before = assessment_totals(assess(r.plan, sc.vehicle, layers))
+    after = assessment_totals(assess(joined, sc.vehicle, layers))
+    for c in ("ground_people", "ground_vehicles", "air_aircraft", "air_tfr"):
+        assert after[f"{c}_per_flight"] == pytest.approx(before[f"{c}_per_flight"], rel=1e-6), c
 
 
 def test_prepare_in_background_then_replan_waits_for_it(scenario):

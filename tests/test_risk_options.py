@@ -17,12 +17,13 @@ from core.assessment import (
     risk_raster,
     vehicle_raster,
 )
+from core.assessment.model import RiskModel
 from core.assessment.replanning import impact_parameters
 from core.models import ground_risk_parameters, get_vehicle
 
 
 @pytest.mark.parametrize("function, names", [
-    (assess, tuple(MODEL_OPTIONS)),
+    (RiskModel, tuple(MODEL_OPTIONS)),
     (risk_raster, RASTER_OPTIONS),
     (vehicle_raster, VEHICLE_RASTER_OPTIONS),
 ])
@@ -33,9 +34,13 @@ def test_keyword_defaults_are_the_model_options(function, names):
         assert params[name].default == MODEL_OPTIONS[name], (function.__name__, name)
 
 
-def test_assess_takes_every_option_and_every_assess_only_keyword():
+def test_assess_takes_every_option_in_its_model_and_the_old_keywords_with_a_warning():
+    from core.assessment.risk import _LAYER_KEYWORDS, _MODEL_KEYWORDS
+
     params = inspect.signature(assess).parameters
-    assert set(MODEL_OPTIONS) | set(ASSESS_ONLY_OPTIONS) <= set(params)
+    assert params["model"].default is None and "allow_outside" in params
+    assert set(MODEL_OPTIONS) <= set(_MODEL_KEYWORDS)
+    assert set(ASSESS_ONLY_OPTIONS) <= set(_MODEL_KEYWORDS) | set(_LAYER_KEYWORDS) | set(params)
 
 
 def test_model_options_fills_defaults_and_checks_values():

@@ -16,6 +16,8 @@ from shapely.geometry import Polygon
 
 import core.models.airspace as airspace
 from core.assessment.components import AIR_MODELS, airport_rate
+from core.assessment.layers import Layers
+from core.assessment.model import RiskModel
 from core.assessment.risk import assess
 from core.flightplan.plan import FlightPlan
 from core.models.fatality import fatality_probability
@@ -69,7 +71,7 @@ def test_assess_air_components_against_shapely_areas():
     airports = airspace.runway_zones((X0 + 1000.0, Y0), (X0 + 3000.0, Y0), 45.0, epsg=EPSG)
     tfr = airspace.TemporaryFlightRestriction(X0 + 500.0, Y0 + 100.0, 300.0, 0.0, 200.0, epsg=EPSG)
     plan = _local_plan([[0.0, 80.0], [4000.0, 60.0]])
-    table = assess(plan, v, airports=airports, tfrs=[tfr], epsg=EPSG)
+    table = assess(plan, v, Layers(airports=airports, tfrs=[tfr]), epsg=EPSG)
     row = table.iloc[0]
     p = ground_risk_parameters(v, 60.0, 0.0, 15.0)
     hours = row.duration_s / 3600
@@ -98,12 +100,13 @@ def test_assess_air_components_against_shapely_areas():
 def test_air_model_is_checked_and_options_are_the_models():
     plan = _local_plan([[0.0, 0.0], [1000.0, 0.0]])
     with pytest.raises(ValueError, match="air_model"):
-        assess(plan, "delivery_drone", air_model="gas")
+        assess(plan, "delivery_drone", model=RiskModel(air_model="gas"))
     airports = airspace.runway_zones((X0, Y0), (X0 + 2000.0, Y0), 45.0, epsg=EPSG)
     with pytest.raises(ValueError, match="c_linear.*valid"):
-        assess(plan, "delivery_drone", airports=airports, air_options={"c_linear": 1.0}, epsg=EPSG)
-    su = assess(plan, "delivery_drone", airports=airports, air_model="su2022", epsg=EPSG,
-                air_options={"aircraft_density": {"warning": 0.0}})
+        assess(plan, "delivery_drone", Layers(airports=airports), model=RiskModel(air_options={"c_linear": 1.0}),
+               epsg=EPSG)
+    su = assess(plan, "delivery_drone", Layers(airports=airports), epsg=EPSG,
+                model=RiskModel(air_model="su2022", air_options={"aircraft_density": {"warning": 0.0}}))
     assert su.attrs["air_model"] == "su2022"
     assert set(AIR_MODELS) == {"skyrisk", "su2022"}
 
@@ -116,3 +119,64 @@ def test_airport_rate_is_zero_without_zones():
     area = SegmentArea(Polygon([(0, 0), (1, 0), (1, 1), (0, 1)]), np.zeros((4, 2)), 1.0, np.zeros(2),
                        np.array([1.0, 0.0]), 1.0, np.array([1.0, 0.0, 0.0]))
     assert airport_rate(area, 60.0, [], v, p, 15.0) == 0.0
+
+
+# --- the risk model as one object, and the old keywords -------------------------------------------------
+
+
+def test_risk_model_is_frozen_checked_and_reads_well():
+    from core.assessment.model import RiskModel
+
+    assert repr(RiskModel()) == "RiskModel()"
+    assert repr(RiskModel(occupancy=2, air_model="su2022")) == "RiskModel(occupancy=2.0, air_model='su2022')"
+    paper = RiskModel.paper()
+    assert (paper.zones_preset, paper.descent_model, paper.air_model) == ("su2022", "su2022", "su2022")
+    with pytest.raises(ValueError, match="air_model must be one of"):
+        RiskModel(air_model="gas")
+    with pytest.raises(ValueError, match="shelter_factor"):
+        RiskModel(shelter_factor=0.0)
+    with pytest.raises(ValueError, match="unknown option.*'halfwidth'"):
+        RiskModel.from_options({"halfwidth": 3})
+    m = RiskModel(air_options={"aircraft_density": {"warning": 1e-9}})
+    with pytest.raises(TypeError, match="cannot be changed"):
+        m.air_options["aircraft_density"]["warning"] = 1.0
+    with pytest.raises(Exception):
+        m.air_model = "su2022"
+    import copy
+    import pickle
+
+    assert pickle.loads(pickle.dumps(m)) == m and copy.deepcopy(m) is m
+    assert m.replace(occupancy=3).occupancy == 3.0
+
+
+def test_old_keywords_warn_and_give_the_same_table():
+    from core.assessment.layers import Layers
+    from core.assessment.model import RiskModel
+
+    airports = airspace.runway_zones((X0 + 1000.0, Y0), (X0 + 3000.0, Y0), 45.0, epsg=EPSG)
+    plan = _local_plan([[0.0, 80.0], [4000.0, 60.0]])
+    new = assess(plan, "delivery_drone", Layers(airports=airports), model=RiskModel(air_model="su2022", occupancy=2),
+                 epsg=EPSG)
+    with pytest.warns(DeprecationWarning, match="airports=, air_model=, occupancy=.*model=RiskModel"):
+        old = assess(plan, "delivery_drone", airports=airports, air_model="su2022", occupancy=2, epsg=EPSG)
+    cols = [c for c in new.columns if c != "geometry"]
+    assert new[cols].equals(old[cols])
+    with pytest.raises(ValueError, match="not both"):
+        assess(plan, "delivery_drone", model=RiskModel(), occupancy=2, epsg=EPSG)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'ocupancy'"):
+        assess(plan, "delivery_drone", ocupancy=2, epsg=EPSG)
+    with pytest.raises(ValueError, match="scenario must be"):
+        assess(plan, "delivery_drone", "synthetic-city", epsg=EPSG)
+
+
+def test_a_scenario_is_assessed_with_every_layer():
+    from core.scenarios.registry import get_scenario
+
+    s = get_scenario("synthetic-city")
+    x0, y0, x1, y1 = s.grid.bounds
+    plan = FlightPlan.from_vertices([[x0 + 300, y0 + 300], [x1 - 300, y1 - 300]], s.grid.crs, 60.0, 15.0)
+    with pytest.warns(DeprecationWarning):
+        old = assess(plan, s.vehicle, **s.assess_layers())
+    new = assess(plan, s.vehicle, s)
+    np.testing.assert_array_equal(new["total_per_flight"], old["total_per_flight"])
+    assert new["ground_vehicles_per_flight"].sum() > 0 and new.attrs["zones_preset"] == "su2022"

@@ -6,6 +6,11 @@ from core._exports import attach
 
 __getattr__, __dir__, __all__ = attach(__name__, {
     "core.assessment.compare": ("COMPARISON_COLUMNS", "compare_replanning",),
+    "core.assessment.model": ("RiskModel",),
+    "core.assessment.layers": ("Layers",),
+    "core.assessment.people": ("PeopleSource", "PeoplePieces"),
+    "core.assessment.components": ("AIR_MODELS", "people_rate", "road_vehicle_rate", "airport_rate", "tfr_rate"),
+    "core.assessment.exposure_time": ("time_profiles", "axis_moments", "SegmentArea"),
     "core.assessment.obstacles": ("replan_obstacles",),
     "core.assessment.options": (
         "DEFAULT_THRESHOLD_PER_FH", "MODEL_OPTIONS", "RASTER_OPTIONS", "VEHICLE_RASTER_OPTIONS", "ASSESS_ONLY_OPTIONS", "model_options",

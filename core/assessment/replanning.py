@@ -80,10 +80,10 @@ it (more than 5 % of its ground risk area outside the data). Two searches (``sea
   is repaired, at most :data:`_REPAIR_ROUNDS` rounds each followed by a re-assessment: the
   few vertices around a segment over T are replaced by one straight segment whose
   re-assessed risk is under T (candidates assessed together in one plan). A segment is never
-  cut into collinear pieces to get it under T: the air risk near airports and in TFRs counts
-  the aircraft over a segment's whole area per flight hour ([1] Eq. 29–32), so cutting a
-  segment would lower the risk without changing the track — a number the replanner must not
-  game. The first
+  cut into collinear pieces to get it under T: with the default, additive risk model cutting
+  changes nothing, and with the paper's air reading (``air_model="su2022"``, which counts the
+  aircraft over a segment's whole area per flight hour, [1] Eq. 29–32) it would lower the risk
+  without changing the track — a number the replanner must not game. The first
   route whose segments are all under T is taken; else the next (μ, f); else the candidate of
   least largest segment risk, and the result says so. The rasters and G_σ are cached (one
   entry, keyed by the grid, layers, vehicle, altitude, speed, wind, σ and the raster options),
@@ -124,6 +124,8 @@ from __future__ import annotations
 import numpy as np
 
 from core.assessment.options import ASSESS_ONLY_OPTIONS, model_options
+from core.assessment.layers import Layers
+from core.assessment.model import RiskModel
 from core.assessment.replan_result import DEFAULT_MAX_ITERATIONS, REPLAN_METHODS, ReplanResult  # noqa: F401
 from core.assessment.risk import DEFAULT_THRESHOLD_PER_FH, assess, assessment_totals
 from core.crs import check_metric_crs
@@ -263,20 +265,12 @@ class ReplanSetting:
 
     def assess(self, plan, **extra):
         options = dict(self.assess_options, **extra)
-        return assess(
-            plan,
-            self.vehicle,
-            self.grid,
-            zones=self.zones,
-            roads=self.roads,
-            airports=self.airports,
-            tfrs=self.tfrs,
-            wind_speed=self.wind_speed,
-            wind_from=self.wind_from,
-            threshold=self.limit,
-            epsg=self.epsg,
-            **options,
-        )
+        layers = Layers(self.grid, self.zones, self.roads, self.airports, self.tfrs,
+                        options.pop("regional_total", None))
+        allow_outside = options.pop("allow_outside", False)
+        return assess(plan, self.vehicle, layers, model=RiskModel.from_options(options, "assess_options"),
+                      wind_speed=self.wind_speed, wind_from=self.wind_from, threshold=self.limit, epsg=self.epsg,
+                      allow_outside=allow_outside)
 
     def metric(self, plan) -> np.ndarray:
         return plan.to_metric(self.epsg).xy

@@ -69,13 +69,16 @@ References
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 from shapely.geometry import Polygon
 
 from core.assessment.components import airport_rate, people_rate, road_vehicle_rate, tfr_rate
 from core.assessment.exposure_time import SegmentArea, time_profiles
-from core.assessment.options import DEFAULT_THRESHOLD_PER_FH, model_options
+from core.assessment.layers import Layers
+from core.assessment.model import RiskModel
+from core.assessment.options import DEFAULT_THRESHOLD_PER_FH, MODEL_OPTIONS, model_options
 from core.assessment.people import PeopleSource
 from core.crs import check_metric_crs, metric_epsg
 from core.flightplan.plan import FlightPlan
@@ -206,39 +209,27 @@ def _to_epsg(frame, code, label):
 class _Setup:
     """Everything :func:`assess` checks and prepares once for a plan, before its segments."""
 
-    __slots__ = ("vehicle", "model", "threshold", "preset", "zones", "roads", "airport_zones", "tfrs",
+    __slots__ = ("vehicle", "risk_model", "model", "threshold", "preset", "zones", "roads", "airport_zones", "tfrs",
                  "air_options", "tfr_options", "code", "metric", "people", "origin", "extent",
                  "wind_speed", "wind_from", "omega", "regional_total")
+
+
+_LAYER_KEYWORDS = ("grid", "zones", "roads", "airports", "tfrs", "regional_total")
+_MODEL_KEYWORDS = (*MODEL_OPTIONS, "air_options", "tfr_options")
 
 
 def assess(
     plan: FlightPlan,
     vehicle,
-    grid: PopulationGrid | None = None,
-    zones=None,
-    roads=None,
-    airports=None,
-    tfrs=None,
+    scenario=None,
+    *,
+    model: RiskModel | None = None,
     wind_speed: float = 0.0,
     wind_from: float = 0.0,
     threshold: float | None = None,
-    regional_total: float | None = None,
-    *,
     epsg: int | None = None,
-    half_width: float | None = None,
-    shelter_factor: float = DEFAULT_SHELTER_FACTOR,
-    density_weights=None,
-    shelter_factors=None,
-    occupancy: float = DEFAULT_OCCUPANCY,
-    fatality_model: str = "dalamagkidis",
-    air_options: dict | None = None,
-    tfr_options: dict | None = None,
-    zones_preset=None,
-    weight_reading: str = "relative_density",
-    critical_area_model: str = "dalamagkidis",
-    descent_model: str = "su2022",
-    air_model: str = "skyrisk",
     allow_outside: bool = False,
+    **deprecated,
 ):
     """Ground and air risk of each segment of a flight plan ([1]; see the module docstring).
 
@@ -247,17 +238,14 @@ def assess(
     plan : FlightPlan
     vehicle : Vehicle or str
         The vehicle flying it (crash rate, descent, mass, size).
-    grid : PopulationGrid, optional
-        People per cell; when given, the pedestrians come from it.
-    zones : geopandas.GeoDataFrame, optional
-        Functional zones (:func:`core.models.zones.make_zones`, non-overlapping): shelter factors, and
-        the population when there is no grid (their ``density`` column, or ``regional_total``).
-    roads : geopandas.GeoDataFrame, optional
-        Road pieces (:func:`core.models.roads.make_roads`) for the vehicle risk.
-    airports : AirportZones, Zone or sequence of them, optional
-        Airport zones for the air risk ([1] Eq. 29–31), in the assessment's CRS.
-    tfrs : TemporaryFlightRestriction or sequence of them, optional
-        TFRs ([1] Eq. 32; their risks add up), in the assessment's CRS.
+    scenario : Scenario, PopulationGrid or Layers, optional
+        Where it flies: a :class:`core.scenarios.base.Scenario` (its grid, zones in the classes of
+        ``model.zones_preset``, roads, airports and TFRs), a bare population grid, or a
+        :class:`core.assessment.layers.Layers` (e.g. zones and a regional total without a grid).
+        Without any, every ground and air risk is 0.
+    model : RiskModel, optional
+        The risk model's readings and coefficients (:class:`core.assessment.model.RiskModel`;
+        default ``RiskModel()``; ``RiskModel.paper()`` for [1]'s readings).
     wind_speed : float, default 0
         v_w [m/s], ≥ 0.
     wind_from : float, default 0
@@ -266,52 +254,20 @@ def assess(
         Acceptable risk [expected fatalities per flight hour], > 0; ``None`` is
         :data:`DEFAULT_THRESHOLD_PER_FH` (1e-7). A segment is ``over_threshold`` when its
         ``total_per_fh`` exceeds it.
-    regional_total : float, optional
-        People in the region of the zones [persons], ≥ 0, for their dasymetric densities;
-        only with zones and without a grid (otherwise a ValueError).
     epsg : int, optional
         Metric CRS of the assessment: default the grid's, else the zones', else the roads',
         else the plan's UTM zone. Zones and roads in another CRS are reprojected, those with
         no CRS are taken to be in it; a grid cannot be reprojected. Parts of a ground risk
         area outside the grid hold nobody, as in :mod:`core.exposure.path`.
-    half_width : float, optional
-        Override of L_threat for every segment [m], > 0 (e.g. the altitude: EASA's 1:1 rule).
-    shelter_factor : float, default 0.5
-        Shelter factor of people outside every zone (or of all people without zones), (0, 1].
-    density_weights, shelter_factors : mapping, optional
-        Overrides of the zone preset's density weights (only with ``regional_total``) and
-        shelter factors, for some or all of its classes (user tables).
-    occupancy : float, default 1
-        Persons exposed per vehicle struck, ≥ 0 (:data:`core.models.roads.DEFAULT_OCCUPANCY`).
-    fatality_model : str, default "dalamagkidis"
-        One of :data:`core.models.fatality.FATALITY_MODELS`.
-    air_options, tfr_options : dict, optional
-        Extra keywords of the air model's functions (:func:`core.assessment.components.airport_rate`,
-        :func:`core.assessment.components.tfr_rate`; e.g. ``aircraft_density``).
-    zones_preset : str or core.models.zone_presets.ZonePreset, optional
-        The zone classes' preset, whose Tables I–II give the density weights and shelter
-        factors: ``"su2022"`` (the paper's, as published), ``"skyrisk"`` (this project's) or a
-        user's :class:`core.models.zone_presets.ZonePreset`; the zones' classes must be its. Default: the
-        built-in preset of the zones' classes (:func:`core.models.zone_presets.preset_of_zones`).
-    weight_reading : str, default "relative_density"
-        How density weights become densities with ``regional_total``
-        (:data:`core.models.zone_presets.WEIGHT_READINGS`, :func:`core.models.dasymetric.dasymetric_densities`).
-    critical_area_model : str, default "dalamagkidis"
-        A person's exposed area: :data:`core.models.ground_risk.CRITICAL_AREA_MODELS`
-        (``"dalamagkidis"``, this project's :func:`core.models.ground_risk.exposed_area`; ``"jarus"`` /
-        ``"jarus_no_obstacles"``, SORA Annex F's model by casex).
-    descent_model : str, default "su2022"
-        A rotorcraft's descent: :data:`core.models.impact.DESCENT_MODELS` (``"su2022"``, [1] Eq.
-        11–16; ``"casex"``, casex's ballistic descent with horizontal drag; rotorcraft only).
-    air_model : str, default "skyrisk"
-        The reading of [1] Eq. 29–32 (:data:`core.assessment.components.AIR_MODELS`): ``"skyrisk"``,
-        a crashing drone striking the aircraft under its ground risk area, additive over any
-        partition of the plan (:mod:`core.models.airspace.strike`); ``"su2022"``, the paper's per
-        segment reading, whose per-flight value falls as 1/k when a segment is cut in k.
     allow_outside : bool, default False
         Assess a plan even when more than :data:`OUTSIDE_LIMIT` of its ground risk area lies
         outside the population data (the grid's extent, else the zones' bounding box), where
         nobody is counted. Every segment's ``outside_fraction`` says how much of it was.
+    **deprecated
+        The keywords of earlier releases, still read for one release with a
+        ``DeprecationWarning``: the layers ``grid``, ``zones``, ``roads``, ``airports``, ``tfrs``,
+        ``regional_total`` (pass ``scenario=``) and every option of :class:`RiskModel`
+        (``half_width``, ..., ``air_model``, ``air_options``, ``tfr_options``; pass ``model=``).
 
     Returns
     -------
@@ -319,33 +275,58 @@ def assess(
         One row per segment, columns :data:`ASSESSMENT_COLUMNS`, geometry the ground risk area
         (an empty polygon for a segment on the ground, both ends at altitude 0, whose risks are
         0), CRS the assessment's. ``attrs`` holds ``threshold_per_fh``, ``epsg``,
-        ``people_source`` (``"grid"``, ``"zones"`` or ``"none"``), ``vehicle``, and the models
-        used: ``zones_preset`` (its name; None without zones), ``weight_reading`` (None unless
-        the densities come from ``regional_total``), ``critical_area_model``,
-        ``descent_model``, ``fatality_model`` and ``air_model``; and ``outside_fraction``, the
-        plan's (area-weighted over the airborne segments; 0 without population data).
+        ``people_source`` (``"grid"``, ``"zones"`` or ``"none"``), ``vehicle``, ``model`` (the
+        :class:`RiskModel`) and the models used by name: ``zones_preset`` (its name; None without
+        zones), ``weight_reading`` (None unless the densities come from ``regional_total``),
+        ``critical_area_model``, ``descent_model``, ``fatality_model`` and ``air_model``; and
+        ``outside_fraction``, the plan's (area-weighted over the airborne segments; 0 without
+        population data).
 
     Raises
     ------
     ValueError
         When more than :data:`OUTSIDE_LIMIT` of the plan's ground risk area lies outside the
-        population data (unless ``allow_outside``); for a plan that takes no time; on a bad argument (the message names it), zones or roads that fail their validation,
-        a grid in another CRS than ``epsg``, or airports / TFRs in another CRS.
+        population data (unless ``allow_outside``); for a plan that takes no time; on a bad
+        argument (the message names it), zones or roads that fail their validation, a grid in
+        another CRS than ``epsg``, or airports / TFRs in another CRS.
+    TypeError
+        On a keyword that is neither an argument nor a deprecated one.
     """
-    model = dict(half_width=half_width, shelter_factor=shelter_factor, density_weights=density_weights,
-                 shelter_factors=shelter_factors, occupancy=occupancy, fatality_model=fatality_model,
-                 zones_preset=zones_preset, weight_reading=weight_reading, critical_area_model=critical_area_model,
-                 descent_model=descent_model, air_model=air_model)
-    setup = _setup(plan, vehicle, dict(grid=grid, zones=zones, roads=roads, airports=airports, tfrs=tfrs),
-                   dict(wind_speed=wind_speed, wind_from=wind_from, threshold=threshold, epsg=epsg,
-                        regional_total=regional_total, air_options=air_options, tfr_options=tfr_options,
-                        allow_outside=allow_outside), model)
+    layers, model = _inputs(scenario, model, deprecated)
+    setup = _setup(plan, vehicle, layers, dict(wind_speed=wind_speed, wind_from=wind_from, threshold=threshold,
+                                               epsg=epsg, allow_outside=allow_outside), model)
     rows = [_segment_row(setup, seg) for seg in plan.segments()]
     _check_outside(setup, rows, allow_outside)
     return _assessment_table(setup, rows)
 
 
-def _setup(plan, vehicle, layers: dict, conditions: dict, model: dict) -> _Setup:
+def _inputs(scenario, model, deprecated: dict) -> tuple[Layers, RiskModel]:
+    """The layers and the model from the new arguments, or from the deprecated keywords (warned)."""
+    unknown = [k for k in deprecated if k not in _LAYER_KEYWORDS and k not in _MODEL_KEYWORDS]
+    if unknown:
+        raise TypeError(f"assess() got an unexpected keyword argument {unknown[0]!r}")
+    old_layers = {k: v for k, v in deprecated.items() if k in _LAYER_KEYWORDS}
+    old_model = {k: v for k, v in deprecated.items() if k in _MODEL_KEYWORDS}
+    if old_layers and scenario is not None and not isinstance(scenario, PopulationGrid):
+        raise ValueError(f"assess: pass the layers in scenario= or as {', '.join(old_layers)}=, not both")
+    if old_model and model is not None:
+        raise ValueError(f"assess: pass the risk model as model= or as {', '.join(old_model)}=, not both")
+    if deprecated:
+        warnings.warn(
+            f"assess(..., {', '.join(f'{k}=' for k in deprecated)}) is deprecated and will be removed in the next "
+            "release: pass scenario=Scenario or Layers(...) for the layers and model=RiskModel(...) for the options",
+            DeprecationWarning, stacklevel=3)
+    if model is None:
+        model = RiskModel.from_options(old_model, name="assess")
+    elif not isinstance(model, RiskModel):
+        raise ValueError(f"model must be a core.assessment.model.RiskModel, got {type(model).__name__}")
+    if old_layers:
+        grid = old_layers.pop("grid", scenario)
+        return Layers(grid=grid, **old_layers), model
+    return Layers.of(scenario, model.zones_preset), model
+
+
+def _setup(plan, vehicle, layers: Layers, conditions: dict, risk_model: RiskModel) -> _Setup:
     """Check every argument of :func:`assess` once and bring the layers into one CRS."""
     if not isinstance(plan, FlightPlan):
         raise ValueError(f"plan must be a core.flightplan.plan.FlightPlan, got {type(plan).__name__}")
@@ -358,24 +339,26 @@ def _setup(plan, vehicle, layers: dict, conditions: dict, model: dict) -> _Setup
         )
     s = _Setup()
     s.vehicle = as_vehicle(vehicle)
-    grid = layers["grid"]
+    s.risk_model = risk_model
+    model = risk_model.options()
+    grid = layers.grid
     if grid is not None and not isinstance(grid, PopulationGrid):
         raise ValueError(f"grid must be a core.population.grid.PopulationGrid or None, got {type(grid).__name__}")
     s.wind_speed = nonnegative_scalar("wind_speed", conditions["wind_speed"], "m/s")
     s.wind_from = finite_scalar("wind_from", conditions["wind_from"])
     s.threshold = _threshold(conditions["threshold"])
     s.model = model_options(model)
-    s.preset = zone_preset(model["zones_preset"], layers["zones"])
-    s.regional_total = _regional_total(conditions["regional_total"], grid, layers["zones"], model["density_weights"])
-    zones = validate_zones(layers["zones"], preset=s.preset) if layers["zones"] is not None else None
+    s.preset = zone_preset(model["zones_preset"], layers.zones)
+    s.regional_total = _regional_total(layers.regional_total, grid, layers.zones, model["density_weights"])
+    zones = validate_zones(layers.zones, preset=s.preset) if layers.zones is not None else None
     resolved_shelter_factors(model["shelter_factors"], s.preset)  # fail early on a bad user table
-    roads = validate_roads(layers["roads"]) if layers["roads"] is not None else None
+    roads = validate_roads(layers.roads) if layers.roads is not None else None
     code = _pick_epsg(conditions["epsg"], grid, zones, roads)
     s.metric = plan.to_metric(code)
     s.code = code = s.metric.epsg
     s.zones, s.roads = _layers_in_crs(s, zones, roads)
-    s.airport_zones, s.tfrs = _air_layers(layers["airports"], layers["tfrs"], code)
-    s.air_options, s.tfr_options = dict(conditions["air_options"] or {}), dict(conditions["tfr_options"] or {})
+    s.airport_zones, s.tfrs = _air_layers(layers.airports, layers.tfrs, code)
+    s.air_options, s.tfr_options = dict(risk_model.air_options or {}), dict(risk_model.tfr_options or {})
     s.people = PeopleSource(grid, s.zones, s.regional_total, model["density_weights"], model["shelter_factors"],
                             s.model["shelter_factor"], s.preset, model["weight_reading"])
     s.origin = np.array([grid.x0, grid.y0]) if grid is not None else s.metric.xy[0].copy()
@@ -523,6 +506,7 @@ def _assessment_table(s: _Setup, rows):
         descent_model=m["descent_model"],
         fatality_model=m["fatality_model"],
         air_model=m["air_model"],
+        model=s.risk_model,
         outside_fraction=_plan_outside(records),
     )
     return table

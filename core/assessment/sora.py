@@ -397,6 +397,7 @@ def segment_igrc(
     """
     import geopandas as gpd
 
+    from core.assessment.model import RiskModel
     from core.assessment.risk import ASSESSMENT_COLUMNS, assess
     from core.flightplan.plan import FlightPlan
 
@@ -406,8 +407,8 @@ def segment_igrc(
     if isinstance(table_or_plan, FlightPlan):
         # Every segment reports its own share outside the grid (``outside_fraction``), so a
         # plan reaching beyond the data is assessed and says so rather than being refused.
-        table = assess(table_or_plan, v, grid, wind_speed=wind_speed, wind_from=wind_from, epsg=epsg,
-                       half_width=half_width, allow_outside=True)
+        table = assess(table_or_plan, v, grid, model=RiskModel(half_width=half_width), wind_speed=wind_speed,
+                       wind_from=wind_from, epsg=epsg, allow_outside=True)
     else:
         table = table_or_plan
         missing = [c for c in ("segment", "speed_m_s") if c not in getattr(table, "columns", ())]
