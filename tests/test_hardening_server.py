@@ -185,3 +185,19 @@ def test_plain_gets_hold_no_kernel_past_a_minute_and_the_cap_answers_full(server
     # Seats are free again.
     status, html, _ = _get(server.url)
     assert status == 200 and page_kernel_id(html)
+
+
+@pytest.mark.slow
+def test_a_page_open_in_a_browser_keeps_its_kernel_past_the_connect_timeout(server, page):
+    from .browser_support import require_chromium
+
+    require_chromium()
+    page.goto(server.url, timeout=TIMEOUT * 1000)
+    page.locator(".skyrisk-map .leaflet-container").wait_for(timeout=TIMEOUT * 1000)
+    kernel_id = page_kernel_id(page)
+    time.sleep(CULL_WITHIN)  # past CONNECT_TIMEOUT and its checks: a connected page is the idle culler's business
+    assert server.kernel_alive(kernel_id), server.log()
+    assert f"Culling kernel {kernel_id}" not in server.full_log()
+    page.close(run_before_unload=True)
+    _wait_until(lambda: not server.kernel_alive(kernel_id), time.monotonic() + 60,
+                "the closed page's kernel is still there", server)
