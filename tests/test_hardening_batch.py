@@ -233,6 +233,7 @@ def test_cli_refuses_a_foreign_out_before_starting_a_cluster(tmp_path, fake, no_
         batch_command(args)
     message = str(info.value)
     assert "is not a skyrisk batch result" in message and "choose another --out" in message
+    assert message.startswith(f"--out '{out}' exists and is not a skyrisk batch result")
     assert f"delete '{out}'" in message and "\n" not in message
     assert out.read_bytes() == before
 
@@ -284,10 +285,15 @@ def test_a_resume_with_other_parameters_or_no_fly_areas_lists_each_difference(tm
     assert "holds results computed with r_m = 30.0 (r), not 31.0" in message
     assert "computed with weight = 'buffer' (weight), not 'rectangle'" in message
     assert "computed with other no-fly areas (no_fly: 0 polygons then, 1 now" in message
+    with pytest.raises(ValueError, match=r"other no-fly areas \(no_fly: 1 polygon then, 0 now"):
+        run_pairs(small_grid(), pairs_frame(3), 30.0, 20.0, out=tmp_path / "walls.parquet",
+                  no_fly=[shapely.box(565_100, 6_495_700, 565_150, 6_495_750)])
+        run_pairs(small_grid(), pairs_frame(3), 30.0, 20.0, out=tmp_path / "walls.parquet")
 
 
-def test_a_resume_whose_pairs_moved_under_the_same_ids_is_refused(tmp_path, fake):
-    out = tmp_path / "res.parquet"
+@pytest.mark.parametrize("suffix", [".parquet", ".gpkg"])
+def test_a_resume_whose_pairs_moved_under_the_same_ids_is_refused(tmp_path, fake, suffix):
+    out = tmp_path / f"res{suffix}"
     pairs = pairs_frame(8)
     run_pairs(small_grid(), pairs, 30.0, 20.0, out=out)
     moved = pairs.copy()
@@ -469,8 +475,9 @@ class Server:
     """A TCP server on 127.0.0.1 (port 0) for one test: ``greeting`` sent on connect (None: say
     nothing and wait, as an HTTP server waits for its request)."""
 
-    def __init__(self, greeting: bytes | None):
+    def __init__(self, greeting: bytes | None, hang_up: bool = False):
         self.greeting = greeting
+        self.hang_up = hang_up
         self.sock = socket.create_server(("127.0.0.1", 0))
         self.sock.settimeout(0.2)
         self.port = self.sock.getsockname()[1]
@@ -495,9 +502,12 @@ class Server:
                     conn.sendall(self.greeting)
                 except OSError:
                     pass
+            if self.hang_up:
+                conn.close()
 
     def close(self):
         self.stop.set()
+        self.sock.close()  # accept() returns at once
         self.thread.join(5)
         for c in self.conns:
             c.close()
@@ -512,7 +522,8 @@ def server(request):
 
 
 @pytest.mark.parametrize("server, match", [
-    (b"SSH-2.0-OpenSSH_9.6p1 Ubuntu-3ubuntu13\r\n", r"is not a Dask scheduler \(it greeted with 'SSH-2.0-OpenSSH_9.6p1 Ubuntu"),
+    (b"SSH-2.0-OpenSSH_9.6p1 Ubuntu-3ubuntu13\r\n",
+     r"is not a Dask scheduler \(it greeted with 'SSH-2.0-OpenSSH_9.6p1 Ubuntu"),
     (None, r"is not a Dask scheduler \(it sent no handshake within 3 s"),
     (b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n", "is not a Dask scheduler"),
     (b"\x10" + b"\x00" * 7 + b"\x01" + b"\x00" * 7, "closed the connection without a handshake|not a Dask"),
@@ -541,15 +552,15 @@ def test_scheduler_at_a_closed_port_fails_at_once():
         probe_scheduler("tcp://127.0.0.1", name="--scheduler")
 
 
-@settings(max_examples=60, deadline=None)
-@given(greeting=st.binary(min_size=1, max_size=80))
-def test_any_greeting_that_is_not_a_handshake_is_refused_quickly(greeting):
-    s = Server(greeting)
+@settings(max_examples=40, deadline=None)
+@given(greeting=st.binary(min_size=1, max_size=80), hang_up=st.booleans())
+def test_any_greeting_that_is_not_a_handshake_is_refused_quickly(greeting, hang_up):
+    s = Server(greeting, hang_up)
     try:
         t0 = time.perf_counter()
         with pytest.raises(ValueError, match="is not a Dask scheduler"):
-            probe_scheduler(s.address, greeting_timeout=1.0)
-        assert time.perf_counter() - t0 < 5.0
+            probe_scheduler(s.address, greeting_timeout=0.3)
+        assert time.perf_counter() - t0 < 3.0
     finally:
         s.close()
 

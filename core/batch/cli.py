@@ -43,8 +43,9 @@ def add_batch_parser(subparsers) -> None:
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, metavar="N",
                        help="worker processes of a local Dask cluster (default: the machine's cores)")
-    where.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster, e.g. tcp://host:8786 "
-                                                             "(an address where no scheduler answers fails within 10 s)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on an existing Dask cluster, e.g. tcp://host:8786 (an address where no scheduler "
+                            "answers fails within 10 s)")
     p.add_argument("--max-detour", type=float, default=None, metavar="D",
                    help="only routes up to D times the straight distance (default: each pair's whole hull, "
                         "as on the whole grid)")

@@ -25,8 +25,7 @@ import json
 import math
 from pathlib import Path
 
-__all__ = ["MARKER_KEY", "MARKER_VERSION", "run_marker", "read_marker", "marker_differences", "write_parquet",
-           "gpkg_layer_metadata"]
+__all__ = ["MARKER_KEY", "MARKER_VERSION", "run_marker", "read_marker", "marker_differences"]
 
 MARKER_KEY = b"skyrisk"
 """Schema-metadata key of the marker in a GeoParquet file (``skyrisk`` in a GeoPackage layer's metadata)."""
@@ -146,12 +145,14 @@ def marker_differences(stored: dict, current: dict, names: dict) -> list[str]:
         if not _same_number(have.get(key), want[key]):
             out.append(f"computed with {key} = {have.get(key)!r} ({names[key]}), not {want[key]!r}")
     if have.get("no_fly_sha256") != want["no_fly_sha256"]:
-        out.append(f"computed with other no-fly areas ({names['no_fly']}: {have.get('no_fly_polygons', '?')} polygons then, "
-                   f"{want['no_fly_polygons']} now, and not the same ones)")
+        then, now = have.get("no_fly_polygons", "?"), want["no_fly_polygons"]
+        out.append(f"computed with other no-fly areas ({names['no_fly']}: {then} polygon{'' if then == 1 else 's'} "
+                   f"then, {now} now, and not the same ones)")
     grid_then, grid_now = stored.get("grid", {}), current["grid"]
     if grid_then.get("sha256") != grid_now["sha256"]:
-        what = "another lattice" if grid_then.get("lattice") != grid_now["lattice"] else "the same lattice, other people"
-        out.append(f"computed on another grid ({names['grid']}; {what}): then {grid_then.get('description', '?')}, sha256 "
-                   f"{str(grid_then.get('sha256', '?'))[:12]}… of {grid_then.get('of', '?')}; now "
+        same_lattice = grid_then.get("lattice") == grid_now["lattice"]
+        what = "the same lattice, other people" if same_lattice else "another lattice"
+        out.append(f"computed on another grid ({names['grid']}; {what}): then {grid_then.get('description', '?')}, "
+                   f"sha256 {str(grid_then.get('sha256', '?'))[:12]}… of {grid_then.get('of', '?')}; now "
                    f"{grid_now['description']}, sha256 {grid_now['sha256'][:12]}… of {grid_now['of']}")
     return out

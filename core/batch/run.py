@@ -515,8 +515,8 @@ def check_output(out, source, pairs, items, marker: dict, names: dict | None = N
         if path.exists():
             found = read_marker(path)
             if found is None:
-                role = "" if path == out else f", where {what} keeps its summary,"
-                raise ValueError(f"{str(path)!r}{role} exists and is not a skyrisk batch result (its metadata has "
+                role = what if path == out else f"{str(path)!r}, where {what} keeps its summary,"
+                raise ValueError(f"{role} exists and is not a skyrisk batch result (its metadata has "
                                  f"no skyrisk marker); a batch writes only over its own results: choose another "
                                  f"{names['out']}, or delete {str(path)!r} if it is not needed")
             markers.append(found)
