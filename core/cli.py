@@ -537,8 +537,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.run(args)
     except (ValueError, OSError) as exc:
-        if isinstance(exc, KeywordError) and exc.keyword in _OPTION_OF_KEYWORD:
-            text = exc.worded(_OPTION_OF_KEYWORD[exc.keyword])  # the remedy names our option
+        if isinstance(exc, KeywordError):  # the remedy names our option, or none if we have none
+            option = _OPTION_OF_KEYWORD.get(exc.keyword)
+            text = exc.detail if option is None else exc.worded(option)
         else:
             text = str(exc)
         # one line, whatever the message holds (a reader may quote a file's broken text)

@@ -398,3 +398,25 @@ def test_every_remedy_option_exists_in_the_command_that_raises_it():
     err = KeywordError("x has 3", "max_points", "pass {option}N to raise the bound")
     assert str(err) == "x has 3; pass max_points=N to raise the bound"
     assert err.worded("--max-points ") == "x has 3; pass --max-points N to raise the bound"
+
+
+def test_to_metric_names_its_epsg_argument_not_a_crs_in_words():
+    plan = FlightPlan.from_points([Waypoint(40.9, 60.17, 50.0), Waypoint(40.91, 60.17, 50.0)], 10.0)
+    with pytest.raises(KeywordError, match=r"beyond the 1% allowed; pass epsg=32637 \(the local UTM zone\)$") as info:
+        plan.to_metric(3006)
+    assert "use the local UTM zone" not in str(info.value) and info.value.keyword == "epsg"
+    polar = FlightPlan.from_points([Waypoint(24.9, 85.17, 50.0), Waypoint(24.91, 85.17, 50.0)], 10.0)
+    with pytest.raises(KeywordError, match=r"pass epsg=CODE, a projected CRS in metres \(here WGS 84 / UPS North, "
+                                           r"EPSG:5041\)"):
+        polar.to_metric()
+
+
+def test_the_cli_drops_a_remedy_naming_a_keyword_it_has_no_option_for(monkeypatch, capsys):
+    import core.cli
+
+    def refused(args):
+        raise KeywordError("the plan is off scale", "epsg", "pass {option}32637")
+
+    monkeypatch.setattr(core.cli, "_cmd_vehicles", refused)
+    status, out, err = run(capsys, "vehicles")
+    assert status == 2 and err == "skyrisk vehicles: error: the plan is off scale\n"

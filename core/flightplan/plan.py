@@ -70,6 +70,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -279,6 +280,9 @@ class MetricPlan(NamedTuple):
     """(n,) altitude of each point above ground [m]."""
     epsg: int
     """EPSG code of the projected CRS of ``xy``."""
+
+
+_CRS_HINT = re.compile(r"; use (the local UTM zone|WGS 84 / UPS North|WGS 84 / UPS South), EPSG:(\d+)$")
 
 
 def _label(k: int, n: int) -> str:
@@ -654,7 +658,9 @@ class FlightPlan:
             try:
                 code = utm_epsg_for(self.takeoff.lon, self.takeoff.lat)
             except ValueError as exc:
-                raise ValueError(f"epsg: no default UTM zone for the take-off point ({exc}); pass epsg") from None
+                pole = "WGS 84 / UPS North, EPSG:5041" if self.takeoff.lat > 0 else "WGS 84 / UPS South, EPSG:5042"
+                raise KeywordError(f"epsg: no default UTM zone for the take-off point ({exc})", "epsg",
+                                   f"pass {{option}}CODE, a projected CRS in metres (here {pole})") from None
         else:
             code = check_metric_crs(epsg)
         lon, lat, alt = self._lonlatalt()
@@ -670,7 +676,13 @@ class FlightPlan:
             try:
                 check_crs_scale(code, xy[:, 0], xy[:, 1], "the flight plan")
             except ValueError as exc:
-                raise ValueError(f"epsg: {exc}") from None
+                # core.crs suggests a CRS in words ("use the local UTM zone, EPSG:32633"): worded
+                # here as the argument that takes it.
+                m = _CRS_HINT.search(str(exc))
+                if m is None:
+                    raise ValueError(f"epsg: {exc}") from None
+                raise KeywordError(f"epsg: {str(exc)[:m.start()]}", "epsg",
+                                   f"pass {{option}}{m.group(2)} ({m.group(1)})") from None
         return MetricPlan(xy, alt, code)
 
     # --- GeoJSON ---------------------------------------------------------------------------
