@@ -75,15 +75,23 @@ def write(tmp_path, name, obj):
 # --- 1. heights all 0 ----------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("skyrisk", [False, True])
-def test_a_plan_whose_heights_are_all_zero_is_refused_naming_altitude(skyrisk):
+@pytest.mark.parametrize("name", [None, "from QGIS"])
+def test_a_plain_line_whose_heights_are_all_zero_is_refused_naming_altitude(name):
     coords = [[LON, LAT, 0.0], east(500.0) + [0.0], east(900.0) + [0]]
-    obj = skyrisk_feature(coords) if skyrisk else feature(coords)
+    obj = feature(coords) if name is None else feature(coords, name=name)
     with pytest.raises(KeywordError, match=r"every point's altitude is 0 m.*pass altitude=M to fly every point") as info:
         FlightPlan.from_geojson(obj, default_speed=10.0)
     assert info.value.keyword == "altitude"
     plan = FlightPlan.from_geojson(obj, default_speed=10.0, altitude=60.0)
     assert [p.alt for p in plan.points] == [60.0] * 3
+
+
+def test_a_skyrisk_file_keeps_its_heights_and_altitude_overrides_them(tmp_path):
+    ground = FlightPlan.from_points([Waypoint(LON, LAT, 0.0), Waypoint(*east(500.0), 0.0)], 5.0)
+    ground.write(tmp_path / "ground.geojson")
+    assert FlightPlan.read(tmp_path / "ground.geojson") == ground  # write then read stays exact
+    lifted = FlightPlan.read(tmp_path / "ground.geojson", altitude=80.0)
+    assert [p.alt for p in lifted.points] == [80.0, 80.0] and lifted.speeds == ground.speeds
 
 
 def test_a_plan_on_the_ground_in_part_is_read_as_it_is():

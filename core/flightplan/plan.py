@@ -57,7 +57,9 @@ and ``landing_time_s`` may be absent but must agree with ``times_s`` when presen
 properties are ignored. A plain LineString (bare, in a Feature, or the one LineString of a
 FeatureCollection) without the ``skyrisk`` marker, such as a path drawn by hand, is read too:
 its 2-D positions take ``default_altitude``, its segments ``default_speed``, and it has no
-times.
+times. A plain LineString whose heights are all 0 (the 2.5-D lines GIS tools write) is refused
+unless ``altitude`` says at what height to fly it; reading bounds a plan's points
+(``max_points``) and its extent from the take-off (``max_extent_m``) before any work.
 
 References
 ----------
@@ -786,9 +788,10 @@ class FlightPlan:
             Largest file or byte string read [bytes]; bigger ones are refused, unread.
         altitude : float, optional
             Fly every point at this altitude above ground [m], 0 < altitude ≤ 2,000, whatever
-            heights the file holds: for a plan whose heights are all 0 (GIS tools write 2.5-D
-            LineStrings with z = 0), which is refused without it, or to override the file's
-            heights. Takes precedence over ``default_altitude``.
+            heights the file holds: for a plain LineString whose heights are all 0 (GIS tools
+            write 2.5-D LineStrings with z = 0), which is refused without it, or to override the
+            file's heights. Takes precedence over ``default_altitude``. (A skyrisk file's heights
+            are read as written, zeros included, so that write then read stays exact.)
         max_points : int, default :data:`DEFAULT_MAX_POINTS`
             Most points read; a plan with more is refused before any point is built.
         max_extent_m : float, default :data:`DEFAULT_MAX_EXTENT_M`
@@ -802,8 +805,8 @@ class FlightPlan:
             ``[lon, lat]`` or ``[lon, lat, alt]`` numbers or lie out of range, has 2-D positions
             and no ``default_altitude``, is plain and has no ``default_speed``, has malformed
             skyrisk properties, or as :class:`FlightPlan`. :class:`core.flightplan.geojson.KeywordError`
-            (a ValueError naming the keyword that lifts it) if every height in the file is 0 and
-            no ``altitude`` is given, if it has more than ``max_points`` points, or if a point lies
+            (a ValueError naming the keyword that lifts it) if every height of a plain
+            LineString is 0 and no ``altitude`` is given, if it has more than ``max_points`` points, or if a point lies
             farther than ``max_extent_m`` from the take-off.
         """
         point_limit = _count("max_points", max_points)
@@ -883,7 +886,9 @@ def _from_parts(coords, props, where, default_altitude, default_speed, name, veh
         speeds = default_speed
         times = None
         label_speeds = "default_speed"
-    if altitude is None and three_d and all(c[2] == 0 for c in coords):
+    # A plain line whose z are all 0 is a GIS tool's 2.5-D output, not a plan on the ground; a
+    # skyrisk file holds the heights its plan was written with (write then read is exact).
+    if altitude is None and three_d and not skyrisk and all(c[2] == 0 for c in coords):
         raise KeywordError(
             f"{where}: every point's altitude is 0 m above ground (GIS tools write 2.5-D LineStrings with "
             "z = 0); flown on the ground the plan would have no risk at all",
