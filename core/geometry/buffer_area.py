@@ -59,7 +59,10 @@ doubt only costs another breakpoint.
 Accuracy: coordinates are taken relative to the grid's corner, so rounding is ~ε·|x − x0| per
 boundary point; the tests (tests/test_buffer_area.py) find every cell within 1e-14 of δ² (or of
 the buffer's area when smaller) of the exact oracle, and the same areas with and without
-dropping candidates on long self-overlapping tracks.
+dropping candidates on long self-overlapping tracks. The error is absolute: relative to a strip
+of half-width r it is about ε·|x − x0|/r (measured: at most 0.03 of that), so the exposure
+functions of :mod:`core.exposure.path` take r ≥ 1e-7·|x − x0| (``minimum_r``), where the buffer
+bound stays above the union to within 1e-9 of it.
 
 Cost: near-linear in the number m of segments: O(m) capsule–bucket incidences and pruning
 tests (each bounded: a few hinted capsules, ≤ 44 along the path, ≤ ~320 of a bucket), pairs only
