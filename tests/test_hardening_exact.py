@@ -133,7 +133,7 @@ def test_a_refused_allocation_is_a_label_memory_error_not_a_memory_error(monkeyp
     with pytest.raises(LabelMemoryError, match="max_labels: the system refused memory") as info:
         exact_frontier(graph, start, goal, cuts=False, workers=1)
     assert info.value.refused and info.value.max_labels == DEFAULT_MAX_LABELS
-    assert "lower max_labels" in str(info.value)
+    assert "give a tolerance" in str(info.value) and "split=True" in str(info.value)
 
 
 def test_a_whole_allocation_refused_falls_back_to_growing(monkeypatch):

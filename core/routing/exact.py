@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import math
 import os
-import resource
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
@@ -33,6 +32,11 @@ from core.routing.frontier import (
 from core.routing.graph import Graph
 from core.routing.hull import hull_cone_points, hull_flags, lower_hull
 from core.validate import integer_scalar
+
+try:
+    import resource
+except ImportError:  # not on Windows: no address-space limit to respect there
+    resource = None
 
 # LABEL_BYTES and LabelMemoryError are public too, but core.routing does not re-export them yet (the
 # architecture test holds __all__ to what it does); LabelMemoryError is a LabelBudgetExceeded, which it does.
@@ -111,10 +115,18 @@ def _physical_memory() -> float:
         return math.inf
 
 
+def _address_space_limit() -> float:
+    """The process's ``RLIMIT_AS`` (soft) [bytes] (inf: none)."""
+    if resource is None:
+        return math.inf
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    return math.inf if soft == resource.RLIM_INFINITY else float(soft)
+
+
 def _address_space_headroom() -> float:
     """Address space the process may still map under its ``RLIMIT_AS`` [bytes] (inf: no limit)."""
-    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
-    if soft == resource.RLIM_INFINITY:
+    soft = _address_space_limit()
+    if soft == math.inf:
         return math.inf
     try:
         with open("/proc/self/statm") as fh:
@@ -162,13 +174,13 @@ def _budget_error(labels: int, limit: int, where: str = "the search", shared: st
 
 def _refused_error(labels: int, wanted: int, limit: int) -> LabelMemoryError:
     """The error of a search whose label arrays the system refused to grow to ``wanted`` labels."""
-    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
-    why = "" if soft == resource.RLIM_INFINITY else f" (the process's address-space limit is {_size(soft)})"
+    soft = _address_space_limit()
+    why = "" if soft == math.inf else f" (the process's address-space limit is {_size(soft)})"
     return LabelMemoryError(
         f"max_labels: the system refused memory for {wanted:,} labels ({_size(wanted * LABEL_BYTES)} of label "
         f"arrays at {LABEL_BYTES} bytes per label){why} after {labels:,} labels, below the bound max_labels = "
-        f"{limit:,} ({_size(limit * LABEL_BYTES)}); lower max_labels to what this process can hold, give a "
-        "tolerance (tolerance, relative_tolerance or length_tolerance), a length_range, or split=True",
+        f"{limit:,} ({_size(limit * LABEL_BYTES)}); give a tolerance (tolerance, relative_tolerance or "
+        "length_tolerance), a length_range, or split=True, or run the search where the process may have more memory",
         labels, limit, refused=True)
 
 
