@@ -81,7 +81,8 @@ ROUTE = [(X0 + 300.0, Y0 - 300.0), (X0 + 900.0, Y0 - 450.0), (X0 + 1000.0, Y0 - 
 def test_uniform_grid_by_hand():
     grid = _uniform_grid()
     rho = 5.0 / 625.0  # persons/m²
-    table = assess(_plan(ROUTE), "delivery_drone", grid=grid)
+    # the paper's rectangles, one per segment (the mitred joints have their own tests)
+    table = assess(_plan(ROUTE), "delivery_drone", grid=grid, joints="su2022")
     assert list(table.columns) == [*ASSESSMENT_COLUMNS, "geometry"]
     assert table.crs.to_epsg() == EPSG and table.attrs["people_source"] == "grid"
     hand = _drone_by_hand()
@@ -271,7 +272,7 @@ def test_risk_raster_sums_to_the_assessment_without_wind():
     speed = 6.5
     plan = _plan(ROUTE, speed=speed, timed=True)
     metric = plan.to_metric(EPSG).xy
-    table = assess(plan, "delivery_drone", grid=grid)
+    table = assess(plan, "delivery_drone", grid=grid, joints="su2022")  # the raster's rectangles
     raster = risk_raster(grid, "delivery_drone", 50.0, speed=speed)
     assert raster.shape == grid.shape and (raster >= 0).all()
     r = ground_risk_parameters("delivery_drone", 50.0, 0.0, speed).half_width_m
@@ -285,7 +286,7 @@ def test_risk_raster_sums_to_the_assessment_without_wind():
     lengths = np.hypot(*np.diff(metric, axis=0).T)
     np.testing.assert_allclose(w * 3600 * speed / lengths, table["ground_people_per_fh"], rtol=1e-9)
     # an untimed plan flies the geodesic length: each segment scales by L_CRS / (v·T)
-    untimed = assess(_plan(ROUTE, speed=speed), "delivery_drone", grid=grid)
+    untimed = assess(_plan(ROUTE, speed=speed), "delivery_drone", grid=grid, joints="su2022")
     scale = lengths / (speed * untimed["duration_s"].to_numpy())
     assert np.all(np.abs(scale - 1) < 2e-3) and np.all(scale != 1)
     np.testing.assert_allclose(w, untimed["ground_people_per_flight"] * scale, rtol=1e-9)
@@ -300,7 +301,7 @@ def test_risk_raster_with_cell_aligned_zones_matches():
         crs=EPSG,
     )
     plan = _plan(ROUTE, timed=True)
-    table = assess(plan, "delivery_drone", grid=grid, zones=zones, shelter_factor=0.3)
+    table = assess(plan, "delivery_drone", grid=grid, zones=zones, shelter_factor=0.3, joints="su2022")
     raster = risk_raster(grid, "delivery_drone", 50.0, zones=zones, shelter_factor=0.3)
     r = ground_risk_parameters("delivery_drone", 50.0).half_width_m
     w = edge_weights(grid.with_people(raster), plan.to_metric(EPSG).xy, r)
@@ -636,7 +637,7 @@ def test_risk_raster_follows_the_models_and_the_preset():
                        ["central_business_district", "high_street_and_promenades"], crs=EPSG)
     plan = _plan(ROUTE, timed=True)
     kw = {"critical_area_model": "jarus", "descent_model": "casex"}
-    table = assess(plan, "delivery_drone", grid=grid, zones=zones, **kw)
+    table = assess(plan, "delivery_drone", grid=grid, zones=zones, joints="su2022", **kw)
     raster = risk_raster(grid, "delivery_drone", 50.0, zones=zones, **kw)
     r = ground_risk_parameters("delivery_drone", 50.0, descent_model="casex").half_width_m
     w = edge_weights(grid.with_people(raster), plan.to_metric(EPSG).xy, r)

@@ -77,6 +77,10 @@ class RiskModel:
     air_model : str, default "skyrisk"
         :data:`core.assessment.components.AIR_MODELS` (``"skyrisk"``: additive; ``"su2022"``: the
         paper's per-segment reading).
+    joints : str, default "mitre"
+        How consecutive segments' ground risk areas meet: :data:`core.models.ground_risk.JOINTS`
+        (``"mitre"``: along the bisector of each turn, each point counted once per pass;
+        ``"su2022"``: each segment's own rectangle, [1] Fig. 3).
     air_options, tfr_options : mapping, optional
         Keywords of the air models (e.g. ``aircraft_density``; checked when a plan meets an
         airport or a TFR, against the functions of the chosen ``air_model``).
@@ -105,6 +109,7 @@ class RiskModel:
     critical_area_model: str = MODEL_OPTIONS["critical_area_model"]
     descent_model: str = MODEL_OPTIONS["descent_model"]
     air_model: str = MODEL_OPTIONS["air_model"]
+    joints: str = MODEL_OPTIONS["joints"]
     air_options: Mapping | None = None
     tfr_options: Mapping | None = None
 
@@ -122,10 +127,11 @@ class RiskModel:
     @classmethod
     def paper(cls, **overrides) -> RiskModel:
         """Su, Xu and Inalhan's readings [1]: their Tables I–II (``zones_preset="su2022"``), their
-        rotorcraft descent (Eq. 11–16) and their per-segment air risk (``air_model="su2022"``,
-        Eq. 29–32). Eq. 3 stays the Dalamagkidis form the paper cites (``"su2022_printed"`` is the
+        rotorcraft descent (Eq. 11–16), their per-segment air risk (``air_model="su2022"``,
+        Eq. 29–32) and one rectangle per segment (``joints="su2022"``, Fig. 3). Eq. 3 stays the Dalamagkidis form the paper cites (``"su2022_printed"`` is the
         form as printed, see :mod:`core.models.fatality`)."""
-        return cls(**{"zones_preset": "su2022", "descent_model": "su2022", "air_model": "su2022", **overrides})
+        return cls(**{"zones_preset": "su2022", "descent_model": "su2022", "air_model": "su2022", "joints": "su2022",
+                      **overrides})
 
     @classmethod
     def from_options(cls, options: Mapping | None = None, name: str = "assess_options") -> RiskModel:

@@ -15,7 +15,7 @@ from types import MappingProxyType
 
 from core.assessment.components import AIR_MODELS
 from core.models.fatality import FATALITY_MODELS
-from core.models.ground_risk import CRITICAL_AREA_MODELS
+from core.models.ground_risk import CRITICAL_AREA_MODELS, JOINTS
 from core.models.impact import DESCENT_MODELS
 from core.models.roads import DEFAULT_OCCUPANCY
 from core.models.zone_presets import DEFAULT_SHELTER_FACTOR, WEIGHT_READINGS, check_shelter
@@ -43,13 +43,15 @@ MODEL_OPTIONS = MappingProxyType({
     "critical_area_model": "dalamagkidis",
     "descent_model": "su2022",
     "air_model": "skyrisk",
+    "joints": "mitre",
 })
 """Every option of the risk model and its default: the ground-risk rectangle's half side
 (``half_width`` [m], None: the vehicle's threat distance L_threat), the shelter factor of cells
 outside any zone, the zone preset and user tables over it (``density_weights``,
 ``shelter_factors``), the reading of the weights, the occupants per road vehicle
 (``occupancy`` [persons]), the fatality, critical-area and descent models, and the reading of the
-air risk (``air_model``, :data:`core.assessment.components.AIR_MODELS`)."""
+air risk (``air_model``, :data:`core.assessment.components.AIR_MODELS`) and how consecutive ground
+risk areas meet (``joints``, :data:`core.models.ground_risk.JOINTS`)."""
 
 RASTER_OPTIONS = ("half_width", "shelter_factor", "density_weights", "shelter_factors", "fatality_model",
                   "zones_preset", "weight_reading", "critical_area_model", "descent_model")
@@ -62,7 +64,8 @@ ASSESS_ONLY_OPTIONS = ("regional_total", "air_options", "tfr_options", "allow_ou
 """Keywords of :func:`core.assessment.risk.assess` that are not model options (checked by it)."""
 
 _CHOICES = {"fatality_model": FATALITY_MODELS, "weight_reading": WEIGHT_READINGS,
-            "critical_area_model": CRITICAL_AREA_MODELS, "descent_model": DESCENT_MODELS, "air_model": AIR_MODELS}
+            "critical_area_model": CRITICAL_AREA_MODELS, "descent_model": DESCENT_MODELS, "air_model": AIR_MODELS,
+            "joints": JOINTS}
 
 
 def model_options(options: Mapping | None = None, name: str = "assess_options", extra: tuple = ()) -> dict:

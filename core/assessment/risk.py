@@ -84,7 +84,13 @@ from core.crs import check_metric_crs, metric_epsg
 from core.flightplan.plan import FlightPlan
 from core.models.dasymetric import cell_overlaps, dasymetric_densities
 from core.models.fatality import fatality_probability
-from core.models.ground_risk import drift_offset, ground_risk_corners, ground_risk_parameters
+from core.models.ground_risk import (
+    drift_offset,
+    ground_risk_corners,
+    ground_risk_parameters,
+    ground_risk_quadrilateral,
+    mitre_joints,
+)
 from core.models.roads import DEFAULT_OCCUPANCY, reproject_roads, validate_roads
 from core.models.vehicles import as_vehicle
 from core.models.zone_presets import (
@@ -211,7 +217,7 @@ class _Setup:
 
     __slots__ = ("vehicle", "risk_model", "model", "threshold", "preset", "zones", "roads", "airport_zones", "tfrs",
                  "air_options", "tfr_options", "code", "metric", "people", "origin", "extent",
-                 "wind_speed", "wind_from", "omega", "regional_total")
+                 "wind_speed", "wind_from", "omega", "regional_total", "segments", "parameters", "mitred")
 
 
 _LAYER_KEYWORDS = ("grid", "zones", "roads", "airports", "tfrs", "regional_total")
@@ -295,7 +301,7 @@ def assess(
     layers, model = _inputs(scenario, model, deprecated)
     setup = _setup(plan, vehicle, layers, dict(wind_speed=wind_speed, wind_from=wind_from, threshold=threshold,
                                                epsg=epsg, allow_outside=allow_outside), model)
-    rows = [_segment_row(setup, seg) for seg in plan.segments()]
+    rows = [_segment_row(setup, seg) for seg in setup.segments]
     _check_outside(setup, rows, allow_outside)
     return _assessment_table(setup, rows)
 
@@ -364,6 +370,9 @@ def _setup(plan, vehicle, layers: Layers, conditions: dict, risk_model: RiskMode
     s.origin = np.array([grid.x0, grid.y0]) if grid is not None else s.metric.xy[0].copy()
     s.extent = _data_extent(grid, s.zones)
     s.omega = time_profiles(s.metric.xy, code)
+    s.segments = plan.segments()
+    s.parameters = [_segment_parameters(s, seg) for seg in s.segments]
+    s.mitred = _mitred(s)
     return s
 
 
@@ -425,11 +434,41 @@ def _on_the_ground_row(rec: dict):
     return rec, Polygon()
 
 
+def _segment_parameters(s: _Setup, seg):
+    """(altitude [m], GroundRiskParameters, drawn half width [m]) of a segment; None on the ground."""
+    k = seg.index
+    alt = float(max(s.metric.altitude[k], s.metric.altitude[k + 1]))
+    if alt <= 0.0:
+        return None
+    m = s.model
+    horizontal = seg.speed_m_s * (seg.length_m / seg.length3d_m) if seg.length3d_m > 0 else 0.0
+    p = ground_risk_parameters(s.vehicle, alt, s.wind_speed, horizontal, half_width=m["half_width"],
+                               critical_area_model=m["critical_area_model"], descent_model=m["descent_model"])
+    r = p.area_half_width(bool(np.array_equal(s.metric.xy[k], s.metric.xy[k + 1])))
+    return alt, p, r
+
+
+def _mitred(s: _Setup) -> np.ndarray:
+    """Where consecutive areas are mitred (:func:`core.models.ground_risk.mitre_joints`)."""
+    if s.model["joints"] != "mitre":
+        return np.zeros(len(s.metric.xy), dtype=bool)
+    r = [np.nan if q is None else q[2] for q in s.parameters]
+    drift = [np.nan if q is None else q[1].drift_m for q in s.parameters]
+    return mitre_joints(s.metric.xy, r, drift)
+
+
 def _segment_area(s: _Setup, k: int, r: float, drift: float) -> tuple[SegmentArea, np.ndarray]:
     """Segment k's ground risk area, and its corners relative to the population grid's origin."""
-    a, b = s.metric.xy[k] - s.origin, s.metric.xy[k + 1] - s.origin
+    xy = s.metric.xy - s.origin
+    a, b = xy[k], xy[k + 1]
     zero = bool(np.array_equal(a, b))
-    corners, area = _area_corners(a, b, r, drift, s.wind_from, zero)
+    if zero:
+        corners, area = _area_corners(a, b, r, drift, s.wind_from, zero)
+    else:
+        before = xy[k - 1] if s.mitred[k] else None
+        after = xy[k + 2] if s.mitred[k + 1] else None
+        corners = ground_risk_quadrilateral(a, b, r, drift, s.wind_from, before=before, after=after)
+        area = 2.0 * r * math.hypot(b[0] - a[0], b[1] - a[1])
     dx, dy = drift_offset(drift, s.wind_from)
     length = 0.0 if zero else float(math.hypot(*(b - a)))
     axis = np.zeros(2) if zero else (b - a) / length
@@ -440,17 +479,14 @@ def _segment_area(s: _Setup, k: int, r: float, drift: float) -> tuple[SegmentAre
 def _segment_row(s: _Setup, seg) -> tuple[dict, object]:
     """One row of the table: the segment's geometry, exposure and the four risks."""
     k = seg.index
-    alt = float(max(s.metric.altitude[k], s.metric.altitude[k + 1]))
     rec = {"segment": k, "start_time_s": seg.start_time_s, "end_time_s": seg.end_time_s, "length_m": seg.length_m,
-           "duration_s": seg.duration_s, "altitude_m": alt, "speed_m_s": seg.speed_m_s}
-    if alt <= 0.0:
+           "duration_s": seg.duration_s, "altitude_m": float(max(s.metric.altitude[k], s.metric.altitude[k + 1])),
+           "speed_m_s": seg.speed_m_s}
+    if s.parameters[k] is None:
         return _on_the_ground_row(rec)
+    alt, p, r = s.parameters[k]
     m = s.model
-    horizontal = seg.speed_m_s * (seg.length_m / seg.length3d_m) if seg.length3d_m > 0 else 0.0
-    p = ground_risk_parameters(s.vehicle, alt, s.wind_speed, horizontal, half_width=m["half_width"],
-                               critical_area_model=m["critical_area_model"], descent_model=m["descent_model"])
     a_loc, b_loc = s.metric.xy[k] - s.origin, s.metric.xy[k + 1] - s.origin
-    r = p.area_half_width(bool(np.array_equal(a_loc, b_loc)))
     area, corners = _segment_area(s, k, r, p.drift_m)
     people, people_fh = people_rate(area, s.people, corners, p, m["fatality_model"])
     vehicles, vehicle_fh = 0.0, 0.0

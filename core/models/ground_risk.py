@@ -90,6 +90,10 @@ __all__ = [
     "drift_offset",
     "ground_risk_corners",
     "ground_risk_rectangle",
+    "JOINTS",
+    "MAX_MITRE_TURN_DEG",
+    "mitre_joints",
+    "ground_risk_quadrilateral",
     "ground_risk_parameters",
     "ground_risk_area",
     "CRITICAL_AREA_MODELS",
@@ -188,6 +192,112 @@ def ground_risk_corners(start, end, half_width: float, drift: float = 0.0, wind_
         corners = rectangle_corners(a, b, r)
     corners[:, 0] += dx
     corners[:, 1] += dy
+    return corners
+
+
+JOINTS = ("mitre", "su2022")
+"""How consecutive segments' ground risk areas meet at a vertex: ``"mitre"`` (default), cut along
+the bisector of the turn so that they tile the strip (:func:`mitre_joints`, each point of the
+ground counted once per pass); ``"su2022"``, each segment's own rectangle ([1] Fig. 3), which at
+a turn counts the inner corner twice and leaves the outer wedge out."""
+
+MAX_MITRE_TURN_DEG = 90.0
+"""Largest turn [deg] at which two segments' areas are mitred; sharper turns (whose mitre
+would reach past √2·L_threat from the vertex) keep their rectangles' square ends."""
+
+
+def mitre_joints(xy, half_widths, drifts, max_turn_deg: float = MAX_MITRE_TURN_DEG) -> np.ndarray:
+    """Which interior vertices of a polyline join their two segments' ground risk areas by a mitre.
+
+    A joint is mitred when the two segments have the same half width and drift (the same
+    altitude and speed: their strips are the same width and in the same place), both have
+    length, the turn is at most ``max_turn_deg``, and the mitre shortens neither segment's inner
+    side by more than half its length (so every area stays a convex quadrilateral).
+
+    Parameters
+    ----------
+    xy : ndarray, shape (n, 2)
+        Vertices [m].
+    half_widths, drifts : array_like, shape (n - 1,)
+        Each segment's L_threat and drift [m] (NaN for a segment on the ground).
+    max_turn_deg : float, default 90
+
+    Returns
+    -------
+    ndarray of bool, shape (n,)
+        True at the mitred interior vertices (never at the ends).
+    """
+    xy = np.asarray(xy, dtype=np.float64)
+    out = np.zeros(len(xy), dtype=bool)
+    if len(xy) < 3:
+        return out
+    r = np.asarray(half_widths, dtype=np.float64)
+    dr = np.asarray(drifts, dtype=np.float64)
+    d = np.diff(xy, axis=0)
+    length = np.hypot(d[:, 0], d[:, 1])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = d / length[:, None]
+        cos_turn = np.einsum("ij,ij->i", u[:-1], u[1:])
+        half_tan = np.sqrt(np.clip((1.0 - cos_turn) / (1.0 + cos_turn), 0.0, None))  # tan(θ/2)
+        short = r[:-1] * half_tan
+    ok = ((r[:-1] == r[1:]) & (dr[:-1] == dr[1:]) & (r[:-1] > 0) & (length[:-1] > 0) & (length[1:] > 0)
+          & (cos_turn >= math.cos(math.radians(max_turn_deg)) - 1e-15)
+          & (short <= 0.5 * length[:-1]) & (short <= 0.5 * length[1:]))
+    out[1:-1] = ok
+    return out
+
+
+def _mitre_end(point, u, u_other, r):
+    """(right, left) corners at ``point`` where the segment of direction ``u`` meets ``u_other``."""
+    n = np.array([-u[1], u[0]])
+    n_other = np.array([-u_other[1], u_other[0]])
+    m = n + n_other
+    m /= math.hypot(m[0], m[1])
+    scale = r / float(m @ n)
+    return point - scale * m, point + scale * m
+
+
+def ground_risk_quadrilateral(start, end, half_width: float, drift: float = 0.0, wind_from: float = 0.0,
+                              *, before=None, after=None) -> np.ndarray:
+    """Corners of a segment's ground risk area with mitred ends [m].
+
+    :func:`ground_risk_corners`' rectangle, its start cut along the bisector of the turn from
+    ``before`` (the previous vertex) and its end along the bisector of the turn to ``after``
+    (the next vertex), where given (:func:`mitre_joints` says where). The area stays
+    ``2·half_width·L``: a mitre adds to the outer side what it takes from the inner one.
+
+    Parameters
+    ----------
+    start, end : (float, float)
+        The segment [m], of positive length.
+    half_width, drift, wind_from
+        As :func:`ground_risk_corners`.
+    before, after : (float, float), optional
+        The neighbouring vertices whose joints are mitred [m].
+
+    Returns
+    -------
+    ndarray, shape (4, 2)
+        Counter-clockwise corners, translated by the drift downwind.
+    """
+    corners = ground_risk_corners(start, end, half_width, drift, wind_from)
+    if before is None and after is None:
+        return corners
+    a = np.asarray(start, dtype=np.float64)
+    b = np.asarray(end, dtype=np.float64)
+    r = float(half_width)
+    u = (b - a) / math.hypot(*(b - a))
+    shift = corners[0] - rectangle_corners(a, b, r)[0]
+    if before is not None:
+        p = np.asarray(before, dtype=np.float64)
+        u0 = (a - p) / math.hypot(*(a - p))
+        right, left = _mitre_end(a, u0, u, r)
+        corners[0], corners[3] = right + shift, left + shift
+    if after is not None:
+        q = np.asarray(after, dtype=np.float64)
+        u2 = (q - b) / math.hypot(*(q - b))
+        right, left = _mitre_end(b, u, u2, r)
+        corners[1], corners[2] = right + shift, left + shift
     return corners
 
 
