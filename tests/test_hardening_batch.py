@@ -396,15 +396,19 @@ def test_a_read_only_folder_is_refused_before_any_work(tmp_path, fake):
 # --- duplicate pairs -------------------------------------------------------------------------------
 
 
-def test_ten_thousand_copies_of_one_pair_are_computed_once(fake):
+def test_ten_thousand_copies_of_one_pair_are_computed_once_and_written_as_one_chunk(tmp_path, monkeypatch, fake):
     p = pairs_frame(2)
     copies = pd.DataFrame({"id": [f"c{k}" for k in range(10_000)], **{c: p.loc[0, c] for c in p.columns[1:]}})
     both = pd.concat([copies, p.iloc[1:]], ignore_index=True)
-    t0 = time.perf_counter()
-    routes, summary = run_pairs(small_grid(), both, 30.0, 20.0, return_summary=True)
+    writes = []
+    real_write = batch_run.write_parquet
+    monkeypatch.setattr(batch_run, "write_parquet", lambda frame, path, marker: writes.append(len(frame)) or
+                        real_write(frame, path, marker))
+    routes, summary = run_pairs(small_grid(), both, 30.0, 20.0, out=tmp_path / "r.parquet", return_summary=True)
     assert sorted(fake.calls) == ["c0", "p1"]
     assert list(summary["pair_id"]) == list(both["id"]) and set(routes["pair_id"]) == set(both["id"])
-    assert time.perf_counter() - t0 < 60
+    # the copies' chunk (routes, summary), the last pair's chunk, the final two files: not 400 chunks of 25
+    assert writes == [10_000, 10_000, 1, 1, 10_001, 10_001]
 
 
 def test_shared_results_are_the_real_solver_s_rows_but_for_the_id(tmp_path, monkeypatch):

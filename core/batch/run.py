@@ -288,10 +288,17 @@ class _Writer:
         self.kept_routes: list[dict] = []
         self.kept_summaries: list[dict] = []
 
-    def add(self, result: dict) -> None:
+    def add(self, result: dict, flush: bool = True) -> None:
+        """Buffer ``result``; write a chunk once ``chunk_size`` pairs wait (``flush=False``: not
+        yet, while the copies of one shared result are added)."""
         self.summaries.append(result["summary"])
         for row in result["routes"]:
             self.routes.append({"pair_id": result["summary"]["pair_id"], **row})
+        if flush and len(self.summaries) >= self.chunk_size:
+            self.flush()
+
+    def add_done(self) -> None:
+        """Write a chunk if ``chunk_size`` pairs wait."""
         if len(self.summaries) >= self.chunk_size:
             self.flush()
 
@@ -739,17 +746,19 @@ def run_pairs(grid_source, pairs, r: float, sigma: float, *, method: str = "hull
     done = failed = computed = 0
     t0 = time.perf_counter()
 
-    def record(result):
+    def record(result, flush=True):
         nonlocal done, failed
-        writer.add(result)
+        writer.add(result, flush)
         if result["summary"]["status"] == "error":
             failed += 1
         else:
             done += 1
 
     def record_shared(pair, result):
+        # one computation's copies go to one chunk: a chunk bounds the work lost, and they are one
         for same in groups[tuple(pair[c] for c in _XY)]:
-            record(_stamp(_shared(result, same["pair_id"]), same, params))
+            record(_stamp(_shared(result, same["pair_id"]), same, params), flush=False)
+        writer.add_done()
 
     try:
         for item in bad:
