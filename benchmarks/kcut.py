@@ -63,7 +63,8 @@ def main(argv=None) -> int:
         for k in (1, 2, 4, 16):
             values = per_flight(scenario, a, b, k, model)
             base = base or values
-            rows.append([k] + [f"{values[c]:.4e} ({(values[c] / base[c] - 1) if base[c] else 0.0:+.1e})" for c in COLUMNS])
+            change = {c: (values[c] / base[c] - 1) if base[c] else 0.0 for c in COLUMNS}
+            rows.append([k] + [f"{values[c]:.4e} ({change[c]:+.1e})" for c in COLUMNS])
         print(f"air_model={model!r}")
         print(table(["k", *(f"{c}_per_flight" for c in COLUMNS)], rows))
         print()

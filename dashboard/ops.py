@@ -17,8 +17,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from core.assessment import assess as assess_plan
 from core.assessment import Layers, RiskModel, assessment_totals, replan_obstacles, replan_pareto
+from core.assessment import assess as assess_plan
 from core.exposure import path_exposure
 from core.routing import Cancelled, certified_cover, exact_frontier, lower_hull
 from core.routing.route_table import route_rows

@@ -153,7 +153,8 @@ def test_su2022_air_falls_as_one_over_k(shared_data):
     for model in ("skyrisk", "su2022"):
         for k in (1, 2, 4, 16):
             xy = a + np.linspace(0.0, 1.0, k + 1)[:, None] * (b - a)
-            per_flight[model, k] = _totals(_plan(xy, s, 60.0, [15.0] * k), s, air_model=model)["air_aircraft_per_flight"]
+            totals = _totals(_plan(xy, s, 60.0, [15.0] * k), s, air_model=model)
+            per_flight[model, k] = totals["air_aircraft_per_flight"]
     for k in (2, 4, 16):
         assert per_flight["su2022", k] == pytest.approx(per_flight["su2022", 1] / k, rel=1e-6)
         assert per_flight["skyrisk", k] == pytest.approx(per_flight["skyrisk", 1], rel=1e-9)

@@ -19,12 +19,11 @@ from core.assessment import (
 )
 from core.assessment.model import RiskModel
 from core.assessment.replanning import impact_parameters
-from core.models import ground_risk_parameters, get_vehicle
+from core.models import get_vehicle, ground_risk_parameters
 
 
 @pytest.mark.parametrize("function, names", [
     (RiskModel, tuple(MODEL_OPTIONS)),
-    (risk_raster, RASTER_OPTIONS),
     (vehicle_raster, VEHICLE_RASTER_OPTIONS),
 ])
 def test_keyword_defaults_are_the_model_options(function, names):
@@ -41,6 +40,22 @@ def test_assess_takes_every_option_in_its_model_and_the_old_keywords_with_a_warn
     assert params["model"].default is None and "allow_outside" in params
     assert set(MODEL_OPTIONS) <= set(_MODEL_KEYWORDS)
     assert set(ASSESS_ONLY_OPTIONS) <= set(_MODEL_KEYWORDS) | set(_LAYER_KEYWORDS) | set(params)
+
+
+def test_risk_raster_takes_its_options_from_the_model_and_the_old_keywords_with_a_warning():
+    import numpy as np
+
+    from core.population import PopulationGrid
+
+    grid = PopulationGrid(np.full((20, 20), 3.0), 500000.0, 6500000.0, 25.0, 3006)
+    new = risk_raster(grid, "delivery_drone", 50.0, model=RiskModel(shelter_factor=0.3, half_width=40.0))
+    with pytest.warns(DeprecationWarning, match="shelter_factor=, half_width=.*model=RiskModel"):
+        old = risk_raster(grid, "delivery_drone", 50.0, shelter_factor=0.3, half_width=40.0)
+    np.testing.assert_array_equal(new, old)
+    assert not np.array_equal(new, risk_raster(grid, "delivery_drone", 50.0))
+    assert set(RASTER_OPTIONS) <= set(MODEL_OPTIONS)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'occupancy'"):
+        risk_raster(grid, "delivery_drone", 50.0, occupancy=2.0)
 
 
 def test_model_options_fills_defaults_and_checks_values():

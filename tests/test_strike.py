@@ -79,7 +79,8 @@ def test_assess_air_components_against_shapely_areas():
     remaining, times = row.geometry, {}
     for zone in airports:
         if zone.covers_altitude(60.0):
-            times[zone.name] = times.get(zone.name, 0.0) + row.duration_s * remaining.intersection(zone.polygon).area / row.area_m2
+            share = remaining.intersection(zone.polygon).area / row.area_m2
+            times[zone.name] = times.get(zone.name, 0.0) + row.duration_s * share
             remaining = remaining.difference(zone.polygon)
     area = airspace.aircraft_exposed_area(0.5 * v.characteristic_dimension, 15.0 + 72.0, p.vertical_speed_m_s)
     pf = fatality_probability(0.5 * v.mass * 87.0**2, 0.5)

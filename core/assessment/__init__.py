@@ -21,8 +21,9 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "core.assessment.replan_result": ("REPLAN_METHODS", "DEFAULT_MAX_ITERATIONS", "ReplanResult",),
     "core.assessment.risk": (
         "RISK_COMPONENTS", "RISK_COLUMNS", "ASSESSMENT_COLUMNS", "OUTSIDE_LIMIT",
-        "assess", "assessment_totals", "risk_raster",
+        "assess", "assessment_totals",
     ),
+    "core.assessment.raster": ("risk_raster", "shift_raster"),
     "core.assessment.sora": (
         "NOT_APPLICABLE", "NO_GROUND_RISK_AREA", "IGRC_TABLE", "IGRC_ROWS", "DENSITY_BANDS_PER_KM2",
         "DIMENSION_LIMITS_M", "SPEED_LIMITS_M_S", "MICRO_MASS_KG", "MICRO_SPEED_M_S", "NOT_APPLICABLE_MODES",

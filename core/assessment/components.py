@@ -162,7 +162,8 @@ def airport_rate(area, altitude: float, zones, vehicle, p, drone_speed: float, a
         return 0.0
     if air_model == "su2022":
         opts = _checked_options(air_risk, options, "air_options", exclude=("drone_speed", "duration_s"))
-        return float(air_risk(area.polygon, altitude, zones, vehicle, drone_speed=drone_speed, **opts).risk_per_flight_hour)
+        res = air_risk(area.polygon, altitude, zones, vehicle, drone_speed=drone_speed, **opts)
+        return float(res.risk_per_flight_hour)
     opts = _checked_options(air_strike_risk, options, "air_options", exclude=("drone_speed",))
     times = {}
     for name, piece in zone_pieces(area.polygon, altitude, zones):
@@ -200,8 +201,8 @@ def tfr_rate(area, altitude: float, tfrs, vehicle, p, drone_speed: float, air_mo
 
     if air_model == "su2022":
         opts = _checked_options(tfr_risk, options, "tfr_options", exclude=("drone_speed", "duration_s"))
-        return float(sum(tfr_risk(area.polygon, altitude, t, vehicle, drone_speed=drone_speed, **opts).risk_per_flight_hour
-                         for t in tfrs))
+        return float(sum(tfr_risk(area.polygon, altitude, t, vehicle, drone_speed=drone_speed,
+                                  **opts).risk_per_flight_hour for t in tfrs))
     opts = dict(options or {})
     quad_segs = opts.pop("quad_segs", 256)
     opts = _checked_options(air_strike_risk, opts, "tfr_options",

@@ -128,8 +128,9 @@ class RiskModel:
     def paper(cls, **overrides) -> RiskModel:
         """Su, Xu and Inalhan's readings [1]: their Tables I–II (``zones_preset="su2022"``), their
         rotorcraft descent (Eq. 11–16), their per-segment air risk (``air_model="su2022"``,
-        Eq. 29–32) and one rectangle per segment (``joints="su2022"``, Fig. 3). Eq. 3 stays the Dalamagkidis form the paper cites (``"su2022_printed"`` is the
-        form as printed, see :mod:`core.models.fatality`)."""
+        Eq. 29–32) and one rectangle per segment (``joints="su2022"``, Fig. 3). Eq. 3 stays the
+        Dalamagkidis form the paper cites (``"su2022_printed"`` is the form as printed, see
+        :mod:`core.models.fatality`)."""
         return cls(**{"zones_preset": "su2022", "descent_model": "su2022", "air_model": "su2022", "joints": "su2022",
                       **overrides})
 

@@ -21,7 +21,10 @@ from core.models.roads import DEFAULT_OCCUPANCY
 from core.models.zone_presets import DEFAULT_SHELTER_FACTOR, WEIGHT_READINGS, check_shelter
 from core.validate import choice, nonnegative_scalar, positive_scalar
 
-__all__ = ["DEFAULT_THRESHOLD_PER_FH", "MODEL_OPTIONS", "RASTER_OPTIONS", "VEHICLE_RASTER_OPTIONS", "ASSESS_ONLY_OPTIONS", "model_options"]
+__all__ = [
+    "DEFAULT_THRESHOLD_PER_FH", "MODEL_OPTIONS", "RASTER_OPTIONS", "VEHICLE_RASTER_OPTIONS", "ASSESS_ONLY_OPTIONS",
+    "model_options",
+]
 
 DEFAULT_THRESHOLD_PER_FH = 1e-7
 """Acceptable risk per flight hour [expected fatalities per flight hour] when ``threshold`` is

@@ -80,10 +80,10 @@ from core.assessment.layers import Layers
 from core.assessment.model import RiskModel
 from core.assessment.options import DEFAULT_THRESHOLD_PER_FH, MODEL_OPTIONS, model_options
 from core.assessment.people import PeopleSource
+from core.assessment.raster import risk_raster, shift_raster  # noqa: F401  (their home until 0.2)
 from core.crs import check_metric_crs, metric_epsg
 from core.flightplan.plan import FlightPlan
-from core.models.dasymetric import cell_overlaps, dasymetric_densities
-from core.models.fatality import fatality_probability
+from core.models.dasymetric import dasymetric_densities
 from core.models.ground_risk import (
     drift_offset,
     ground_risk_corners,
@@ -91,11 +91,9 @@ from core.models.ground_risk import (
     ground_risk_quadrilateral,
     mitre_joints,
 )
-from core.models.roads import DEFAULT_OCCUPANCY, reproject_roads, validate_roads
+from core.models.roads import reproject_roads, validate_roads
 from core.models.vehicles import as_vehicle
 from core.models.zone_presets import (
-    DEFAULT_SHELTER_FACTOR,
-    ZONE_CLASS_COLUMN,
     resolved_shelter_factors,
     zone_preset,
 )
@@ -630,187 +628,3 @@ def assessment_totals(table) -> dict:
     out["outside_fraction"] = (math.fsum(float(a) * float(f) for a, f in zip(table["area_m2"], table["outside_fraction"]))
                                / area if area > 0 else 0.0)
     return out
-
-
-# --- the ground risk raster ---------------------------------------------------------------------
-
-
-def _take(arr, di: int, dj: int) -> np.ndarray:
-    """``out[i, j] = arr[i + di, j + dj]``, 0 where that falls outside."""
-    n, m = arr.shape
-    out = np.zeros_like(arr)
-    i0, i1 = max(0, -di), min(n, n - di)
-    j0, j1 = max(0, -dj), min(m, m - dj)
-    if i0 < i1 and j0 < j1:
-        out[i0:i1, j0:j1] = arr[i0 + di : i1 + di, j0 + dj : j1 + dj]
-    return out
-
-
-def shift_raster(values: np.ndarray, dx: float, dy: float, d: float) -> np.ndarray:
-    """``out[c] = Σ_c' values[c'] · area((cell c + (dx, dy)) ∩ cell c') / δ²``: what lies one
-    drift downwind of each cell, by exact area weights (bilinear in the fractional shift)."""
-    if dx == 0.0 and dy == 0.0:
-        return values.copy()
-    sx = dx / d  # columns east
-    sy = -dy / d  # rows south
-    jx, fx = math.floor(sx), sx - math.floor(sx)
-    iy, fy = math.floor(sy), sy - math.floor(sy)
-    out = np.zeros_like(values)
-    for di, wi in ((iy, 1.0 - fy), (iy + 1, fy)):
-        if wi == 0.0:
-            continue
-        for dj, wj in ((jx, 1.0 - fx), (jx + 1, fx)):
-            if wj == 0.0:
-                continue
-            out += wi * wj * _take(values, di, dj)
-    return out
-
-
-def risk_raster(
-    grid: PopulationGrid,
-    vehicle,
-    altitude: float | None = None,
-    wind_speed: float = 0.0,
-    wind_from: float = 0.0,
-    zones=None,
-    *,
-    speed: float | None = None,
-    half_width: float | None = None,
-    regional_total: float | None = None,
-    shelter_factor: float = DEFAULT_SHELTER_FACTOR,
-    density_weights=None,
-    shelter_factors=None,
-    fatality_model: str = "dalamagkidis",
-    zones_preset=None,
-    weight_reading: str = "relative_density",
-    critical_area_model: str = "dalamagkidis",
-    descent_model: str = "su2022",
-) -> np.ndarray:
-    """Ground risk to people per cell, additive over a route's rectangles: the Pareto weight grid.
-
-    Cell c holds
-
-        w_c = (λ / 3600) · A_exp / (2·L_threat·v) · Σ_pieces people · P_fatality(E, c_piece)
-
-    over the pieces (cell ∩ zone) of the people the vehicle endangers while cell c lies inside
-    its wind-free rectangle — the cell's own people with no wind, the people of the cell's
-    square moved one drift downwind with wind. It is **the expected number of fatalities, per
-    flight, among those people, for one flight at ground speed v whose width-2·L_threat
-    rectangle covers the cell**: a person inside a segment's ground risk area is struck with
-    probability ``λ·T·A_exp/A_GRA = λ·A_exp/(2·L_threat·v)`` (λ per second) over the segment's
-    flight time T = L/v, whatever the segment's length.
-
-    Hence, for a route flown at constant speed v and altitude, with ``r = L_threat`` (see
-    :func:`core.models.ground_risk.ground_risk_parameters`):
-
-    * ``core.exposure.path.edge_weights(grid.with_people(w), route, r)`` are the segments'
-      ``ground_people_per_flight`` of :func:`assess`, when each segment's duration is
-      L/v with L its length in the grid's CRS (exact up to rounding with no wind and no zones
-      or cell-aligned zones; see below), and their sum the route's expected fatalities per
-      flight — the additive weight the Pareto engine minimises;
-    * the route's expected fatalities **per flight hour** are that sum over the route's flight
-      time in hours, ``Σ w · 3600·v / L_route``; a segment's ``ground_people_per_fh`` is its
-      edge weight × 3600·v / L. (A rate per flight hour is a mean over the flight, not a sum,
-      so no raster sums to it; this one sums to the per-flight risk, whose minimisation is the
-      per-flight-hour minimisation at a given length.)
-
-    When does it differ from :func:`assess`? With wind, the moved people are spread over the
-    whole cell again (area weights), so a rectangle edge inside a cell sees them smoothed over
-    one cell; zones that cut cells give each cell the mean of its zones' fatality
-    probabilities, while :func:`assess` splits every piece exactly; a plan's durations that are
-    not L/v in the grid's CRS (UTM's scale factor 0.9996–1.001, climbs, timed plans) scale a
-    segment by L/(v·T); climbs change the altitude and so the energy.
-
-    Parameters
-    ----------
-    grid : PopulationGrid
-        The lattice, and the people unless ``regional_total`` is given.
-    vehicle : Vehicle or str
-    altitude : float, optional
-        Flight altitude H [m], > 0; default the vehicle's.
-    wind_speed : float, default 0
-        [m/s], ≥ 0.
-    wind_from : float, default 0
-        [deg, clockwise from north].
-    zones : geopandas.GeoDataFrame, optional
-        Functional zones: the shelter factor of the people inside them (and, with
-        ``regional_total``, the people).
-    speed : float, optional
-        Ground speed along the route v [m/s], > 0; default the vehicle's cruise speed (also
-        the speed at the failure of a rotorcraft, as in :func:`assess`).
-    half_width : float, optional
-        Override of L_threat [m], > 0.
-    regional_total : float, optional
-        People in the region of the zones [persons]: the people come from the zones'
-        dasymetric densities instead of the grid.
-    shelter_factor : float, default 0.5
-        Shelter of people outside every zone, in (0, 1].
-    density_weights, shelter_factors : mapping, optional
-        As :func:`assess`.
-    fatality_model : str, default "dalamagkidis"
-    zones_preset, weight_reading, critical_area_model, descent_model
-        As :func:`assess` (the zone preset's shelter factors and weights, the reading of the
-        weights with ``regional_total``, a person's exposed area, a rotorcraft's descent).
-
-    Returns
-    -------
-    ndarray, shape grid.shape
-        w [expected fatalities per flight], ≥ 0; ``grid.with_people(w)`` is a PopulationGrid
-        the Pareto engine can use as it is.
-    """
-    if not isinstance(grid, PopulationGrid):
-        raise ValueError(f"grid must be a core.population.grid.PopulationGrid, got {type(grid).__name__}")
-    v = as_vehicle(vehicle)
-    h = v.altitude if altitude is None else positive_scalar("altitude", altitude, "m")
-    wind_speed = nonnegative_scalar("wind_speed", wind_speed, "m/s")
-    wind_from = finite_scalar("wind_from", wind_from)
-    vg = v.cruise_speed if speed is None else positive_scalar("speed", speed, "m/s")
-    model = model_options(dict(half_width=half_width, shelter_factor=shelter_factor, fatality_model=fatality_model,
-                               weight_reading=weight_reading, critical_area_model=critical_area_model,
-                               descent_model=descent_model))
-    half_width, shelter_default = model["half_width"], model["shelter_factor"]
-    preset = zone_preset(zones_preset, zones)
-    p = ground_risk_parameters(v, h, wind_speed, vg, half_width=half_width,
-                               critical_area_model=critical_area_model, descent_model=descent_model)
-    if p.half_width_m <= 0:
-        raise ValueError("half_width: the vehicle's threat distance is 0; pass half_width > 0")
-    d = grid.cell_size
-    d2 = d * d
-    if zones is not None:
-        zones = validate_zones(zones, preset=preset)
-        if zones.crs is not None and grid.crs is not None and metric_epsg(zones.crs, "zones.crs") != grid.crs:
-            zones = zones.to_crs(epsg=grid.crs)
-    if regional_total is not None and zones is None:
-        raise ValueError("regional_total needs zones (the dasymetric densities are per zone class)")
-    if density_weights is not None and regional_total is None:
-        raise ValueError(
-            "density_weights apply only to the dasymetric densities from regional_total; pass "
-            "regional_total or drop density_weights"
-        )
-
-    shelters = resolved_shelter_factors(shelter_factors, preset)
-    pf_default = fatality_probability(p.impact_energy_j, shelter_default, fatality_model)
-    if zones is None:
-        weighted = grid.people * pf_default
-    else:
-        classes = zones[ZONE_CLASS_COLUMN].to_numpy()
-        rho = None
-        if regional_total is not None:
-            total = nonnegative_scalar("regional_total", regional_total, "persons")
-            rho = dasymetric_densities(zones, total, density_weights, preset=preset, reading=weight_reading)
-        weighted = np.zeros(grid.shape)
-        covered = np.zeros(grid.shape)
-        for geom, cls in zip(zones.geometry.values, classes):
-            rows, cols, areas = cell_overlaps(geom, grid)
-            pf = fatality_probability(p.impact_energy_j, shelters[cls], fatality_model)
-            if rho is None:
-                weighted[rows, cols] += grid.people[rows, cols] * (areas / d2) * pf
-                covered[rows, cols] += areas / d2
-            else:
-                weighted[rows, cols] += rho[cls] * areas * pf
-        if rho is None:
-            weighted += grid.people * np.clip(1.0 - covered, 0.0, None) * pf_default
-    dx, dy = drift_offset(p.drift_m, wind_from)
-    moved = shift_raster(weighted, dx, dy, d)
-    factor = (p.crash_rate_per_fh / 3600.0) * p.person_exposed_area_m2 / (2.0 * p.half_width_m * vg)
-    return np.clip(moved * factor, 0.0, None)

@@ -82,7 +82,8 @@ def _dimensions(dimensions) -> tuple[float, float]:
     dims = dict(AIRCRAFT_DIMENSIONS)
     if dimensions is not None:
         if not isinstance(dimensions, Mapping) or set(dimensions) - {"radius", "height"}:
-            raise ValueError(f"aircraft_dimensions must be a mapping with keys 'radius' and 'height' [m], got {dimensions!r}")
+            raise ValueError("aircraft_dimensions must be a mapping with keys 'radius' and 'height' [m], "
+                             f"got {dimensions!r}")
         dims.update(dimensions)
     return (nonnegative_scalar("aircraft_dimensions['radius']", dims["radius"], "m"),
             nonnegative_scalar("aircraft_dimensions['height']", dims["height"], "m"))
@@ -242,7 +243,8 @@ def air_strike_risk(
     density = dict(AIRCRAFT_DENSITY)
     if aircraft_density is not None:
         if not isinstance(aircraft_density, Mapping):
-            raise ValueError(f"aircraft_density must be a mapping of zone name to aircraft/m², got {aircraft_density!r}")
+            raise ValueError(f"aircraft_density must be a mapping of zone name to aircraft/m², "
+                             f"got {aircraft_density!r}")
         density.update(aircraft_density)
     v_close = closing_speed(vd, aircraft_speed, encounter_angle_deg)
     energy = collision_energy(v.mass, vd, aircraft_speed, encounter_angle_deg)
