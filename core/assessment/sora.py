@@ -397,43 +397,11 @@ def segment_igrc(
     """
     import geopandas as gpd
 
-    from core.assessment.model import RiskModel
-    from core.assessment.risk import ASSESSMENT_COLUMNS, assess
-    from core.flightplan.plan import FlightPlan
-
-    if not isinstance(grid, PopulationGrid):
-        raise ValueError(f"grid must be a core.population.grid.PopulationGrid, got {type(grid).__name__}")
     v = as_vehicle(vehicle)
-    if isinstance(table_or_plan, FlightPlan):
-        # Every segment reports its own share outside the grid (``outside_fraction``), so a
-        # plan reaching beyond the data is assessed and says so rather than being refused.
-        table = assess(table_or_plan, v, grid, model=RiskModel(half_width=half_width), wind_speed=wind_speed,
-                       wind_from=wind_from, epsg=epsg, allow_outside=True)
-    else:
-        table = table_or_plan
-        missing = [c for c in ("segment", "speed_m_s") if c not in getattr(table, "columns", ())]
-        if missing or not isinstance(table, gpd.GeoDataFrame):
-            raise ValueError(
-                "table_or_plan must be a core.flightplan.plan.FlightPlan or the GeoDataFrame of "
-                f"core.assessment.risk.assess (columns {list(ASSESSMENT_COLUMNS[:3])}…, geometry the ground risk areas); "
-                f"got {type(table).__name__}" + (f" lacking {missing}" if missing else "")
-            )
-        code = _table_epsg(table)
-        if code is not None and grid.crs is not None and code != grid.crs:
-            raise ValueError(
-                f"table_or_plan: the table is in EPSG:{code} but the grid in EPSG:{grid.crs}; "
-                "assess the plan on this grid (or pass the plan)"
-            )
-    dim = v.characteristic_dimension if characteristic_dimension is None else positive_scalar(
-        "characteristic_dimension", characteristic_dimension, "m")
-    planned = table["speed_m_s"].to_numpy(dtype=float)
-    if max_speed is None:
-        speed = max([v.cruise_speed, *planned[np.isfinite(planned)].tolist()])
-    else:
-        speed = positive_scalar("max_speed", max_speed, "m/s")
-    m = v.mass if mass is None else positive_scalar("mass", mass, "kg")
+    table = _igrc_input(table_or_plan, grid, v, dict(wind_speed=wind_speed, wind_from=wind_from, epsg=epsg,
+                                                     half_width=half_width))
+    dim, speed, m = _ua_figures(v, table, max_speed, characteristic_dimension, mass)
     column = igrc_column(dim, speed)
-
     n = len(table)
     ctl = _controlled(controlled)
     if ctl.ndim and ctl.shape != (n,):
@@ -461,18 +429,62 @@ def segment_igrc(
         geometry=list(table.geometry.values),
         crs=table.crs,
     )
-    flown = classes[has_area]
-    if flown.size == 0:
-        overall = NO_GROUND_RISK_AREA
-    elif (flown == NOT_APPLICABLE).any():
-        overall = NOT_APPLICABLE
-    else:
-        overall = int(flown.max())
-    out.attrs.update(
-        column=column,
-        characteristic_dimension_m=dim,
-        max_speed_m_s=speed,
-        mass_kg=m,
-        igrc_max=overall,
-    )
+    out.attrs.update(column=column, characteristic_dimension_m=dim, max_speed_m_s=speed, mass_kg=m,
+                     igrc_max=_plan_igrc(classes[has_area]))
     return out
+
+
+def _igrc_input(table_or_plan, grid, v, conditions: dict):
+    """The assessment table :func:`segment_igrc` classifies: the plan assessed on ``grid``, or the
+    table given, checked to be an assessment in the grid's CRS."""
+    import geopandas as gpd
+
+    from core.assessment.model import RiskModel
+    from core.assessment.risk import ASSESSMENT_COLUMNS, assess
+    from core.flightplan.plan import FlightPlan
+
+    if not isinstance(grid, PopulationGrid):
+        raise ValueError(f"grid must be a core.population.grid.PopulationGrid, got {type(grid).__name__}")
+    if isinstance(table_or_plan, FlightPlan):
+        # Every segment reports its own share outside the grid (``outside_fraction``), so a
+        # plan reaching beyond the data is assessed and says so rather than being refused.
+        return assess(table_or_plan, v, grid, model=RiskModel(half_width=conditions["half_width"]),
+                      wind_speed=conditions["wind_speed"], wind_from=conditions["wind_from"],
+                      epsg=conditions["epsg"], allow_outside=True)
+    table = table_or_plan
+    missing = [c for c in ("segment", "speed_m_s") if c not in getattr(table, "columns", ())]
+    if missing or not isinstance(table, gpd.GeoDataFrame):
+        raise ValueError(
+            "table_or_plan must be a core.flightplan.plan.FlightPlan or the GeoDataFrame of "
+            f"core.assessment.risk.assess (columns {list(ASSESSMENT_COLUMNS[:3])}…, geometry the ground risk "
+            f"areas); got {type(table).__name__}" + (f" lacking {missing}" if missing else "")
+        )
+    code = _table_epsg(table)
+    if code is not None and grid.crs is not None and code != grid.crs:
+        raise ValueError(
+            f"table_or_plan: the table is in EPSG:{code} but the grid in EPSG:{grid.crs}; "
+            "assess the plan on this grid (or pass the plan)"
+        )
+    return table
+
+
+def _ua_figures(v, table, max_speed, characteristic_dimension, mass) -> tuple[float, float, float]:
+    """(characteristic dimension [m], maximum speed [m/s], MTOM [kg]) of the UA for Table 2."""
+    dim = v.characteristic_dimension if characteristic_dimension is None else positive_scalar(
+        "characteristic_dimension", characteristic_dimension, "m")
+    planned = table["speed_m_s"].to_numpy(dtype=float)
+    if max_speed is None:
+        speed = max([v.cruise_speed, *planned[np.isfinite(planned)].tolist()])
+    else:
+        speed = positive_scalar("max_speed", max_speed, "m/s")
+    m = v.mass if mass is None else positive_scalar("mass", mass, "kg")
+    return dim, speed, m
+
+
+def _plan_igrc(flown: np.ndarray) -> int:
+    """The plan's iGRC: its segments' largest, NOT_APPLICABLE if any is, NO_GROUND_RISK_AREA if none flies."""
+    if flown.size == 0:
+        return NO_GROUND_RISK_AREA
+    if (flown == NOT_APPLICABLE).any():
+        return NOT_APPLICABLE
+    return int(flown.max())
