@@ -97,7 +97,7 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     ),
     "core.models.airspace.collision": (
         "AIRCRAFT_DENSITY", "AIR_RISK_DEFAULTS", "closing_speed", "collision_energy", "AirRisk", "air_risk",
-        "zone_pieces",
+        "zone_pieces", "aircraft_densities",
     ),
     "core.models.airspace.strike": (
         "AIRCRAFT_DIMENSIONS", "aircraft_exposed_area", "strike_risk_per_flight", "AirStrike", "air_strike_risk",

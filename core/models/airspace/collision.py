@@ -17,6 +17,7 @@ from core.validate import nonnegative_scalar
 
 __all__ = [
     "AIRCRAFT_DENSITY", "AIR_RISK_DEFAULTS", "closing_speed", "collision_energy", "AirRisk", "air_risk", "zone_pieces",
+    "aircraft_densities",
 ]
 
 
@@ -192,6 +193,16 @@ def _zone_list(zones) -> list[Zone]:
     return out
 
 
+def aircraft_densities(overrides=None) -> dict:
+    """:data:`AIRCRAFT_DENSITY` with a user's values over it [aircraft/m²] (checked where used)."""
+    density = dict(AIRCRAFT_DENSITY)
+    if overrides is not None:
+        if not isinstance(overrides, Mapping):
+            raise ValueError(f"aircraft_density must be a mapping of zone name to aircraft/m², got {overrides!r}")
+        density.update(overrides)
+    return density
+
+
 def zone_pieces(area, altitude: float, zones) -> list[tuple[str, object]]:
     """The parts of an area in each zone that covers the altitude, each point in the first one.
 
@@ -308,11 +319,7 @@ def air_risk(
     seg = checked_area_geometry("segment_polygon", segment_polygon)
     h = checked_altitude(altitude)
     zone_list = _zone_list(zones)
-    density = dict(AIRCRAFT_DENSITY)
-    if aircraft_density is not None:
-        if not isinstance(aircraft_density, Mapping):
-            raise ValueError(f"aircraft_density must be a mapping of zone name to aircraft/m², got {aircraft_density!r}")
-        density.update(aircraft_density)
+    density = aircraft_densities(aircraft_density)
     lam, energy, p_fatal, occ, dur = composition(
         vehicle, crash_rate, drone_speed, aircraft_speed, encounter_angle_deg, shelter_factor, occupants, duration_s
     )

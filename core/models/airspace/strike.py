@@ -55,8 +55,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from core.models.airspace.collision import AIR_RISK_DEFAULTS, AIRCRAFT_DENSITY, closing_speed, collision_energy
-from core.models.fatality import fatality_probability
+from core.models.airspace.collision import AIR_RISK_DEFAULTS, aircraft_densities, closing_speed, composition
 from core.models.ground_risk import exposed_area
 from core.models.vehicles import as_vehicle
 from core.validate import nonnegative_scalar
@@ -238,22 +237,15 @@ def air_strike_risk(
         On a zone without a density, or any value out of its range (the message names it).
     """
     v = as_vehicle(vehicle)
-    lam = v.crash_rate if crash_rate is None else nonnegative_scalar("crash_rate", crash_rate, "per flight hour")
     vd = v.cruise_speed if drone_speed is None else nonnegative_scalar("drone_speed", drone_speed, "m/s")
-    density = dict(AIRCRAFT_DENSITY)
-    if aircraft_density is not None:
-        if not isinstance(aircraft_density, Mapping):
-            raise ValueError(f"aircraft_density must be a mapping of zone name to aircraft/m², "
-                             f"got {aircraft_density!r}")
-        density.update(aircraft_density)
+    lam, energy, p_fatal, occ, _ = composition(v, crash_rate, vd, aircraft_speed, encounter_angle_deg, shelter_factor,
+                                               occupants, None)
     v_close = closing_speed(vd, aircraft_speed, encounter_angle_deg)
-    energy = collision_energy(v.mass, vd, aircraft_speed, encounter_angle_deg)
-    p_fatal = float(fatality_probability(energy, shelter_factor))
-    occ = nonnegative_scalar("occupants", occupants, "persons per aircraft")
+    density = aircraft_densities(aircraft_density)
     area = aircraft_exposed_area(0.5 * v.characteristic_dimension, v_close, vertical_speed_m_s, aircraft_dimensions)
     times = {k: float(t) for k, t in zone_times_s.items()}
     risk = strike_risk_per_flight(times, density, lam, area, p_fatal, occ)
-    return AirStrike(times, area, float(energy), p_fatal, lam, risk)
+    return AirStrike(times, area, float(energy), float(p_fatal), lam, risk)
 
 
 def tfr_density(tfr) -> float:
