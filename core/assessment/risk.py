@@ -12,7 +12,12 @@ project's, stated in the modules cited):
 * **P_crash** = λ, the crashes per flight hour of the vehicle's crash-rate class
   (:attr:`core.models.vehicles.Vehicle.crash_rate`, [1] III-C-1).
 * **The ground risk area** of a segment (:mod:`core.models.ground_risk`, [1] Fig. 3): the rectangle
-  with the segment as midline and width 2·L_threat, moved downwind by the wind drift. L_threat,
+  with the segment as midline and width 2·L_threat, moved downwind by the wind drift, its ends cut
+  along the bisector of each turn it shares with a segment of the same L_threat and drift
+  (``joints="mitre"``, :func:`core.models.ground_risk.mitre_joints`), so that consecutive areas
+  tile the strip and each point of the ground counts once per pass (``joints="su2022"``: one
+  rectangle per segment). The segment's time is spread over its area by the time weights of
+  :mod:`core.assessment.exposure_time` (the drone's time per map metre). L_threat,
   the drift and the impact energy E come from :mod:`core.models.impact` at the segment's altitude,
   taken as the higher of its two ends (conservative), and, for a rotorcraft, the horizontal
   part of the segment's planned speed (``speed · cos(pitch)``) as the speed at the failure.
@@ -45,16 +50,20 @@ project's, stated in the modules cited):
   :data:`core.models.impact.DESCENT_MODELS`: [1] Eq. 11–16 by default, or casex's with drag on the
   whole velocity), ``fatality_model`` and, for dasymetric densities, ``weight_reading``
   (:data:`core.models.zone_presets.WEIGHT_READINGS`). The table's ``attrs`` name the ones used.
-* **Air risk**: :func:`core.models.airspace.collision.air_risk` ([1] Eq. 29–31) and
-  :func:`core.models.airspace.tfr.tfr_risk` ([1] Eq. 32) on the segment's ground risk area, at its
-  altitude, speed and duration (their own readings, documented there).
+* **Air risk** ([1] Eq. 29–32, ``air_model``): by default :func:`core.models.airspace.strike.air_strike_risk`,
+  a crashing drone striking the aircraft under its ground risk area, for the time the area spends
+  over each zone (additive over any partition of the plan); ``"su2022"``:
+  :func:`core.models.airspace.collision.air_risk` and :func:`core.models.airspace.tfr.tfr_risk`, the
+  paper's per-segment reading (documented there), whose per-flight value falls as 1/k when a
+  segment is cut into k. :mod:`core.assessment.components` holds the four per-equation models.
 
 Units. Each risk is given twice: ``*_per_fh``, expected fatalities per flight hour while
 flying that segment (the rate λ·P_impact·P_fatality), and ``*_per_flight``, expected
 fatalities in one flight of the plan due to that segment, ``per_fh · duration_s / 3600``
 (the segment's duration from the plan: its times, or length / speed). Per flight adds up
-along a plan; per flight hour of a plan is the per-flight total over the plan's flight hours
-(the duration-weighted mean of its segments', :func:`assessment_totals`).
+along a plan, and with the default model it does not change when a straight segment is cut
+into pieces (``tests/test_additivity.py``); per flight hour of a plan is the per-flight total
+over the plan's flight hours (the duration-weighted mean of its segments', :func:`assessment_totals`).
 
 References
 ----------
