@@ -82,38 +82,33 @@ def compare_replanning(
     obstacles = replan_obstacles(plan, vehicle, threshold, grid, **common, **(obstacle_options or {}))
     pareto = replan_pareto(plan, vehicle, threshold, grid, **common, **(pareto_options or {}))
 
-    def row(totals, converged, iterations, reason):
-        return {
-            "length_m": totals["length_m"],
-            "duration_s": totals["duration_s"],
-            "total_per_flight": totals["total_per_flight"],
-            "total_per_fh": totals["total_per_fh"],
-            "max_segment_per_fh": totals["max_segment_per_fh"],
-            "segments_over_threshold": totals["segments_over_threshold"],
-            "n_segments": totals["n_segments"],
-            "converged": bool(converged),
-            "iterations": int(iterations),
-            "reason": reason,
-        }
-
     original = obstacles.history[0]
     rows = {
-        "original": row(original, original["segments_over_threshold"] == 0, 0, "the plan as given"),
-        "obstacles": row(obstacles.totals, obstacles.converged, obstacles.iterations, obstacles.reason),
-        "pareto": row(pareto.totals, pareto.converged, pareto.iterations, pareto.reason),
+        "original": _row(original, original["segments_over_threshold"] == 0, 0, "the plan as given"),
+        "obstacles": _row(obstacles.totals, obstacles.converged, obstacles.iterations, obstacles.reason),
+        "pareto": _row(pareto.totals, pareto.converged, pareto.iterations, pareto.reason),
     }
     frame = pd.DataFrame.from_dict(rows, orient="index")[list(COMPARISON_COLUMNS)]
     frame.index.name = "method"
-    done = {k: rows[k]["length_m"] for k in ("obstacles", "pareto") if rows[k]["converged"]}
-    if len(done) == 2:
-        lo, hi = sorted(done.values())
-        shorter = "tie" if hi - lo <= 1e-9 * hi else min(done, key=done.get)
-    elif done:
-        shorter = next(iter(done))
-    else:
-        shorter = None
+    shorter = _shorter({k: rows[k]["length_m"] for k in ("obstacles", "pareto") if rows[k]["converged"]})
     frame.attrs["shorter"] = shorter
     frame.attrs["threshold_per_fh"] = obstacles.details["threshold_per_fh"]
     if return_results:
         return frame, {"obstacles": obstacles, "pareto": pareto}
     return frame
+
+
+def _row(totals: dict, converged: bool, iterations: int, reason: str) -> dict:
+    """One row of :func:`compare_replanning`: :data:`COMPARISON_COLUMNS` of a plan's totals."""
+    out = {c: totals[c] for c in COMPARISON_COLUMNS[:7]}
+    out.update(converged=bool(converged), iterations=int(iterations), reason=reason)
+    return out
+
+
+def _shorter(lengths: dict):
+    """The method of the shorter converged plan (``lengths``: method → length [m] of those that
+    converged), ``"tie"`` within 1e-9 relative, None when none did."""
+    if len(lengths) == 2:
+        lo, hi = sorted(lengths.values())
+        return "tie" if hi - lo <= 1e-9 * hi else min(lengths, key=lengths.get)
+    return next(iter(lengths), None)

@@ -6,11 +6,16 @@ from __future__ import annotations
 import math
 import threading
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
+from typing import ClassVar
 
 import numpy as np
 
-from core.assessment.options import ASSESS_ONLY_OPTIONS, RASTER_OPTIONS, VEHICLE_RASTER_OPTIONS, model_options
+from core.assessment.layers import Layers
+from core.assessment.model import RiskModel
+from core.assessment.options import VEHICLE_RASTER_OPTIONS, model_options
+from core.assessment.raster import risk_raster, shift_raster
+from core.assessment.replan_loop import Step, drive
 from core.assessment.replanning import (
     ReplanResult,
     ReplanSetting,
@@ -18,12 +23,12 @@ from core.assessment.replanning import (
     impact_parameters,
     integer_at_least,
     rebuilt_plan,
-    replan_summary,
+    replanning_inputs,
     report_or_cancel,
     route_xy,
+    split_assess_options,
     true_runs,
 )
-from core.assessment.risk import risk_raster, shift_raster
 from core.flightplan.plan import FlightPlan, Waypoint
 from core.models.dasymetric import cell_overlaps
 from core.models.fatality import fatality_probability
@@ -195,31 +200,43 @@ def _frozen(options: dict) -> tuple:
     return tuple(out)
 
 
-def _pareto_setup(grid, vehicle, zones, roads, tfrs, altitude, speed, wind_speed, wind_from, r, sigma,
-                  model: dict, search: str):
+@dataclass(frozen=True)
+class _Flight:
+    """How the detours fly, as :func:`_pareto_setup` keys its caches: [m], [m/s], [m/s], [deg], [m]."""
+
+    altitude: float
+    speed: float
+    wind_speed: float
+    wind_from: float
+    sigma: float
+
+
+def _pareto_setup(layers: Layers, vehicle, flight: _Flight, r: float, risk_model: RiskModel, search: str):
     """The rasters and G_σ a Pareto replanning routes on, cached across calls (one entry each),
-    with the risk model's options ``model`` (:func:`core.assessment.options.model_options`).
+    with the risk model ``risk_model``.
 
     Returns (people raster, vehicles raster or None, G_σ of the people raster, G_σ of the
     routing raster — people + vehicles for the budget search — with the no-fly cells: the
-    grid's border ring and, for the budget search, the TFRs at ``altitude``; raster cached?,
+    grid's border ring and, for the budget search, the TFRs at the altitude; raster cached?,
     graph cached?)."""
-    raster_kw = {k: model[k] for k in RASTER_OPTIONS}
+    grid, zones, roads, f = layers.grid, layers.zones, layers.roads, flight
+    model = risk_model.options()
+    raster_kw = risk_model.raster_options()
     with_vehicles = search == "budget"
-    key = (grid, zones, roads if with_vehicles else None, vehicle.name, vehicle, float(altitude), float(speed),
-           float(wind_speed), float(wind_from), model["occupancy"], bool(with_vehicles)) + _frozen(raster_kw)
+    key = (grid, zones, roads if with_vehicles else None, vehicle.name, vehicle, float(f.altitude), float(f.speed),
+           float(f.wind_speed), float(f.wind_from), model["occupancy"], bool(with_vehicles)) + _frozen(raster_kw)
 
     def make_rasters():
-        people = risk_raster(grid, vehicle, altitude, wind_speed, wind_from, zones, speed=speed, **raster_kw)
+        people = risk_raster(grid, vehicle, f.altitude, f.wind_speed, f.wind_from, zones, speed=f.speed, model=risk_model)
         vehicles = None
         if with_vehicles and roads is not None and len(roads):
             vkw = {k: model[k] for k in VEHICLE_RASTER_OPTIONS}
-            vehicles = vehicle_raster(grid, roads, vehicle, altitude, wind_speed, wind_from, speed=speed, **vkw)
+            vehicles = vehicle_raster(grid, roads, vehicle, f.altitude, f.wind_speed, f.wind_from, speed=f.speed, **vkw)
         return people, vehicles
 
     (people, vehicles), raster_cached = _RASTERS.get(key, make_rasters)
     no_fly = _border_cells(grid)
-    tfr_cells = _tfr_cells(grid, tfrs, altitude) if with_vehicles else None
+    tfr_cells = _tfr_cells(grid, layers.tfrs, f.altitude) if with_vehicles else None
     if tfr_cells is not None:
         no_fly |= tfr_cells
 
@@ -227,17 +244,17 @@ def _pareto_setup(grid, vehicle, zones, roads, tfrs, altitude, speed, wind_speed
         # Edge weights are linear in the raster: G_σ of people + vehicles is the sum of the two.
         # Built without the no-fly cells and given them after (Graph.with_no_fly, the same
         # edges removed): quicker than build_graph(no_fly=...).
-        g_people = build_graph(grid.with_people(people), r, sigma)
+        g_people = build_graph(grid.with_people(people), r, f.sigma)
         if vehicles is None:
             return g_people, g_people.with_no_fly(no_fly)
-        g_vehicles = build_graph(grid.with_people(vehicles), r, sigma)
+        g_vehicles = build_graph(grid.with_people(vehicles), r, f.sigma)
         vertex = None if g_people.vertex_people is None else g_people.vertex_people + g_vehicles.vertex_people
         both = replace(g_people, grid=grid.with_people(people + vehicles), weights=g_people.weights + g_vehicles.weights,
                        vertex_people=vertex)
         return g_people, both.with_no_fly(no_fly)
 
     (people_graph, graph), graph_cached = _GRAPHS.get(
-        (people, vehicles, float(r), float(sigma), no_fly.tobytes()), make_graph)
+        (people, vehicles, float(r), float(f.sigma), no_fly.tobytes()), make_graph)
     return people, vehicles, people_graph, graph, raster_cached, graph_cached
 
 
@@ -281,11 +298,11 @@ def prepare_pareto(
     if not isinstance(grid, PopulationGrid):
         raise ValueError(f"grid must be a core.population.grid.PopulationGrid, got {type(grid).__name__}")
     choice("search", search, PARETO_SEARCHES)
-    model = model_options(assess_options, extra=ASSESS_ONLY_OPTIONS)
+    risk_model = split_assess_options(assess_options)[0]
     h, vg, sg = flight_inputs(v, grid, altitude, speed, sigma)
-    p = impact_parameters(v, h, finite_scalar("wind_speed", wind_speed), vg, model)
-    out = _pareto_setup(grid, v, zones, roads, tfrs, h, vg, float(wind_speed), finite_scalar("wind_from", wind_from),
-                        p.half_width_m, sg, model, search)
+    p = impact_parameters(v, h, finite_scalar("wind_speed", wind_speed), vg, risk_model.options())
+    flight = _Flight(h, vg, float(wind_speed), finite_scalar("wind_from", wind_from), sg)
+    out = _pareto_setup(Layers(grid, zones, roads, airports, tfrs), v, flight, p.half_width_m, risk_model, search)
     return bool(out[4] and out[5])
 
 
@@ -393,7 +410,8 @@ def replan_pareto(
         (with the zones' shelter factors); vehicles on roads and air risk enter through the
         re-assessment only.
     epsg, altitude, speed, sigma, smooth, assess_options, progress
-        As for :func:`replan_obstacles`; the raster is computed at ``altitude`` and ``speed``
+        As for :func:`replan_obstacles` (``assess_options`` a dict or a
+        :class:`core.assessment.model.RiskModel`); the raster is computed at ``altitude`` and ``speed``
         (the detour's), and with the ``assess_options`` it shares with
         :func:`core.assessment.risk.risk_raster` (:data:`core.assessment.options.RASTER_OPTIONS`)
         and :func:`vehicle_raster` (:data:`~core.assessment.options.VEHICLE_RASTER_OPTIONS`).
@@ -429,171 +447,250 @@ def replan_pareto(
     core.routing.frontier.Cancelled
         When ``progress`` returns True.
     """
-    s = ReplanSetting(
-        plan, vehicle, threshold, grid,
-        zones=zones, roads=roads, airports=airports, tfrs=tfrs, wind_speed=wind_speed,
-        wind_from=wind_from, epsg=epsg, altitude=altitude, speed=speed, sigma=sigma, smooth=smooth,
-        progress=progress, assess_options=assess_options,
-    )
-    if max_candidates is not None:
-        max_candidates = integer_at_least("max_candidates", max_candidates, 1)
-    choice("search", search, PARETO_SEARCHES)
-    fractions = _fractions(budget_fractions)
-    weights = _risk_weights(risk_weights)
-    table = s.table0
-    history = [replan_summary(table, 0)]
-    over = table["over_threshold"].to_numpy(dtype=bool)
-    r = s.threat_distance
-    details = {"threshold_per_fh": s.limit, "threat_distance_m": r, "sigma_m": s.sigma, "runs": []}
-    if not over.any():
-        return ReplanResult("pareto", plan, table, replan_summary(table), 0, True,
-                            "converged: every segment is under the threshold already", tuple(history), (), details)
+    strategy = ParetoStrategy(search, max_candidates, workers, budget_fractions, risk_weights)
+    layers, model, conditions = replanning_inputs(
+        grid, dict(zones=zones, roads=roads, airports=airports, tfrs=tfrs), assess_options,
+        dict(wind_speed=wind_speed, wind_from=wind_from, altitude=altitude, speed=speed, sigma=sigma, epsg=epsg,
+             smooth=smooth))
+    return drive(ReplanSetting.check(plan, vehicle, layers, model, threshold, conditions, progress), strategy, plan)
 
-    t_start = time.perf_counter()
-    people, vehicles, people_graph, graph, raster_cached, graph_cached = _pareto_setup(
-        grid, s.vehicle, zones, roads, tfrs, s.altitude, s.speed, s.wind_speed, s.wind_from, r, s.sigma,
-        s.model, search)
-    details["search"] = search
-    details["raster_cached"] = raster_cached
-    risk_grid = graph.grid
-    details["graph_cached"] = graph_cached
-    details["setup_s"] = time.perf_counter() - t_start
-    report_or_cancel(progress, 0.05, "replan_pareto: risk raster and G_σ built")
 
-    xy = s.metric(plan)
-    runs = true_runs(over)
-    replacements = []
-    notes = []
-    rates = _edge_rates(people_graph, s.speed) if search == "budget" else None
-    least = "max_segment_per_fh" if search == "budget" else "total_per_flight"
-    assessed = {}  # id(candidate) → (section plan, its assessment)
-    chosen_ids = []
-    for run_index, (k0, k1) in enumerate(runs):
-        a, b = k0, k1 + 1
-        info = {"segments": (k0, k1), "breakpoints": (a, b), "candidates": [], "chosen": None}
-        details["runs"].append(info)
-        best = None
-        chosen = None
+@dataclass(frozen=True)
+class ParetoStrategy:
+    """The Pareto method's one step: each run replaced by a route on the risk raster (the budget
+    search, then its repair rounds; or the hull walked in increasing length).
 
-        def examine(vertices, label):
-            """Assess the section through ``vertices``; record it; (cand, vertices, table) or None."""
-            nonlocal best
-            section = s.section(points_only(plan, a, b), 0, 1, vertices)
+    Parameters
+    ----------
+    search : {"budget", "hull"}, default "budget"
+        :data:`PARETO_SEARCHES`.
+    max_candidates : int, optional
+        Most hull routes re-assessed per run, ≥ 1; default all.
+    workers : int, optional
+        Threads for :func:`core.routing.hull.lower_hull`.
+    budget_fractions : sequence of float, optional
+        Decreasing shares of the threshold in (0, 1]; default :data:`BUDGET_FRACTIONS`.
+    risk_weights : sequence of float, optional
+        Weights μ ≥ 0 tried in turn; default :data:`RISK_WEIGHTS`.
+    """
+
+    search: str = "budget"
+    max_candidates: int | None = None
+    workers: int | None = None
+    budget_fractions: tuple | None = None
+    risk_weights: tuple | None = None
+
+    name: ClassVar[str] = "pareto"
+    label: ClassVar[str] = "replan_pareto"
+    keeps_best: ClassVar[bool] = False  # its one step returns the least-risk candidate by its own measure
+    max_iterations: ClassVar[int] = 1
+    patience: ClassVar[int | None] = None
+    patience_text: ClassVar[str] = ""
+
+    def __post_init__(self):
+        if self.max_candidates is not None:
+            object.__setattr__(self, "max_candidates", integer_at_least("max_candidates", self.max_candidates, 1))
+        choice("search", self.search, PARETO_SEARCHES)
+        object.__setattr__(self, "budget_fractions", _fractions(self.budget_fractions))
+        object.__setattr__(self, "risk_weights", _risk_weights(self.risk_weights))
+
+    def start(self, s: ReplanSetting) -> _ParetoState:
+        """The rasters and G_σ (cached across calls)."""
+        t_start = time.perf_counter()
+        flight = _Flight(s.altitude, s.speed, s.wind_speed, s.wind_from, s.sigma)
+        _, _, people_graph, graph, raster_cached, graph_cached = _pareto_setup(
+            s.layers, s.vehicle, flight, s.threat_distance, s.risk_model, self.search)
+        state = _ParetoState(graph, s.threat_distance,
+                             _edge_rates(people_graph, s.speed) if self.search == "budget" else None)
+        state.setup = {"search": self.search, "raster_cached": raster_cached, "graph_cached": graph_cached,
+                       "setup_s": time.perf_counter() - t_start}
+        report_or_cancel(s.progress, 0.05, "replan_pareto: risk raster and G_σ built")
+        return state
+
+    def step(self, s: ReplanSetting, state: _ParetoState, plan: FlightPlan, table, iteration: int) -> Step:
+        """Every run over the threshold replaced by its chosen route, in one new plan."""
+        xy = s.metric(plan)
+        runs = true_runs(table["over_threshold"].to_numpy(dtype=bool))
+        budget = self.search == "budget"
+        replacements, notes, sections = [], [], []
+        for run_index, (k0, k1) in enumerate(runs):
+            run = _RunSearch(s, plan, k0, k1, "max_segment_per_fh" if budget else "total_per_flight")
+            state.runs.append(run.info)
+            where = (run_index, len(runs))
+            skipped = self._budget(s, state, run, xy, where) if budget else self._hull(s, state, run, xy, where)
+            if skipped:
+                notes.append(skipped)
+                continue
+            got, note = run.outcome("budget route" if budget else "hull route")
+            if note:
+                notes.append(note)
+            if got is not None:
+                sections.append(run.assessed[id(got[0])])
+                replacements.append((run.a, run.b, got[1]))
+        state.replaced = len(replacements)
+        if not replacements:
+            return Step(None, stop="no run could be replanned", notes=tuple(notes))
+        new = rebuilt_plan(plan, replacements, s)
+        return Step(new, _same_table(new, sections), final=True, notes=tuple(notes),
+                    stop=f"the Pareto method replans each run once ({self._words()})")
+
+    def _words(self) -> str:
+        return "on the Pareto hull" if self.search == "hull" else "by the budget search on the risk raster"
+
+    def _budget(self, s: ReplanSetting, state: _ParetoState, run: _RunSearch, xy, where) -> str:
+        """Budget routes for ``run``, each repaired, until one is feasible ("": no run skipped)."""
+        a, b = run.a, run.b
+        exempt = _near_breakpoints(state.graph, (xy[a], xy[b]), 2.0 * s.sigma + state.r)
+        free_rates = np.where(exempt[..., None], 0.0, state.rates)
+        attempts = [(mu, f) for mu in self.risk_weights for f in self.budget_fractions]
+        unroutable = math.inf  # a budget with no route: tighter ones have none either
+        for n_attempt, (risk_weight, fraction) in enumerate(attempts):
+            if fraction >= unroutable:
+                continue
+            report_or_cancel(s.progress, 0.05 + 0.9 * (where[0] + n_attempt / len(attempts)) / where[1],
+                             f"replan_pareto: run {where[0] + 1} of {where[1]}, edges under "
+                             f"{fraction:g} of the threshold, risk weight {risk_weight:g}")
             try:
-                sec_table = s.assess(section)
-            except ValueError as exc:  # e.g. too much of it outside the population data
-                info["candidates"].append({"label": label, "length_m": math.nan, "total_per_flight": math.inf,
-                                           "max_segment_per_fh": math.inf, "feasible": False, "error": str(exc)})
-                return None
-            cand = {
-                "label": label,
-                "length_m": float(sec_table["length_m"].sum()),
-                "total_per_flight": float(sec_table["total_per_flight"].sum()),
-                "max_segment_per_fh": float(sec_table["total_per_fh"].max()),
-                "n_segments": int(len(sec_table)),
-                "feasible": not bool(sec_table["over_threshold"].to_numpy(dtype=bool).any()),
-            }
-            info["candidates"].append(cand)
-            assessed[id(cand)] = (section, sec_table)
-            if best is None or cand[least] < best[0][least]:
-                best = (cand, vertices)
-            return cand, vertices, sec_table
-
-        if search == "budget":
-            exempt = _near_breakpoints(graph, (xy[a], xy[b]), 2.0 * s.sigma + r)
-            free_rates = np.where(exempt[..., None], 0.0, rates)
-            attempts = [(mu, f) for mu in weights for f in fractions]
-            unroutable = math.inf  # a budget with no route: tighter ones have none either
-            for n_attempt, (risk_weight, fraction) in enumerate(attempts):
-                if fraction >= unroutable:
-                    continue
-                report_or_cancel(progress, 0.05 + 0.9 * (run_index + n_attempt / len(attempts)) / len(runs),
-                        f"replan_pareto: run {run_index + 1} of {len(runs)}, edges under "
-                        f"{fraction:g} of the threshold, risk weight {risk_weight:g}")
-                try:
-                    path = _budget_path(graph, free_rates, fraction * s.limit, xy[a], xy[b],
-                                        risk_weight * 3600.0 * s.speed / s.limit)
-                except (NoRouteError, ValueError) as exc:
-                    info.setdefault("no_route", []).append(f"{fraction:g}: {exc}")
-                    unroutable = fraction
-                    continue
-                vertices = route_xy(graph, path, xy[a], xy[b], risk_grid, r, s.smooth, graph.no_fly)
-                for repair_round in range(_REPAIR_ROUNDS + 1):
-                    got = examine(vertices, {"budget_fraction": fraction, "risk_weight": risk_weight, "repair_round": repair_round})
-                    if got is None:
-                        break
-                    if got[0]["feasible"]:
-                        chosen = got[:2]
-                        break
-                    repaired = _merge_step(s, plan, a, b, vertices, got[2])
-                    if repaired is None:
-                        break
-                    vertices = repaired
-                if chosen is not None:
-                    break
-            examined = "budget route"
-        else:
-            try:
-                hull = lower_hull(graph, tuple(xy[a]), tuple(xy[b]), progress=progress, workers=workers)
+                path = _budget_path(state.graph, free_rates, fraction * s.limit, xy[a], xy[b],
+                                    risk_weight * 3600.0 * s.speed / s.limit)
             except (NoRouteError, ValueError) as exc:
-                notes.append(f"segments {k0}–{k1}: no hull between the breakpoints ({exc}); run kept")
+                run.info.setdefault("no_route", []).append(f"{fraction:g}: {exc}")
+                unroutable = fraction
                 continue
-            info["hull_size"] = len(hull.routes)
-            routes = hull.routes if max_candidates is None else hull.routes[:max_candidates]
-            for c_index, route in enumerate(routes):
-                report_or_cancel(progress, 0.05 + 0.9 * (run_index + c_index / max(len(routes), 1)) / len(runs),
-                        f"replan_pareto: run {run_index + 1} of {len(runs)}, hull route {c_index + 1} of {len(routes)}")
-                vertices = route_xy(graph, route.path, xy[a], xy[b], risk_grid, r, s.smooth)
-                got = examine(vertices, {"hull_index": c_index})
-                if got is not None:
-                    got[0]["hull_index"] = c_index
-                    if got[0]["feasible"]:
-                        chosen = got[:2]
-                        break
-            examined = "hull route"
-        if chosen is None:
-            if best is None:
-                notes.append(f"segments {k0}–{k1}: no route between the breakpoints could be assessed; run kept")
-                continue
-            chosen = best
-            notes.append(
-                f"segments {k0}–{k1}: no {examined} keeps every segment under the threshold "
-                f"({len(info['candidates'])} examined); took the least-risk one "
-                f"({'largest segment risk' if least == 'max_segment_per_fh' else 'risk per flight'}; "
-                f"max segment {chosen[0]['max_segment_per_fh']:.3g} per flight hour)"
-            )
-        info["chosen"] = info["candidates"].index(chosen[0])
-        chosen_ids.append(id(chosen[0]))
-        replacements.append((a, b, chosen[1]))
-    if replacements:
-        plan = rebuilt_plan(plan, replacements, s)
-        # Re-assess the new plan, unless it is the very section plan assessed already (one run
-        # from take-off to landing: the same points and speeds, so the same assessment).
-        section, sec_table = assessed[chosen_ids[0]] if len(chosen_ids) == 1 else (None, None)
-        if (section is not None and section.points == plan.points and section.speeds == plan.speeds
-                and section.name == plan.name and section.vehicle == plan.vehicle):
-            table = sec_table
-        else:
-            table = s.assess(plan)
-        history.append(replan_summary(table, 1))
-    converged = not bool(table["over_threshold"].to_numpy(dtype=bool).any())
-    if converged:
-        reason = (
-            "converged: every segment is under the threshold after replanning "
-            f"{len(replacements)} run(s) "
-            + ("on the Pareto hull" if search == "hull" else "by the budget search on the risk raster")
-        )
-    else:
-        left = int(table["over_threshold"].sum())
-        reason = f"not converged: {left} segment(s) still over the threshold {s.limit:g} per flight hour"
-    if notes:
-        reason += "; " + "; ".join(notes)
-    report_or_cancel(progress, 1.0, "replan_pareto: done")
-    return ReplanResult("pareto", plan, table, replan_summary(table), 1 if replacements else 0, converged, reason,
-                        tuple(history), (), details)
+            vertices = route_xy(state.graph, path, xy[a], xy[b], state.graph.grid, state.r, s.smooth,
+                                state.graph.no_fly)
+            if _repair(s, run, vertices, {"budget_fraction": fraction, "risk_weight": risk_weight}):
+                break
+        return ""
+
+    def _hull(self, s: ReplanSetting, state: _ParetoState, run: _RunSearch, xy, where) -> str:
+        """Hull routes for ``run`` in increasing length until one is feasible; why the run is
+        skipped when there is no hull."""
+        a, b = run.a, run.b
+        try:
+            hull = lower_hull(state.graph, tuple(xy[a]), tuple(xy[b]), progress=s.progress, workers=self.workers)
+        except (NoRouteError, ValueError) as exc:
+            k0, k1 = run.info["segments"]
+            return f"segments {k0}–{k1}: no hull between the breakpoints ({exc}); run kept"
+        run.info["hull_size"] = len(hull.routes)
+        routes = hull.routes if self.max_candidates is None else hull.routes[: self.max_candidates]
+        for c_index, route in enumerate(routes):
+            report_or_cancel(s.progress, 0.05 + 0.9 * (where[0] + c_index / max(len(routes), 1)) / where[1],
+                             f"replan_pareto: run {where[0] + 1} of {where[1]}, hull route {c_index + 1} of "
+                             f"{len(routes)}")
+            vertices = route_xy(state.graph, route.path, xy[a], xy[b], state.graph.grid, state.r, s.smooth)
+            got = run.examine(vertices, {"hull_index": c_index})
+            if got is not None:
+                got[0]["hull_index"] = c_index
+                if got[0]["feasible"]:
+                    run.chosen = got[:2]
+                    break
+        return ""
+
+    def converged_text(self, state, iterations: int) -> str:
+        return f"after replanning {state.replaced} run(s) {self._words()}"
+
+    def details(self, s: ReplanSetting, state) -> dict:
+        out = {"threshold_per_fh": s.limit, "threat_distance_m": s.threat_distance, "sigma_m": s.sigma, "runs": []}
+        if state is not None:
+            out.update(runs=state.runs, **state.setup)
+        return out
+
+    def obstacles(self, state) -> tuple:
+        return ()
 
 
-def _merge_step(s: "ReplanSetting", plan: FlightPlan, a: int, b: int, xy: np.ndarray, table) -> np.ndarray | None:
+class _ParetoState:
+    """What the Pareto step routes on (G_σ of the routing raster, r, the edges' rates for the
+    budget), and what it did (the runs' candidates, how many runs were replaced)."""
+
+    def __init__(self, graph, r: float, rates):
+        self.graph, self.r, self.rates = graph, r, rates
+        self.runs: list = []
+        self.replaced = 0
+        self.setup: dict = {}
+
+
+class _RunSearch:
+    """The candidates of one run, each assessed as the section between the run's breakpoints, and
+    the best and the chosen one (``(candidate, vertices)``)."""
+
+    def __init__(self, s: ReplanSetting, plan: FlightPlan, k0: int, k1: int, least: str):
+        self.s, self.plan, self.a, self.b, self.least = s, plan, k0, k1 + 1, least
+        self.ends = points_only(plan, k0, k1 + 1)
+        self.info = {"segments": (k0, k1), "breakpoints": (k0, k1 + 1), "candidates": [], "chosen": None}
+        self.best = self.chosen = None
+        self.assessed: dict = {}  # id(candidate) → (section plan, its assessment)
+
+    def examine(self, vertices, label):
+        """Assess the section through ``vertices``; record it; (cand, vertices, table) or None."""
+        section = self.s.section(self.ends, 0, 1, vertices)
+        try:
+            sec_table = self.s.assess(section)
+        except ValueError as exc:  # e.g. too much of it outside the population data
+            self.info["candidates"].append({"label": label, "length_m": math.nan, "total_per_flight": math.inf,
+                                            "max_segment_per_fh": math.inf, "feasible": False, "error": str(exc)})
+            return None
+        cand = {
+            "label": label,
+            "length_m": float(sec_table["length_m"].sum()),
+            "total_per_flight": float(sec_table["total_per_flight"].sum()),
+            "max_segment_per_fh": float(sec_table["total_per_fh"].max()),
+            "n_segments": int(len(sec_table)),
+            "feasible": not bool(sec_table["over_threshold"].to_numpy(dtype=bool).any()),
+        }
+        self.info["candidates"].append(cand)
+        self.assessed[id(cand)] = (section, sec_table)
+        if self.best is None or cand[self.least] < self.best[0][self.least]:
+            self.best = (cand, vertices)
+        return cand, vertices, sec_table
+
+    def outcome(self, examined: str):
+        """(The chosen (candidate, vertices) — the first feasible, else the least-risk — or None,
+        and a note for the reason or None)."""
+        k0, k1 = self.info["segments"]
+        note = None
+        if self.chosen is None:
+            if self.best is None:
+                return None, f"segments {k0}–{k1}: no route between the breakpoints could be assessed; run kept"
+            self.chosen = self.best
+            note = (f"segments {k0}–{k1}: no {examined} keeps every segment under the threshold "
+                    f"({len(self.info['candidates'])} examined); took the least-risk one "
+                    f"({'largest segment risk' if self.least == 'max_segment_per_fh' else 'risk per flight'}; "
+                    f"max segment {self.chosen[0]['max_segment_per_fh']:.3g} per flight hour)")
+        self.info["chosen"] = self.info["candidates"].index(self.chosen[0])
+        return self.chosen, note
+
+
+def _repair(s: ReplanSetting, run: _RunSearch, vertices, label: dict) -> bool:
+    """Examine a budget route and, while segments are over, up to :data:`_REPAIR_ROUNDS` repairs
+    of it (:func:`_merge_step`); True (and ``run.chosen`` set) at the first feasible one."""
+    for repair_round in range(_REPAIR_ROUNDS + 1):
+        got = run.examine(vertices, dict(label, repair_round=repair_round))
+        if got is None:
+            return False
+        if got[0]["feasible"]:
+            run.chosen = got[:2]
+            return True
+        vertices = _merge_step(s, run.plan, run.a, run.b, vertices, got[2])
+        if vertices is None:
+            return False
+    return False
+
+
+def _same_table(plan: FlightPlan, sections: list):
+    """The assessment of ``plan`` when it is the very section plan assessed already (one run from
+    take-off to landing: the same points and speeds, so the same assessment); else None."""
+    if len(sections) != 1:
+        return None
+    section, table = sections[0]
+    if (section.points == plan.points and section.speeds == plan.speeds and section.name == plan.name
+            and section.vehicle == plan.vehicle):
+        return table
+    return None
+
+
+def _merge_step(s: ReplanSetting, plan: FlightPlan, a: int, b: int, xy: np.ndarray, table) -> np.ndarray | None:
     """One round of repair for segments over the threshold because their *mean* rate is high
     (a short segment across a road or a hot spot): replace the few vertices around each by one
     straight segment whose re-assessed rate is under the threshold (a longer segment averages
@@ -660,7 +757,7 @@ def _fractions(values) -> tuple:
     return out
 
 
-def batch_rows(s: "ReplanSetting", plan: FlightPlan, a: int, b: int, pairs) -> list[dict]:
+def batch_rows(s: ReplanSetting, plan: FlightPlan, a: int, b: int, pairs) -> list[dict]:
     """Assess the straight segments ``pairs`` [(p, q), ...] (grid CRS) in one plan, as the
     section between vertices a and b of ``plan`` would fly them (the detour's altitude and
     speed); one row dict each (``total_per_fh``, ``outside_fraction``, …). Segments of a plan

@@ -52,8 +52,12 @@ available to this project; the steps below are this project's reading, each choi
    (:meth:`core.flightplan.plan.FlightPlan.from_vertices`) at the detour altitude (default the
    vehicle's) and flown at the detour speed (default the vehicle's cruise speed). The plan is
    re-assessed; circles accumulate over the iterations. It stops when every segment is under
-   T (``converged``), after ``max_iterations`` replans, or when no run can be replanned; the
-   result says which (:attr:`ReplanResult.reason`).
+   T (``converged``), after ``max_iterations`` replans, after ``patience`` replans in a row
+   (default 2, :data:`core.assessment.replan_loop.DEFAULT_PATIENCE`) that lowered neither the
+   largest segment risk nor the risk over T (Σ over the segments over T of their risk per
+   flight beyond T's share) below their lowest so far, or when no run can be replanned; the
+   result says which (:attr:`ReplanResult.reason`), and when it did not converge it returns the
+   iteration of the lowest largest segment risk and names the segments that stay over.
 
 **Pareto replanning** (:func:`replan_pareto`). Between the same breakpoints (runs are not
 widened), routes on the risk raster: ``grid.with_people(risk_raster(...))``
@@ -114,18 +118,23 @@ References
 .. [1] Su, Y., Xu, Y., Inalhan, G. "A comprehensive flight plan risk assessment and
    optimization method considering air and ground risk of UAM", DASC 2022, Section III-D.
 
-This module holds what both methods share (the result, the checked setting, the plan surgery);
-the methods are in :mod:`core.assessment.obstacles` and :mod:`core.assessment.pareto_replan`,
-their comparison in :mod:`core.assessment.compare`.
+This module holds what both methods share (the checked setting and conditions, the plan
+surgery, the words of the reason); the loop they share is :mod:`core.assessment.replan_loop`,
+the methods' steps (strategies) are in :mod:`core.assessment.obstacles` and
+:mod:`core.assessment.pareto_replan`, one call over them by name is
+:func:`core.assessment.replan_driver.replan`, and their comparison is
+:mod:`core.assessment.compare`.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from core.assessment.options import ASSESS_ONLY_OPTIONS, model_options
 from core.assessment.layers import Layers
 from core.assessment.model import RiskModel
+from core.assessment.options import ASSESS_ONLY_OPTIONS, model_options
 from core.assessment.replan_result import DEFAULT_MAX_ITERATIONS, REPLAN_METHODS, ReplanResult  # noqa: F401
 from core.assessment.risk import DEFAULT_THRESHOLD_PER_FH, assess, assessment_totals
 from core.crs import check_metric_crs
@@ -173,104 +182,152 @@ def impact_parameters(v: Vehicle, altitude: float, wind_speed: float, speed: flo
                                   descent_model=model["descent_model"])
 
 
-class ReplanSetting:
-    """Everything a replanning needs besides the plan, checked once."""
+@dataclass(frozen=True)
+class ReplanConditions:
+    """How and where a replanning's detours fly, checked when made.
 
-    def __init__(
-        self,
-        plan,
-        vehicle,
-        threshold,
-        grid,
-        *,
-        zones,
-        roads,
-        airports,
-        tfrs,
-        wind_speed,
-        wind_from,
-        epsg,
-        altitude,
-        speed,
-        sigma,
-        smooth,
-        progress,
-        assess_options,
-    ):
+    Parameters
+    ----------
+    wind_speed : float, default 0
+        v_w [m/s], ≥ 0.
+    wind_from : float, default 0
+        Direction the wind blows from [deg, clockwise from north].
+    altitude : float, optional
+        Altitude of the detours' new vertices [m above ground], > 0; default the vehicle's.
+    speed : float, optional
+        Cruise speed of the detours' segments [m/s], > 0; default the vehicle's.
+    sigma : float, optional
+        Neighbourhood radius of G_σ [m], ≥ the grid's cell size; default 4 cells.
+    epsg : int, optional
+        The CRS of a grid in a local frame (``grid.crs is None``); otherwise the grid's CRS
+        (passing another one is an error).
+    smooth : bool, default True
+        Straighten each detour with :func:`core.routing.smoothing.smooth_route`.
+    allow_outside : bool, default False
+        As for :func:`core.assessment.risk.assess`.
+    """
+
+    wind_speed: float = 0.0
+    wind_from: float = 0.0
+    altitude: float | None = None
+    speed: float | None = None
+    sigma: float | None = None
+    epsg: int | None = None
+    smooth: bool = True
+    allow_outside: bool = False
+
+    def __post_init__(self):
+        wind = finite_scalar("wind_speed", self.wind_speed)
+        if wind < 0:
+            raise ValueError(f"wind_speed must be ≥ 0 m/s, got {self.wind_speed!r}")
+        object.__setattr__(self, "wind_speed", wind)
+        object.__setattr__(self, "wind_from", finite_scalar("wind_from", self.wind_from))
+        for name, unit in (("altitude", "m"), ("speed", "m/s"), ("sigma", "m")):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, positive_scalar(name, getattr(self, name), unit))
+        if self.epsg is not None:
+            try:
+                object.__setattr__(self, "epsg", check_metric_crs(self.epsg))
+            except ValueError as exc:
+                raise ValueError(f"epsg: {exc}") from None
+        for name in ("smooth", "allow_outside"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+            object.__setattr__(self, name, bool(getattr(self, name)))
+
+
+_OWN_ARGUMENTS = frozenset({"plan", "vehicle", "grid", "zones", "roads", "airports", "tfrs", "wind_speed", "wind_from",
+                            "threshold", "epsg"})
+
+
+def split_assess_options(options) -> tuple[RiskModel, float | None, bool]:
+    """The replanners' ``assess_options`` (a dict of :func:`core.assessment.risk.assess`'s keywords,
+    or a :class:`RiskModel`) as (the model, ``regional_total``, ``allow_outside``).
+
+    Raises
+    ------
+    ValueError
+        For anything else, a key that repeats the replanning's own arguments or an unknown option
+        (the messages name ``assess_options``).
+    """
+    if options is None:
+        return RiskModel(), None, False
+    if isinstance(options, RiskModel):
+        return options, None, False
+    if not isinstance(options, dict):
+        raise ValueError(
+            "assess_options must be a dict of keywords for core.assessment.risk.assess or a "
+            f"core.assessment.model.RiskModel, got {options!r}"
+        )
+    clash = _OWN_ARGUMENTS & set(options)
+    if clash:
+        raise ValueError(f"assess_options must not repeat the replanning's own arguments; remove {sorted(clash)}")
+    model_options(options, extra=ASSESS_ONLY_OPTIONS)  # names an unknown key among all the valid ones
+    rest = dict(options)
+    regional_total, allow_outside = rest.pop("regional_total", None), rest.pop("allow_outside", False)
+    return RiskModel.from_options(rest, "assess_options"), regional_total, allow_outside
+
+
+def grid_epsg(grid, epsg) -> int:
+    """The replanning's CRS: the grid's (``epsg`` must agree), or ``epsg`` for a grid in a local frame."""
+    if not isinstance(grid, PopulationGrid):
+        raise ValueError(
+            "grid must be a core.population.grid.PopulationGrid: the replanning routes on its cells, got "
+            f"{type(grid).__name__}"
+        )
+    if grid.crs is not None:
+        if epsg is not None and epsg != grid.crs:
+            raise ValueError(f"epsg: the grid is in EPSG:{grid.crs} and cannot be reprojected; pass epsg={grid.crs} "
+                             "or omit it")
+        return grid.crs
+    if epsg is None:
+        raise ValueError(
+            "epsg is required: the grid has no CRS (a local frame), so the plan cannot be "
+            "placed on it; pass the EPSG code of the projected CRS its coordinates are in"
+        )
+    return epsg
+
+
+class ReplanSetting:
+    """Everything a replanning needs besides the plan, checked once (:meth:`check`)."""
+
+    @classmethod
+    def check(cls, plan, vehicle, layers: Layers, model: RiskModel, threshold, conditions: ReplanConditions,
+              progress) -> ReplanSetting:
+        """Check the arguments of a replanning and assess ``plan`` once (the replanning starts from
+        that table, ``table0``, and it checks what is left: the layers and the model against them)."""
         if not isinstance(plan, FlightPlan):
             raise ValueError(f"plan must be a core.flightplan.plan.FlightPlan, got {type(plan).__name__}")
-        self.vehicle = as_vehicle(vehicle)
-        if not isinstance(grid, PopulationGrid):
-            raise ValueError(
-                "grid must be a core.population.grid.PopulationGrid: the replanning routes on its cells, got "
-                f"{type(grid).__name__}"
-            )
-        self.grid = grid
-        self.limit = (
-            DEFAULT_THRESHOLD_PER_FH
-            if threshold is None
-            else positive_scalar("threshold", threshold, "expected fatalities per flight hour")
-        )
-        if grid.crs is not None:
-            code = grid.crs
-            if epsg is not None and check_metric_crs(epsg) != code:
-                raise ValueError(
-                    f"epsg: the grid is in EPSG:{code} and cannot be reprojected; pass epsg={code} or omit it"
-                )
-        else:
-            if epsg is None:
-                raise ValueError(
-                    "epsg is required: the grid has no CRS (a local frame), so the plan cannot be "
-                    "placed on it; pass the EPSG code of the projected CRS its coordinates are in"
-                )
-            code = check_metric_crs(epsg)
-        self.epsg = code
-        self.wind_speed = finite_scalar("wind_speed", wind_speed)
-        if self.wind_speed < 0:
-            raise ValueError(f"wind_speed must be ≥ 0 m/s, got {wind_speed!r}")
-        self.wind_from = finite_scalar("wind_from", wind_from)
-        v = self.vehicle
-        self.altitude, self.speed, self.sigma = flight_inputs(v, grid, altitude, speed, sigma)
-        if not isinstance(smooth, (bool, np.bool_)):
-            raise ValueError(f"smooth must be True or False, got {smooth!r}")
-        self.smooth = bool(smooth)
+        if not isinstance(model, RiskModel):
+            raise ValueError(f"model must be a core.assessment.model.RiskModel, got {type(model).__name__}")
+        if not isinstance(conditions, ReplanConditions):
+            raise ValueError(f"conditions must be a ReplanConditions, got {type(conditions).__name__}")
+        s = cls()
+        s.vehicle = as_vehicle(vehicle)
+        s.epsg = grid_epsg(layers.grid, conditions.epsg)
+        s.layers, s.grid, s.risk_model, s.model = layers, layers.grid, model, model.options()
+        s.limit = (DEFAULT_THRESHOLD_PER_FH if threshold is None
+                   else positive_scalar("threshold", threshold, "expected fatalities per flight hour"))
+        s.conditions, s.wind_speed, s.wind_from = conditions, conditions.wind_speed, conditions.wind_from
+        s.altitude, s.speed, s.sigma = flight_inputs(s.vehicle, s.grid, conditions.altitude, conditions.speed,
+                                                     conditions.sigma)
+        s.smooth = conditions.smooth
         if progress is not None and not callable(progress):
             raise ValueError(f"progress must be a callable progress(fraction, message) or None, got {progress!r}")
-        self.progress = progress
-        if assess_options is None:
-            assess_options = {}
-        if not isinstance(assess_options, dict):
-            raise ValueError(
-                f"assess_options must be a dict of keywords for core.assessment.risk.assess, got {assess_options!r}"
-            )
-        clash = {"plan", "vehicle", "grid", "zones", "roads", "airports", "tfrs", "wind_speed", "wind_from",
-                 "threshold", "epsg"} & set(assess_options)
-        if clash:
-            raise ValueError(
-                f"assess_options must not repeat the replanning's own arguments; remove {sorted(clash)}"
-            )
-        self.assess_options = dict(assess_options)
-        self.model = model_options(assess_options, extra=ASSESS_ONLY_OPTIONS)
-        self.zones = zones
-        self.roads = roads
-        self.airports = airports
-        self.tfrs = tfrs
-        p = impact_parameters(v, self.altitude, self.wind_speed, self.speed, self.model)
-        self.threat_distance = p.half_width_m
-        self.reach = p.half_width_m + p.drift_m
-        if self.threat_distance <= 0:
+        s.progress = progress
+        s.zones, s.roads, s.airports, s.tfrs = layers.zones, layers.roads, layers.airports, layers.tfrs
+        p = impact_parameters(s.vehicle, s.altitude, s.wind_speed, s.speed, s.model)
+        s.threat_distance, s.reach = p.half_width_m, p.half_width_m + p.drift_m
+        if s.threat_distance <= 0:
             raise ValueError("vehicle: its threat distance at the detour speed is 0 m; pass speed > 0 or a half_width")
-        # Assess once now: it checks every remaining argument, and the replanning starts from it.
-        self.table0 = self.assess(plan)
+        s.table0 = s.assess(plan)
+        return s
 
-    def assess(self, plan, **extra):
-        options = dict(self.assess_options, **extra)
-        layers = Layers(self.grid, self.zones, self.roads, self.airports, self.tfrs,
-                        options.pop("regional_total", None))
-        allow_outside = options.pop("allow_outside", False)
-        return assess(plan, self.vehicle, layers, model=RiskModel.from_options(options, "assess_options"),
-                      wind_speed=self.wind_speed, wind_from=self.wind_from, threshold=self.limit, epsg=self.epsg,
-                      allow_outside=allow_outside)
+    def assess(self, plan, allow_outside: bool | None = None):
+        """:func:`core.assessment.risk.assess` of ``plan`` in this setting."""
+        allow = self.conditions.allow_outside if allow_outside is None else allow_outside
+        return assess(plan, self.vehicle, self.layers, model=self.risk_model, wind_speed=self.wind_speed,
+                      wind_from=self.wind_from, threshold=self.limit, epsg=self.epsg, allow_outside=allow)
 
     def metric(self, plan) -> np.ndarray:
         return plan.to_metric(self.epsg).xy
@@ -278,6 +335,15 @@ class ReplanSetting:
     def section(self, plan: FlightPlan, a: int, b: int, xy: np.ndarray) -> FlightPlan:
         """The plan's points a and b joined through the interior vertices of ``xy``."""
         return rebuilt_plan(plan, [(a, b, xy)], self)
+
+
+def replanning_inputs(grid, layers: dict, assess_options, conditions: dict) -> tuple:
+    """(Layers, RiskModel, ReplanConditions) from the public replanners' keywords: ``layers`` the
+    zones, roads, airports and TFRs, ``conditions`` the keywords of :class:`ReplanConditions` but
+    ``allow_outside`` (an ``assess_options`` key)."""
+    model, regional_total, allow_outside = split_assess_options(assess_options)
+    return (Layers(grid, regional_total=regional_total, **layers), model,
+            ReplanConditions(**conditions, allow_outside=allow_outside))
 
 
 def replan_summary(table, iteration: int | None = None) -> dict:
@@ -414,3 +480,33 @@ def still_over(table, limit: float, first: dict) -> str:
         f"{first['length_m']:,.0f} m to {length:,.0f} m and its largest segment risk from "
         f"{first['max_segment_per_fh']:.3g} to {worst:.3g}"
     )
+
+
+def _ranges(indices) -> str:
+    """``[1, 3, 4, 5, 9]`` as ``"1, 3–5 and 9"``."""
+    parts, start = [], None
+    for k, i in enumerate(indices):
+        if start is None:
+            start = i
+        if k + 1 == len(indices) or indices[k + 1] != i + 1:
+            parts.append(f"{start}" if start == i else f"{start}–{i}")
+            start = None
+    return parts[0] if len(parts) == 1 else ", ".join(parts[:-1]) + " and " + parts[-1]
+
+
+def over_segments(table) -> str:
+    """Which segments of ``table`` are over the threshold, and which of them start at the
+    take-off or end at the landing, which no replanning moves (a risk next to them can only be
+    spread over a longer segment, not avoided); "" when none is over."""
+    over = [int(k) for k in np.flatnonzero(table["over_threshold"].to_numpy(dtype=bool))]
+    if not over:
+        return ""
+    text = f"segment{'s' if len(over) > 1 else ''} {_ranges(over)} stay{'' if len(over) > 1 else 's'} over"
+    last = len(table) - 1
+    where = {0: "starts at the take-off", last: "ends at the landing"}
+    if last == 0:
+        where = {0: "joins the take-off to the landing"}
+    ends = [f"segment {k} {where[k]}" for k in over if k in where]
+    if ends:
+        text += f" ({' and '.join(ends)}, which no replanning moves)"
+    return text

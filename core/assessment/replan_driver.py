@@ -1,0 +1,106 @@
+"""One call for every replanning method: :func:`replan` over the strategies of :data:`REPLAN_STRATEGIES`.
+
+A method is a strategy with one job (:mod:`core.assessment.replan_loop` says what one is):
+``"obstacles"`` (:class:`core.assessment.obstacles.ObstacleStrategy`) puts circles on the runs
+over the threshold and routes around them; ``"pareto"``
+(:class:`core.assessment.pareto_replan.ParetoStrategy`) searches the risk raster within a budget
+and repairs what is left. :func:`replan` checks the arguments once and hands the strategy to the
+loop that all methods share (:func:`core.assessment.replan_loop.drive`).
+:func:`core.assessment.obstacles.replan_obstacles` and
+:func:`core.assessment.pareto_replan.replan_pareto` are the same calls with keywords.
+"""
+
+from __future__ import annotations
+
+from core.assessment.layers import Layers
+from core.assessment.model import RiskModel
+from core.assessment.obstacles import ObstacleStrategy
+from core.assessment.pareto_replan import ParetoStrategy
+from core.assessment.replan_loop import drive
+from core.assessment.replan_result import ReplanResult
+from core.assessment.replanning import ReplanConditions, ReplanSetting
+from core.flightplan.plan import FlightPlan
+
+# Public, reached as core.assessment.replan_driver.replan until core.assessment re-exports it (its
+# __all__ lists what the package re-exports, and the package's list is not this module's to change).
+__all__: list[str] = []
+
+REPLAN_STRATEGIES = {"obstacles": ObstacleStrategy, "pareto": ParetoStrategy}
+"""The strategy of each name of :data:`core.assessment.replan_result.REPLAN_METHODS` (its class;
+called without arguments it is the method's defaults)."""
+
+
+
+def strategy_of(method):
+    """The strategy of ``method``: a name of :data:`REPLAN_STRATEGIES` (its defaults) or a strategy
+    object as it is (e.g. ``ObstacleStrategy(patience=None)``).
+
+    Raises
+    ------
+    ValueError
+        For anything else (the message lists the names).
+    """
+    if isinstance(method, str):
+        if method not in REPLAN_STRATEGIES:
+            raise ValueError(f"method must be one of {', '.join(map(repr, REPLAN_STRATEGIES))} or a strategy "
+                             f"object; got {method!r}")
+        return REPLAN_STRATEGIES[method]()
+    if isinstance(method, tuple(REPLAN_STRATEGIES.values())):
+        return method
+    raise ValueError(f"method must be one of {', '.join(map(repr, REPLAN_STRATEGIES))} or a strategy object "
+                     f"({', '.join(c.__name__ for c in REPLAN_STRATEGIES.values())}); got {type(method).__name__}")
+
+
+def replan(
+    plan: FlightPlan,
+    vehicle,
+    scenario,
+    *,
+    method="obstacles",
+    model: RiskModel | None = None,
+    threshold: float | None = None,
+    conditions: ReplanConditions | None = None,
+    progress=None,
+) -> ReplanResult:
+    """Replan ``plan`` around its segments over the threshold with the strategy ``method``.
+
+    Parameters
+    ----------
+    plan : FlightPlan
+    vehicle : Vehicle or str
+    scenario : Scenario, PopulationGrid or Layers
+        Where it flies (:meth:`core.assessment.layers.Layers.of`); it needs a population grid,
+        the lattice the routes follow.
+    method : str or strategy, default "obstacles"
+        A name of :data:`REPLAN_STRATEGIES`, or a strategy with other options
+        (``ObstacleStrategy(max_iterations=20, patience=None)``, ``ParetoStrategy(search="hull")``).
+    model : RiskModel, optional
+        The risk model of the assessments (and of the Pareto method's rasters); default
+        ``RiskModel()``.
+    threshold : float, optional
+        Acceptable risk of a segment [expected fatalities per flight hour], > 0; default
+        :data:`core.assessment.options.DEFAULT_THRESHOLD_PER_FH`.
+    conditions : ReplanConditions, optional
+        Wind, the detours' altitude and speed, σ, the CRS of a local grid, smoothing,
+        ``allow_outside``; default ``ReplanConditions()``.
+    progress : callable, optional
+        ``progress(fraction, message) -> bool``; returning True cancels.
+
+    Returns
+    -------
+    ReplanResult
+
+    Raises
+    ------
+    ValueError
+        On a bad argument (the message names it), or as :func:`core.assessment.risk.assess`.
+    core.routing.frontier.Cancelled
+        When ``progress`` returns True.
+    """
+    strategy = strategy_of(method)
+    model = RiskModel() if model is None else model
+    if not isinstance(model, RiskModel):
+        raise ValueError(f"model must be a core.assessment.model.RiskModel, got {type(model).__name__}")
+    layers = Layers.of(scenario, model.zones_preset)
+    conditions = ReplanConditions() if conditions is None else conditions
+    return drive(ReplanSetting.check(plan, vehicle, layers, model, threshold, conditions, progress), strategy, plan)
