@@ -23,12 +23,13 @@ References
 
 from __future__ import annotations
 
+import functools
 import inspect
 
 import numpy as np
 
 from core.models.fatality import fatality_probability
-from core.models.roads import ROAD_SHELTER_FACTOR, relative_impact_speed, road_overlaps
+from core.models.roads import ROAD_SHELTER_FACTOR, relative_impact_speed, road_pieces
 
 __all__ = ["AIR_MODELS", "people_rate", "road_vehicle_rate", "airport_rate", "tfr_rate"]
 
@@ -93,13 +94,10 @@ def road_vehicle_rate(area, roads, p, heading_deg: float, fatality_model: str, o
     (float, float)
         Vehicles inside the area [vehicles], and the rate [expected fatalities per flight hour].
     """
-    ov = road_overlaps(roads, area.polygon)
-    if ov.empty:
+    idx, pieces, areas, vehicles = road_pieces(roads, area.polygon)
+    if idx.size == 0:
         return 0.0, 0.0
-    idx = ov["piece"].to_numpy()
-    vehicles = ov["vehicles"].to_numpy()
-    shares = np.array([area.time_share(g) for g in ov["geometry"]])
-    areas = ov["area_m2"].to_numpy()
+    shares = np.array([area.time_share(g) for g in pieces])
     weighted = vehicles * shares * area.area_m2 / areas
     oneway = roads["oneway"].to_numpy()[idx]
     speed = roads["speed_m_s"].to_numpy()[idx]
@@ -116,11 +114,20 @@ def road_vehicle_rate(area, roads, p, heading_deg: float, fatality_model: str, o
     return float(vehicles.sum()), rate
 
 
+@functools.lru_cache(maxsize=None)
+def _keywords(fn) -> tuple[str, ...]:
+    return tuple(k for k, prm in inspect.signature(fn).parameters.items() if prm.kind is inspect.Parameter.KEYWORD_ONLY)
+
+
+@functools.lru_cache(maxsize=64)
+def _tfr_circle(tfr, quad_segs: int):
+    return tfr.polygon(quad_segs)
+
+
 def _checked_options(fn, options: dict | None, name: str, exclude=()) -> dict:
     """``options`` for ``fn``'s keyword-only parameters; a ValueError names any other key."""
     options = dict(options or {})
-    valid = [k for k, prm in inspect.signature(fn).parameters.items()
-             if prm.kind is inspect.Parameter.KEYWORD_ONLY and k not in exclude]
+    valid = [k for k in _keywords(fn) if k not in exclude]
     unknown = [k for k in options if k not in valid]
     if unknown:
         raise ValueError(f"{name}: unknown option(s) {', '.join(map(repr, unknown))} for this air model; "
@@ -205,13 +212,15 @@ def tfr_rate(area, altitude: float, tfrs, vehicle, p, drone_speed: float, air_mo
                                   **opts).risk_per_flight_hour for t in tfrs))
     opts = dict(options or {})
     quad_segs = opts.pop("quad_segs", 256)
+    if isinstance(quad_segs, bool) or not isinstance(quad_segs, (int, np.integer)) or quad_segs < 1:
+        raise ValueError(f"tfr_options: quad_segs must be an integer ≥ 1, got {quad_segs!r}")
     opts = _checked_options(air_strike_risk, opts, "tfr_options",
                             exclude=("drone_speed", "aircraft_density", "aircraft_speed"))
     rate = 0.0
     for t in tfrs:
         if not t.covers_altitude(altitude):
             continue
-        share = area.time_share(area.polygon.intersection(t.polygon(quad_segs)))
+        share = area.time_share(area.polygon.intersection(_tfr_circle(t, quad_segs)))
         if share <= 0.0:
             continue
         rate += air_strike_risk({t.name: 3600.0 * share}, vehicle, p.vertical_speed_m_s,

@@ -27,7 +27,7 @@ __getattr__, __dir__, __all__ = attach(__name__, {
         "ROAD_CLASSES", "OSM_HIGHWAY_CLASSES", "DEFAULT_FLOWS", "DEFAULT_SPEED_LIMITS_KMH", "DEFAULT_WIDTHS",
         "LANE_WIDTH", "ROAD_SHELTER_FACTOR", "DEFAULT_OCCUPANCY", "ROAD_COLUMNS", "default_flow",
         "default_speed_limit", "default_width", "vehicle_density", "make_roads", "validate_roads",
-        "relative_impact_speed", "road_overlaps", "vehicles_in", "reproject_roads",
+        "relative_impact_speed", "road_overlaps", "road_pieces", "vehicles_in", "reproject_roads",
     ),
     "core.models.vehicles": (
         "VEHICLE_KINDS", "CRASH_RATE_CLASSES", "CRASH_RATES", "Vehicle", "VEHICLES", "get_vehicle",

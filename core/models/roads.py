@@ -72,6 +72,7 @@ __all__ = [
     "validate_roads",
     "relative_impact_speed",
     "road_overlaps",
+    "road_pieces",
     "vehicles_in",
     "reproject_roads",
 ]
@@ -508,6 +509,24 @@ def reproject_roads(roads, epsg: int):
     ).assign(road_id=roads["road_id"].to_numpy())
 
 
+def road_pieces(roads, polygon):
+    """The road pieces a polygon overlaps, as arrays: (rows of ``roads``, overlap geometries,
+    their areas [m²], the expected vehicles on them). See :func:`road_overlaps`."""
+    import shapely
+
+    geoms = np.asarray(roads.geometry.values, dtype=object)
+    if polygon is None or polygon.is_empty or len(geoms) == 0:
+        return np.empty(0, np.int64), np.empty(0, dtype=object), np.empty(0), np.empty(0)
+    idx = roads.sindex.query(polygon, predicate="intersects")
+    pieces = shapely.intersection(geoms[idx], polygon) if idx.size else np.empty(0, dtype=object)
+    areas = shapely.area(pieces) if idx.size else np.empty(0)
+    keep = areas > 0.0
+    idx, areas, pieces = idx[keep].astype(np.int64), areas[keep], pieces[keep]
+    n_dir = np.where(roads["oneway"].to_numpy()[idx], 1.0, 2.0)
+    per_m2 = n_dir * roads["density_veh_m"].to_numpy()[idx] / roads["width_m"].to_numpy()[idx]
+    return idx, pieces, areas, per_m2 * areas
+
+
 def road_overlaps(roads, polygon):
     """Area of a polygon on each road piece it overlaps.
 
@@ -521,26 +540,14 @@ def road_overlaps(roads, polygon):
     Returns
     -------
     pandas.DataFrame
-        Columns ``piece`` (row of ``roads``), ``area_m2`` (> 0), ``vehicles`` (expected
-        vehicles on that area: ``n_dir · density_veh_m / width_m · area_m2``) and ``geometry``
-        (the overlap, a shapely geometry), one row per overlapped piece.
+        Columns ``piece`` (row of ``roads``), ``area_m2`` (> 0) and ``vehicles`` (expected
+        vehicles on that area: ``n_dir · density_veh_m / width_m · area_m2``), one row per
+        overlapped piece.
     """
     import pandas as pd
-    import shapely
 
-    geoms = np.asarray(roads.geometry.values, dtype=object)
-    if polygon is None or polygon.is_empty or len(geoms) == 0:
-        return pd.DataFrame({"piece": np.empty(0, np.int64), "area_m2": np.empty(0), "vehicles": np.empty(0),
-                             "geometry": np.empty(0, dtype=object)})
-    idx = roads.sindex.query(polygon, predicate="intersects")
-    pieces = shapely.intersection(geoms[idx], polygon) if idx.size else np.empty(0, dtype=object)
-    areas = shapely.area(pieces) if idx.size else np.empty(0)
-    keep = areas > 0.0
-    idx, areas, pieces = idx[keep], areas[keep], pieces[keep]
-    n_dir = np.where(roads["oneway"].to_numpy()[idx], 1.0, 2.0)
-    per_m2 = n_dir * roads["density_veh_m"].to_numpy()[idx] / roads["width_m"].to_numpy()[idx]
-    return pd.DataFrame({"piece": idx.astype(np.int64), "area_m2": areas, "vehicles": per_m2 * areas,
-                         "geometry": pieces})
+    idx, _, areas, vehicles = road_pieces(roads, polygon)
+    return pd.DataFrame({"piece": idx, "area_m2": areas, "vehicles": vehicles})
 
 
 def vehicles_in(roads, polygon) -> float:
