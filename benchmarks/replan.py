@@ -1,6 +1,6 @@
 """Replan benchmark: the dashboard's "replan" button on the default scenario, both methods (issue 12).
 
-    .venv/bin/python benchmarks/replan.py [--repeat 3] [--baseline [REV]] [--hull] [--profile]
+    .venv/bin/python benchmarks/replan.py [--repeat 3] [--baseline [REV]] [--hull] [--no-patience] [--profile]
 
 What it times is what pressing "replan" does: :class:`dashboard.state.AppState` on
 :func:`core.scenarios.registry.default_scenario` (the path is the scenario's start → goal straight line,
@@ -14,14 +14,19 @@ Rows:
 * ``obstacles`` and ``pareto`` through the dashboard. ``pareto`` is timed *cold* (the
   replanning's raster and G_σ cache cleared before each press: the first press of a session)
   and *warm* (pressed again with the same inputs: the cache hit).
+* ``obstacles (patience off)`` with ``--no-patience``: the obstacle method without its patience
+  rule (:class:`core.assessment.obstacles.ObstacleStrategy` ``(patience=None)`` through
+  :func:`core.assessment.replan_driver.replan`), once: up to ``max_iterations`` (10), as before
+  the rule; the ``obstacles`` row stops after 2 iterations that improve neither the largest
+  segment risk nor the risk over the threshold, with the best plan.
 * ``pareto (hull)`` with ``--hull``: the whole lower hull walked in increasing length
   (``search="hull"``), once (it re-assesses up to every hull route).
 * ``… (before)`` with ``--baseline [REV]``: the same calls on ``core/replan.py`` of git revision
   REV (default :data:`BASELINE_REV`, the commit before the budget search; ``git show
   REV:core/replan.py``, loaded beside the working one), once each.
 
-Columns: converged, segments over the threshold before → after (of how many), the replanned
-length, the wall time and the process's CPU time (medians of ``--repeat``, with their range;
+Columns: converged, segments over the threshold before → after (of how many), the iterations,
+the replanned length, the wall time and the process's CPU time (medians of ``--repeat``, with their range;
 CPU time is less disturbed by other work on a shared machine), and then, from one cProfile run of each
 method, where the time goes (cumulative seconds of the main stages; under the profiler, so
 somewhat inflated). The machine is shared: compare rows of one run, not runs.
@@ -53,7 +58,7 @@ from dashboard.state import AppState  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 
 STAGES = (
-    ("risk raster", "risk.py", "risk_raster"),
+    ("risk raster", "raster.py", "risk_raster"),
     ("vehicle raster", "pareto_replan.py", "vehicle_raster"),
     ("G_σ build", "graph.py", "build_graph"),
     ("G_σ no-fly", "graph.py", "with_no_fly"),
@@ -122,6 +127,24 @@ def direct(module, state: AppState, method: str, **extra):
         return time.perf_counter() - t, None, f"{type(exc).__name__}: {exc}", time.process_time() - c
 
 
+def without_patience(state: AppState):
+    """The dashboard's obstacle replanning without the patience rule, through the driver."""
+    from core.assessment import Layers, RiskModel
+    from core.assessment.obstacles import ObstacleStrategy
+    from core.assessment.replan_driver import replan
+    from core.assessment.replanning import ReplanConditions
+
+    plan, _ = state.risk_plan()
+    sc = state.scenario
+    layers = Layers(sc.grid, **risk_layers(sc, state.zones_preset))
+    conditions = ReplanConditions(wind_speed=state.wind_speed, wind_from=state.wind_from, altitude=state.altitude,
+                                  speed=state.cruise_speed(), sigma=state.sigma)
+    t, c = time.perf_counter(), time.process_time()
+    result = replan(plan, state.vehicle, layers, method=ObstacleStrategy(patience=None), threshold=state.threshold,
+                    model=RiskModel(critical_area_model=state.critical_area_model), conditions=conditions)
+    return time.perf_counter() - t, result, "", time.process_time() - c
+
+
 def profile(fn) -> dict:
     """Cumulative seconds of each of STAGES in one cProfile run of ``fn()``, and the total."""
     prof = cProfile.Profile()
@@ -147,10 +170,10 @@ def profile(fn) -> dict:
 
 def row(label, seconds, cpu, result, message, before):
     if result is None:
-        return [label, "error", f"{before} → –", "–", seconds, cpu, message[:90]]
+        return [label, "error", f"{before} → –", "–", "–", seconds, cpu, message[:90]]
     t = result.totals
     return [label, "yes" if result.converged else "no", f"{before} → {t['segments_over_threshold']} of {t['n_segments']}",
-            f"{t['length_m'] / 1000:.2f} km", seconds, cpu, result.reason[:90]]
+            str(result.iterations), f"{t['length_m'] / 1000:.2f} km", seconds, cpu, result.reason[:90]]
 
 
 def main(argv=None):
@@ -161,6 +184,8 @@ def main(argv=None):
                          "search) once each")
     ap.add_argument("--hull", action="store_true", help="also run replan_pareto(search='hull') once")
     ap.add_argument("--profile", action="store_true", help="also print the cProfile breakdown per method")
+    ap.add_argument("--no-patience", action="store_true",
+                    help="also run the obstacle method without its patience rule once")
     args = ap.parse_args(argv)
 
     t = time.perf_counter()
@@ -189,6 +214,9 @@ def main(argv=None):
             cpus.append(c)
         timings[label] = secs
         rows.append(row(label, fmt(secs), fmt(cpus), result, message, before))
+    if args.no_patience:
+        s, result, message, c = without_patience(state)
+        rows.append(row("obstacles (patience off)", fmt([s]), fmt([c]), result, message, before))
     if args.hull:
         clear_cache()
         s, result, message, c = direct(replan_module, state, "pareto", search="hull")
@@ -202,7 +230,8 @@ def main(argv=None):
                 s, result, message, c = direct(head, state, method)
                 rows.append(row(f"{method} (before)", fmt([s]), fmt([c]), result, message, before))
     print()
-    print(table(["method", "converged", "segments over", "length", "wall s (median, range)", "CPU s", "reason"], rows))
+    print(table(["method", "converged", "segments over", "iterations", "length", "wall s (median, range)", "CPU s",
+                 "reason"], rows))
 
     if args.profile:
         prof_rows = []

@@ -1,8 +1,9 @@
 """What a replanning returns: :class:`ReplanResult`, and the replanning methods' names.
 
 The replanners themselves (:func:`core.assessment.obstacles.replan_obstacles`,
-:func:`core.assessment.pareto_replan.replan_pareto`) and their shared steps are in
-:mod:`core.assessment.replanning`; this module needs no numerical library, so that a result
+:func:`core.assessment.pareto_replan.replan_pareto`, both :func:`core.assessment.replan_driver.replan`
+by name) and their shared steps are in :mod:`core.assessment.replanning` and
+:mod:`core.assessment.replan_loop`; this module needs no numerical library, so that a result
 computed in another process (the dashboard's compute worker) can be read where none is loaded.
 """
 
@@ -16,11 +17,13 @@ __all__ = ["REPLAN_METHODS", "DEFAULT_MAX_ITERATIONS", "ReplanResult"]
 
 
 REPLAN_METHODS = ("obstacles", "pareto")
-"""Names of the replanning methods: :func:`replan_obstacles` and :func:`replan_pareto`."""
+"""Names of the replanning methods: :func:`replan_obstacles` and :func:`replan_pareto` (the keys of
+:data:`core.assessment.replan_driver.REPLAN_STRATEGIES`)."""
 
 
 DEFAULT_MAX_ITERATIONS = 10
-"""Replans :func:`replan_obstacles` tries by default before it gives up."""
+"""Replans :func:`replan_obstacles` tries at most by default (it stops sooner when two in a row
+bring no progress: :data:`core.assessment.replan_loop.DEFAULT_PATIENCE`)."""
 
 
 @dataclass(frozen=True)
@@ -48,18 +51,24 @@ class ReplanResult:
         Whether every segment of ``plan`` is under the threshold (``total_per_fh`` ≤ it).
     reason : str
         Why it stopped, in words: "converged: …" when every segment is under the threshold,
-        else "not converged: …" with the cause (max_iterations reached; stalled, no route
-        around the obstacles; no hull route under the threshold, the least-risk one taken),
-        and for the obstacle method how many segments are still over, which risk component
-        dominates them, and how the plan's length and largest segment risk changed.
+        else "not converged: …" with the cause (max_iterations reached; stalled, no run could
+        be replanned; stalled, ``patience`` iterations improved neither the largest segment
+        risk nor the risk over the threshold; the Pareto method's one pass, with its runs' notes
+        such as no route under the threshold, the least-risk one taken), how many segments are
+        still over, which risk component dominates them, how the plan's length and largest
+        segment risk changed, which plan was returned, and which segments stay over (and which
+        of them start at the take-off or end at the landing, which no replanning moves).
     history : tuple of dict
         ``totals`` of the plan before the first replan and after each one (``iteration``
-        0, 1, …), each with ``max_segment_per_fh``.
+        0, 1, …), each with ``max_segment_per_fh`` and ``excess_per_flight`` (the risk above
+        the threshold's share of the segments over it, [expected fatalities per flight],
+        :func:`core.assessment.replan_loop.excess_per_flight`).
     obstacles : tuple of shapely.geometry.Polygon
         The circles placed (obstacle method; empty for the Pareto method), in the grid's CRS.
     details : dict
         Per-method particulars: the threshold, r, σ, the runs replanned per iteration, and for
-        the Pareto method the hull candidates examined (length, risk, feasible) per run.
+        the Pareto method the hull candidates examined (length, risk, feasible) per run; for
+        both, ``returned_iteration``.
     """
 
     method: str
