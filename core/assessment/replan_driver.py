@@ -92,10 +92,10 @@ def replan(
 
     Raises
     ------
-    ValueError
-        On a bad argument (the message names it), or as :func:`core.assessment.risk.assess`.
-    core.routing.frontier.Cancelled
-        When ``progress`` returns True.
+    ValueError, core.routing.frontier.Cancelled
+        As :func:`core.assessment.obstacles.replan_obstacles`: a bad argument (named in the
+        message, here also ``method``, ``model`` and ``conditions``), an assessment's refusal, or
+        ``progress`` returning True.
     """
     strategy = strategy_of(method)
     model = RiskModel() if model is None else model
