@@ -11,12 +11,15 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "core.assessment.people": ("PeopleSource", "PeoplePieces"),
     "core.assessment.components": ("AIR_MODELS", "people_rate", "road_vehicle_rate", "airport_rate", "tfr_rate"),
     "core.assessment.exposure_time": ("time_profiles", "axis_moments", "SegmentArea"),
-    "core.assessment.obstacles": ("replan_obstacles",),
+    "core.assessment.obstacles": ("replan_obstacles", "ObstacleStrategy"),
+    "core.assessment.replan_driver": ("replan", "REPLAN_STRATEGIES", "strategy_of"),
+    "core.assessment.replan_loop": ("DEFAULT_PATIENCE",),
+    "core.assessment.replanning": ("ReplanConditions",),
     "core.assessment.options": (
         "DEFAULT_THRESHOLD_PER_FH", "MODEL_OPTIONS", "RASTER_OPTIONS", "VEHICLE_RASTER_OPTIONS", "ASSESS_ONLY_OPTIONS", "model_options",
     ),
     "core.assessment.pareto_replan": (
-        "replan_pareto", "PARETO_SEARCHES", "vehicle_raster", "prepare_pareto",
+        "replan_pareto", "PARETO_SEARCHES", "vehicle_raster", "prepare_pareto", "ParetoStrategy",
     ),
     "core.assessment.replan_result": ("REPLAN_METHODS", "DEFAULT_MAX_ITERATIONS", "ReplanResult",),
     "core.assessment.risk": (

@@ -30,7 +30,7 @@ from core.routing.frontier import NoRouteError
 from core.routing.graph import NO_FLY_MODES, build_graph, rasterise_no_fly
 from core.validate import choice, positive_scalar
 
-__all__ = ["replan_obstacles"]
+__all__ = ["replan_obstacles", "ObstacleStrategy"]
 
 
 _WIDEN_CLEARANCE_CELLS = 2.5

@@ -42,7 +42,7 @@ from core.routing.graph import build_graph, rasterise_no_fly
 from core.routing.hull import lower_hull
 from core.validate import choice, finite_scalar, positive_scalar
 
-__all__ = ["replan_pareto", "PARETO_SEARCHES", "vehicle_raster", "prepare_pareto"]
+__all__ = ["replan_pareto", "PARETO_SEARCHES", "vehicle_raster", "prepare_pareto", "ParetoStrategy"]
 
 
 PARETO_SEARCHES = ("budget", "hull")

@@ -21,9 +21,7 @@ from core.assessment.replan_result import ReplanResult
 from core.assessment.replanning import ReplanConditions, ReplanSetting
 from core.flightplan.plan import FlightPlan
 
-# Public, reached as core.assessment.replan_driver.replan until core.assessment re-exports it (its
-# __all__ lists what the package re-exports, and the package's list is not this module's to change).
-__all__: list[str] = []
+__all__ = ["replan", "REPLAN_STRATEGIES", "strategy_of"]
 
 REPLAN_STRATEGIES = {"obstacles": ObstacleStrategy, "pareto": ParetoStrategy}
 """The strategy of each name of :data:`core.assessment.replan_result.REPLAN_METHODS` (its class;

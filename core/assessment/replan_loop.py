@@ -38,7 +38,7 @@ from core.assessment.replan_result import ReplanResult
 from core.assessment.replanning import ReplanSetting, over_segments, replan_summary, report_or_cancel, still_over
 from core.flightplan.plan import FlightPlan
 
-__all__: list[str] = []  # the engine of core.assessment.replan_driver.replan and the public replanners
+__all__ = ["DEFAULT_PATIENCE"]  # the engine of core.assessment.replan_driver.replan and the public replanners
 
 DEFAULT_PATIENCE = 2
 """Steps of the obstacle method in a row that lower neither the largest segment risk nor the risk

@@ -148,7 +148,7 @@ from core.routing.frontier import Cancelled, NoRouteError
 from core.routing.smoothing import smooth_route
 from core.validate import finite_scalar, positive_scalar
 
-__all__: list[str] = []  # the shared helpers of the replanners; their result: core.assessment.replan_result
+__all__ = ["ReplanConditions"]  # and the replanners' shared helpers; their result: core.assessment.replan_result
 
 
 def integer_at_least(name: str, value, minimum: int) -> int:
