@@ -24,11 +24,13 @@ CULL_IDLE     ?= 600
 CULL_INTERVAL ?= 60
 # A visitor's kernel that no page has connected to (a link preview, curl) is shut down once it has
 # exchanged no message for CONNECT_TIMEOUT s, i.e. that long after its page was sent (0: left to the
-# idle culler). At most MAX_KERNELS visitors' kernels at once (the POOL comes on top; about 180 MiB
-# each with the worker): the next visitor gets "the server is full, try again in a minute" (HTTP 503).
+# idle culler); a client that fetched the page's scripts is a browser, slow to connect under load,
+# and gets 300 s (--SkyriskKernelManager.browser_connect_timeout in VOILA_ARGS). At most MAX_KERNELS visitors' kernels at once (the POOL comes on top): the next visitor
+# gets "the server is full, try again in a minute" (HTTP 503). 12 kernels hold about 2.2 GiB with the
+# worker (4.8 GiB without), and leave room for benchmarks/app_load.py's 10 pages at once.
 # The server is dashboard/serve.py: Voila with these two rules; every other option is Voila's own.
 CONNECT_TIMEOUT ?= 40
-MAX_KERNELS   ?= 8
+MAX_KERNELS   ?= 12
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 

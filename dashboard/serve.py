@@ -7,9 +7,12 @@ Two things differ from the plain ``voila`` command:
   ``curl`` holds it until the idle culler comes (``CULL_IDLE``, 600 s): four requests held four
   kernels, 721 MiB. :class:`SkyriskKernelManager` shuts down a visitor's kernel that no page has
   opened a websocket to once it has exchanged no message for ``connect_timeout`` seconds
-  (checked every ``connect_check_interval``), i.e. that long after its page was rendered. A page
-  in a browser connects within seconds of its HTML; once it has, the idle culler's rules apply.
-  Pooled (preheated) kernels are never touched: nobody has asked for them yet.
+  (checked every ``connect_check_interval``), i.e. that long after its page was rendered. A
+  browser fetches the page's scripts and styles at once, but under load its scripts may take
+  longer than that to connect (10 pages opened at once on 2 cores: none within 40 s); so a
+  kernel whose client (address and User-Agent) has fetched one of Voila's assets since asking
+  for the page gets ``browser_connect_timeout`` instead. Once a page has connected, the idle
+  culler's rules apply. Pooled (preheated) kernels are never touched: nobody has asked for them.
 * **A cap.** At most ``max_kernels`` visitors' kernels (the preheated pool comes on top): a
   visitor beyond it gets a short page, "the server is full, try again in a minute" (HTTP 503
   with ``Retry-After``), that reloads itself, instead of a kernel.
@@ -20,6 +23,8 @@ which Voila's pool wraps as it wraps any ``VoilaConfiguration.multi_kernel_manag
 
 from __future__ import annotations
 
+import re
+import time
 import uuid
 from datetime import datetime, timedelta, timezone
 
@@ -71,13 +76,17 @@ def _preheated(kwargs: dict) -> bool:
 class SkyriskKernelManager(AsyncMappingKernelManager):
     """Voila's kernels, minus those of pages that never connect, and at most ``max_kernels``."""
 
-    max_kernels = Integer(8, min=1, config=True, help="""Most visitors' kernels at once (the preheated
+    max_kernels = Integer(12, min=1, config=True, help="""Most visitors' kernels at once (the preheated
         pool comes on top); a visitor beyond it gets the 'server is full' page (HTTP 503). About
         180 MiB each with make app's compute worker, 400 MiB without.""")
 
     connect_timeout = Float(40.0, min=0.0, config=True, help="""A visitor's kernel that no page has
         connected to is shut down once it has exchanged no message for this long [s] (its page's
         HTML was sent then); 0 leaves it to the idle culler.""")
+
+    browser_connect_timeout = Float(300.0, min=0.0, config=True, help="""As ``connect_timeout``, for a
+        kernel whose client has fetched the page's assets (a browser, whose scripts may be slow to
+        connect under load) [s].""")
 
     connect_check_interval = Float(5.0, min=0.1, config=True, help="""How often kernels that no page
         has connected to are looked for [s].""")
@@ -88,6 +97,8 @@ class SkyriskKernelManager(AsyncMappingKernelManager):
         self._preheating: set[str] = set()  # pool kernels being started: not yet in a pool's list
         self._visitor_starts = 0  # visitors' kernels being started: not yet counted in self._kernels
         self._connect_checker: PeriodicCallback | None = None
+        self._page_client: dict[str, tuple[tuple, float]] = {}  # kernel → (client, time its page was asked)
+        self._asset_seen: dict[tuple, float] = {}  # client → last time it fetched one of Voila's assets
 
     # --- who holds a kernel --------------------------------------------------------------
 
@@ -139,7 +150,23 @@ class SkyriskKernelManager(AsyncMappingKernelManager):
 
     def remove_kernel(self, kernel_id):
         self._ever_connected.discard(kernel_id)
+        self._page_client.pop(kernel_id, None)
         return super().remove_kernel(kernel_id)
+
+    # --- browsers: clients that fetch a page's assets -------------------------------------------
+
+    def page_served(self, kernel_id: str, client: tuple, asked: float) -> None:
+        """Note that ``client`` asked at ``asked`` (``time.monotonic()``) for the page of ``kernel_id``."""
+        self._page_client[kernel_id] = (client, asked)
+
+    def asset_fetched(self, client: tuple) -> None:
+        """Note that ``client`` fetched one of Voila's scripts, styles or themes: a browser."""
+        self._asset_seen[client] = time.monotonic()
+
+    def from_browser(self, kernel_id: str) -> bool:
+        """Whether the client that got this kernel's page has fetched an asset since it asked for it."""
+        client, asked = self._page_client.get(kernel_id, (None, None))
+        return client is not None and self._asset_seen.get(client, -1.0) >= asked
 
     # --- pages that never connect --------------------------------------------------------------
 
@@ -161,16 +188,24 @@ class SkyriskKernelManager(AsyncMappingKernelManager):
                 continue  # still starting or rendering its page
             if now is None:
                 now = datetime.now(timezone.utc)  # as jupyter_server stamps last_activity
-            if now - last >= timedelta(seconds=self.connect_timeout):
+            timeout = self.browser_connect_timeout if self.from_browser(kernel_id) else self.connect_timeout
+            if now - last >= timedelta(seconds=timeout):
                 out.append(kernel_id)
         return out
 
     async def shut_down_unconnected(self) -> None:
         """Shut down the kernels of :meth:`unconnected_kernel_ids`."""
-        self._ever_connected &= set(self.list_kernel_ids())
+        alive = set(self.list_kernel_ids())
+        self._ever_connected &= alive
+        for kernel_id in set(self._page_client) - alive:
+            del self._page_client[kernel_id]
+        clients = {client for client, _ in self._page_client.values()}
+        self._asset_seen = {c: t for c, t in self._asset_seen.items() if c in clients}
         for kernel_id in self.unconnected_kernel_ids():
-            self.log.warning("Culling kernel %s: no page connected to it within %.0f s of its last message",
-                             kernel_id, self.connect_timeout)
+            browser = self.from_browser(kernel_id)
+            self.log.warning("Culling kernel %s: no page connected to it within %.0f s of its last message (%s)",
+                             kernel_id, self.browser_connect_timeout if browser else self.connect_timeout,
+                             "its client fetched the page's assets" if browser else "its client fetched no asset")
             try:
                 await ensure_async(self.shutdown_kernel(kernel_id))
             except Exception:  # noqa: BLE001 - already gone, or its process is stuck: the next round tries
@@ -182,11 +217,32 @@ class SkyriskKernelManager(AsyncMappingKernelManager):
         return await super().shutdown_all(*args, **kwargs)
 
 
+_KERNEL_ID = re.compile(r'"kernelId":\s*"([0-9a-f-]{36})"')
+"""The kernel id in the page config of Voila's page."""
+
+
+def _client(handler) -> tuple:
+    return handler.request.remote_ip, handler.request.headers.get("User-Agent", "")
+
+
 class CappedVoilaHandler(TornadoVoilaHandler):
     """Voila's page, or the 'server is full' page when :class:`SkyriskKernelManager` is at its cap."""
 
+    _asked = 0.0
+    _kernel_seen = False
+
+    def write(self, chunk):
+        if not self._kernel_seen and isinstance(chunk, (str, bytes)):
+            text = chunk if isinstance(chunk, str) else chunk.decode("utf-8", "replace")
+            m = _KERNEL_ID.search(text)
+            if m and hasattr(self.kernel_manager, "page_served"):
+                self._kernel_seen = True
+                self.kernel_manager.page_served(m.group(1), _client(self), self._asked)
+        return super().write(chunk)
+
     @web.authenticated
     async def get(self, path=None):
+        self._asked = time.monotonic()
         manager = self.kernel_manager
         if not path and getattr(manager, "is_full", None) and manager.is_full():
             return self._refuse(manager.visitor_kernels())
@@ -218,8 +274,32 @@ class SkyriskVoila(Voila):
             self.voila_configuration.multi_kernel_manager_class = SkyriskKernelManager
 
     def init_handlers(self):
-        return [(h[0], CappedVoilaHandler, *h[2:]) if h[1] is TornadoVoilaHandler else h
-                for h in super().init_handlers()]
+        out = []
+        for h in super().init_handlers():
+            if h[1] is TornadoVoilaHandler:
+                h = (h[0], CappedVoilaHandler, *h[2:])
+            elif any(part in h[0] for part in _ASSET_PATHS):
+                h = (h[0], _asset_handler(h[1]), *h[2:])
+            out.append(h)
+        return out
+
+
+_ASSET_PATHS = ("/voila/static/", "/voila/templates/", "/voila/labextensions/", "/voila/api/themes/")
+"""Voila's URLs of the page's scripts, styles and themes: what a browser fetches and a link preview does not."""
+
+
+def _asset_handler(cls):
+    """``cls`` that also tells the kernel manager its client is a browser."""
+
+    class AssetHandler(cls):
+        def prepare(self):
+            manager = self.settings.get("kernel_manager")
+            if hasattr(manager, "asset_fetched"):
+                manager.asset_fetched(_client(self))
+            return super().prepare()
+
+    AssetHandler.__name__ = AssetHandler.__qualname__ = f"Browser{cls.__name__}"
+    return AssetHandler
 
 
 def main(argv=None) -> None:

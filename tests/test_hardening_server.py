@@ -2,7 +2,8 @@
 
 * A page nobody opens (a link preview, ``curl``: a plain GET, no websocket) has its kernel shut
   down within a minute (``make app``'s CONNECT_TIMEOUT, 40 s after its page was sent), where it
-  used to be held for CULL_IDLE = 600 s.
+  used to be held for CULL_IDLE = 600 s; a client that also fetched the page's assets (a
+  browser, slow to connect under load) gets 300 s.
 * Beyond MAX_KERNELS visitors' kernels, a new visitor gets "the server is full, try again in a
   minute" (HTTP 503, ``Retry-After``) and no kernel.
 
@@ -88,6 +89,23 @@ def test_only_unconnected_idle_visitors_kernels_are_shut_down():
     assert km.unconnected_kernel_ids() == ["curl"]
 
 
+def test_a_client_that_fetched_the_page_s_assets_gets_longer_to_connect():
+    import time as clock
+
+    km = _manager(connect_timeout=40.0, browser_connect_timeout=300.0)
+    km._kernels = {"preview": _kernel(45), "browser": _kernel(45), "slow browser": _kernel(301)}
+    asked = clock.monotonic()
+    km.page_served("preview", ("10.0.0.1", "Slackbot-LinkExpanding 1.0"), asked)
+    for k in ("browser", "slow browser"):
+        km.page_served(k, ("10.0.0.2", "Mozilla/5.0"), asked)
+    km.asset_fetched(("10.0.0.2", "Mozilla/5.0"))
+    assert km.from_browser("browser") and not km.from_browser("preview")
+    assert sorted(km.unconnected_kernel_ids()) == ["preview", "slow browser"]
+    # an asset fetched before the page was asked for says nothing about this page
+    km.page_served("browser", ("10.0.0.2", "Mozilla/5.0"), clock.monotonic() + 1)
+    assert not km.from_browser("browser")
+
+
 def test_a_connection_is_remembered_until_the_kernel_goes():
     km = _manager()
     km._kernel_connections["k"] = 0
@@ -136,10 +154,10 @@ def server(tmp_path_factory):
         app.stop()
 
 
-def _get(url: str):
+def _get(url: str, agent: str = "Slackbot-LinkExpanding 1.0"):
     """(status, html, headers) of a plain GET: no browser, so nobody connects to the kernel."""
     try:
-        with urllib.request.urlopen(url, timeout=TIMEOUT) as r:
+        with urllib.request.urlopen(urllib.request.Request(url, headers={"User-Agent": agent}), timeout=TIMEOUT) as r:
             return r.status, r.read().decode("utf-8", "replace"), r.headers
     except urllib.error.HTTPError as e:
         return e.code, e.read().decode("utf-8", "replace"), e.headers
@@ -156,10 +174,14 @@ def _wait_until(predicate, deadline: float, what: str, server) -> None:
 def test_plain_gets_hold_no_kernel_past_a_minute_and_the_cap_answers_full(server):
     pooled = len(server.kernel_processes())
     held = []
-    for _ in range(MAX_KERNELS):
-        status, html, _ = _get(server.url)
+    for agent in ("Slackbot-LinkExpanding 1.0", "Mozilla/5.0 (a browser)"):
+        status, html, _ = _get(server.url, agent)
         assert status == 200, html[-2000:]
         held.append((page_kernel_id(html), time.monotonic()))
+    # The second client then fetches a script of its page, as a browser does before it connects.
+    script = urllib.request.Request(server.url + "voila/static/voila.js", headers={"User-Agent": agent})
+    with urllib.request.urlopen(script, timeout=30) as r:
+        assert r.status == 200
     assert all(server.kernel_alive(k) for k, _ in held)
 
     # The cap: one more visitor gets the friendly page, and no kernel.
@@ -171,18 +193,17 @@ def test_plain_gets_hold_no_kernel_past_a_minute_and_the_cap_answers_full(server
     assert len(server.kernel_processes()) <= before
     assert "Server full (2 visitors' kernels)" in server.full_log()
 
-    # Nobody connected: each page's kernel goes within a minute of its page, not after CULL_IDLE.
-    for kernel_id, sent in held:
-        _wait_until(lambda k=kernel_id: not server.kernel_alive(k), sent + CULL_WITHIN,
-                    f"the kernel {kernel_id} of a page nobody opened is still there {CULL_WITHIN} s after its page",
-                    server)
-    log = server.full_log()
-    for kernel_id, _ in held:
-        assert f"Culling kernel {kernel_id}: no page connected to it" in log
-    _wait_until(lambda: len(server.kernel_processes()) <= pooled, time.monotonic() + 60,
-                "more kernels than the pool remain", server)
+    # Nobody connected: the page's kernel goes within a minute of its page, not after CULL_IDLE.
+    (preview, sent), (browser, _) = held
+    _wait_until(lambda: not server.kernel_alive(preview), sent + CULL_WITHIN,
+                f"the kernel {preview} of a page nobody opened is still there {CULL_WITHIN} s after its page", server)
+    assert f"Culling kernel {preview}: no page connected to it within 40 s" in server.full_log()
+    # ... but a client that fetched the page's assets is a browser, whose scripts may be slow to connect
+    assert server.kernel_alive(browser) and f"Culling kernel {browser}" not in server.full_log()
+    _wait_until(lambda: len(server.kernel_processes()) <= pooled + 1, time.monotonic() + 60,
+                "more kernels than the pool and the browser's remain", server)
 
-    # Seats are free again.
+    # A seat is free again.
     status, html, _ = _get(server.url)
     assert status == 200 and page_kernel_id(html)
 
