@@ -428,3 +428,16 @@ def test_the_cli_drops_a_remedy_naming_a_keyword_it_has_no_option_for(monkeypatc
     monkeypatch.setattr(core.cli, "_cmd_vehicles", refused)
     status, out, err = run(capsys, "vehicles")
     assert status == 2 and err == "skyrisk vehicles: error: the plan is off scale\n"
+
+
+def test_a_path_file_too_big_for_max_vertices_is_refused_unparsed(tmp_path, monkeypatch):
+    import core.flightplan.geojson as geojson
+
+    line = {"type": "LineString", "coordinates": [[16.0, 58.0], [16.001, 58.0]]}
+    path = tmp_path / "padded.geojson"
+    path.write_text(json.dumps(line) + " " * 70_000)  # two vertices, 70 kB
+    assert read_linestring(path, max_vertices=100)[0].shape == (2, 2)  # 128·100 + 65,536 bytes allowed
+    monkeypatch.setattr(geojson, "parse_json", lambda *a, **k: pytest.fail("parsed a file over the bound"))
+    with pytest.raises(KeywordError, match=r"is 70,0\d\d bytes, more than the 66,816 that a path of at most 10 "
+                                           r"vertices takes .*pass max_vertices=N"):
+        read_linestring(path, max_vertices=10)

@@ -49,6 +49,10 @@ DEFAULT_MAX_PATH_VERTICES = 100_000
 an unbounded file ran past two minutes); raise it with ``max_vertices`` (``--max-vertices``)."""
 
 
+_PATH_BYTES_PER_VERTEX = 128  # "[565123.12345678901, 6496123.1234567890, 123.45678901234],\n" and indentation
+_PATH_BYTES_EXTRA = 1 << 16  # members and properties besides the coordinates
+
+
 class KeywordError(ValueError):
     """A refusal that one keyword argument lifts, worded for the interface that shows it.
 
@@ -286,7 +290,8 @@ def read_linestring(path, *, max_vertices: int = DEFAULT_MAX_PATH_VERTICES) -> t
         The file.
     max_vertices : int, default :data:`DEFAULT_MAX_PATH_VERTICES`
         Most vertices read; a LineString with more is refused before any array is built (the
-        exposure of a path costs time in proportion to its vertices).
+        exposure of a path costs time in proportion to its vertices), and a file of more than
+        128 bytes a vertex (plus 64 KiB) before it is parsed.
 
     Returns
     -------
@@ -315,6 +320,18 @@ def read_linestring(path, *, max_vertices: int = DEFAULT_MAX_PATH_VERTICES) -> t
     if not p.is_file():
         raise ValueError(f"path: file {str(p)!r} does not exist")
     where = f"path {str(p)!r}"
+    # Parsing costs time and memory before the vertices can be counted (37 MB of JSON, 1.5
+    # million vertices: 9 s and 680 MB), so a file too big for max_vertices is refused unread.
+    byte_limit = _PATH_BYTES_PER_VERTEX * limit + _PATH_BYTES_EXTRA
+    try:
+        size = p.stat().st_size
+    except OSError as exc:
+        raise ValueError(f"{where} cannot be read ({exc.strerror or exc})") from None
+    if size > byte_limit:
+        raise KeywordError(
+            f"{where} is {size:,} bytes, more than the {byte_limit:,} that a path of at most {limit:,} vertices "
+            f"takes ({_PATH_BYTES_PER_VERTEX} bytes a vertex, with room to spare)",
+            "max_vertices", "pass {option}N to raise the bound")
     try:
         data = p.read_bytes()
     except OSError as exc:
