@@ -39,9 +39,11 @@ def random_plan(rng: np.random.Generator) -> FlightPlan:
     alt[0] = 0.0 if rng.random() < 0.5 else alt[0]
     if rng.random() < 0.5:
         times = None
-    else:
+    else:  # each segment flown at 1-60 m/s (issue 22: every implied speed lies in 0.01-200 m/s)
         start = float(rng.choice([0.0, rng.uniform(1.6e9, 1.8e9)]))  # plan start or Unix epoch
-        times = start + np.concatenate([[0.0], np.cumsum(rng.uniform(0.1, 300.0, n - 1))])
+        _, _, dist = pyproj.Geod(ellps="WGS84").inv(lon[:-1], lat[:-1], lon[1:], lat[1:])
+        length3d = np.hypot(np.asarray(dist, dtype=float), np.diff(alt))
+        times = start + np.concatenate([[0.0], np.cumsum(np.maximum(length3d, 1.0) / rng.uniform(1.0, 60.0, n - 1))])
     tk = [None] * n if times is None else times.tolist()
     pts = [Waypoint(float(lon[k]), float(lat[k]), float(alt[k]), tk[k]) for k in range(n)]
     speeds = float(rng.uniform(1, 60)) if rng.random() < 0.3 else rng.uniform(1, 60, n - 1).tolist()
@@ -336,11 +338,11 @@ def test_round_trip_is_exact_on_random_plans(tmp_path):
 
 
 def test_round_trip_keeps_awkward_floats(tmp_path):
-    plan = FlightPlan(
+    plan = FlightPlan(  # awkward floats, physical speeds (issue 22: 0.01-200 m/s, implied ones too)
         wp(0.1 + 0.2, -0.0, 5e-324, 1e-300),
-        [wp(179.99999999999997, 89.99999999999999, 123.456789012345678, 1.7e9 + 1 / 3)],
-        wp(-180.0, -90.0, 0.0, 1.7e9 + 2 / 3),
-        [1 / 3, 2.0 ** -1000],
+        [wp(0.1 + 0.2 + 1e-5, 1e-5, 123.456789012345678, 10 + 1 / 3)],
+        wp(0.30003, -2e-5, 0.0, 20 + 2 / 3),
+        [1 / 3, 0.01 + 2.0 ** -20],
         name="", vehicle="",
     )
     plan.write(tmp_path / "p.geojson")
@@ -580,7 +582,9 @@ def test_from_vertices_to_metric_round_trip(epsg):
         xy = np.array(centre) + rng.uniform(-5_000, 5_000, (n, 2))
         alt = rng.uniform(0, 120, n)
         speed = rng.uniform(2, 30, n - 1)
-        times = np.concatenate([[0.0], np.cumsum(rng.uniform(1, 100, n - 1))]) if rng.random() < 0.5 else None
+        # times at 2-30 m/s over each segment (issue 22: every implied speed lies in 0.01-200 m/s)
+        seconds = np.hypot(np.hypot(*np.diff(xy, axis=0).T), np.diff(alt)) / rng.uniform(2, 30, n - 1)
+        times = np.concatenate([[0.0], np.cumsum(seconds)]) if rng.random() < 0.5 else None
         plan = FlightPlan.from_vertices(xy, epsg, alt, speed, times=times, name="route", vehicle="v")
         m = plan.to_metric(epsg)
         assert isinstance(m, MetricPlan) and m.epsg == epsg
@@ -635,7 +639,7 @@ def test_to_metric_validation():
     assert epsg == 5041 and np.isfinite(xy).all()
     # NSIDC's polar stereographic is true to scale at 70° N only: 2.8 % off at 85° N
     with pytest.raises(ValueError, match=r"epsg: crs: EPSG:3413 .* is not true to scale where the flight plan lies: "
-                                         r"its point scale .* is 0.9717.*; use WGS 84 / UPS North, EPSG:5041"):
+                                         r"its point scale .* is 0.9717.*; pass epsg=5041 \(WGS 84 / UPS North\)"):
         polar.to_metric(3413)
     with pytest.raises(ValueError, match=r"EPSG:3857 \(WGS 84 / Pseudo-Mercator\) is Web Mercator"):
         FlightPlan(wp(18.0, 59.3, 0.0), [], wp(18.01, 59.3, 0.0), 5.0).to_metric(3857)

@@ -14,5 +14,6 @@ __getattr__, __dir__, __all__ = attach(__name__, {
         "PathExposure", "segment_lengths", "path_length", "edge_weights", "path_weight",
         "buffer_edge_weights", "buffer_bound", "union_exposure", "path_exposure", "offset_kernel",
         "offset_edge_weights", "offset_correlation", "kernel_reach", "disc_kernel", "vertex_disc_people",
+        "MIN_R_RELATIVE", "minimum_r",
     ),
 })
