@@ -26,6 +26,8 @@ log = logging.getLogger("skyrisk")
 _ZONES_PRESET_CHOICES = ("su2022", "skyrisk")
 _CRITICAL_AREA_CHOICES = ("dalamagkidis", "jarus", "jarus_no_obstacles")
 _DESCENT_CHOICES = ("su2022", "casex")
+_AIR_MODEL_CHOICES = ("skyrisk", "su2022")
+_JOINTS_CHOICES = ("mitre", "su2022")
 
 # The library's keyword arguments that lift a refusal (core.flightplan.geojson.KeywordError) and
 # the options that pass them here: a message names the option, never the keyword.
@@ -317,6 +319,7 @@ def _json_value(v):
 
 
 def _cmd_assess(args) -> int:
+    from core.assessment.model import RiskModel
     from core.assessment.risk import assess, assessment_totals
     from core.flightplan.plan import FlightPlan
     from core.models.vehicles import get_vehicle
@@ -344,15 +347,17 @@ def _cmd_assess(args) -> int:
         vehicle_source = "scenario"
     # All of the scenario's layers (zones, roads, airports, TFRs), as the dashboard assesses;
     # the zones in the classes of the chosen preset.
-    table = assess(plan, vehicle, **scenario.assess_layers(args.zones_preset), wind_speed=args.wind_speed,
-                   wind_from=args.wind_from, threshold=args.threshold, zones_preset=args.zones_preset,
-                   critical_area_model=args.critical_area_model, descent_model=args.descent_model,
-                   allow_outside=args.allow_outside)
+    model = RiskModel(zones_preset=args.zones_preset, critical_area_model=args.critical_area_model,
+                      descent_model=args.descent_model, air_model=args.air_model, joints=args.joints)
+    table = assess(plan, vehicle, scenario, model=model, wind_speed=args.wind_speed, wind_from=args.wind_from,
+                   threshold=args.threshold, allow_outside=args.allow_outside)
     totals = assessment_totals(table)
     columns = [c for c in table.columns if c != "geometry"]
     segments = [{c: _json_value(row[c]) for c in columns} for _, row in table.iterrows()]
     # The preset (None when the scenario has no zones) and the models the table was computed with.
-    models = {k: table.attrs[k] for k in ("zones_preset", "critical_area_model", "descent_model", "fatality_model")}
+    models = {k: table.attrs[k] for k in ("zones_preset", "critical_area_model", "descent_model", "fatality_model",
+                                          "air_model")}
+    models["joints"] = model.joints
     if args.json:
         print(json.dumps({"segments": segments, "totals": {k: _json_value(v) for k, v in totals.items()},
                           "threshold": args.threshold, **models, "vehicle": vehicle.name,
@@ -363,7 +368,8 @@ def _cmd_assess(args) -> int:
           f"{totals['duration_s'] / 60:.1f} min, vehicle {printable(vehicle.name)} ({whose}), "
           f"scenario {printable(scenario.name)}")
     print(f"zones preset {models['zones_preset'] or '(no zones)'}, critical area {models['critical_area_model']}, "
-          f"descent {models['descent_model']}, fatality {models['fatality_model']}")
+          f"descent {models['descent_model']}, fatality {models['fatality_model']}, air {models['air_model']}, "
+          f"joints {models['joints']}")
     outside = totals["outside_fraction"] > 0
     print(f"{'#':>3}  {'length m':>9}  {'people /fh':>11}  {'vehicles /fh':>12}  {'air /fh':>9}  {'TFR /fh':>9}  "
           f"{'total /fh':>10}  {'total /flight':>13}  over" + ("  outside the data" if outside else ""))
@@ -493,6 +499,13 @@ def _parser() -> argparse.ArgumentParser:
                         "with or without its obstacle reduction")
     p.add_argument("--descent-model", choices=_DESCENT_CHOICES, default="su2022",
                    help="a rotorcraft's fall: su2022 (no horizontal drag; default) or casex (drag on the whole velocity)")
+    p.add_argument("--air-model", choices=_AIR_MODEL_CHOICES, default="skyrisk",
+                   help="the reading of the air risk (Su et al. Eq. 29-32): skyrisk (a crashing drone striking the "
+                        "aircraft under it, additive over the plan; default) or su2022 (every aircraft over a "
+                        "segment's area per flight hour, the paper's; falls as 1/k when a segment is cut in k)")
+    p.add_argument("--joints", choices=_JOINTS_CHOICES, default="mitre",
+                   help="how consecutive segments' ground risk areas meet: mitre (on the bisector of the turn, each "
+                        "point counted once; default) or su2022 (one rectangle per segment, the paper's Fig. 3)")
     p.add_argument("--allow-outside", action="store_true",
                    help="assess a plan even if more than 5 %% of its ground risk area lies outside the scenario's "
                         "population data (nobody is counted there; every segment says how much)")

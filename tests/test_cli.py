@@ -357,7 +357,7 @@ def test_assess_json(city_plan, capsys):
     assert status == 0, err
     got = json.loads(out)
     assert set(got) == {"segments", "totals", "threshold", "zones_preset", "critical_area_model", "descent_model",
-                        "fatality_model", "vehicle", "vehicle_source"} and got["threshold"] == 4e-7
+                        "fatality_model", "air_model", "joints", "vehicle", "vehicle_source"} and got["threshold"] == 4e-7
     assert (got["vehicle"], got["vehicle_source"]) == ("delivery_drone", "--vehicle")
     v = get_vehicle("delivery_drone")
     plan = FlightPlan.read(path, default_altitude=v.altitude, default_speed=v.cruise_speed)

@@ -7,7 +7,14 @@ import json
 
 import pytest
 
-from core.cli import _CRITICAL_AREA_CHOICES, _DESCENT_CHOICES, _ZONES_PRESET_CHOICES, main
+from core.cli import (
+    _AIR_MODEL_CHOICES,
+    _CRITICAL_AREA_CHOICES,
+    _DESCENT_CHOICES,
+    _JOINTS_CHOICES,
+    _ZONES_PRESET_CHOICES,
+    main,
+)
 
 
 def run(capsys, *argv):
@@ -38,10 +45,35 @@ def test_the_choices_are_the_models_of_core():
     assert _ZONES_PRESET_CHOICES == tuple(ZONE_PRESETS)
     assert _CRITICAL_AREA_CHOICES == CRITICAL_AREA_MODELS
     assert _DESCENT_CHOICES == DESCENT_MODELS
+    from core.assessment import AIR_MODELS
+    from core.models import JOINTS
+
+    assert _AIR_MODEL_CHOICES == AIR_MODELS and _JOINTS_CHOICES == JOINTS
+
+
+def test_assess_air_model_and_joints_are_the_librarys(plan_file, capsys):
+    from core.assessment import RiskModel, assess
+    from core.flightplan import FlightPlan
+    from core.models import get_vehicle
+
+    path, sc = plan_file
+    v = get_vehicle("delivery_drone")
+    plan = FlightPlan.read(path, default_altitude=v.altitude, default_speed=v.cruise_speed)
+    default = json.loads(run(capsys, "assess", "--plan", path, "--scenario", "synthetic-city", "--json")[1])
+    assert (default["air_model"], default["joints"]) == ("skyrisk", "mitre")
+    status, out, err = run(capsys, "assess", "--plan", path, "--scenario", "synthetic-city", "--json",
+                           "--air-model", "su2022", "--joints", "su2022")
+    assert status == 0, err
+    paper = json.loads(out)
+    assert (paper["air_model"], paper["joints"]) == ("su2022", "su2022")
+    table = assess(plan, v, sc, model=RiskModel(zones_preset="su2022", air_model="su2022", joints="su2022"))
+    assert [s["total_per_flight"] for s in paper["segments"]] == pytest.approx(list(table["total_per_flight"]),
+                                                                              rel=1e-12)
+    assert paper["totals"]["total_per_flight"] != pytest.approx(default["totals"]["total_per_flight"], rel=1e-6)
 
 
 def test_assess_json_names_the_preset_and_models(plan_file, capsys):
-    from core.assessment import assess
+    from core.assessment import RiskModel, assess
     from core.flightplan import FlightPlan
     from core.models import get_vehicle
 
@@ -61,7 +93,8 @@ def test_assess_json_names_the_preset_and_models(plan_file, capsys):
         assert status == 0, err
         got = json.loads(out)
         assert (got["zones_preset"], got["critical_area_model"], got["descent_model"]) == (preset, area_model, descent_model)
-        table = assess(plan, v, **sc.assess_layers(preset), critical_area_model=area_model, descent_model=descent_model)
+        table = assess(plan, v, sc, model=RiskModel(zones_preset=preset, critical_area_model=area_model,
+                                                    descent_model=descent_model))
         assert [s["ground_people_per_fh"] for s in got["segments"]] == pytest.approx(
             list(table["ground_people_per_fh"]), rel=1e-12)
         assert [s["half_width_m"] for s in got["segments"]] == pytest.approx(list(table["half_width_m"]), rel=1e-12)
@@ -75,7 +108,9 @@ def test_assess_text_names_the_models_and_bad_choices(plan_file, capsys):
     path, _ = plan_file
     status, out, _ = run(capsys, "assess", "--plan", path, "--scenario", "synthetic-city", "--descent-model", "casex")
     assert status == 0 and "zones preset su2022, critical area dalamagkidis, descent casex" in out
-    for flag, value in (("--zones-preset", "modum"), ("--critical-area-model", "rcc"), ("--descent-model", "ode")):
+    assert "air skyrisk, joints mitre" in out
+    for flag, value in (("--zones-preset", "modum"), ("--critical-area-model", "rcc"), ("--descent-model", "ode"),
+                        ("--air-model", "gas"), ("--joints", "round")):
         with pytest.raises(SystemExit) as exit_:
             run(capsys, "assess", "--plan", path, "--scenario", "synthetic-city", flag, value)
         err = capsys.readouterr().err
