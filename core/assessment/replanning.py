@@ -283,7 +283,7 @@ def grid_epsg(grid, epsg) -> int:
     if epsg is None:
         raise ValueError(
             "epsg is required: the grid has no CRS (a local frame), so the plan cannot be "
-            "placed on it; pass the EPSG code of the projected CRS its coordinates are in"
+            "placed on it; pass epsg=, the EPSG code of the projected CRS its coordinates are in"
         )
     return epsg
 

@@ -197,7 +197,7 @@ def _pick_epsg(epsg, grid, zones, roads):
         if grid.crs is None:
             raise ValueError(
                 "epsg is required: the grid has no CRS (a local frame), so the plan cannot be placed "
-                "on it; pass the EPSG code the grid's coordinates are in"
+                "on it; pass epsg=, the EPSG code of the projected CRS its coordinates are in"
             )
         return grid.crs
     for frame, label in ((zones, "zones.crs"), (roads, "roads.crs")):

@@ -463,7 +463,7 @@ def _igrc_input(table_or_plan, grid, v, conditions: dict):
     if code is not None and grid.crs is not None and code != grid.crs:
         raise ValueError(
             f"table_or_plan: the table is in EPSG:{code} but the grid in EPSG:{grid.crs}; "
-            "assess the plan on this grid (or pass the plan)"
+            "assess the plan on this grid, or pass the plan itself as table_or_plan"
         )
     return table
 

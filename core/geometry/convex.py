@@ -121,9 +121,20 @@ def clip_convex_to_cells(px, py, x0, y0, d, nrows, ncols, out_i, out_j, out_a):
     return count, area
 
 
-def _capacity(px, py, d) -> int:
-    """Upper bound on the number of cells a polygon's bounding box spans."""
-    return (int((px.max() - px.min()) / d) + 2) * (int((py.max() - py.min()) / d) + 2)
+def _capacity(px, py, x0, y0, d, shape) -> int:
+    """Upper bound on the number of grid cells a polygon's bounding box spans: the box clipped to
+    the grid first, so a polygon far larger than the grid (a plan across a continent over a city's
+    13 m cells) asks for no more than the grid's cells."""
+    nrows, ncols = shape
+    # One cell of margin each way: the kernel floors coordinates relative to the polygon's first
+    # vertex, which may round the other way at a cell boundary (and it does not check the bound).
+    j0 = max(0.0, math.floor((px.min() - x0) / d) - 1)
+    j1 = min(ncols - 1.0, math.floor((px.max() - x0) / d) + 1)
+    i0 = max(0.0, math.floor((y0 - py.max()) / d) - 1)
+    i1 = min(nrows - 1.0, math.floor((y0 - py.min()) / d) + 1)
+    if j1 < j0 or i1 < i0:
+        return 1
+    return int(j1 - j0 + 1) * int(i1 - i0 + 1)
 
 
 def convex_cell_areas(polygon, x0: float, y0: float, cell_size: float, shape):
@@ -154,7 +165,7 @@ def convex_cell_areas(polygon, x0: float, y0: float, cell_size: float, shape):
             f"polygon must be an (n, 2) array with 3 ≤ n ≤ {_MAX_VERTICES}, got shape {poly.shape}"
         )
     px, py = poly[:, 0].copy(), poly[:, 1].copy()
-    cap = _capacity(px, py, cell_size)
+    cap = _capacity(px, py, x0, y0, cell_size, shape)
     out_i = np.empty(cap, np.int64)
     out_j = np.empty(cap, np.int64)
     out_a = np.empty(cap, np.float64)

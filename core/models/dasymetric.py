@@ -137,7 +137,7 @@ def zone_densities(zones, regional_total: float | None = None, weights=None, *, 
         if DENSITY_COLUMN not in frame.columns:
             raise ValueError(
                 "regional_total is required: the zones have no 'density' column, so their "
-                "densities must come from a regional total (or pass a population grid)"
+                "densities must come from a regional total (or, in an assessment, from a population grid)"
             )
         return frame[DENSITY_COLUMN].to_numpy(dtype=np.float64)
     rho = dasymetric_densities(frame, regional_total, weights, preset=preset, reading=reading)
