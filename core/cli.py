@@ -10,6 +10,7 @@ cursor, clear the screen or start a line of its own; JSON escapes them by itself
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
 import math
@@ -186,8 +187,24 @@ def _routes_geojson(grid, frontier) -> dict:
     return {"type": "FeatureCollection", "features": features}
 
 
+@contextlib.contextmanager
+def _label_memory():
+    """An exact search's label memory error in the command's words (--max-labels, not max_labels=)."""
+    from core.routing.exact import LABEL_BYTES, LabelMemoryError
+
+    try:
+        yield
+    except LabelMemoryError as exc:
+        held = f"{exc.labels:,} labels ({exc.labels * LABEL_BYTES / 2**30:.2f} GiB)"
+        bound = f"--max-labels {exc.max_labels:,} ({exc.max_labels * LABEL_BYTES / 2**30:.2f} GiB)"
+        what = (f"the system refused memory after {held}, below {bound}" if exc.refused
+                else f"the search reached {bound} with {held}")
+        raise ValueError(f"--max-labels: {what}; raise --max-labels, or give --tolerance, --relative-tolerance or "
+                         "--length-tolerance, --length-range or --split") from None
+
+
 def _cmd_pareto(args) -> int:
-    from core.routing.exact import pareto_frontier
+    from core.routing.exact import DEFAULT_MAX_LABELS, pareto_frontier
     from core.routing.graph import build_graph
     from core.routing.smoothing import smooth_route
     from core.routing.workflow import frontier_certificate, route_rows, with_families
@@ -196,6 +213,10 @@ def _cmd_pareto(args) -> int:
     _check_r(grid, args.r)  # the routes' union exposure is counted at the end
     graph = build_graph(grid, args.r, args.sigma, no_fly=getattr(args, "no_fly", None) or None, weight=args.weight)
     progress = _progress_printer(args.verbose)
+    if args.max_labels is None:
+        args.max_labels = DEFAULT_MAX_LABELS
+    elif args.max_labels < 1:
+        raise ValueError(f"--max-labels must be a whole number ≥ 1, got {args.max_labels}")
     if args.method == "cover":
         from core.routing.cover import COVER_LENGTH_TOLERANCE, COVER_RELATIVE_TOLERANCE, certified_cover
 
@@ -204,12 +225,15 @@ def _cmd_pareto(args) -> int:
                              "judged by --relative-tolerance and --length-tolerance")
         eps = COVER_RELATIVE_TOLERANCE if args.relative_tolerance is None else args.relative_tolerance
         eps_l = COVER_LENGTH_TOLERANCE if args.length_tolerance is None else args.length_tolerance
-        frontier = certified_cover(graph, tuple(args.start), tuple(args.goal), eps, eps_l, progress=progress)
+        with _label_memory():
+            frontier = certified_cover(graph, tuple(args.start), tuple(args.goal), eps, eps_l, progress=progress,
+                                       max_labels=args.max_labels)
     else:
-        frontier = pareto_frontier(graph, tuple(args.start), tuple(args.goal), method=args.method,
-                                   tolerance=args.tolerance, relative_tolerance=args.relative_tolerance or 0.0,
-                                   length_tolerance=args.length_tolerance or 0.0, length_range=args.length_range,
-                                   split=args.split, progress=progress)
+        with _label_memory():
+            frontier = pareto_frontier(graph, tuple(args.start), tuple(args.goal), method=args.method,
+                                       tolerance=args.tolerance, relative_tolerance=args.relative_tolerance or 0.0,
+                                       length_tolerance=args.length_tolerance or 0.0, length_range=args.length_range,
+                                       split=args.split, progress=progress, max_labels=args.max_labels)
     # A cover's certificate, or what the hull alone proves at the cover's default tolerances;
     # an exact search (with or without tolerances) reports none.
     cert = frontier_certificate(frontier) if args.method in ("hull", "cover") else None
@@ -452,6 +476,9 @@ def _parser() -> argparse.ArgumentParser:
                         "with --method cover: ε_l of the cover (default 0.001)")
     p.add_argument("--length-range", nargs=2, type=float, metavar=("MIN", "MAX"),
                    help="with --method exact: only the routes of length in [MIN, MAX] metres")
+    p.add_argument("--max-labels", type=int, default=None, metavar="N",
+                   help="with --method exact or cover: stop rather than hold more than N labels of 64 bytes "
+                        "(default 33,554,432 = 2 GiB)")
     p.add_argument("--split", action="store_true",
                    help="with --method exact: search one hull edge at a time (bounded memory, same frontier)")
     p.add_argument("--smooth", action="store_true", help="also report each route after any-angle smoothing")

@@ -218,3 +218,15 @@ def test_under_an_address_space_limit_a_small_search_runs():
     _, _, _, reference = _instance()
     assert out["routes"] == len(reference.routes)
     assert "error" not in out  # a small unbounded search fits too
+
+
+def test_cli_max_labels_is_one_line_naming_the_option(capsys):
+    """skyrisk pareto --method exact --max-labels N: the bound in the command's own words."""
+    from core.cli import main
+
+    status = main(["pareto", "--scenario", "paper-instance", "--method", "exact", "--max-labels", "50"])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1 and "Traceback" not in err
+    assert "--max-labels: the search reached --max-labels 50" in err and "max_labels=" not in err
+    assert main(["pareto", "--scenario", "paper-instance", "--max-labels", "0"]) == 2
+    assert "--max-labels must be a whole number ≥ 1" in capsys.readouterr().err

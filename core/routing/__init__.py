@@ -11,7 +11,7 @@ __getattr__, __dir__, __all__ = attach(__name__, {
         "hull_edge_gaps",
     ),
     "core.routing.cover": ("certified_cover",),
-    "core.routing.exact": ("DEFAULT_MAX_LABELS", "exact_frontier", "pareto_frontier",),
+    "core.routing.exact": ("DEFAULT_MAX_LABELS", "LABEL_BYTES", "LabelMemoryError", "exact_frontier", "pareto_frontier",),
     "core.routing.families": ("DenseArea", "Family", "dense_areas", "winding_numbers", "route_families",),
     "core.routing.frontier": (
         "REL_TOL", "Cancelled", "NoRouteError", "LabelBudgetExceeded", "Route", "Frontier",

@@ -38,9 +38,7 @@ try:
 except ImportError:  # not on Windows: no address-space limit to respect there
     resource = None
 
-# LABEL_BYTES and LabelMemoryError are public too, but core.routing does not re-export them yet (the
-# architecture test holds __all__ to what it does); LabelMemoryError is a LabelBudgetExceeded, which it does.
-__all__ = ["DEFAULT_MAX_LABELS", "exact_frontier", "pareto_frontier"]
+__all__ = ["DEFAULT_MAX_LABELS", "LABEL_BYTES", "LabelMemoryError", "exact_frontier", "pareto_frontier"]
 
 
 MAX_CUTS = 48
