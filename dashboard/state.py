@@ -51,6 +51,7 @@ from traitlets import (
 
 from core.assessment.options import DEFAULT_THRESHOLD_PER_FH
 from core.exposure.weights import DEFAULT_WEIGHT, WEIGHTS
+from core.flightplan.geojson import KeywordError
 from core.flightplan.plan import FlightPlan
 from core.models import (
     CRITICAL_AREA_MODELS,
@@ -671,9 +672,19 @@ class AppState(HasTraits):
             self.show_error(f"{label}: this scenario's grid has no CRS (a local frame), so a lon/lat flight "
                             "plan cannot be placed on it")
             return False
+        flat = ""
         try:
-            plan = FlightPlan.from_geojson(bytes(data), default_altitude=self.altitude,
-                                           default_speed=self.cruise_speed(), max_bytes=MAX_UPLOAD_BYTES)
+            try:
+                plan = FlightPlan.from_geojson(bytes(data), default_altitude=self.altitude,
+                                               default_speed=self.cruise_speed(), max_bytes=MAX_UPLOAD_BYTES)
+            except KeywordError as exc:
+                if exc.keyword != "altitude":
+                    raise
+                # Every height 0 (a GIS line written in 3-D): flown at the panel's altitude, and said so.
+                plan = FlightPlan.from_geojson(bytes(data), default_altitude=self.altitude, altitude=self.altitude,
+                                               default_speed=self.cruise_speed(), max_bytes=MAX_UPLOAD_BYTES)
+                flat = (f"; its heights are all 0, so it is flown at the altitude set here, {self.altitude:g} m "
+                        "(change the altitude to assess another)")
             metric = plan.to_metric(epsg=self.grid.crs)
             xy = np.asarray(metric.xy, dtype=float)
             if len(xy) > MAX_PATH_VERTICES:
@@ -698,7 +709,7 @@ class AppState(HasTraits):
             return False
         inside = int(self.grid.contains(xy[:, 0], xy[:, 1]).sum())
         where = "" if inside == len(xy) else f"; {len(xy) - inside} of them outside the grid (counted as nobody)"
-        self.show_info(f"loaded {label}: {fmt.count(len(xy), 'point')}{where}")
+        self.show_info(f"loaded {label}: {fmt.count(len(xy), 'point')}{where}{flat}")
         return True
 
     def selected_route_geojson(self) -> dict:

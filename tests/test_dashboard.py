@@ -480,6 +480,12 @@ def test_upload_a_flight_plan(small_city):
     lonlat = d.map_view.projection.to_lonlat(xy[:2]).tolist()
     assert s.load_flight_plan(json.dumps({"type": "LineString", "coordinates": lonlat}).encode())
     np.testing.assert_allclose(s.path, xy[:2], atol=1e-6)
+    # a GIS line written in 3-D with every height 0: flown at the panel's altitude, and the message says so
+    s.altitude = 65.0
+    flat = [[*c, 0.0] for c in lonlat]
+    assert s.load_flight_plan(json.dumps({"type": "LineString", "coordinates": flat}).encode(), "flat.geojson")
+    assert s.message_level == "info" and "heights are all 0" in s.message and "65 m" in s.message, s.message
+    assert s.altitude == 65.0
 
 
 def test_a_failed_load_leaves_the_whole_state_as_it_was(small_city):
