@@ -108,3 +108,23 @@ def test_a_person_at_the_inner_corner_counts_once():
     paper = assess(plan, "delivery_drone", Layers(grid=grid), model=RiskModel(half_width=r, joints="su2022"))
     assert mitre["people_exposed"].sum() == pytest.approx(100.0, rel=1e-12)
     assert paper["people_exposed"].sum() == pytest.approx(200.0, rel=1e-12)
+
+
+@pytest.mark.parametrize("cut", [30.0, 5.0, 0.5])
+def test_cutting_a_leg_close_to_a_turn_changes_nothing(cut):
+    """The mitre is the straight leg's, not the piece's: a collinear vertex within r·tan(θ/2) of a
+    turn (where a piece alone could not take the mitre) leaves every count as it was."""
+    rng = np.random.default_rng(7)
+    grid = PopulationGrid(rng.gamma(0.8, 10.0, (80, 80)), X0, Y0, 25.0, EPSG)
+    r = 40.0
+    turn = np.array([X0 + 1000.0, Y0 - 1000.0])
+    xy = np.array([turn - [600.0, 0.0], turn, turn + [0.0, 600.0]])
+    cut_xy = np.array([xy[0], turn - [cut, 0.0], turn, xy[2]])
+    model = RiskModel(half_width=r)
+    whole = assess(FlightPlan.from_vertices(xy, EPSG, 50.0, 12.0), "delivery_drone", Layers(grid=grid), model=model)
+    cut_t = assess(FlightPlan.from_vertices(cut_xy, EPSG, 50.0, 12.0), "delivery_drone", Layers(grid=grid), model=model)
+    assert cut_t["people_exposed"].sum() == pytest.approx(whole["people_exposed"].sum(), rel=1e-9)
+    assert cut_t["ground_people_per_flight"].sum() == pytest.approx(whole["ground_people_per_flight"].sum(), rel=1e-9)
+    # the pieces tile the whole leg's mitred area
+    union = shapely.union_all(list(cut_t.geometry))
+    assert union.symmetric_difference(shapely.union_all(list(whole.geometry))).area < 1e-6

@@ -12,11 +12,12 @@ project's, stated in the modules cited):
 * **P_crash** = λ, the crashes per flight hour of the vehicle's crash-rate class
   (:attr:`core.models.vehicles.Vehicle.crash_rate`, [1] III-C-1).
 * **The ground risk area** of a segment (:mod:`core.models.ground_risk`, [1] Fig. 3): the rectangle
-  with the segment as midline and width 2·L_threat, moved downwind by the wind drift, its ends cut
-  along the bisector of each turn it shares with a segment of the same L_threat and drift
-  (``joints="mitre"``, :func:`core.models.ground_risk.mitre_joints`), so that consecutive areas
-  tile the strip and each point of the ground counts once per pass (``joints="su2022"``: one
-  rectangle per segment). The segment's time is spread over its area by the time weights of
+  with the segment as midline and width 2·L_threat, moved downwind by the wind drift. With
+  ``joints="mitre"`` (default) each straight leg (however many collinear segments it is cut into)
+  has its ends cut along the bisector of each turn it shares with a leg of the same L_threat and
+  drift (:func:`core.models.ground_risk.mitre_joints`), and its pieces share that area at their
+  perpendiculars: consecutive areas tile the strip, each point of the ground counts once per pass,
+  and a cut near a turn changes nothing (``joints="su2022"``: one rectangle per segment). The segment's time is spread over its area by the time weights of
   :mod:`core.assessment.exposure_time` (the drone's time per map metre). L_threat,
   the drift and the impact energy E come from :mod:`core.models.impact` at the segment's altitude,
   taken as the higher of its two ends (conservative), and, for a rotorcraft, the horizontal
@@ -97,6 +98,7 @@ from core.models.ground_risk import (
     drift_offset,
     ground_risk_corners,
     ground_risk_parameters,
+    clip_half_plane,
     ground_risk_quadrilateral,
     mitre_joints,
 )
@@ -224,7 +226,7 @@ class _Setup:
 
     __slots__ = ("vehicle", "risk_model", "model", "threshold", "preset", "zones", "roads", "airport_zones", "tfrs",
                  "air_options", "tfr_options", "code", "metric", "people", "origin", "extent",
-                 "wind_speed", "wind_from", "omega", "regional_total", "segments", "parameters", "mitred")
+                 "wind_speed", "wind_from", "omega", "regional_total", "segments", "parameters", "local", "corners")
 
 
 _LAYER_KEYWORDS = ("grid", "zones", "roads", "airports", "tfrs", "regional_total")
@@ -379,7 +381,8 @@ def _setup(plan, vehicle, layers: Layers, conditions: dict, risk_model: RiskMode
     s.omega = time_profiles(s.metric.xy, code)
     s.segments = plan.segments()
     s.parameters = [_segment_parameters(s, seg) for seg in s.segments]
-    s.mitred = _mitred(s)
+    s.local = s.metric.xy - s.origin
+    s.corners = _area_corners_of_runs(s)
     return s
 
 
@@ -455,26 +458,79 @@ def _segment_parameters(s: _Setup, seg):
     return alt, p, r
 
 
-def _mitred(s: _Setup) -> np.ndarray:
-    """Where consecutive areas are mitred (:func:`core.models.ground_risk.mitre_joints`)."""
-    if s.model["joints"] != "mitre":
-        return np.zeros(len(s.metric.xy), dtype=bool)
-    r = [np.nan if q is None else q[2] for q in s.parameters]
-    drift = [np.nan if q is None else q[1].drift_m for q in s.parameters]
-    return mitre_joints(s.metric.xy, r, drift)
+def _straight_runs(s: _Setup) -> list[tuple[int, int]]:
+    """Maximal runs (k0, k1) of consecutive airborne segments of positive length that continue
+    straight on with the same half width and drift: one straight leg however it was cut."""
+    xy = s.local
+    runs = []
+    for k, q in enumerate(s.parameters):
+        if q is None or np.array_equal(xy[k], xy[k + 1]):
+            continue
+        if runs and runs[-1][1] == k - 1 and _continues(xy, k, s.parameters[k - 1], q):
+            runs[-1] = (runs[-1][0], k)
+        else:
+            runs.append((k, k))
+    return runs
+
+
+def _continues(xy, k: int, before, here) -> bool:
+    """Whether segment k continues segment k − 1 straight on, at the same half width and drift."""
+    d1, d2 = xy[k] - xy[k - 1], xy[k + 1] - xy[k]
+    cross = abs(d1[0] * d2[1] - d1[1] * d2[0])
+    return (before[2] == here[2] and before[1].drift_m == here[1].drift_m and float(d1 @ d2) > 0
+            and cross <= 1e-9 * math.hypot(*d1) * math.hypot(*d2))
+
+
+def _area_corners_of_runs(s: _Setup) -> dict:
+    """Segment index → its ground risk area's corners (relative to the origin), for every airborne
+    segment of positive length: each straight run's area, mitred at its turns when ``joints="mitre"``
+    (:func:`core.models.ground_risk.mitre_joints` on the runs, so that cutting a leg near a turn
+    changes nothing), shared among the run's pieces by the perpendiculars at their joints."""
+    runs = _straight_runs(s)
+    ends = [(s.local[k0], s.local[k1 + 1]) for k0, k1 in runs]
+    mitred = np.zeros(len(runs) + 1, dtype=bool)
+    if s.model["joints"] == "mitre" and runs:
+        # Consecutive runs (no segment between them) form polylines whose turns may be mitred.
+        chains, start = [], 0
+        for j in range(1, len(runs) + 1):
+            if j == len(runs) or runs[j][0] != runs[j - 1][1] + 1:
+                chains.append((start, j))
+                start = j
+        for j0, j1 in chains:
+            xy = np.vstack([ends[j][0] for j in range(j0, j1)] + [ends[j1 - 1][1]])
+            r = [s.parameters[runs[j][0]][2] for j in range(j0, j1)]
+            drift = [s.parameters[runs[j][0]][1].drift_m for j in range(j0, j1)]
+            mitred[j0:j1 + 1] |= mitre_joints(xy, r, drift)
+    out = {}
+    for j, (k0, k1) in enumerate(runs):
+        _, p, r = s.parameters[k0]
+        a, b = ends[j]
+        quad = ground_risk_quadrilateral(a, b, r, p.drift_m, s.wind_from,
+                                         before=ends[j - 1][0] if mitred[j] and j > 0 else None,
+                                         after=ends[j + 1][1] if mitred[j + 1] and j + 1 < len(runs) else None)
+        if k0 == k1:
+            out[k0] = quad
+            continue
+        u = (b - a) / math.hypot(*(b - a))
+        shift = np.array(drift_offset(p.drift_m, s.wind_from))
+        for k in range(k0, k1 + 1):
+            piece = quad
+            if k > k0:
+                piece = clip_half_plane(piece, s.local[k] + shift, u)
+            if k < k1:
+                piece = clip_half_plane(piece, s.local[k + 1] + shift, -u)
+            out[k] = piece
+    return out
 
 
 def _segment_area(s: _Setup, k: int, r: float, drift: float) -> tuple[SegmentArea, np.ndarray]:
     """Segment k's ground risk area, and its corners relative to the population grid's origin."""
-    xy = s.metric.xy - s.origin
-    a, b = xy[k], xy[k + 1]
+    a, b = s.local[k], s.local[k + 1]
     zero = bool(np.array_equal(a, b))
     if zero:
         corners, area = _area_corners(a, b, r, drift, s.wind_from, zero)
     else:
-        before = xy[k - 1] if s.mitred[k] else None
-        after = xy[k + 2] if s.mitred[k + 1] else None
-        corners = ground_risk_quadrilateral(a, b, r, drift, s.wind_from, before=before, after=after)
+        corners = s.corners[k]
         area = 2.0 * r * math.hypot(b[0] - a[0], b[1] - a[1])
     dx, dy = drift_offset(drift, s.wind_from)
     length = 0.0 if zero else float(math.hypot(*(b - a)))
@@ -493,7 +549,7 @@ def _segment_row(s: _Setup, seg) -> tuple[dict, object]:
         return _on_the_ground_row(rec)
     alt, p, r = s.parameters[k]
     m = s.model
-    a_loc, b_loc = s.metric.xy[k] - s.origin, s.metric.xy[k + 1] - s.origin
+    a_loc, b_loc = s.local[k], s.local[k + 1]
     area, corners = _segment_area(s, k, r, p.drift_m)
     people, people_fh = people_rate(area, s.people, corners, p, m["fatality_model"])
     vehicles, vehicle_fh = 0.0, 0.0

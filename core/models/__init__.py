@@ -13,7 +13,7 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "core.models.ground_risk": (
         "PERSON_DIMENSIONS", "CAR_DIMENSIONS", "GroundRiskParameters", "downwind_unit", "drift_offset",
         "ground_risk_corners", "ground_risk_rectangle", "ground_risk_parameters", "ground_risk_area",
-        "JOINTS", "MAX_MITRE_TURN_DEG", "mitre_joints", "ground_risk_quadrilateral",
+        "JOINTS", "MAX_MITRE_TURN_DEG", "mitre_joints", "ground_risk_quadrilateral", "clip_half_plane",
         "CRITICAL_AREA_MODELS", "exposed_area", "jarus_critical_area", "c_linear",
     ),
     "core.models.impact": (

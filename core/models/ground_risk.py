@@ -94,6 +94,7 @@ __all__ = [
     "MAX_MITRE_TURN_DEG",
     "mitre_joints",
     "ground_risk_quadrilateral",
+    "clip_half_plane",
     "ground_risk_parameters",
     "ground_risk_area",
     "CRITICAL_AREA_MODELS",
@@ -196,10 +197,12 @@ def ground_risk_corners(start, end, half_width: float, drift: float = 0.0, wind_
 
 
 JOINTS = ("mitre", "su2022")
-"""How consecutive segments' ground risk areas meet at a vertex: ``"mitre"`` (default), cut along
-the bisector of the turn so that they tile the strip (:func:`mitre_joints`, each point of the
-ground counted once per pass); ``"su2022"``, each segment's own rectangle ([1] Fig. 3), which at
-a turn counts the inner corner twice and leaves the outer wedge out."""
+"""How consecutive segments' ground risk areas meet at a vertex: ``"mitre"`` (default), each
+straight leg's area cut along the bisector of its turns so that the areas tile the strip
+(:func:`mitre_joints` on the legs, each point of the ground counted once per pass, except at turns
+sharper than :data:`MAX_MITRE_TURN_DEG` or legs too short for their mitre, which keep square
+ends); ``"su2022"``, each segment's own rectangle ([1] Fig. 3), which at a turn counts the inner
+corner twice and leaves the outer wedge out."""
 
 MAX_MITRE_TURN_DEG = 90.0
 """Largest turn [deg] at which two segments' areas are mitred; sharper turns (whose mitre
@@ -255,6 +258,39 @@ def _mitre_end(point, u, u_other, r):
     m /= math.hypot(m[0], m[1])
     scale = r / float(m @ n)
     return point - scale * m, point + scale * m
+
+
+def clip_half_plane(polygon, point, normal) -> np.ndarray:
+    """The part of a convex polygon on the side of a line that ``normal`` points to.
+
+    Parameters
+    ----------
+    polygon : ndarray, shape (n, 2)
+        Counter-clockwise vertices [m].
+    point : (float, float)
+        A point of the line [m].
+    normal : (float, float)
+        The kept side: (x − point)·normal ≥ 0.
+
+    Returns
+    -------
+    ndarray, shape (m, 2)
+        The clipped polygon's vertices, counter-clockwise (Sutherland–Hodgman against one line);
+        fewer than 3 when nothing of positive area is left.
+    """
+    poly = np.asarray(polygon, dtype=np.float64)
+    p0 = np.asarray(point, dtype=np.float64)
+    nrm = np.asarray(normal, dtype=np.float64)
+    side = (poly - p0) @ nrm
+    out = []
+    for i in range(len(poly)):
+        j = (i + 1) % len(poly)
+        if side[i] >= 0:
+            out.append(poly[i])
+        if (side[i] >= 0) != (side[j] >= 0):
+            t = side[i] / (side[i] - side[j])
+            out.append(poly[i] + t * (poly[j] - poly[i]))
+    return np.array(out).reshape(-1, 2)
 
 
 def ground_risk_quadrilateral(start, end, half_width: float, drift: float = 0.0, wind_from: float = 0.0,
