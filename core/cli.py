@@ -188,8 +188,9 @@ def _routes_geojson(grid, frontier) -> dict:
 
 
 @contextlib.contextmanager
-def _label_memory():
-    """An exact search's label memory error in the command's words (--max-labels, not max_labels=)."""
+def _label_memory(method: str):
+    """An exact search's label memory error in the command's words (--max-labels, not max_labels=),
+    with the remedies ``method`` takes."""
     from core.routing.exact import LABEL_BYTES, LabelMemoryError
 
     try:
@@ -199,8 +200,10 @@ def _label_memory():
         bound = f"--max-labels {exc.max_labels:,} ({exc.max_labels * LABEL_BYTES / 2**30:.2f} GiB)"
         what = (f"the system refused memory after {held}, below {bound}" if exc.refused
                 else f"the search reached {bound} with {held}")
-        raise ValueError(f"--max-labels: {what}; raise --max-labels, or give --tolerance, --relative-tolerance or "
-                         "--length-tolerance, --length-range or --split") from None
+        remedy = ("raise --max-labels, or loosen --relative-tolerance or --length-tolerance" if method == "cover" else
+                   "raise --max-labels, or give --tolerance, --relative-tolerance or --length-tolerance, --length-range "
+                   "or --split")
+        raise ValueError(f"--max-labels: {what}; {remedy}") from None
 
 
 def _cmd_pareto(args) -> int:
@@ -225,11 +228,11 @@ def _cmd_pareto(args) -> int:
                              "judged by --relative-tolerance and --length-tolerance")
         eps = COVER_RELATIVE_TOLERANCE if args.relative_tolerance is None else args.relative_tolerance
         eps_l = COVER_LENGTH_TOLERANCE if args.length_tolerance is None else args.length_tolerance
-        with _label_memory():
+        with _label_memory("cover"):
             frontier = certified_cover(graph, tuple(args.start), tuple(args.goal), eps, eps_l, progress=progress,
                                        max_labels=args.max_labels)
     else:
-        with _label_memory():
+        with _label_memory(args.method):
             frontier = pareto_frontier(graph, tuple(args.start), tuple(args.goal), method=args.method,
                                        tolerance=args.tolerance, relative_tolerance=args.relative_tolerance or 0.0,
                                        length_tolerance=args.length_tolerance or 0.0, length_range=args.length_range,
@@ -375,6 +378,11 @@ def _cmd_assess(args) -> int:
                       descent_model=args.descent_model, air_model=args.air_model, joints=args.joints)
     table = assess(plan, vehicle, scenario, model=model, wind_speed=args.wind_speed, wind_from=args.wind_from,
                    threshold=args.threshold, allow_outside=args.allow_outside)
+    if not (table["altitude_m"].to_numpy() > 0).any():
+        # JSON or not: a plan flown on the ground reads as no risk at all, which a user must not miss.
+        print(f"warning: {printable(str(args.plan))}: every point is on the ground (height 0 m), so no crash "
+              "endangers anyone in this model; if its heights are not above ground, pass --altitude M",
+              file=sys.stderr)
     totals = assessment_totals(table)
     columns = [c for c in table.columns if c != "geometry"]
     segments = [{c: _json_value(row[c]) for c in columns} for _, row in table.iterrows()]

@@ -118,3 +118,20 @@ def test_assess_text_names_the_models_and_bad_choices(plan_file, capsys):
     status, _, err = run(capsys, "assess", "--plan", path, "--scenario", "synthetic-city", "--vehicle",
                          "small_fixed_wing", "--descent-model", "casex")
     assert status == 2 and "ballistic descent for rotorcraft" in err
+
+
+def test_a_plan_flown_on_the_ground_is_warned_about(tmp_path, capsys):
+    """A skyrisk plan whose heights are all 0 (kept as written) assesses to zero risk: said on stderr."""
+    from core.flightplan import FlightPlan
+    from core.scenarios import get_scenario
+
+    sc = get_scenario("synthetic-city")
+    x0, y0, x1, y1 = sc.grid.bounds
+    plan = FlightPlan.from_vertices([[x0 + 500, y0 + 500], [x1 - 500, y1 - 500]], sc.grid.crs, 0.0, 10.0)
+    path = tmp_path / "ground.geojson"
+    plan.write(path)
+    status, out, err = run(capsys, "assess", "--plan", path, "--scenario", "synthetic-city", "--json")
+    assert status == 0 and json.loads(out)["totals"]["total_per_flight"] == 0.0
+    assert "every point is on the ground" in err and "--altitude M" in err
+    status, _, err = run(capsys, "assess", "--plan", path, "--scenario", "synthetic-city", "--altitude", "60")
+    assert status == 0 and "on the ground" not in err

@@ -110,10 +110,12 @@ def test_a_generous_bound_gives_the_frontier_of_no_bound_and_of_growing_arrays(m
 def test_a_bound_beyond_the_machines_memory_is_refused_before_any_work(monkeypatch):
     graph, start, goal, _ = _instance()
     monkeypatch.setattr(exact, "_physical_memory", lambda: float(1 << 30))  # a 1 GiB machine
+    # the default is not the user's choice: it shrinks to what the machine holds, and the search runs
+    assert exact._checked_max_labels(exact.DEFAULT_MAX_LABELS) == 16_777_216
     monkeypatch.setattr(exact, "_label_search", lambda *a, **k: pytest.fail("searched"))
-    with pytest.raises(ValueError, match=r"max_labels = 33,554,432 allows 2\.00 GiB .* more than this machine's "
+    with pytest.raises(ValueError, match=r"max_labels = 40,000,000 allows 2\.38 GiB .* more than this machine's "
                                          r"1\.00 GiB .* give max_labels ≤ 16,777,216"):
-        exact_frontier(graph, start, goal, workers=1)
+        exact_frontier(graph, start, goal, workers=1, max_labels=40_000_000)
 
 
 def test_no_bound_means_the_machines_memory(monkeypatch):

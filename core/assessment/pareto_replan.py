@@ -760,8 +760,10 @@ def _fractions(values) -> tuple:
 def batch_rows(s: ReplanSetting, plan: FlightPlan, a: int, b: int, pairs) -> list[dict]:
     """Assess the straight segments ``pairs`` [(p, q), ...] (grid CRS) in one plan, as the
     section between vertices a and b of ``plan`` would fly them (the detour's altitude and
-    speed); one row dict each (``total_per_fh``, ``outside_fraction``, …). Segments of a plan
-    are assessed independently, so each row is the segment's own."""
+    speed); one row dict each (``total_per_fh``, ``outside_fraction``, …). The batch is assessed
+    with one rectangle per segment (``joints="su2022"``), so that pairs joined in one plan do not
+    mitre with each other and each row is the segment's own; the rebuilt plan is then assessed
+    with the model's own joints."""
     points, index = [], []
     for p, q in pairs:
         if not points or not np.array_equal(points[-1], p):
@@ -770,7 +772,7 @@ def batch_rows(s: ReplanSetting, plan: FlightPlan, a: int, b: int, pairs) -> lis
         points.append(np.asarray(q, float))
     xy = np.asarray(points)
     batch = FlightPlan.from_vertices(xy, s.epsg, s.altitude, s.speed, name=plan.name, vehicle=plan.vehicle)
-    table = s.assess(batch, allow_outside=True)
+    table = s.assess(batch, allow_outside=True, model=s.risk_model.replace(joints="su2022"))
     return [table.iloc[k].to_dict() for k in index]
 
 

@@ -323,10 +323,10 @@ class ReplanSetting:
         s.table0 = s.assess(plan)
         return s
 
-    def assess(self, plan, allow_outside: bool | None = None):
-        """:func:`core.assessment.risk.assess` of ``plan`` in this setting."""
+    def assess(self, plan, allow_outside: bool | None = None, model: RiskModel | None = None):
+        """:func:`core.assessment.risk.assess` of ``plan`` in this setting (``model``: another model)."""
         allow = self.conditions.allow_outside if allow_outside is None else allow_outside
-        return assess(plan, self.vehicle, self.layers, model=self.risk_model, wind_speed=self.wind_speed,
+        return assess(plan, self.vehicle, self.layers, model=model or self.risk_model, wind_speed=self.wind_speed,
                       wind_from=self.wind_from, threshold=self.limit, epsg=self.epsg, allow_outside=allow)
 
     def metric(self, plan) -> np.ndarray:

@@ -60,8 +60,9 @@ _MAX_LABEL_ID = 2**31 - 1
 
 DEFAULT_MAX_LABELS = (2 << 30) // LABEL_BYTES
 """:func:`exact_frontier` stops with a clear error rather than hold more than 2 GiB of labels
-(the label arrays; the process's own memory — Python, the grid, G_σ — comes on top): a tenth of
-a 24 GiB, 2-core machine, so both cores can run one search each beside a served dashboard."""
+(the label arrays; the process's own memory — Python, the grid, G_σ — comes on top): a twelfth of
+a 24 GiB, 2-core machine, so both cores can run one search each beside a served dashboard. On a
+machine with less memory than that the default shrinks to what the memory holds."""
 
 
 WHOLE_ALLOCATION_SHARE = 0.5
@@ -148,6 +149,9 @@ def _checked_max_labels(max_labels) -> int | None:
         return None
     max_labels = integer_scalar("max_labels", max_labels, minimum=1)
     ram = _physical_memory()
+    if max_labels == DEFAULT_MAX_LABELS:
+        # The default is not the user's choice: on a small machine it shrinks to what fits.
+        return int(min(max_labels, ram // LABEL_BYTES))
     if min(max_labels, _MAX_LABEL_ID) * LABEL_BYTES > ram:
         raise ValueError(
             f"max_labels = {max_labels:,} allows {_size(min(max_labels, _MAX_LABEL_ID) * LABEL_BYTES)} of label "
