@@ -5,8 +5,9 @@
 A straight 4.8 km line near Norrköping's airport ESSP (SWEREF 99 TM, 60 m above ground,
 15 m/s, the scenario's vehicle and every layer of the ``norrkoping`` scenario), cut into k
 equal collinear pieces (in the grid's CRS), assessed with the default air model
-(``air_model="skyrisk"``, additive) and with the paper's per-segment reading
-(``air_model="su2022"``). Each row gives the per-flight components and, in brackets, their
+(``air_model="skyrisk"``, additive), with the paper's per-segment air reading
+(``air_model="su2022"``) and with all of the paper's readings (``RiskModel.paper()``: its zone
+tables, descent, air reading and rectangles; the time weights are not optional). Each row gives the per-flight components and, in brackets, their
 change relative to k = 1. With the default every column is constant (to ~1e-9); with
 ``"su2022"`` the air risk falls as 1/k. Not a timing: the figures are the result.
 """
@@ -39,10 +40,15 @@ def line_near_essp(scenario) -> tuple[np.ndarray, np.ndarray]:
     return a, a + np.array([4400.0, 1900.0])
 
 
-def per_flight(scenario, a, b, k: int, air_model: str) -> dict:
+MODELS = {"RiskModel() (default)": RiskModel(), "RiskModel(air_model='su2022')": RiskModel(air_model="su2022"),
+          "RiskModel.paper()": RiskModel.paper()}
+"""The models compared: skyrisk's default, its paper air reading alone, and all of the paper's readings."""
+
+
+def per_flight(scenario, a, b, k: int, model: RiskModel) -> dict:
     xy = a + np.linspace(0.0, 1.0, k + 1)[:, None] * (b - a)
     plan = FlightPlan.from_vertices(xy, scenario.grid.crs, 60.0, 15.0)
-    table_ = assess(plan, scenario.vehicle, scenario, model=RiskModel(air_model=air_model))
+    table_ = assess(plan, scenario.vehicle, scenario, model=model)
     totals = assessment_totals(table_)
     return {c: totals[f"{c}_per_flight"] for c in COLUMNS}
 
@@ -58,14 +64,14 @@ def main(argv=None) -> int:
     a, b = line_near_essp(scenario)
     print(f"a straight {np.hypot(*(b - a)):,.0f} m line near ESSP, cut into k equal collinear pieces; "
           "expected fatalities per flight (relative change from k = 1)\n")
-    for model in ("skyrisk", "su2022"):
+    for label, model in MODELS.items():
         rows, base = [], None
         for k in (1, 2, 4, 16):
             values = per_flight(scenario, a, b, k, model)
             base = base or values
             change = {c: (values[c] / base[c] - 1) if base[c] else 0.0 for c in COLUMNS}
             rows.append([k] + [f"{values[c]:.4e} ({change[c]:+.1e})" for c in COLUMNS])
-        print(f"air_model={model!r}")
+        print(label)
         print(table(["k", *(f"{c}_per_flight" for c in COLUMNS)], rows))
         print()
     return 0

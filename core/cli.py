@@ -71,10 +71,7 @@ def _load_grid(args):
     try:
         return load(args.grid, **options)
     except RasterBandError as exc:
-        if exc.band is None:
-            raise ValueError(f"{exc.file} has {exc.count} bands; give --band N (1 to {exc.count}) to say which "
-                             "one holds persons per pixel") from None
-        raise ValueError(f"--band must be 1 to {exc.count} for {exc.file}, got {exc.band}") from None
+        raise ValueError(exc.worded()) from None
     except GridSizeError as exc:
         raise ValueError(f"{exc.size}, more than --max-cells {exc.max_cells}; crop the file, or pass a larger "
                          "--max-cells to raise the bound") from None

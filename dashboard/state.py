@@ -690,7 +690,8 @@ class AppState(HasTraits):
             if len(xy) > MAX_PATH_VERTICES:
                 raise ValueError(f"it has {len(xy):,} points, more than the {MAX_PATH_VERTICES:,} accepted")
         except (ValueError, TypeError) as exc:
-            self.show_error(f"could not read {label}: {exc}")
+            # A bound the panel has no control for: the refusal without the library's keyword.
+            self.show_error(f"could not read {label}: {exc.detail if isinstance(exc, KeywordError) else exc}")
             return False
         before = (self.vehicle, self.altitude, list(self.path))
         try:

@@ -421,11 +421,22 @@ def _cli(capsys, *args):
 def test_cli_multi_band_needs_band(tmp_path, capsys):
     path = write_tif(tmp_path / "three.tif", np.stack([RAW, RAW, RAW]))
     status, err = _cli(capsys, "--grid", str(path))
-    assert status == 2 and "three.tif has 3 bands; give --band N (1 to 3)" in err and "band=" not in err
+    assert status == 2 and "three.tif has 3 bands; pass --band N (an integer in 1..3)" in err and "band=" not in err
     status, err = _cli(capsys, "--grid", str(path), "--band", "4")
-    assert status == 2 and "--band must be 1 to 3 for three.tif, got 4" in err
+    assert status == 2 and "--band must be an integer in 1..3 for three.tif, got 4" in err
     status, err = _cli(capsys, "--grid", str(path), "--band", "0")
     assert status == 2 and "--band must be an integer ≥ 1, got 0" in err
+
+
+def test_batch_multi_band_needs_band(tmp_path, capsys):
+    """skyrisk batch reads a GeoTIFF window by window: the same --band, in the same words."""
+    path = write_tif(tmp_path / "three.tif", np.stack([RAW, RAW, RAW]))
+    pairs = tmp_path / "pairs.csv"
+    pairs.write_text("id,start_x,start_y,goal_x,goal_y\na,1,1,2,2\n")
+    status = cli.main(["batch", "--grid", str(path), "--pairs", str(pairs), "--r", "10", "--sigma", "30",
+                       "--out", str(tmp_path / "out.parquet")])
+    err = capsys.readouterr().err
+    assert status == 2 and "three.tif has 3 bands; pass --band N" in err and "band=" not in err
 
 
 def test_cli_band_and_max_cells_apply_to_their_kinds_only(tmp_path, capsys):

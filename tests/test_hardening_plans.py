@@ -436,8 +436,8 @@ def test_a_path_file_too_big_for_max_vertices_is_refused_unparsed(tmp_path, monk
     line = {"type": "LineString", "coordinates": [[16.0, 58.0], [16.001, 58.0]]}
     path = tmp_path / "padded.geojson"
     path.write_text(json.dumps(line) + " " * 70_000)  # two vertices, 70 kB
-    assert read_linestring(path, max_vertices=100)[0].shape == (2, 2)  # 128·100 + 65,536 bytes allowed
+    assert read_linestring(path, max_vertices=100)[0].shape == (2, 2)  # 256·100 + 65,536 bytes allowed
     monkeypatch.setattr(geojson, "parse_json", lambda *a, **k: pytest.fail("parsed a file over the bound"))
-    with pytest.raises(KeywordError, match=r"is 70,0\d\d bytes, more than the 66,816 that a path of at most 10 "
+    with pytest.raises(KeywordError, match=r"is 70,0\d\d bytes, more than the 68,096 that a path of at most 10 "
                                            r"vertices takes .*pass max_vertices=N"):
         read_linestring(path, max_vertices=10)

@@ -6,7 +6,7 @@ segment's duration T evenly over its area A_GRA, so a piece of area A counts ``T
 That is additive over collinear cuts only if every piece flies the same time per metre of the
 map. It does not quite: a plan's durations come from **geodesic** lengths, the area from the
 **projected** map, and a projection's scale factor k drifts along a segment (in SWEREF 99 TM,
-73 km east of its central meridian, by 9e-6 over 4.8 km), so the pieces of a cut segment each
+73 km east of its central meridian, by 7e-6 over 4.8 km), so the pieces of a cut segment each
 get their own mean 1/k and the sum moves by a few parts per million.
 
 Here the drone's time per map metre follows the projection along the segment: the weight of a

@@ -3,7 +3,7 @@
 Every option of :data:`core.assessment.options.MODEL_OPTIONS`, checked once when the model is
 made, with a repr that shows what differs from the defaults, and :meth:`RiskModel.paper` for
 Su, Xu and Inalhan's readings [1]. :func:`core.assessment.risk.assess` takes it as ``model=``
-instead of eleven keywords, and the replanners hand it on unchanged, so the raster they route on
+instead of a keyword per option, and the replanners hand it on unchanged, so the raster they route on
 and the assessment they judge by use one model.
 
 References

@@ -63,9 +63,9 @@ class ObstacleStrategy:
     no_fly_mode : {"touch", "cross"}, default "touch"
         How a circle removes edges of G_σ (:data:`core.routing.graph.NO_FLY_MODES`).
     patience : int or None, default 2
-        Replans without a lower largest segment risk than the best plan's before it stops
-        (:data:`core.assessment.replan_loop.DEFAULT_PATIENCE`), ≥ 1; None: up to
-        ``max_iterations``.
+        Replans in a row that lower neither the largest segment risk nor the risk over the
+        threshold below their lowest so far before it stops
+        (:data:`core.assessment.replan_loop.DEFAULT_PATIENCE`), ≥ 1; None: up to ``max_iterations``.
     """
 
     max_iterations: int = DEFAULT_MAX_ITERATIONS
@@ -263,8 +263,8 @@ def replan_obstacles(
     between the run's breakpoints on G_σ, rebuild, re-assess, repeat (the module docstring
     gives each step and the obstacle diameter's form). It stops when every segment is under the
     threshold, after ``max_iterations`` replans, when
-    :data:`core.assessment.replan_loop.DEFAULT_PATIENCE` (2) replans in a row found no plan
-    whose largest segment risk is below the best one's, or when no run can be replanned; a
+    :data:`core.assessment.replan_loop.DEFAULT_PATIENCE` (2) replans in a row lowered neither the
+    largest segment risk nor the risk over the threshold, or when no run can be replanned; a
     replanning that does not converge returns its best plan and says which segments stay over.
     The same as :func:`core.assessment.replan_driver.replan` with ``method="obstacles"``
     (which takes a :class:`ObstacleStrategy` for other ``patience``).

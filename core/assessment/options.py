@@ -1,11 +1,12 @@
 """The risk model's options in one place: their names, defaults and checks.
 
-:func:`core.assessment.risk.assess`, :func:`core.assessment.risk.risk_raster` and
-:func:`core.assessment.pareto_replan.vehicle_raster` take these options as keywords (with the
-defaults of :data:`MODEL_OPTIONS`; a test holds their signatures to it). The replanners take
-them as one dict, ``assess_options``, check it once with :func:`model_options`, and hand each
-function its share (:data:`RASTER_OPTIONS`, :data:`VEHICLE_RASTER_OPTIONS`), so the raster they
-route on and the assessment they judge by use the same model.
+:class:`core.assessment.model.RiskModel` holds these options as one object (its fields default to
+:data:`MODEL_OPTIONS`; a test holds them to it), which :func:`core.assessment.risk.assess` and
+:func:`core.assessment.raster.risk_raster` take as ``model=`` (their old keywords still work for one
+release) and :func:`core.assessment.pareto_replan.vehicle_raster` as keywords. The replanners take
+a model or a dict, ``assess_options``, check it once, and hand each function its share
+(:data:`RASTER_OPTIONS`, :data:`VEHICLE_RASTER_OPTIONS`), so the raster they route on and the
+assessment they judge by use the same model.
 """
 
 from __future__ import annotations

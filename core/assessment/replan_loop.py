@@ -44,8 +44,8 @@ DEFAULT_PATIENCE = 2
 """Steps of the obstacle method in a row that lower neither the largest segment risk nor the risk
 over the threshold below their lowest so far before it stops. On the dashboard's demo city the
 first detour has the lowest largest segment risk and the second the least risk over the threshold;
-the detours after run through denser districts (10 iterations, 7.9 s, ended no better; now 4,
-about 3.5 s). Two, not one: a small circle's first detour can raise both before the next one
+the detours after run through denser districts (10 iterations, 6.7–7.9 s, ended no better; now 4,
+2.4 s through the dashboard, ``benchmarks/replan.py``). Two, not one: a small circle's first detour can raise both before the next one
 clears the hot spot (``obstacle_scale=0.1`` on the block of tests/test_replan.py)."""
 
 

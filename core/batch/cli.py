@@ -18,6 +18,8 @@ import sys
 import time
 import warnings
 
+from core.validate import printable
+
 __all__ = ["add_batch_parser", "batch_command"]
 
 
@@ -29,6 +31,7 @@ def add_batch_parser(subparsers) -> None:
     p.add_argument("--grid", metavar="FILE", help="population grid (GeoTIFF, GeoJSON/GPKG cells, SSB CSV), read "
                                                   "window by window")
     p.add_argument("--column", metavar="NAME", help="count column of a vector grid")
+    p.add_argument("--band", type=int, metavar="N", help="the band of a GeoTIFF of several bands that holds persons")
     p.add_argument("--scenario", metavar="NAME", help="an embedded scenario; its r, σ and no-fly areas fill what "
                                                       "is not given")
     p.add_argument("--pairs", required=True, metavar="PAIRS.csv",
@@ -73,14 +76,14 @@ def _source_and_defaults(args):
         missing = [f"--{n}" for n in ("r", "sigma") if getattr(args, n) is None]
         if missing:
             raise ValueError(f"without --scenario, {', '.join(missing)} must be given")
-        return grid_source(args.grid, column=args.column), args.r, args.sigma, ()
+        return _grid_source(args), args.r, args.sigma, ()
     if args.scenario not in SCENARIOS:
         raise ValueError(f"--scenario must be one of {', '.join(SCENARIOS)}, got {args.scenario!r}")
     scenario = get_scenario(args.scenario, grid_path=args.grid) if args.grid else get_scenario(args.scenario)
     r = scenario.r if args.r is None else args.r
     sigma = scenario.sigma if args.sigma is None else args.sigma
     if args.grid is not None:  # a scenario that reads a grid file: read it window by window
-        source = grid_source(args.grid, column=args.column or "B")
+        source = grid_source(args.grid, column=args.column or "B")  # an SCB grid: one band, no --band
     else:
         source = InMemorySource(scenario.grid)
     return source, r, sigma, tuple(scenario.no_fly())
@@ -218,14 +221,21 @@ def _batch(args, step) -> int:
     print(f"{len(summary)} pairs: {counts.get('ok', 0)} ok, {counts.get('incomplete', 0)} incomplete, "
           f"{counts.get('error', 0)} failed; {len(routes)} routes in {time.perf_counter() - t0:.1f} s -> {where}")
     for _, row in summary[summary["status"] != "ok"].head(10).iterrows():
-        print(f"  {_printable(row['pair_id'])}: {row['status']}: {_printable(row['error'])}")
+        print(f"  {printable(row['pair_id'])}: {row['status']}: {printable(row['error'])}")
     return 0
 
 
-def _printable(text) -> str:
-    """User text (a pair's id, an error quoting a file) with control characters escaped, so that
-    it cannot move the cursor, clear the screen or forge a line."""
-    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
+def _grid_source(args):
+    """The windowed source of --grid (with --column and --band), a band refusal naming --band."""
+    from core.population.io import RasterBandError
+
+    from .sources import grid_source
+
+    options = {} if args.band is None else {"band": args.band}
+    try:
+        return grid_source(args.grid, column=args.column, **options)
+    except RasterBandError as exc:
+        raise ValueError(exc.worded()) from None
 
 
 class _Quiet:

@@ -49,7 +49,7 @@ DEFAULT_MAX_PATH_VERTICES = 100_000
 an unbounded file ran past two minutes); raise it with ``max_vertices`` (``--max-vertices``)."""
 
 
-_PATH_BYTES_PER_VERTEX = 128  # "[565123.12345678901, 6496123.1234567890, 123.45678901234],\n" and indentation
+_PATH_BYTES_PER_VERTEX = 256  # "[565123.12345678901, 6496123.1234567890, 123.45678901234],\n" and indentation
 _PATH_BYTES_EXTRA = 1 << 16  # members and properties besides the coordinates
 
 
@@ -291,7 +291,7 @@ def read_linestring(path, *, max_vertices: int = DEFAULT_MAX_PATH_VERTICES) -> t
     max_vertices : int, default :data:`DEFAULT_MAX_PATH_VERTICES`
         Most vertices read; a LineString with more is refused before any array is built (the
         exposure of a path costs time in proportion to its vertices), and a file of more than
-        128 bytes a vertex (plus 64 KiB) before it is parsed.
+        256 bytes a vertex (plus 64 KiB) before it is parsed.
 
     Returns
     -------

@@ -36,14 +36,14 @@ class RasterBandError(ValueError):
 
     def __init__(self, file: str, count: int, band):
         self.file, self.count, self.band = file, count, band
-        if band is None:
-            message = (
-                f"{file} has {count} bands; pass band= (an integer in 1..{count}) to say which one "
-                "holds persons per pixel"
-            )
-        else:
-            message = f"band must be an integer in 1..{count} for {file}, got {band!r}"
-        super().__init__(message)
+        super().__init__(self.worded("band=", "band"))
+
+    def worded(self, option: str = "--band N", name: str = "--band") -> str:
+        """The message naming the interface's own option (``"--band N"`` on the command line)."""
+        if self.band is None:
+            return (f"{self.file} has {self.count} bands; pass {option} (an integer in 1..{self.count}) to say "
+                    "which one holds persons per pixel")
+        return f"{name} must be an integer in 1..{self.count} for {self.file}, got {self.band!r}"
 
 
 class GridSizeError(ValueError):
