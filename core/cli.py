@@ -18,6 +18,7 @@ import os
 import sys
 
 from core.batch.cli import add_batch_parser
+from core.flightplan.formats.cli import add_plan_parser, add_read_arguments, read_for_command
 from core.validate import printable
 
 __all__ = ["main"]
@@ -342,19 +343,66 @@ def _json_value(v):
     return v
 
 
+def _assess_place(args):
+    """(what assess reads the layers of, its name, its default vehicle) from --scenario or --grid."""
+    from core.assessment.layers import Layers
+    from core.scenarios.registry import get_scenario
+
+    if args.scenario is not None:
+        for flag, value in (("--zones", args.zones), ("--roads", args.roads)):
+            if value is not None:
+                raise ValueError(f"{flag} applies with --grid; a scenario brings its own layers")
+        return _grid_and_defaults_for_assess(args, get_scenario), args.scenario, None
+    if args.grid is None:
+        raise ValueError("give --scenario NAME (see skyrisk scenarios) or --grid FILE")
+    layers = Layers(grid=_load_grid(args), zones=_read_frame(args.zones, "--zones"),
+                    roads=_roads_of(_read_frame(args.roads, "--roads")))
+    return layers, os.path.basename(args.grid), "delivery_drone"
+
+
+def _grid_and_defaults_for_assess(args, get_scenario):
+    if args.grid is not None:
+        from core.scenarios.scb import SCB_SCENARIOS
+
+        if args.scenario not in SCB_SCENARIOS:
+            raise ValueError(f"--grid applies with --scenario only to the scenarios that read a grid file "
+                             f"({', '.join(SCB_SCENARIOS)}), not to {args.scenario!r}")
+        return get_scenario(args.scenario, grid_path=args.grid)
+    return get_scenario(args.scenario)
+
+
+def _read_frame(path, flag):
+    if path is None:
+        return None
+    import geopandas as gpd
+
+    try:
+        return gpd.read_file(path)
+    except Exception as exc:  # pyogrio's errors for a missing or unreadable file
+        raise ValueError(f"{flag} {path}: cannot be read as GeoJSON/GPKG ({exc})") from None
+
+
+def _roads_of(frame):
+    """Road pieces from a frame of centre lines with a road_class column."""
+    if frame is None:
+        return None
+    from core.models.roads import make_roads
+
+    if "road_class" not in frame.columns:
+        raise ValueError(f"--roads: the file needs a road_class column; it has {', '.join(map(str, frame.columns))}")
+    return make_roads(list(frame.geometry.values), list(frame["road_class"]), crs=frame.crs)
+
+
 def _cmd_assess(args) -> int:
     from core.assessment.model import RiskModel
     from core.assessment.risk import assess, assessment_totals
-    from core.flightplan.plan import FlightPlan
     from core.models.vehicles import get_vehicle
-    from core.scenarios.registry import get_scenario
 
-    scenario = get_scenario(args.scenario)
+    scenario, place, default_vehicle = _assess_place(args)
     # A plain LineString takes the defaults of --vehicle or the scenario's vehicle; a skyrisk plan
     # carries its speeds and heights, and names its own vehicle, which --vehicle overrides.
-    vehicle = get_vehicle(args.vehicle or scenario.vehicle)
-    plan = FlightPlan.read(args.plan, default_altitude=vehicle.altitude, default_speed=vehicle.cruise_speed,
-                           altitude=args.altitude, max_points=args.max_points, max_extent_m=args.max_extent)
+    vehicle = get_vehicle(args.vehicle or default_vehicle or scenario.vehicle)
+    plan = read_for_command(args.plan, args, vehicle).plan
     if args.vehicle is not None:
         vehicle_source = "--vehicle"
     elif plan.vehicle is not None:
@@ -368,7 +416,7 @@ def _cmd_assess(args) -> int:
         vehicle = get_vehicle(plan.vehicle)
         vehicle_source = "plan"
     else:
-        vehicle_source = "scenario"
+        vehicle_source = "scenario" if default_vehicle is None else "default"
     # All of the scenario's layers (zones, roads, airports, TFRs), as the dashboard assesses;
     # the zones in the classes of the chosen preset.
     model = RiskModel(zones_preset=args.zones_preset, critical_area_model=args.critical_area_model,
@@ -392,10 +440,11 @@ def _cmd_assess(args) -> int:
                           "threshold": args.threshold, **models, "vehicle": vehicle.name,
                           "vehicle_source": vehicle_source}))
         return 0
-    whose = {"--vehicle": "from --vehicle", "plan": "the plan's", "scenario": "the scenario's"}[vehicle_source]
+    whose = {"--vehicle": "from --vehicle", "plan": "the plan's", "scenario": "the scenario's",
+             "default": "the default"}[vehicle_source]
     print(f"{printable(plan.name or args.plan)}: {len(segments)} segments, {totals['length_m']:,.0f} m, "
           f"{totals['duration_s'] / 60:.1f} min, vehicle {printable(vehicle.name)} ({whose}), "
-          f"scenario {printable(scenario.name)}")
+          f"scenario {printable(place)}")
     print(f"zones preset {models['zones_preset'] or '(no zones)'}, critical area {models['critical_area_model']}, "
           f"descent {models['descent_model']}, fatality {models['fatality_model']}, air {models['air_model']}, "
           f"joints {models['joints']}")
@@ -504,8 +553,14 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_cmd_descent)
 
     p = sub.add_parser("assess", help="ground and air risk of a flight plan, segment by segment")
-    p.add_argument("--plan", required=True, metavar="PLAN.geojson", help="a flight plan (or a plain LineString)")
-    p.add_argument("--scenario", required=True, metavar="NAME", help="an embedded scenario (synthetic-city, ...)")
+    p.add_argument("--plan", required=True, metavar="PLAN",
+                   help="a flight plan: skyrisk GeoJSON or a plain LineString, QGroundControl .plan, MAVLink "
+                        ".waypoints, KML/KMZ, GPX, Litchi CSV or DJI WPML .kmz")
+    _grid_arguments(p)
+    p.add_argument("--zones", metavar="FILE", help="with --grid: functional zones (GeoJSON/GPKG with a zone_class "
+                                                    "column in the classes of --zones-preset)")
+    p.add_argument("--roads", metavar="FILE", help="with --grid: road centre lines (GeoJSON/GPKG with a road_class "
+                                                    "column)")
     p.add_argument("--vehicle", metavar="NAME",
                    help="a catalogue vehicle (default: the plan's own \"vehicle\", else the scenario's)")
     p.add_argument("--altitude", type=float, metavar="M",
@@ -516,6 +571,7 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"refuse a plan of more points (default {_MAX_POINTS_DEFAULT:,}; about 1.5 ms each)")
     p.add_argument("--max-extent", type=float, default=_MAX_EXTENT_DEFAULT_M, metavar="METRES",
                    help=f"refuse a plan with a point farther from the take-off (default {_MAX_EXTENT_DEFAULT_M:,.0f} m)")
+    add_read_arguments(p, skip=("--altitude", "--max-points", "--max-extent"))
     p.add_argument("--wind-speed", type=float, default=0.0, metavar="M_S", help="wind speed [m/s]")
     p.add_argument("--wind-from", type=float, default=0.0, metavar="DEG", help="direction the wind blows from [deg]")
     p.add_argument("--threshold", type=float, default=None, metavar="X",
@@ -553,6 +609,7 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_cmd_vehicles)
 
     add_batch_parser(sub)
+    add_plan_parser(sub)
     return parser
 
 

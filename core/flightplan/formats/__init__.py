@@ -125,7 +125,25 @@ def read_plan_bytes(data: bytes, fmt: str, where: str = "the plan", options: Rea
         raise ValueError(f"data must be the bytes of a file, got {type(data).__name__}")
     if len(data) > MAX_PLAN_BYTES:
         raise PlanFileError(f"{where} is {len(data):,} bytes, more than the {MAX_PLAN_BYTES:,} read")
-    return _module(fmt).read(bytes(data), where, options or ReadOptions())
+    options = options or ReadOptions()
+    result = _module(fmt).read(bytes(data), where, options)
+    _check_bounds(result.plan, options, where)
+    return result
+
+
+def _check_bounds(plan, options: ReadOptions, where: str) -> None:
+    """The plan's points and extent within ``options``' bounds (a KeywordError naming the keyword)."""
+    from core.flightplan.geojson import KeywordError
+
+    n = plan.n_segments + 1
+    if n > options.max_points:
+        raise KeywordError(f"{where} has {n:,} points, more than the bound of {options.max_points:,} (an assessment "
+                           "takes about 1.5 ms per segment)", "max_points", "pass {option}N to raise the bound")
+    extent = plan.extent_m
+    if extent > options.max_extent_m:
+        raise KeywordError(f"{where}: a point lies {extent / 1000:,.1f} km from the take-off, farther than the bound "
+                           f"of {options.max_extent_m / 1000:,.1f} km (a plan is computed in one projected CRS, true "
+                           "to scale only near the take-off)", "max_extent_m", "pass {option}METRES to raise the bound")
 
 
 def read_plan(path, fmt: str | None = None, options: ReadOptions | None = None) -> PlanFile:

@@ -73,6 +73,10 @@ class ReadOptions:
         Expand DO_JUMP loops (QGC, WPL) instead of refusing them.
     name, vehicle : str, optional
         The plan's name and vehicle when the file has none.
+    max_points : int, default :data:`core.flightplan.plan.DEFAULT_MAX_POINTS`
+        Most points a plan may have (a recorded track of a day has tens of thousands: raise it).
+    max_extent_m : float, default :data:`core.flightplan.plan.DEFAULT_MAX_EXTENT_M`
+        Farthest a point may lie from the take-off [m].
     """
 
     speed: float | None = None
@@ -84,8 +88,14 @@ class ReadOptions:
     unroll_jumps: bool = False
     name: str | None = None
     vehicle: str | None = None
+    max_points: int = 10_000
+    max_extent_m: float = 1_000_000.0
 
     def __post_init__(self):
+        if isinstance(self.max_points, (bool, np.bool_)) or not isinstance(self.max_points, (int, np.integer)) \
+                or self.max_points < 2:
+            raise ValueError(f"max_points must be an integer ≥ 2, got {self.max_points!r}")
+        object.__setattr__(self, "max_extent_m", positive_scalar("max_extent_m", self.max_extent_m, "m"))
         for key in ("speed", "default_speed", "altitude", "default_altitude"):
             value = getattr(self, key)
             if value is not None:

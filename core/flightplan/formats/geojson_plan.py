@@ -17,12 +17,16 @@ __all__ = []
 
 def read(data: bytes, where: str, options: ReadOptions) -> PlanFile:
     """The plan of a GeoJSON file's bytes (see the module docstring)."""
+    from core.flightplan.geojson import KeywordError
     from core.flightplan.plan import FlightPlan
 
     try:
         plan = FlightPlan.from_geojson(data, default_altitude=options.default_altitude,
                                        default_speed=options.speed or options.default_speed, name=options.name,
-                                       vehicle=options.vehicle, altitude=options.altitude, max_bytes=len(data) + 1)
+                                       vehicle=options.vehicle, altitude=options.altitude, max_bytes=len(data) + 1,
+                                       max_points=options.max_points, max_extent_m=options.max_extent_m)
+    except KeywordError:
+        raise  # the interface words its remedy with its own option
     except ValueError as exc:
         raise PlanFileError(f"{where}: {exc}") from None
     return PlanFile(plan, "geojson")

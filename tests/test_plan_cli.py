@@ -1,0 +1,86 @@
+"""``skyrisk plan`` and the plan formats on the command line; ``skyrisk assess --grid`` without a scenario."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from core.cli import main
+from core.flightplan import FlightPlan
+
+
+def run(capsys, *argv):
+    status = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def test_the_format_choices_are_the_formats():
+    from core.flightplan.formats import FORMATS
+    from core.flightplan.formats.cli import _FORMAT_CHOICES
+
+    assert _FORMAT_CHOICES == tuple(FORMATS)
+
+
+@pytest.fixture
+def plan_file(tmp_path):
+    from core.scenarios import get_scenario
+
+    sc = get_scenario("synthetic-city")
+    x0, y0, x1, y1 = sc.grid.bounds
+    xy = np.array([[x0 + 400, y0 + 400], [x0 + 1800, y0 + 900], [x1 - 400, y1 - 400]])
+    plan = FlightPlan.from_vertices(xy, sc.grid.crs, 55.0, [9.0, 12.0], name="demo")
+    path = tmp_path / "demo.geojson"
+    plan.write(path)
+    return path, plan, sc
+
+
+def test_plan_show_and_convert_geojson(plan_file, tmp_path, capsys):
+    path, plan, _ = plan_file
+    status, out, err = run(capsys, "plan", "show", path, "--json")
+    assert status == 0, err
+    got = json.loads(out)
+    assert got["format"] == "geojson" and len(got["points"]) == 3 and got["speeds_m_s"] == [9.0, 12.0]
+    assert got["height_reference"] == "above_ground" and got["warnings"] == []
+    status, out, err = run(capsys, "plan", "convert", path, tmp_path / "copy.geojson")
+    assert status == 0, err
+    assert FlightPlan.read(tmp_path / "copy.geojson") == plan
+    status, out, _ = run(capsys, "plan", "show", path)
+    assert status == 0 and "3 points" in out and "55.00" in out
+
+
+def test_plan_errors_are_one_line(tmp_path, capsys):
+    status, _, err = run(capsys, "plan", "show", tmp_path / "missing.plan")
+    assert status == 2 and "no such file" in err and err.count("\n") == 1
+    bad = tmp_path / "mission.xyz"
+    bad.write_text("?")
+    status, _, err = run(capsys, "plan", "show", bad)
+    assert status == 2 and "cannot tell the format" in err and "--from" in err
+
+
+def test_assess_with_a_grid_file_and_no_scenario(plan_file, tmp_path, capsys):
+    from core.assessment import Layers, assess
+
+    path, plan, sc = plan_file
+    import rasterio
+    from rasterio.transform import from_origin
+
+    g = sc.grid
+    grid_path = tmp_path / "grid.tif"
+    with rasterio.open(grid_path, "w", driver="GTiff", width=g.shape[1], height=g.shape[0], count=1,
+                       dtype="float64", crs=f"EPSG:{g.crs}", transform=from_origin(g.x0, g.y0, g.cell_size,
+                                                                                     g.cell_size)) as dst:
+        dst.write(g.people, 1)
+    status, out, err = run(capsys, "assess", "--plan", path, "--grid", grid_path, "--json")
+    assert status == 0, err
+    got = json.loads(out)
+    table = assess(plan, "delivery_drone", Layers(grid=sc.grid))
+    assert [s["ground_people_per_flight"] for s in got["segments"]] == pytest.approx(
+        list(table["ground_people_per_flight"]), rel=1e-9)
+    assert got["vehicle_source"] == "default"
+    status, _, err = run(capsys, "assess", "--plan", path)
+    assert status == 2 and "--scenario NAME" in err and "--grid FILE" in err
+    status, _, err = run(capsys, "assess", "--plan", path, "--scenario", "synthetic-city", "--zones", grid_path)
+    assert status == 2 and "--zones applies with --grid" in err
