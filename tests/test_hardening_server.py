@@ -125,8 +125,14 @@ def test_a_visitor_kernel_beyond_the_cap_is_refused_by_start_kernel_too():
     km = _manager(max_kernels=1)
     km._kernels = {"a": _kernel(1)}
     km.connect_timeout = 0.0  # no checker: there is no loop to run it on here
-    with pytest.raises(ServerFull) as info:
-        asyncio.run(km.start_kernel(kernel_name="python3", env={"VOILA_PREHEAT": "False"}))
+    # A thread and a loop of its own: after the browser tests Playwright's loop may be running in this one.
+    from concurrent.futures import ThreadPoolExecutor
+
+    def start():
+        return asyncio.run(km.start_kernel(kernel_name="python3", env={"VOILA_PREHEAT": "False"}))
+
+    with ThreadPoolExecutor(1) as pool, pytest.raises(ServerFull) as info:
+        pool.submit(start).result()
     assert info.value.status_code == 503 and info.value.kernels == 1
 
 
