@@ -42,8 +42,9 @@ read instead (exact round trip); other tools ignore them.
 
 **Writing** gives a ``rte`` for an untimed plan and a ``trk`` with ``time`` on every point for a
 timed one (its clock read as Unix seconds: a plan timed from 0 starts at 1970-01-01T00:00:00Z),
-the plan's name as ``<name>``, its vehicle as ``skyrisk:vehicle``, and on every point ``ele``
-above mean sea level, ``skyrisk:agl`` and (but the last) ``skyrisk:speed``. ``ele`` needs the
+the plan's name as ``<name>`` (an empty name reads back as none), its vehicle as
+``skyrisk:vehicle``, and on every point ``ele`` above mean sea level, ``skyrisk:agl`` and (but the
+last) ``skyrisk:speed``. ``ele`` needs the
 ground: ``terrain=`` converts through the DEM, else ``home_elevation=`` under flat ground; with
 neither the writer refuses, naming both (a GPX without ``ele`` would lose the heights for every
 other tool). Numbers are written in plain decimal notation with Python's shortest round-trip
@@ -60,7 +61,7 @@ from __future__ import annotations
 import math
 import re
 import xml.etree.ElementTree as ET
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
@@ -212,7 +213,7 @@ def _seconds(times, where: str, warnings: list) -> np.ndarray:
     for k, t in enumerate(times):
         if t.tzinfo is None:
             naive += 1
-            t = t.replace(tzinfo=timezone.utc)
+            t = t.replace(tzinfo=UTC)
         out[k] = t.timestamp()
     if naive:
         warnings.append(f"{where}: {naive} point time(s) carry no time zone: read as UTC, as GPX 1.1 defines")
@@ -280,7 +281,7 @@ def read(data: bytes, where: str, options: ReadOptions, *, select: str | None = 
     here = f"{where}: {c['label']}"
     lat, lon, ele, agl, ext_speed, times, seg_of, idx_in, segments = _gather(c, here)
     n = lat.size
-    label = lambda k: _label_of(c, int(seg_of[k]), int(idx_in[k]))  # noqa: E731
+    label = lambda k: _label_of(c, int(seg_of[k]), int(idx_in[k]))
 
     # Times: only a track is timed, and only when every point has one.
     has_time = np.array([t is not None for t in times])
@@ -361,14 +362,17 @@ def read(data: bytes, where: str, options: ReadOptions, *, select: str | None = 
         k = int(outside[0])
         raise PlanFileError(f"{here}: {label(k)}: lat {lat[k]!r}, lon {lon[k]!r} lie outside [-90, 90] x "
                             "[-180, 180] deg")
-    _, _, dist = geod().inv(lon[:-1], lat[:-1], lon[1:], lat[1:])
+    if n == 2:  # pyproj takes its scalar path (and warns) on one-element arrays
+        dist = geod().inv(float(lon[0]), float(lat[0]), float(lon[1]), float(lat[1]))[2]
+    else:
+        dist = geod().inv(lon[:-1], lat[:-1], lon[1:], lat[1:])[2]
     length3d = np.hypot(np.asarray(dist, dtype=np.float64).reshape(-1), np.diff(alt))
     moving = length3d > 0.0
     if timed:
         dt = np.diff(t)
         for k in np.flatnonzero((dt < 0) | ((dt == 0) & moving)):
             k = int(k)
-            when = lambda s: datetime.fromtimestamp(s, timezone.utc).isoformat()  # noqa: E731
+            when = lambda s: datetime.fromtimestamp(s, UTC).isoformat()
             why = "is before" if dt[k] < 0 else f"is {length3d[k]:.3g} m from, at the same time as,"
             raise PlanFileError(f"{here}: {label(k + 1)} at {when(t[k + 1])} {why} {label(k)} at {when(t[k])}; "
                                 "times must increase along a track (equal only for the same point)")
@@ -415,8 +419,12 @@ def _num(x: float) -> str:
     return np.format_float_positional(float(x), trim="-")
 
 
+_KEEP = {"\r": "&#13;"}
+"""Characters XML would otherwise normalise away (a carriage return reads back as a newline)."""
+
+
 def _time(s: float) -> str:
-    return datetime.fromtimestamp(s, timezone.utc).isoformat(timespec="microseconds").replace("+00:00", "Z")
+    return datetime.fromtimestamp(s, UTC).isoformat(timespec="microseconds").replace("+00:00", "Z")
 
 
 def write(plan, options: WriteOptions, fmt: str = "gpx") -> bytes:
@@ -447,9 +455,9 @@ def write(plan, options: WriteOptions, fmt: str = "gpx") -> bytes:
            f'<gpx version="1.1" creator="skyrisk" xmlns="{GPX_NAMESPACE}" xmlns:skyrisk="{NAMESPACE}">',
            f"<{item}>"]
     if plan.name is not None:
-        out.append(f"<name>{escape(plan.name)}</name>")
+        out.append(f"<name>{escape(plan.name, _KEEP)}</name>")
     if plan.vehicle is not None:
-        out.append(f"<extensions><skyrisk:vehicle>{escape(plan.vehicle)}</skyrisk:vehicle></extensions>")
+        out.append(f"<extensions><skyrisk:vehicle>{escape(plan.vehicle, _KEEP)}</skyrisk:vehicle></extensions>")
     if timed:
         out.append("<trkseg>")
     last = len(pts) - 1

@@ -151,7 +151,9 @@ def read(data: bytes, where: str, options: ReadOptions) -> PlanFile:
         label = f"waypoint {k} (line {line})"
         if len(r) != len(names):
             raise PlanFileError(f"{where}: {label} has {len(r)} fields, the header {len(names)}")
-        get = lambda c: _value(r[col[c]], where, label, c)  # noqa: E731
+        def get(c, r=r, label=label):
+            return _value(r[col[c]], where, label, c)
+
         lat[k], lon[k], alt[k] = get("latitude"), get("longitude"), get("altitude(m)")
         mode[k] = get("altitudemode") if "altitudemode" in col else 1.0
         if mode[k] not in (0.0, 1.0):
