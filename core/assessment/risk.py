@@ -380,7 +380,8 @@ def _setup(plan, vehicle, layers: Layers, conditions: dict, risk_model: RiskMode
     s.extent = _data_extent(grid, s.zones)
     s.omega = time_profiles(s.metric.xy, code)
     s.segments = plan.segments()
-    s.parameters = [_segment_parameters(s, seg) for seg in s.segments]
+    memo = {}
+    s.parameters = [_segment_parameters(s, seg, memo) for seg in s.segments]
     s.local = s.metric.xy - s.origin
     s.corners = _area_corners_of_runs(s)
     return s
@@ -444,16 +445,20 @@ def _on_the_ground_row(rec: dict):
     return rec, Polygon()
 
 
-def _segment_parameters(s: _Setup, seg):
-    """(altitude [m], GroundRiskParameters, drawn half width [m]) of a segment; None on the ground."""
+def _segment_parameters(s: _Setup, seg, memo: dict):
+    """(altitude [m], GroundRiskParameters, drawn half width [m]) of a segment; None on the ground.
+    ``memo`` holds the parameters already found by (altitude, speed): a plan flies a few of them."""
     k = seg.index
     alt = float(max(s.metric.altitude[k], s.metric.altitude[k + 1]))
     if alt <= 0.0:
         return None
     m = s.model
     horizontal = seg.speed_m_s * (seg.length_m / seg.length3d_m) if seg.length3d_m > 0 else 0.0
-    p = ground_risk_parameters(s.vehicle, alt, s.wind_speed, horizontal, half_width=m["half_width"],
-                               critical_area_model=m["critical_area_model"], descent_model=m["descent_model"])
+    if (alt, horizontal) not in memo:
+        memo[alt, horizontal] = ground_risk_parameters(
+            s.vehicle, alt, s.wind_speed, horizontal, half_width=m["half_width"],
+            critical_area_model=m["critical_area_model"], descent_model=m["descent_model"])
+    p = memo[alt, horizontal]
     r = p.area_half_width(bool(np.array_equal(s.metric.xy[k], s.metric.xy[k + 1])))
     return alt, p, r
 
