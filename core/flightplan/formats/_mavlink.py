@@ -77,7 +77,8 @@ Refused (named, never dropped): a timed plan (neither format stores times: write
 its speeds are kept); a plan whose take-off is above the ground (a mission starts on the ground
 at home; :func:`grounded` adds the vertical climb and descent); a plan whose first segment is not a
 vertical climb (a TAKEOFF climbs vertically) or which ends on the ground after a segment that is
-not a vertical descent (a LAND descends vertically). Reading what was written gives back the
+not a vertical descent (a LAND descends vertically); a point after the take-off at latitude and
+longitude both 0 (read back as "the current position"). Reading what was written gives back the
 plan: positions within 1e-7°, heights within 1 cm, speeds within 1 mm/s.
 """
 
@@ -92,17 +93,17 @@ from core.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions
 
 __all__ = [
     "FLOWN",
-    "NOT_FLOWN_THROUGH",
     "FRAME_REFERENCE",
-    "MULTIROTOR_TYPES",
     "MAX_UNROLLED_ITEMS",
+    "MULTIROTOR_TYPES",
+    "NOT_FLOWN_THROUGH",
     "MissionItem",
     "command_name",
-    "frame_name",
     "fly_mission",
-    "mission_items",
+    "frame_name",
     "grounded",
     "mav_type",
+    "mission_items",
 ]
 
 NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME = 16, 17, 18, 19
@@ -560,6 +561,11 @@ def _same_position(a, b) -> bool:
     return abs(a.lon - b.lon) <= _SAME_POSITION_DEG and abs(a.lat - b.lat) <= _SAME_POSITION_DEG
 
 
+def near_null_island(lon: float, lat: float) -> bool:
+    """True when a position prints as latitude 0, longitude 0 at the 9 decimals written."""
+    return abs(lon) < 5e-10 and abs(lat) < 5e-10
+
+
 def mission_items(plan, options: WriteOptions, fmt: str):
     """A plan as a mission: (home, items, frame, home elevation).
 
@@ -603,6 +609,13 @@ def mission_items(plan, options: WriteOptions, fmt: str):
         raise PlanFileError(f"{fmt}: the plan ends on the ground after a segment (point {n - 2} to point {n - 1}) that "
                             "is not a vertical descent, but a mission's LAND descends vertically; add a point above "
                             "the landing (core.flightplan.formats._mavlink.grounded(plan) does)")
+    for k, p in enumerate(pts[2:], start=2):
+        if near_null_island(p.lon, p.lat):  # the take-off's (0, 0) is home itself, and reads back so
+            raise PlanFileError(f"{fmt}: point {k} lies at latitude 0, longitude 0, which a MAVLink mission reads as "
+                                "'the current position'; move it off (0, 0) by a hair (1e-7 deg)")
+    if fmt == "wpl" and near_null_island(p0.lon, p0.lat):
+        raise PlanFileError("wpl: the plan's take-off lies at latitude 0, longitude 0, which a waypoint file's row 0 "
+                            "reads as 'no home'; move it off (0, 0) by a hair (1e-7 deg)")
     frame = 10 if options.terrain is not None else 3
     if options.home_elevation is not None:
         elevation = options.home_elevation

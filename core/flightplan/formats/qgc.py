@@ -66,7 +66,7 @@ import numpy as np
 from core.flightplan.formats import _mavlink
 from core.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions, heights_above_ground
 
-__all__ = ["CIRCLE_VERTICES", "ALTITUDE_MODES"]
+__all__ = ["ALTITUDE_MODES", "CIRCLE_VERTICES"]
 
 CIRCLE_VERTICES = 128
 """Vertices of the polygon a geofence circle becomes (its sides lie within r·(1 − cos(π/128)),

@@ -45,7 +45,7 @@ import math
 from core.flightplan.formats import _mavlink
 from core.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions
 
-__all__ = ["HEADER", "COLUMNS"]
+__all__ = ["COLUMNS", "HEADER"]
 
 HEADER = "QGC WPL 110"
 """The first line of the files read and written."""
@@ -130,7 +130,7 @@ def _number(value: float, decimals: int) -> str:
 
 def write(plan, options: WriteOptions, fmt: str = "wpl") -> bytes:
     """The plan as ``QGC WPL 110`` text (see the module docstring)."""
-    (lat0, lon0), items, frame, elevation = _mavlink.mission_items(plan, options, "wpl")
+    (lat0, lon0), items, _, elevation = _mavlink.mission_items(plan, options, "wpl")
     rows = [(_mavlink.NAV_WAYPOINT, 0, [0.0, 0.0, 0.0, 0.0, lat0, lon0, elevation])]
     rows.append((_mavlink.DO_CHANGE_SPEED, 2, [1.0, float(plan.speeds[0]), -1.0, 0.0, 0.0, 0.0, 0.0]))
     rows += items
