@@ -91,8 +91,9 @@ def _same_plan(a: FlightPlan, b: FlightPlan, time_tol=0.0):
 
 def test_gpx_gdal_file_refuses_ambiguity_and_lists_the_routes_and_tracks(shared_data):
     data = (shared_data / "formats" / "gdal_test.gpx").read_bytes()
-    with pytest.raises(PlanFileError, match=r"rte 0 'route name' \(3 points\), trk 0 'track name' \(4 points\).*select="):
+    with pytest.raises(PlanFileError, match=r"rte 0 'route name' \(3 points\), trk 0 'track name' \(4 points\).*select=") as e:
         gpx.read(data, "gdal_test.gpx", ReadOptions(home_elevation=0.0, speed=5.0))
+    assert e.value.keyword == "select" and "select" not in e.value.detail  # a front end without select= hides it
 
 
 @pytest.mark.parametrize("select, layer", [("rte 0", "route_points"), ("trk 0", "track_points"),
@@ -122,7 +123,7 @@ def test_gpx_gdal_file_matches_gdal_driver(shared_data, select, layer):
 
 def test_gpx_select_errors_list_what_the_file_holds(shared_data):
     data = (shared_data / "formats" / "gdal_test.gpx").read_bytes()
-    with pytest.raises(PlanFileError, match=r"select='trk 1' matches no .* rte 0 'route name'"):
+    with pytest.raises(PlanFileError, match=r"select 'trk 1' matches no .* rte 0 'route name'"):
         gpx.read(data, "g.gpx", ReadOptions(home_elevation=0.0, speed=5.0), select="trk 1")
     with pytest.raises(ValueError, match="select must be a string"):
         gpx.read(data, "g.gpx", ReadOptions(home_elevation=0.0, speed=5.0), select=0)
@@ -295,12 +296,15 @@ def test_gpx_untimed_track_flies_the_cruise_speed_and_naive_times_are_utc():
     assert pf.plan.takeoff.time == T0 and any("read as UTC" in w for w in pf.warnings)
 
 
-def test_gpx_long_recorded_track_reads_past_ten_thousand_points():
+def test_gpx_long_recorded_track_is_bounded_by_max_points_and_reads_past_it():
     n = 20_000
     lat = 59.1 + 1e-5 * np.arange(n)  # ~1.1 m/s
     body = "".join(f'<trkpt lat="{a:.7f}" lon="10.1"><ele>100</ele><time>{_iso(T0 + k)}</time></trkpt>'
                    for k, a in enumerate(lat))
-    pf = gpx.read(_gpx(f"<trk><trkseg>{body}</trkseg></trk>"), "long.gpx", ReadOptions(home_elevation=90.0))
+    data = _gpx(f"<trk><trkseg>{body}</trkseg></trk>")
+    with pytest.raises(ValueError, match=r"long.gpx: trk 0 has 20,000 points, more than the bound of 10,000.*max_points="):
+        gpx.read(data, "long.gpx", ReadOptions(home_elevation=90.0))
+    pf = gpx.read(data, "long.gpx", ReadOptions(home_elevation=90.0, max_points=n))
     assert pf.plan.n_segments == n - 1 and pf.plan.duration_s == n - 1
 
 
@@ -506,3 +510,11 @@ def test_gpx_skyrisk_extension_values_must_be_numbers():
     text = gpx.write(plan, WriteOptions(home_elevation=0.0)).decode().replace("<skyrisk:agl>31<", "<skyrisk:agl>high<")
     with pytest.raises(PlanFileError, match=r"rtept 1: skyrisk:agl must be a number, got 'high'"):
         gpx.read(text.encode(), "x.gpx", ReadOptions())
+
+
+def test_litchi_waypoints_are_bounded_by_max_points():
+    rows = [_litchi_row(latitude=59.1 + 1e-4 * k, longitude=10.1, **{"altitude(m)": 30, "speed(m/s)": 5})
+            for k in range(12)]
+    with pytest.raises(ValueError, match=r"m.csv has 12 points, more than the bound of 11.*max_points="):
+        litchi.read(_csv(rows), "m.csv", ReadOptions(max_points=11))
+    assert litchi.read(_csv(rows), "m.csv", ReadOptions(max_points=12)).plan.n_segments == 11

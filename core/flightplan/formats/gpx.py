@@ -51,8 +51,9 @@ other tool). Numbers are written in plain decimal notation with Python's shortes
 digits, so positions, heights and speeds read back exactly and times to the microsecond.
 
 **Bounds.** The file's size is bounded by :data:`core.flightplan.formats.MAX_PLAN_BYTES`;
-reading is linear in the number of points (a day's 1 Hz track of 86,400 points reads in a few
-seconds). Documents with a ``<!DOCTYPE`` are refused: GPX needs no DTD, and refusing it rules out
+reading is linear in the number of points (a day's 1 Hz track of 86,400 points, 8.5 MB, reads in
+some 7 s, most of it gpxpy's parse), and the plan's points are bounded by ``max_points=``
+(``--max-points``, default 10,000) before the plan is built. Documents with a ``<!DOCTYPE`` are refused: GPX needs no DTD, and refusing it rules out
 entity expansion.
 """
 
@@ -67,6 +68,7 @@ from xml.sax.saxutils import escape, quoteattr
 import numpy as np
 
 from core.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions, heights_above_ground
+from core.flightplan.geojson import KeywordError
 
 __all__ = ["NAMESPACE", "read", "write"]
 
@@ -146,6 +148,11 @@ def _candidates(gpx, warnings: list, where: str) -> list[dict]:
     return found
 
 
+class _ChoiceError(PlanFileError, KeywordError):
+    """Which route or track to read: a PlanFileError whose remedy names ``select=`` only where it exists
+    (a front end without such an option shows the detail alone)."""
+
+
 def _choose(found: list[dict], select, where: str) -> dict:
     listing = ", ".join(f"{c['label']} ({c['n']} points)" for c in found)
     if not found:
@@ -154,8 +161,8 @@ def _choose(found: list[dict], select, where: str) -> dict:
     if select is None:
         if len(found) == 1:
             return found[0]
-        raise PlanFileError(f"{where}: the file holds {len(found)} routes and tracks: {listing}; name the one to "
-                            "read with select= (e.g. select='trk 0' or its name), or keep only one in the file")
+        raise _ChoiceError(f"{where}: the file holds {len(found)} routes and tracks: {listing}; keep only one in the "
+                           "file", "select", "or pass {option}'trk N', 'rte N' or its name to read one")
     if not isinstance(select, str):
         raise ValueError(f"select must be a string such as 'rte 0', 'trk 1' or a route's or track's name, got {select!r}")
     m = _SELECT.match(select)
@@ -165,8 +172,8 @@ def _choose(found: list[dict], select, where: str) -> dict:
         hits = [c for c in found if c["name"] == select]
     if len(hits) != 1:
         what = "no" if not hits else f"{len(hits)}"
-        raise PlanFileError(f"{where}: select={select!r} matches {what} route or track with points; the file holds "
-                            f"{listing}")
+        raise _ChoiceError(f"{where}: select {select!r} matches {what} route or track with points; the file holds "
+                           f"{listing}", "select", "pass {option}'trk N', 'rte N' or its name")
     return hits[0]
 
 
@@ -243,6 +250,13 @@ def _hover_fill(speeds: np.ndarray, moving: np.ndarray) -> np.ndarray:
     first = int(np.flatnonzero(moving)[0])
     out[:first] = speeds[first]
     return out
+
+
+def _check_points(n: int, options: ReadOptions, where: str) -> None:
+    """The bound on points before the plan is built (read_plan_bytes checks it again, after)."""
+    if n > options.max_points:
+        raise KeywordError(f"{where} has {n:,} points, more than the bound of {options.max_points:,} (an assessment "
+                           "takes about 1.5 ms per segment)", "max_points", "pass {option}N to raise the bound")
 
 
 def read(data: bytes, where: str, options: ReadOptions, *, select: str | None = None) -> PlanFile:
@@ -352,6 +366,7 @@ def read(data: bytes, where: str, options: ReadOptions, *, select: str | None = 
         n = lat.size
     if n < 2:
         raise PlanFileError(f"{here}: a flight needs at least two points, got {n}")
+    _check_points(n, options, here)
     if len(segments) > 1:
         warnings.append(f"{here}: its {len(segments)} track segments are joined: each gap (from one trkseg's last "
                         "point to the next one's first) is flown as a straight segment")

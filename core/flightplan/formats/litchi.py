@@ -43,7 +43,8 @@ exactly. Litchi's limits are refused by name, never clipped: heights above 500 m
 its speeds (each moving segment's speed equals its 3-D length over its duration, to 1 mm/s, and it
 has no hover): Litchi stores no times, and the start time is then the only thing lost.
 
-**Bounds.** The file's size is bounded by :data:`core.flightplan.formats.MAX_PLAN_BYTES`; reading
+**Bounds.** The file's size is bounded by :data:`core.flightplan.formats.MAX_PLAN_BYTES` and its
+waypoints by ``max_points=`` (``--max-points``, default 10,000) before any row is parsed; reading
 is one linear pass.
 """
 
@@ -56,6 +57,7 @@ import math
 import numpy as np
 
 from core.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions, heights_above_ground
+from core.flightplan.geojson import KeywordError
 
 __all__ = ["HEADER", "MAX_ALTITUDE_M", "MAX_SPEED_M_S", "read", "write"]
 
@@ -95,6 +97,13 @@ def _value(text: str, where: str, row: str, column: str) -> float:
     if not math.isfinite(v):
         raise PlanFileError(f"{where}: {row}: {column} must be a finite number, got {text!r}")
     return v
+
+
+def _check_points(n: int, options: ReadOptions, where: str) -> None:
+    """The bound on points before any row is parsed (read_plan_bytes checks it again, after)."""
+    if n > options.max_points:
+        raise KeywordError(f"{where} has {n:,} points, more than the bound of {options.max_points:,} (an assessment "
+                           "takes about 1.5 ms per segment)", "max_points", "pass {option}N to raise the bound")
 
 
 def _listed(rows: list[int], limit: int = 20) -> str:
@@ -145,6 +154,7 @@ def read(data: bytes, where: str, options: ReadOptions) -> PlanFile:
     n = len(rows)
     if n < 2:
         raise PlanFileError(f"{where}: a mission needs at least two waypoints, got {n}")
+    _check_points(n, options, where)
     lat, lon, alt, mode, speed = (np.empty(n) for _ in range(5))
     poi, curved, acts = [], [], []
     for k, (line, r) in enumerate(rows):
