@@ -65,9 +65,10 @@ the zone's identifier, its index in ``features`` and the field.
 * Circles become polygons of :data:`CIRCLE_VERTICES` vertices by :func:`geodesic_circle`: a
   buffer in the local UTM zone (:func:`core.crs.utm_epsg_for`), each vertex then moved along its
   direction so that its geodesic distance from the centre is exact, back to lon/lat. The polygon
-  circumscribes the circle (its edges touch the circle), so it contains the zone and its area
-  exceeds the circle's by (tan(π/n)/(π/n) − 1), 5·10⁻⁵ for n = 256. Radii must be > 0 and at
-  most :data:`MAX_CIRCLE_RADIUS_M` (500 km).
+  circumscribes the circle (its edges touch the circle), so it contains the zone (up to the
+  sag of its straight lon/lat edges against geodesics: below 1 mm for radii up to 5 km, 6 cm at
+  50 km) and its area exceeds the circle's by tan(π/n)/(π/n) − 1, 5·10⁻⁵ for n = 256. Radii
+  must be > 0 and at most :data:`MAX_CIRCLE_RADIUS_M` (500 km).
 * Limits are numbers, or strings holding a number (``"120"``, with a warning). Feet convert at
   0.3048 m. An upper limit of :data:`CEILING_SENTINEL` (99999) or more, in the file's unit, is
   "unlimited" and read as +∞ (with a warning; ``ceiling_sentinel=None`` turns this off); a lower
@@ -153,7 +154,7 @@ from pathlib import Path
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, MultiPolygon, Point, Polygon, box
+from shapely.geometry import MultiPolygon, Point, Polygon, box
 from shapely.geometry.base import BaseGeometry
 
 from core.crs import check_metric_crs, geod, transformer, utm_epsg_for
@@ -536,11 +537,18 @@ class GeoZones(tuple):
         cached = self._metric.get(code)
         if cached is None:
             tr = transformer("OGC:CRS84", f"EPSG:{code}")
+            back = transformer(f"EPSG:{code}", "OGC:CRS84")
             cached = []
             for z in self:
                 poly = shapely.transform(z.polygon, lambda xy: np.column_stack(tr.transform(xy[:, 0], xy[:, 1])))
                 coords = shapely.get_coordinates(poly)
-                if not np.isfinite(coords).all() or not poly.is_valid:
+                with np.errstate(invalid="ignore"):
+                    # Near a transverse Mercator's singularity (90° from its meridian) points come
+                    # out finite but wrong: the way back says so.
+                    again = np.column_stack(back.transform(coords[:, 0], coords[:, 1]))
+                    lost = not np.isfinite(coords).all() or not (
+                        np.abs(again - shapely.get_coordinates(z.polygon)) <= 1e-7).all()
+                if lost or not poly.is_valid:
                     raise ValueError(
                         f"epsg: zone {z.identifier!r} (volume {z.volume}) does not map into EPSG:{code} as a valid "
                         "polygon (it lies outside the CRS's domain); select the zones near the data first "
@@ -571,8 +579,9 @@ def geodesic_circle(lon: float, lat: float, radius_m: float, vertices: int = CIR
     ``radius_m / cos(π/n)``, its vertices then moved along their UTM directions until each lies at
     that geodesic distance (WGS 84) from the centre (the UTM metre is not a ground metre: the scale
     is 0.9996 to about 1.001), transformed back to lon/lat. Its edges touch the circle from outside:
-    it contains the circle, and its area is the circle's times tan(π/n)/(π/n) (1 + 5·10⁻⁵ for
-    n = 256).
+    it contains the circle (up to the sag of straight lon/lat edges against geodesics, 0.1 mm at
+    3 km, 6 cm at 50 km, 0.4 m at 200 km), and its area is the circle's times tan(π/n)/(π/n)
+    (1 + 5·10⁻⁵ for n = 256).
 
     Parameters
     ----------
@@ -694,7 +703,8 @@ class _Reader:
         if value == "WGS84":
             if self.undulation is None:
                 self.fail(label, f"{fld} is 'WGS84' (height above the ellipsoid); pass geoid_undulation_m (the "
-                                 "geoid's height above the WGS 84 ellipsoid where the zones lie [m]) to read it as AMSL")
+                                 "geoid's height above the WGS 84 ellipsoid where the zones lie [m]) to read it "
+                                 "as AMSL")
             return value
         self.fail(label, f"{fld} must be 'AGL', 'AMSL' or 'WGS84', got {_short(value)}")
 
@@ -743,8 +753,9 @@ class _Reader:
         if not -90.0 <= lat <= 90.0 or not -180.0 <= lon <= 180.0:
             hint = (" (it looks like [lat, lon]; pass position_order='latlon' if the whole file is written so)"
                     if self.order == "lonlat" and -90.0 <= a <= 90.0 and -180.0 <= b <= 180.0 else "")
-            self.fail(label, f"{fld} {_short(value)} is not a {'[lon, lat]' if self.order == 'lonlat' else '[lat, lon]'}"
-                             f" position in degrees: longitude must lie in [-180, 180] and latitude in [-90, 90]{hint}")
+            form = "[lon, lat]" if self.order == "lonlat" else "[lat, lon]"
+            self.fail(label, f"{fld} {_short(value)} is not a {form} position in degrees: longitude must lie in "
+                             f"[-180, 180] and latitude in [-90, 90]{hint}")
         return lon, lat
 
     def ring(self, value, label: str, fld: str) -> list[tuple[float, float]]:
@@ -833,7 +844,8 @@ class _Reader:
                     self.fail(label, f"{f}.{event} {p[event]!r}: times given by sunrise or sunset are not read")
             days = p.get("day")
             if not isinstance(days, list) or not days or any(d not in (*WEEKDAYS, "ANY") for d in days):
-                self.fail(label, f"{f}.day must be a non-empty list of {', '.join(WEEKDAYS)} or ANY, got {_short(days)}")
+                self.fail(label, f"{f}.day must be a non-empty list of {', '.join(WEEKDAYS)} or ANY, got "
+                                 f"{_short(days)}")
             names = WEEKDAYS if "ANY" in days else tuple(d for d in WEEKDAYS if d in days)
             for key in ("startTime", "endTime"):
                 if p.get(key) is None:
@@ -979,8 +991,9 @@ def read_geozones(source, *, max_bytes: int = DEFAULT_MAX_BYTES, position_order:
     rd = _Reader(where, position_order, sentinel, undulation)
     rd.warnings.extend(warnings)
     if not isinstance(obj, dict) or not isinstance(obj.get("features"), list):
+        got = _short(obj, 60) if not isinstance(obj, dict) else "an object without a features list"
         raise ValueError(f"{where}: neither ED-269 (an object with a 'features' list of UASZoneVersion) nor ED-318 "
-                         f"(a GeoJSON FeatureCollection); got {_short(obj, 60) if not isinstance(obj, dict) else 'an object without a features list'}")
+                         f"(a GeoJSON FeatureCollection); got {got}")
     ed318 = obj.get("type") == "FeatureCollection"
     zones = []
     for k, feature in enumerate(obj["features"]):
@@ -1147,7 +1160,8 @@ def _as_geozones(zones) -> GeoZones:
     if isinstance(zones, GeoZone):
         return GeoZones([zones])
     if isinstance(zones, (str, bytes)) or not isinstance(zones, Iterable):
-        raise ValueError(f"zones must be GeoZones (read_geozones) or an iterable of GeoZone, got {type(zones).__name__}")
+        raise ValueError(f"zones must be GeoZones (read_geozones) or an iterable of GeoZone, got "
+                         f"{type(zones).__name__}")
     return GeoZones(zones)
 
 
@@ -1358,7 +1372,8 @@ def no_fly_polygons(zones, epsg, avoid=("PROHIBITED",), *, altitude=None, time=N
     code = check_metric_crs(epsg)
     if code is None:
         raise ValueError("epsg must be the EPSG code of a projected metric CRS, got None")
-    keep = zones.by_restriction(avoid)
+    wanted = _restriction_set("avoid", avoid)
+    keep = zones._subset([z.restriction in wanted for z in zones])
     if bounds is not None:
         b = np.asarray(bounds, dtype=np.float64) if not isinstance(bounds, (str, bytes)) else np.array([])
         if b.shape != (4,) or not np.isfinite(b).all() or not (b[0] < b[2] and b[1] < b[3]):
