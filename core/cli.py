@@ -101,6 +101,7 @@ def _grid_and_defaults(args, needed: tuple[str, ...]):
         if getattr(args, name) is None:
             setattr(args, name, getattr(scenario, name))
     args.no_fly = scenario.no_fly()
+    args.scenario_vehicle = scenario.vehicle
     return scenario.grid
 
 
@@ -204,13 +205,52 @@ def _label_memory(method: str):
         raise ValueError(f"--max-labels: {what}; {remedy}") from None
 
 
+def _lonlat_ends(args, grid) -> None:
+    """--start-lonlat / --goal-lonlat into the grid's CRS (beside --start / --goal, not both)."""
+    for name in ("start", "goal"):
+        lonlat = getattr(args, f"{name}_lonlat")
+        if lonlat is None:
+            continue
+        if getattr(args, name) is not None:
+            raise ValueError(f"give --{name} X Y or --{name}-lonlat LON LAT, not both")
+        if grid.crs is None:
+            raise ValueError(f"--{name}-lonlat: the grid has no CRS (a local frame); give --{name} X Y in its metres")
+        from core.crs import transformer
+
+        lon, lat = lonlat
+        if not (-180.0 <= lon <= 180.0 and -90.0 <= lat <= 90.0):
+            raise ValueError(f"--{name}-lonlat must be a longitude in [-180, 180] and a latitude in [-90, 90] "
+                             f"degrees, got {lon:g} {lat:g}")
+        x, y = transformer("OGC:CRS84", f"EPSG:{grid.crs}").transform(lon, lat)
+        setattr(args, name, [float(x), float(y)])
+
+
+def _write_route_plan(args, grid, frontier, routes) -> None:
+    """--plan-out: route --route (default the least-people one) as a flight plan in any format."""
+    from core.flightplan.formats import write_plan
+    from core.flightplan.plan import FlightPlan
+    from core.models.vehicles import get_vehicle
+
+    if grid.crs is None:
+        raise ValueError("--plan-out: the grid has no CRS (a local frame), so the route has no lon/lat to write")
+    k = min(range(len(routes)), key=lambda i: routes[i]["people"]) if args.route is None else args.route
+    if not 0 <= k < len(routes):
+        raise ValueError(f"--route must be 0 to {len(routes) - 1} (the routes listed), got {k}")
+    v = get_vehicle(args.vehicle or getattr(args, "scenario_vehicle", None) or "delivery_drone")
+    plan = FlightPlan.from_vertices(frontier.routes[k].vertices, grid.crs, v.altitude, v.cruise_speed,
+                                    name=f"skyrisk route {k}", vehicle=v.name)
+    write_plan(plan, args.plan_out, args.to_format)
+
+
 def _cmd_pareto(args) -> int:
     from core.routing.exact import DEFAULT_MAX_LABELS, pareto_frontier
     from core.routing.graph import build_graph
     from core.routing.smoothing import smooth_route
     from core.routing.workflow import frontier_certificate, route_rows, with_families
 
-    grid = _grid_and_defaults(args, ("r", "sigma", "start", "goal"))
+    grid = _grid_and_defaults(args, ("r", "sigma") + tuple(
+        name for name in ("start", "goal") if getattr(args, f"{name}_lonlat") is None))
+    _lonlat_ends(args, grid)
     _check_r(grid, args.r)  # the routes' union exposure is counted at the end
     graph = build_graph(grid, args.r, args.sigma, no_fly=getattr(args, "no_fly", None) or None, weight=args.weight)
     progress = _progress_printer(args.verbose)
@@ -256,6 +296,8 @@ def _cmd_pareto(args) -> int:
     if args.geojson:
         with open(args.geojson, "w", encoding="utf-8") as fh:
             json.dump(_routes_geojson(grid, frontier), fh)
+    if args.plan_out:
+        _write_route_plan(args, grid, frontier, routes)
     if args.json:
         out = {"method": frontier.method, "weight": graph.weight, "seconds": frontier.seconds,
                "start_snap_m": frontier.start_snap_m, "goal_snap_m": frontier.goal_snap_m, "routes": routes}
@@ -513,6 +555,8 @@ def _parser() -> argparse.ArgumentParser:
     _grid_arguments(p)
     p.add_argument("--start", nargs=2, type=float, metavar=("X", "Y"), help="start in the grid's CRS [m]")
     p.add_argument("--goal", nargs=2, type=float, metavar=("X", "Y"), help="goal in the grid's CRS [m]")
+    p.add_argument("--start-lonlat", nargs=2, type=float, metavar=("LON", "LAT"), help="start in WGS 84 [deg]")
+    p.add_argument("--goal-lonlat", nargs=2, type=float, metavar=("LON", "LAT"), help="goal in WGS 84 [deg]")
     p.add_argument("--r", type=float, metavar="METRES", help="impact half-width r [m]")
     p.add_argument("--sigma", type=float, metavar="METRES", help="neighbourhood radius σ of G_σ [m]")
     p.add_argument("--method", choices=("hull", "exact", "cover"), default="hull",
@@ -537,6 +581,14 @@ def _parser() -> argparse.ArgumentParser:
                    help="with --method exact: search one hull edge at a time (bounded memory, same frontier)")
     p.add_argument("--smooth", action="store_true", help="also report each route after any-angle smoothing")
     p.add_argument("--geojson", metavar="OUT", help="write the routes as a lon/lat FeatureCollection")
+    p.add_argument("--plan-out", metavar="FILE",
+                   help="write one route as a flight plan to fly (QGC .plan, .waypoints, .kml/.kmz, .gpx, Litchi .csv, "
+                        ".geojson; --to wpml for DJI), at the vehicle's altitude and cruise speed")
+    p.add_argument("--route", type=int, metavar="K", help="with --plan-out: the route (default: the least people)")
+    p.add_argument("--to", dest="to_format", choices=("qgc", "wpl", "kml", "kmz", "gpx", "litchi", "wpml", "geojson"),
+                   metavar="FMT", help="with --plan-out: its format (default: from the extension)")
+    p.add_argument("--vehicle", metavar="NAME", help="with --plan-out: the vehicle whose altitude and speed it flies "
+                                                     "(default: the scenario's)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=_cmd_pareto)
 

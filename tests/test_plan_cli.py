@@ -84,3 +84,29 @@ def test_assess_with_a_grid_file_and_no_scenario(plan_file, tmp_path, capsys):
     assert status == 2 and "--scenario NAME" in err and "--grid FILE" in err
     status, _, err = run(capsys, "assess", "--plan", path, "--scenario", "synthetic-city", "--zones", grid_path)
     assert status == 2 and "--zones applies with --grid" in err
+
+
+def test_pareto_ends_in_lonlat_and_a_route_written_as_a_plan(tmp_path, capsys):
+    from core.crs import transformer
+    from core.scenarios import get_scenario
+
+    sc = get_scenario("synthetic-city")
+    to_lonlat = transformer(f"EPSG:{sc.grid.crs}", "OGC:CRS84")
+    (slon, slat), (glon, glat) = (to_lonlat.transform(*sc.start), to_lonlat.transform(*sc.goal))
+    status, out, err = run(capsys, "pareto", "--scenario", "synthetic-city", "--json")
+    assert status == 0, err
+    metres = json.loads(out)
+    status, out, err = run(capsys, "pareto", "--scenario", "synthetic-city", "--start-lonlat", slon, slat,
+                           "--goal-lonlat", glon, glat, "--json", "--plan-out", tmp_path / "route.geojson")
+    assert status == 0, err
+    lonlat = json.loads(out)
+    assert [r["length_m"] for r in lonlat["routes"]] == pytest.approx([r["length_m"] for r in metres["routes"]])
+    written = FlightPlan.read(tmp_path / "route.geojson")
+    least = min(lonlat["routes"], key=lambda r: r["people"])
+    assert written.n_segments + 1 == len(least["vertices"]) and written.vehicle == sc.vehicle
+    status, _, err = run(capsys, "pareto", "--scenario", "synthetic-city", "--start", *sc.start, "--start-lonlat",
+                         slon, slat)
+    assert status == 2 and "not both" in err
+    status, _, err = run(capsys, "pareto", "--scenario", "synthetic-city", "--plan-out", tmp_path / "x.geojson",
+                         "--route", 100000)
+    assert status == 2 and "--route must be 0 to" in err
