@@ -315,6 +315,18 @@ def test_do_jump_for_ever_and_to_nowhere_are_refused():
         read_qgc(json.dumps(nowhere).encode(), unroll_jumps=True)
 
 
+def test_points_are_bounded_while_flying(monkeypatch):
+    from core.flightplan.geojson import KeywordError
+
+    with pytest.raises(KeywordError, match=r"m\.plan has more than 4 points \(at item 2.*max_points="):
+        read_qgc(jump_mission(), unroll_jumps=True, max_points=4)
+    calls = []
+    monkeypatch.setattr(_mavlink, "heights_above_ground", lambda *a, **k: calls.append(1))
+    with pytest.raises(KeywordError):
+        read_qgc(jump_mission(), unroll_jumps=True, max_points=4)
+    assert calls == []  # refused before any height was converted
+
+
 def test_unrolling_is_bounded(monkeypatch):
     monkeypatch.setattr(_mavlink, "MAX_UNROLLED_ITEMS", 10)
     with pytest.raises(PlanFileError, match=r"more than 10 items.*MAX_UNROLLED_ITEMS"):

@@ -43,7 +43,8 @@ Reading
 * **DO_JUMP** (177) is refused unless ``unroll_jumps=True`` (``--unroll-jumps``): then the jump is
   flown as the autopilot does, ``repeat`` more times (a repeat of -1, for ever, is refused), with
   jump counters that never reset (ArduPilot, PX4). Unrolling walks at most
-  :data:`MAX_UNROLLED_ITEMS` items.
+  :data:`MAX_UNROLLED_ITEMS` items, and a mission flies at most ``max_points=`` points (checked
+  while flying it, before any height is converted).
 * **Speeds.** DO_CHANGE_SPEED (178) sets the speed of the segments after it — from the last point
   before it onwards — to param2 [m/s] (ground speed and airspeed alike: skyrisk flies without wind
   here); param2 = -1 leaves the speed unchanged, -2 returns to the default. A climb or descent
@@ -364,10 +365,14 @@ def fly_mission(items, *, home, home_elevation, where: str, fmt: str, options: R
     flight = _Flight()
     flight.add(home[0], home[1], 0.0, "above_ground", "home", None, own=False)
     ended_by = None
-    order = list(_walk(items, where, options.unroll_jumps))
-    for k in order:
+    for k in _walk(items, where, options.unroll_jumps):
         item = items[k]
         c = item.command
+        if len(flight.lon) > options.max_points:  # before the heights and the plan, not after
+            from core.flightplan.geojson import KeywordError
+
+            raise KeywordError(f"{where} has more than {options.max_points:,} points (at {item.label}; an assessment "
+                               "takes about 1.5 ms per segment)", "max_points", "pass {option}N to raise the bound")
         if ended_by is not None:
             if c in FLOWN:
                 skip(item, f"after the mission ended at {ended_by}; not flown")
