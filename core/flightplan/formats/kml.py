@@ -86,19 +86,23 @@ import math
 import re
 import xml.etree.ElementTree as ET
 import zipfile
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 
 import numpy as np
 
 from core.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions, heights_above_ground
+from core.flightplan.formats._kmlxml import KML_NAMESPACE, KML_NAMESPACES
+from core.flightplan.formats._kmlxml import check_count as _check_count
+from core.flightplan.formats._kmlxml import float_text as _fmt
+from core.flightplan.formats._kmlxml import is_kml as _is_kml
+from core.flightplan.formats._kmlxml import number as _number
+from core.flightplan.formats._kmlxml import split_tag as _split
+from core.flightplan.formats._kmlxml import xml_root as _xml_root
+from core.flightplan.formats._kmlxml import zip_member as _zip_member
+from core.flightplan.formats._kmlxml import zip_names as _zip_names
 from core.flightplan.geojson import short_repr
 
-__all__ = ["KML_NAMESPACES", "GX_NAMESPACE", "ALTITUDE_MODES", "SKYRISK_DATA"]
-
-KML_NAMESPACE = "http://www.opengis.net/kml/2.2"
-KML_NAMESPACES = (KML_NAMESPACE, "http://earth.google.com/kml/2.0", "http://earth.google.com/kml/2.1",
-                  "http://earth.google.com/kml/2.2", "")
-"""Namespaces whose elements are read as KML: OGC KML 2.2, Google's older ones, and none."""
+__all__ = ["ALTITUDE_MODES", "GX_NAMESPACE", "KML_NAMESPACES", "SKYRISK_DATA"]
 
 GX_NAMESPACE = "http://www.google.com/kml/ext/2.2"
 """Google's KML extension namespace (``gx:Track``, ``gx:altitudeMode``)."""
@@ -111,83 +115,9 @@ SKYRISK_DATA = ("skyrisk:speeds", "skyrisk:times", "skyrisk:vehicle")
 """Names of the ``ExtendedData/Data`` elements skyrisk writes and reads back."""
 
 _ZIP_MAGIC = b"PK\x03\x04"
-_ENTITY = tuple("<!ENTITY".encode(codec) for codec in ("utf-8", "utf-16-le", "utf-16-be"))
-
-
-# --- shared with core.flightplan.formats.wpml ------------------------------------------------------------
-def _max_bytes() -> int:
-    from core.flightplan.formats import MAX_PLAN_BYTES
-
-    return MAX_PLAN_BYTES
-
-
-def _xml_root(data: bytes, where: str) -> ET.Element:
-    """The root element of an XML document, refusing entity declarations (entity expansion bombs)."""
-    if any(marker in data for marker in _ENTITY):
-        raise PlanFileError(f"{where}: declares XML entities (<!ENTITY); KML and WPML need none, and their "
-                            "expansion is refused")
-    try:
-        return ET.fromstring(data)
-    except ET.ParseError as exc:
-        raise PlanFileError(f"{where}: is not well-formed XML ({exc})") from None
-
-
-def _zip_names(data: bytes, where: str) -> tuple[zipfile.ZipFile, list[str]]:
-    try:
-        z = zipfile.ZipFile(io.BytesIO(data))
-        return z, z.namelist()
-    except (zipfile.BadZipFile, OSError) as exc:
-        raise PlanFileError(f"{where}: is not a readable zip archive ({exc})") from None
-
-
-def _zip_member(z: zipfile.ZipFile, name: str, where: str) -> bytes:
-    """One member's bytes, refusing one larger than MAX_PLAN_BYTES before (and while) inflating it."""
-    limit = _max_bytes()
-    info = z.getinfo(name)
-    if info.file_size > limit:
-        raise PlanFileError(f"{where}: {name} is {info.file_size:,} bytes uncompressed, more than the "
-                            f"{limit:,} read")
-    try:
-        with z.open(info) as f:
-            out = f.read(limit + 1)  # the size in the header may lie; never inflate beyond the bound
-    except (zipfile.BadZipFile, RuntimeError, NotImplementedError, OSError, EOFError) as exc:
-        raise PlanFileError(f"{where}: {name} cannot be extracted ({exc})") from None
-    if len(out) > limit:
-        raise PlanFileError(f"{where}: {name} inflates to more than the {limit:,} bytes read")
-    return out
-
-
-def _split(tag) -> tuple[str, str]:
-    """(namespace, local name) of an element's tag; comments and processing instructions give ('', '')."""
-    if not isinstance(tag, str):
-        return "", ""
-    if tag.startswith("{"):
-        ns, _, local = tag[1:].partition("}")
-        return ns, local
-    return "", tag
-
-
-def _number(text: str, what: str) -> float:
-    """A finite float from a file's text; a PlanFileError-ready ValueError naming ``what`` otherwise."""
-    try:
-        value = float(text)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what} is {short_repr(text)}, not a number") from None
-    if not math.isfinite(value):
-        raise ValueError(f"{what} is {short_repr(text)}, not a finite number")
-    return value
-
-
-def _fmt(value: float) -> str:
-    return repr(float(value))
 
 
 # --- reading ---------------------------------------------------------------------------------------------
-def _is_kml(el, local: str) -> bool:
-    ns, name = _split(el.tag)
-    return name == local and ns in KML_NAMESPACES
-
-
 def _is_gx(el, local: str) -> bool:
     ns, name = _split(el.tag)
     return name == local and ns == GX_NAMESPACE
@@ -262,7 +192,7 @@ def _track_coords(track, label: str) -> tuple[list[tuple[float, ...]], list[floa
         except ValueError:
             raise PlanFileError(f"{label}: when[{k}] is {short_repr(w)}, not an ISO 8601 date and time") from None
         if t.tzinfo is None:
-            t = t.replace(tzinfo=timezone.utc)
+            t = t.replace(tzinfo=UTC)
         times.append(t.timestamp())
     return coords, times
 
@@ -307,7 +237,7 @@ def _label(where: str, index: int, name: str | None, path=None) -> str:
 
 def _implied_speeds(points) -> tuple[list[float], int]:
     """Each segment's 3-D length / duration; MIN_SPEED_M_S for a zero-length (hover) segment."""
-    from core.flightplan.plan import MIN_SPEED_M_S, FlightPlan, SPEED_RANGE, Waypoint
+    from core.flightplan.plan import MIN_SPEED_M_S, SPEED_RANGE, FlightPlan, Waypoint
 
     # The segments' geometry as FlightPlan computes it, so the speed is the one its check recomputes;
     # the fastest speed keeps this untimed copy within the plan's longest duration.
@@ -386,6 +316,7 @@ def read(data: bytes, where: str, options: ReadOptions) -> PlanFile:
                             "(take-off and landing)")
     extra = _extended(pm, label)
     n = len(coords)
+    _check_count(n, options, label)
     mode = _altitude_mode(path, label)
     written_by_skyrisk = "skyrisk:speeds" in extra
     has_z = [len(c) == 3 for c in coords]

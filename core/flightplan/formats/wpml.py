@@ -86,20 +86,25 @@ import zipfile
 import numpy as np
 
 from core.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions, heights_above_ground
-from core.flightplan.formats.kml import (
-    KML_NAMESPACE,
-    _fmt,
-    _is_kml,
-    _number,
-    _split,
-    _xml_root,
-    _zip_member,
-    _zip_names,
-)
+from core.flightplan.formats._kmlxml import KML_NAMESPACE
+from core.flightplan.formats._kmlxml import check_count as _check_count
+from core.flightplan.formats._kmlxml import float_text as _fmt
+from core.flightplan.formats._kmlxml import is_kml as _is_kml
+from core.flightplan.formats._kmlxml import number as _number
+from core.flightplan.formats._kmlxml import split_tag as _split
+from core.flightplan.formats._kmlxml import xml_root as _xml_root
+from core.flightplan.formats._kmlxml import zip_member as _zip_member
+from core.flightplan.formats._kmlxml import zip_names as _zip_names
 from core.flightplan.geojson import short_repr
 
-__all__ = ["WPML_NAMESPACE", "WPML_NAMESPACE_PATTERN", "EXECUTE_HEIGHT_MODES", "TEMPLATE_HEIGHT_MODES",
-           "WAYLINES", "TEMPLATE"]
+__all__ = [
+    "EXECUTE_HEIGHT_MODES",
+    "TEMPLATE",
+    "TEMPLATE_HEIGHT_MODES",
+    "WAYLINES",
+    "WPML_NAMESPACE",
+    "WPML_NAMESPACE_PATTERN",
+]
 
 WPML_NAMESPACE = "http://www.dji.com/wpmz/1.0.2"
 """The namespace written (DJI's current WPML API reference)."""
@@ -199,12 +204,13 @@ def _folder(doc: _Doc):
     return with_points[0]
 
 
-def _waypoints(doc: _Doc, folder, template: bool, warnings: list) -> list[dict]:
+def _waypoints(doc: _Doc, folder, template: bool, warnings: list, options: ReadOptions) -> list[dict]:
     """[{lon, lat, height, speed, label}] in wpml:index order."""
     auto_speed = doc.number(folder, "autoFlightSpeed", f"{doc.where}: Folder")
     global_height = doc.number(folder, "globalHeight", f"{doc.where}: Folder") if template else None
     out, third = [], []
     placemarks = folder.findall(f"{{{KML_NAMESPACE}}}Placemark")
+    _check_count(len(placemarks), options, doc.where)
     for k, pm in enumerate(placemarks):
         label = f"{doc.where}: Placemark {k}"
         point = pm.find(f"{{{KML_NAMESPACE}}}Point")
@@ -298,7 +304,7 @@ def read(data: bytes, where: str, options: ReadOptions) -> PlanFile:
     if mode not in modes:
         raise PlanFileError(f"{doc.where}: Folder {field} is {short_repr(mode)}; WPML defines "
                             f"{', '.join(modes)}")
-    points = _waypoints(doc, folder, template, warnings)
+    points = _waypoints(doc, folder, template, warnings, options)
     if len(points) < 2:
         raise PlanFileError(f"{doc.where}: holds {len(points)} waypoint(s); a flight plan needs at least two")
     lon = np.array([p["lon"] for p in points])
@@ -340,18 +346,14 @@ def read(data: bytes, where: str, options: ReadOptions) -> PlanFile:
             wps.append(Waypoint(p["lon"], p["lat"], h_agl[k]))
         except ValueError as exc:
             raise PlanFileError(f"{p['label']}: {exc}") from None
-    for k, v in enumerate(speeds):
-        if not v > 0:
-            raise PlanFileError(f"{points[k]['label']}: wpml:waypointSpeed (or autoFlightSpeed) is {v!r}; a speed "
-                                "must be > 0 m/s")
     try:
         plan = FlightPlan.from_points(wps, speeds, name=options.name, vehicle=options.vehicle)
     except ValueError as exc:
         msg = str(exc)
         m = re.match(r"speeds\[(\d+)\]", msg)
         if m:
-            msg = f"{points[int(m.group(1))]['label']}: wpml:waypointSpeed" + msg[m.end():]
-        raise PlanFileError(f"{doc.where}: {msg}") from None
+            msg = f"{points[int(m.group(1))]['label']}: its speed (wpml:waypointSpeed or autoFlightSpeed)" + msg[m.end():]
+        raise PlanFileError(msg if m else f"{doc.where}: {msg}") from None
     return PlanFile(plan, "wpml", tuple(warnings), reference, conversion,
                     home=None if home is None else (home[0], home[1], None))
 
