@@ -34,7 +34,7 @@ Reading
   (``circle: {center: [lat, lon], radius}`` [m]) becomes ``(kind, geometry)`` in
   :attr:`PlanFile.geofence`, kind ``"inclusion"`` or ``"exclusion"`` from its ``inclusion`` flag,
   geometry a lon/lat shapely Polygon; a circle is its geodesic :data:`CIRCLE_VERTICES`-gon (inside
-  the circle by at most 0.012 % of its radius).
+  the circle by at most 0.03 % of its radius).
 * **rallyPoints** (version 2): ``points: [[lat, lon, alt relative to home], ...]`` become (lon,
   lat, height above ground) in :attr:`PlanFile.rally_points`, converted as the mission's heights.
 * Refused, naming the file and the field: what is not JSON, not an object, another ``fileType``,
@@ -70,7 +70,7 @@ __all__ = ["ALTITUDE_MODES", "CIRCLE_VERTICES"]
 
 CIRCLE_VERTICES = 128
 """Vertices of the polygon a geofence circle becomes (its sides lie within r·(1 − cos(π/128)),
-0.012 % of the radius, of the circle)."""
+0.03 % of the radius, of the circle)."""
 
 ALTITUDE_MODES = {1: "home", 2: "amsl", 3: "above_ground", 4: "above_ground"}
 """QGC ``AltitudeMode`` → what ``Altitude`` is measured from (0, "mixed", is no item's mode)."""
