@@ -38,6 +38,7 @@ _OPTION_OF_KEYWORD = {
     "max_points": "--max-points ",
     "max_extent_m": "--max-extent ",
     "max_vertices": "--max-vertices ",
+    "select": "--select ",
 }
 # The defaults of those options, written out so that the parser imports no model (tests check
 # that they agree with core.flightplan).

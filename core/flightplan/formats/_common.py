@@ -77,6 +77,8 @@ class ReadOptions:
         Most points a plan may have (a recorded track of a day has tens of thousands: raise it).
     max_extent_m : float, default :data:`core.flightplan.plan.DEFAULT_MAX_EXTENT_M`
         Farthest a point may lie from the take-off [m].
+    select : str, optional
+        Which of several routes or tracks to read (GPX: ``"rte 0"``, ``"trk 1"`` or its name).
     """
 
     speed: float | None = None
@@ -90,6 +92,7 @@ class ReadOptions:
     vehicle: str | None = None
     max_points: int = 10_000
     max_extent_m: float = 1_000_000.0
+    select: str | None = None
 
     def __post_init__(self):
         if isinstance(self.max_points, (bool, np.bool_)) or not isinstance(self.max_points, (int, np.integer)) \

@@ -38,6 +38,8 @@ def add_read_arguments(p, *, skip=()) -> None:
         "--max-points": dict(type=int, metavar="N", help="most points a plan may have (default 10,000)"),
         "--max-extent": dict(type=float, metavar="M", help="farthest a point may lie from the take-off [m] "
                                                            "(default 1,000 km)"),
+        "--select": dict(metavar="ITEM", help="which of several routes or tracks to read (GPX: 'rte 0', 'trk 1' "
+                                              "or its name)"),
     }
     for flag, kw in wanted.items():
         if flag not in skip:
@@ -58,6 +60,7 @@ def read_options(args, vehicle):
         unroll_jumps=bool(getattr(args, "unroll_jumps", False)),
         max_points=DEFAULT_MAX_POINTS if max_points is None else max_points,
         max_extent_m=DEFAULT_MAX_EXTENT_M if max_extent is None else max_extent,
+        select=getattr(args, "select", None),
     )
 
 

@@ -270,7 +270,7 @@ def read(data: bytes, where: str, options: ReadOptions, *, select: str | None = 
         The file, for messages.
     options : ReadOptions
     select : str, optional
-        Which route or track to read when the file holds several: ``"rte N"``, ``"trk N"`` (N
+        Which route or track to read when the file holds several (default ``options.select``): ``"rte N"``, ``"trk N"`` (N
         counts the file's routes, or tracks, from 0, empty ones included) or its ``<name>``.
 
     Returns
@@ -291,7 +291,7 @@ def read(data: bytes, where: str, options: ReadOptions, *, select: str | None = 
     if gpx.waypoints:
         names = ", ".join(f"wpt {i}" + (f" {w.name!r}" if w.name else "") for i, w in enumerate(gpx.waypoints))
         warnings.append(f"{where}: waypoints are not part of a route or track and are not flown: {names}")
-    c = _choose(_candidates(gpx, warnings, where), select, where)
+    c = _choose(_candidates(gpx, warnings, where), options.select if select is None else select, where)
     here = f"{where}: {c['label']}"
     lat, lon, ele, agl, ext_speed, times, seg_of, idx_in, segments = _gather(c, here)
     n = lat.size
