@@ -213,13 +213,28 @@ def test_kml_reader_agrees_with_gdal_on_hand_written_files(tmp_path_factory, n, 
 def test_kml_refuses_several_paths_and_lists_them():
     body = line_placemark("1,2,10 1.01,2,10", name="first") + line_placemark("3,4,10 3.01,4,10", name="second")
     with pytest.raises(PlanFileError, match=r"2 paths \(placemark 0 'first' LineString; placemark 1 'second' "
-                                            r"LineString\).*keep only the path to fly"):
+                                            r"LineString\); skyrisk reads one flight plan per file"):
         read_kml(kml_doc(body))
     two = ("<Placemark><name>pair</name><MultiGeometry><LineString><altitudeMode>relativeToGround</altitudeMode>"
            "<coordinates>1,2,10 1.01,2,10</coordinates></LineString><LineString><coordinates>3,4,5 3.1,4,5"
            "</coordinates></LineString></MultiGeometry></Placemark>")
     with pytest.raises(PlanFileError, match="2 paths"):
         read_kml(kml_doc(two))
+
+
+def test_kml_select_names_the_placemark_to_read():
+    import dataclasses
+
+    if "select" not in {f.name for f in dataclasses.fields(ReadOptions)}:
+        pytest.skip("this version of ReadOptions has no select")
+    body = line_placemark("1,2,10 1.01,2,10", name="first") + line_placemark("3,4,10 3.01,4,10", name="second")
+    with pytest.raises(PlanFileError, match=r"2 paths .*pass select= 'placemark N' or the placemark's name"):
+        read_kml(kml_doc(body))
+    assert read_kml(kml_doc(body), ReadOptions(speed=5.0, select="placemark 1")).plan.points[0].lon == 3.0
+    assert read_kml(kml_doc(body), ReadOptions(speed=5.0, select="first")).plan.points[0].lon == 1.0
+    with pytest.raises(PlanFileError, match=r"select 'third' names no placemark with a path; the file's are: "
+                                            r"placemark 0 'first', placemark 1 'second'"):
+        read_kml(kml_doc(body), ReadOptions(speed=5.0, select="third"))
 
 
 def test_kml_refuses_a_file_without_a_path():

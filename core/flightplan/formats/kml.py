@@ -13,7 +13,9 @@ plan's points in file order, the first the take-off, the last the landing (KML h
 Placemarks without a path (``Point``, ``Polygon``, ...) are skipped and listed in the warnings with
 their index (0-based, in document order, over all Placemarks) and name. A file with no path, or with
 more than one (several Placemarks, or a MultiGeometry with several lines: joining them would fly
-legs the file does not hold), is refused with a message listing every path found.
+legs the file does not hold), is refused with a message listing every path found, unless
+``select=`` names the placemark to read (``"placemark N"``, its index, or its ``name``; where
+:class:`~core.flightplan.formats.ReadOptions` has ``select``) and that placemark holds one path.
 KML 2.2 (``http://www.opengis.net/kml/2.2``), the older Google namespaces
 ``http://earth.google.com/kml/2.0``/``2.1``/``2.2`` and namespace-less files are read; the gx
 extension is ``http://www.google.com/kml/ext/2.2``.
@@ -81,6 +83,7 @@ refused before it is inflated (a zip bomb).
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import math
 import re
@@ -254,6 +257,16 @@ def _implied_speeds(points) -> tuple[list[float], int]:
     return speeds, hovers
 
 
+def _selected(found: list, select, where: str) -> list:
+    """The paths of the placemark ``select`` names: ``"placemark N"`` (its index) or its name."""
+    m = re.fullmatch(r"\s*placemark\s+(\d+)\s*", select) if isinstance(select, str) else None
+    hits = [f for f in found if (f[0] == int(m.group(1)) if m else f[1] == select)]
+    if not hits:
+        names = ", ".join(f"placemark {i}" + (f" {short_repr(n)}" if n else "") for i, n, _, _ in found[:20])
+        raise PlanFileError(f"{where}: select {select!r} names no placemark with a path; the file's are: {names}")
+    return hits
+
+
 def _document(data: bytes, where: str) -> tuple[bytes, str]:
     """The KML document's bytes (the KMZ member for a zip) and the name to quote in messages."""
     if not data.startswith(_ZIP_MAGIC):
@@ -299,12 +312,17 @@ def read(data: bytes, where: str, options: ReadOptions) -> PlanFile:
     if not found:
         raise PlanFileError(f"{where}: holds no LineString or gx:Track in a Placemark, so no path to fly "
                             f"({len(placemarks)} placemark(s))")
+    select = getattr(options, "select", None)  # ReadOptions.select, where this version has it
+    if select is not None:
+        found = _selected(found, select, where)
     if len(found) > 1:
         listed = "; ".join(f"placemark {i}" + (f" {short_repr(n)}" if n else "") + f" "
                            f"{'gx:Track' if _is_gx(p, 'Track') else 'LineString'}" for i, n, _, p in found[:20])
         more = f"; and {len(found) - 20} more" if len(found) > 20 else ""
+        remedy = ("pass select= 'placemark N' or the placemark's name to read one" if
+                  any(f.name == "select" for f in dataclasses.fields(options)) else "keep only the path to fly")
         raise PlanFileError(f"{where}: holds {len(found)} paths ({listed}{more}); skyrisk reads one flight plan "
-                            "per file: keep only the path to fly")
+                            f"per file: {remedy}")
     index, pm_name, pm, path = found[0]
     label = _label(where, index, pm_name, path)
     if _is_gx(path, "Track"):
