@@ -154,9 +154,10 @@ def _geometry_kinds(el) -> str:
     return ", ".join(kinds) if kinds else "no geometry"
 
 
-def _line_coords(line, label: str) -> list[tuple[float, ...]]:
+def _line_coords(line, label: str, options: ReadOptions) -> list[tuple[float, ...]]:
     text = _text(_child(line, "coordinates")) or ""
     tokens = re.sub(r"\s*,\s*", ",", text).split()
+    _check_count(len(tokens), options, label)  # before converting a single number
     coords = []
     for k, token in enumerate(tokens):
         parts = token.split(",")
@@ -169,7 +170,8 @@ def _line_coords(line, label: str) -> list[tuple[float, ...]]:
     return coords
 
 
-def _track_coords(track, label: str) -> tuple[list[tuple[float, ...]], list[float] | None]:
+def _track_coords(track, label: str, options: ReadOptions) -> tuple[list[tuple[float, ...]], list[float] | None]:
+    _check_count(sum(1 for c in track if _is_gx(c, "coord")), options, label)
     coords, whens = [], []
     for c in track:
         if _is_gx(c, "coord"):
@@ -326,15 +328,14 @@ def read(data: bytes, where: str, options: ReadOptions) -> PlanFile:
     index, pm_name, pm, path = found[0]
     label = _label(where, index, pm_name, path)
     if _is_gx(path, "Track"):
-        coords, times = _track_coords(path, label)
+        coords, times = _track_coords(path, label, options)
     else:
-        coords, times = _line_coords(path, label), None
+        coords, times = _line_coords(path, label, options), None
     if len(coords) < 2:
         raise PlanFileError(f"{label}: holds {len(coords)} position(s); a flight plan needs at least two "
                             "(take-off and landing)")
     extra = _extended(pm, label)
     n = len(coords)
-    _check_count(n, options, label)
     mode = _altitude_mode(path, label)
     written_by_skyrisk = "skyrisk:speeds" in extra
     has_z = [len(c) == 3 for c in coords]
