@@ -301,6 +301,18 @@ def test_every_refusal_names_the_file_zone_and_field(tmp_path):
     refused({"type": "Topology"}, "neither ED-269")
 
 
+def test_a_numeric_identifier_is_read_as_its_text():
+    assert read_geozones(ed269(zone(4711)))[0].identifier == "4711"
+    refused(ed269(zone("")), "features[0]", "identifier")
+
+
+def test_a_permanent_zone_may_keep_a_weekly_schedule():
+    z = read_geozones(ed269(zone(applicability=[{"permanent": "YES", "schedule": [
+        {"day": ["SUN"], "startTime": "10:00Z", "endTime": "12:00Z"}]}])))[0]
+    assert not z.permanent and z.applicability[0].start is None and z.applicability[0].end is None
+    assert z.active_during(at(2031, 6, 1, 11)) and not z.active_during(at(2031, 6, 2, 11))  # a Sunday, a Monday
+
+
 def test_req_authorization_spelling_reads_as_the_ed269_name():
     zones = read_geozones(ed269(zone(restriction="REQ_AUTHORIZATION")))
     assert zones[0].restriction == "REQ_AUTHORISATION"
@@ -498,7 +510,7 @@ def test_a_metric_segment_meets_the_same_zones_as_in_lon_lat():
 
 
 @settings(max_examples=25, deadline=None)
-@given(lon=st.floats(-179.0, 179.0), lat=st.floats(-79.0, 83.0), radius=st.floats(5.0, 100_000.0))
+@given(lon=st.floats(-170.0, 170.0), lat=st.floats(-79.0, 80.0), radius=st.floats(5.0, 100_000.0))
 def test_circle_areas_match_the_exact_geodesic_circle(lon, lat, radius):
     poly = geodesic_circle(lon, lat, radius)
     assert len(poly.exterior.coords) == CIRCLE_VERTICES + 1

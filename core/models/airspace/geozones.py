@@ -15,7 +15,8 @@ ones are refused unread); a UTF-8 byte-order mark is skipped (and listed in the 
 and Infinity are not JSON and are refused.
 
 * **ED-269** ([1]): an object with ``features``, a list of ``UASZoneVersion`` objects, each with
-  ``identifier`` (a non-empty string, required), ``name`` and ``message`` (strings, optional),
+  ``identifier`` (a non-empty string, required; a number is read as its text), ``name`` and
+  ``message`` (strings, optional),
   ``restriction`` (required), ``applicability`` (required, a non-empty list) and ``geometry``
   (required, a non-empty list of ``UASZoneAirspaceVolume``: ``uomDimensions`` ``M`` or ``FT``,
   ``lowerLimit`` with ``lowerVerticalReference``, ``upperLimit`` with ``upperVerticalReference``,
@@ -30,7 +31,7 @@ and Infinity are not JSON and are refused.
   ``Polygon``, a ``MultiPolygon``, a ``Point`` with ``extent`` ``{"subType": "Circle",
   "radius"}`` (metres, along the ellipsoid) or a ``GeometryCollection`` of those, each carrying a
   ``layer`` ``{"upper", "upperReference", "lower", "lowerReference", "uom"}`` (``uom`` ``m`` or
-  ``ft``).
+  ``ft``). A collection inside a collection is refused; so are lines and points without a circle.
 
 Which is which: an object whose ``type`` is ``FeatureCollection`` is ED-318, any other object
 with ``features`` is ED-269. The typed models of the ``uas-standards`` package
