@@ -64,8 +64,8 @@ the zone's identifier, its index in ``features`` and the field.
   self-intersecting (invalid) polygon, one of zero area or one spanning more than 180° of
   longitude (across the antimeridian) is refused.
 * Circles become polygons of :data:`CIRCLE_VERTICES` vertices by :func:`geodesic_circle`: a
-  buffer in the local UTM zone (:func:`core.crs.utm_epsg_for`), each vertex then moved along its
-  direction so that its geodesic distance from the centre is exact, back to lon/lat. The polygon
+  buffer in the local UTM zone (:func:`core.crs.utm_epsg_for`), back to lon/lat, each vertex
+  then moved along its geodesic from the centre so that its distance is exact. The polygon
   circumscribes the circle (its edges touch the circle), so it contains the zone (up to the
   sag of its straight lon/lat edges against geodesics: below 1 mm for radii up to 5 km, 6 cm at
   50 km) and its area exceeds the circle's by tan(π/n)/(π/n) − 1, 5·10⁻⁵ for n = 256. Radii
@@ -577,9 +577,9 @@ def geodesic_circle(lon: float, lat: float, radius_m: float, vertices: int = CIR
     """The polygon in lon/lat that circumscribes the geodesic circle of ``radius_m`` about (lon, lat).
 
     A buffer in the local UTM zone (:func:`core.crs.utm_epsg_for`) of radius
-    ``radius_m / cos(π/n)``, its vertices then moved along their UTM directions until each lies at
-    that geodesic distance (WGS 84) from the centre (the UTM metre is not a ground metre: the scale
-    is 0.9996 to about 1.001), transformed back to lon/lat. Its edges touch the circle from outside:
+    ``radius_m / cos(π/n)``, transformed back to lon/lat, each vertex then moved along the geodesic
+    from the centre through it to that geodesic distance (WGS 84) exactly (the UTM metre is not a
+    ground metre: the scale is 0.9996 to about 1.001). Its edges touch the circle from outside:
     it contains the circle (up to the sag of straight lon/lat edges against geodesics, 0.1 mm at
     3 km, 6 cm at 50 km, 0.4 m at 200 km), and its area is the circle's times tan(π/n)/(π/n)
     (1 + 5·10⁻⁵ for n = 256).
@@ -602,7 +602,7 @@ def geodesic_circle(lon: float, lat: float, radius_m: float, vertices: int = CIR
     ------
     ValueError
         On a centre out of range or outside the UTM zones, a radius ≤ 0 or beyond the bound, a
-        circle across the antimeridian, or a bad ``vertices``.
+        circle across the antimeridian or a pole, or a bad ``vertices``.
     """
     lon = finite_scalar("lon", lon)
     lat = finite_scalar("lat", lat)
@@ -618,21 +618,16 @@ def geodesic_circle(lon: float, lat: float, radius_m: float, vertices: int = CIR
     cx, cy = fwd.transform(lon, lat)
     reach = radius / math.cos(math.pi / n)
     ring = np.asarray(Point(cx, cy).buffer(reach, quad_segs=n // 4).exterior.coords)[:-1]
-    xs, ys = ring[:, 0].copy(), ring[:, 1].copy()
-    for _ in range(3):  # the scale varies little over a circle: each pass gains about 4 digits
-        lons, lats = inv.transform(xs, ys)
-        _, _, dist = geod().inv(np.full(n, lon), np.full(n, lat), lons, lats)
-        f = reach / np.asarray(dist, dtype=np.float64)
-        xs = cx + (xs - cx) * f
-        ys = cy + (ys - cy) * f
-    lons, lats = inv.transform(xs, ys)
+    lons, lats = inv.transform(ring[:, 0], ring[:, 1])
+    # The UTM metre is not a ground metre: keep each vertex's direction from the centre and put
+    # it at the exact geodesic distance along it.
+    centre_lon, centre_lat = np.full(n, lon), np.full(n, lat)
+    azimuth, _, _ = geod().inv(centre_lon, centre_lat, lons, lats)
+    lons, lats, _ = geod().fwd(centre_lon, centre_lat, azimuth, np.full(n, reach))
     lons = np.asarray(lons, dtype=np.float64)
-    lats = np.asarray(lats, dtype=np.float64)
     if not (np.isfinite(lons).all() and np.isfinite(lats).all()) or lons.max() - lons.min() > 180.0:
         raise ValueError(f"the circle of radius {radius:,.0f} m about ({lon}, {lat}) crosses the antimeridian or "
-                         "leaves the UTM zone's domain")
-    if lats.max() > 90.0 or lats.min() < -90.0:
-        raise ValueError(f"the circle of radius {radius:,.0f} m about ({lon}, {lat}) reaches a pole")
+                         "a pole")
     return Polygon(np.column_stack([lons, lats]))
 
 
