@@ -228,7 +228,7 @@ def _lonlat_ends(args, grid) -> None:
 
 def _write_route_plan(args, grid, frontier, routes) -> None:
     """--plan-out: route --route (default the least-people one) as a flight plan in any format."""
-    from core.flightplan.formats import write_plan
+    from core.flightplan.formats import flyable, format_of, write_plan
     from core.flightplan.plan import FlightPlan
     from core.models.vehicles import get_vehicle
 
@@ -240,7 +240,7 @@ def _write_route_plan(args, grid, frontier, routes) -> None:
     v = get_vehicle(args.vehicle or getattr(args, "scenario_vehicle", None) or "delivery_drone")
     plan = FlightPlan.from_vertices(frontier.routes[k].vertices, grid.crs, v.altitude, v.cruise_speed,
                                     name=f"skyrisk route {k}", vehicle=v.name)
-    write_plan(plan, args.plan_out, args.to_format)
+    write_plan(flyable(plan, args.to_format or format_of(args.plan_out)), args.plan_out, args.to_format)
 
 
 def _cmd_pareto(args) -> int:

@@ -24,7 +24,7 @@ import ipywidgets as widgets
 
 from . import _format as fmt
 from ._guard import Syncing, guarded
-from .exports import data_url, geojson_text
+from .exports import data_url, geojson_text, route_downloads
 from .state import MAX_SIGMA_CELLS, MAX_UPLOAD_BYTES
 
 __all__ = ["ControlsView"]
@@ -108,7 +108,8 @@ class ControlsView:
                                               tooltip="the exact frontier between the selected route's neighbours "
                                               "on the lower hull (seconds, where the whole exact frontier is "
                                               "out of reach)", disabled=True, layout=lay), "skyrisk-refine")
-        self.upload = _classed(widgets.FileUpload(accept=".geojson,.json", multiple=False,
+        self.upload = _classed(widgets.FileUpload(accept=".geojson,.json,.plan,.waypoints,.txt,.kml,.kmz,.gpx,.csv",
+                                                  multiple=False,
                                                   description="upload plan", tooltip="A GeoJSON flight plan or LineString "
                                                   f"(at most {MAX_UPLOAD_BYTES // 1000:,} kB)"),
                                "skyrisk-upload")
@@ -346,11 +347,14 @@ class ControlsView:
             except ValueError as exc:
                 self.download_geojson.value = f"<small>{html.escape(str(exc))}</small>"
             else:
-                name = f"skyrisk-route-{s.selected_route}.geojson"
+                name = f"skyrisk-route-{s.selected_route}"
+                others = " · ".join(
+                    f'<a class="skyrisk-download-other" download="{name}{ext}" href="{data_url(raw, mime)}">{label}</a>'
+                    for label, ext, mime, raw in route_downloads(s.selected_route_plan()))
                 self.download_geojson.value = (
-                    f'<a class="skyrisk-download-link" download="{name}" '
+                    f'<a class="skyrisk-download-link" download="{name}.geojson" '
                     f'href="{data_url(text, "application/geo+json")}">⬇ route {s.selected_route} as GeoJSON '
-                    f"flight plan</a>")
+                    f"flight plan</a>" + (f"<br><small>to fly it: {others}</small>" if others else ""))
         csv_text = s.route_table_csv()
         if not csv_text:
             self.download_csv.value = "<small>compute the frontier to download its route table (CSV)</small>"

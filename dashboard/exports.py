@@ -32,9 +32,33 @@ ROUTE_TABLE_FIELDS = ("index", "length_m", "people", "people_union", "efr_per_fl
 :func:`core.routing.workflow.route_rows`."""
 
 
-def data_url(text: str, mime: str) -> str:
-    """``text`` as a base64 ``data:`` URL (for download links that work in Voila)."""
-    return f"data:{mime};base64," + base64.b64encode(text.encode("utf-8")).decode("ascii")
+def data_url(text, mime: str) -> str:
+    """``text`` (str, or the bytes of a file) as a base64 ``data:`` URL (for download links that work in Voila)."""
+    raw = text if isinstance(text, (bytes, bytearray)) else text.encode("utf-8")
+    return f"data:{mime};base64," + base64.b64encode(raw).decode("ascii")
+
+
+ROUTE_FORMATS = (("qgc", ".plan", "QGroundControl .plan", "application/json"),
+                 ("wpl", ".waypoints", "Mission Planner .waypoints", "text/plain"),
+                 ("kml", ".kml", "Google Earth KML", "application/vnd.google-earth.kml+xml"),
+                 ("litchi", ".csv", "Litchi CSV", "text/csv"))
+"""The operators' formats a selected route is offered in besides skyrisk's GeoJSON: (format name
+of :data:`core.flightplan.formats.FORMATS`, extension, label, MIME type)."""
+
+
+def route_downloads(plan) -> list[tuple[str, str, str, bytes]]:
+    """``plan`` in each of :data:`ROUTE_FORMATS` that can hold it: (label, extension, MIME type, bytes);
+    a format whose writer refuses the plan (a height or speed beyond its range) is left out. The
+    missions (QGC, WPL) take off from the ground and land (:func:`core.flightplan.formats.flyable`)."""
+    from core.flightplan.formats import PlanFileError, flyable, plan_bytes
+
+    out = []
+    for fmt, ext, label, mime in ROUTE_FORMATS:
+        try:
+            out.append((label, ext, mime, plan_bytes(flyable(plan, fmt), fmt)))
+        except (PlanFileError, ValueError, ImportError):
+            continue
+    return out
 
 
 def geojson_text(obj: dict) -> str:

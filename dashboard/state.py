@@ -30,6 +30,7 @@ Coordinates are the grid's CRS in metres throughout; the map view converts at it
 from __future__ import annotations
 
 import contextlib
+from dataclasses import replace
 import math
 import threading
 
@@ -51,6 +52,7 @@ from traitlets import (
 
 from core.assessment.options import DEFAULT_THRESHOLD_PER_FH
 from core.exposure.weights import DEFAULT_WEIGHT, WEIGHTS
+from core.flightplan.formats import ReadOptions, format_of, read_plan_bytes
 from core.flightplan.geojson import KeywordError
 from core.flightplan.plan import FlightPlan
 from core.models import (
@@ -674,17 +676,20 @@ class AppState(HasTraits):
             return False
         flat = ""
         try:
+            file_format = format_of(name or "upload.geojson", bytes(data))
+            options = ReadOptions(default_altitude=self.altitude, default_speed=self.cruise_speed(),
+                                  max_points=MAX_PATH_VERTICES)
             try:
-                plan = FlightPlan.from_geojson(bytes(data), default_altitude=self.altitude,
-                                               default_speed=self.cruise_speed(), max_bytes=MAX_UPLOAD_BYTES)
+                read = read_plan_bytes(bytes(data), file_format, label, options)
             except KeywordError as exc:
                 if exc.keyword != "altitude":
                     raise
                 # Every height 0 (a GIS line written in 3-D): flown at the panel's altitude, and said so.
-                plan = FlightPlan.from_geojson(bytes(data), default_altitude=self.altitude, altitude=self.altitude,
-                                               default_speed=self.cruise_speed(), max_bytes=MAX_UPLOAD_BYTES)
+                read = read_plan_bytes(bytes(data), file_format, label, replace(options, altitude=self.altitude))
                 flat = (f"; its heights are all 0, so it is flown at the altitude set here, {self.altitude:g} m "
                         "(change the altitude to assess another)")
+            plan = read.plan
+            flat += "".join(f"; {w}" for w in read.warnings)
             metric = plan.to_metric(epsg=self.grid.crs)
             xy = np.asarray(metric.xy, dtype=float)
             if len(xy) > MAX_PATH_VERTICES:
@@ -713,11 +718,8 @@ class AppState(HasTraits):
         self.show_info(f"loaded {label}: {fmt.count(len(xy), 'point')}{where}{flat}")
         return True
 
-    def selected_route_geojson(self) -> dict:
-        """The selected route as a skyrisk flight-plan GeoJSON Feature (lon/lat).
-
-        Altitude is ``altitude``, speed the vehicle's cruise speed; see
-        :meth:`core.flightplan.plan.FlightPlan.to_geojson`.
+    def selected_route_plan(self) -> FlightPlan:
+        """The selected route as a flight plan (lon/lat) at ``altitude`` and the vehicle's cruise speed.
 
         Raises
         ------
@@ -725,10 +727,14 @@ class AppState(HasTraits):
             Without a selected route, or on a grid without a CRS (no lon/lat).
         """
         route = self._selected()
-        plan = exports.route_flight_plan(route.vertices, self.grid.crs, self.altitude, self.cruise_speed(),
+        return exports.route_flight_plan(route.vertices, self.grid.crs, self.altitude, self.cruise_speed(),
                                          name=f"skyrisk route {self.selected_route} ({self.scenario.name})",
                                          vehicle=self.vehicle)
-        return plan.to_geojson()
+
+    def selected_route_geojson(self) -> dict:
+        """The selected route as a skyrisk flight-plan GeoJSON Feature (:meth:`selected_route_plan`,
+        :meth:`core.flightplan.plan.FlightPlan.to_geojson`)."""
+        return self.selected_route_plan().to_geojson()
 
     def route_table_csv(self) -> str:
         """The route table as CSV text (one row per frontier route); empty without a frontier."""

@@ -244,6 +244,15 @@ def test_selecting_a_route_updates_label_map_and_download(small_city):
     plan = FlightPlan.from_geojson(text.encode())
     np.testing.assert_allclose(plan.to_metric(epsg=small_city.grid.crs).xy, route.vertices, atol=1e-6)
     assert all(p.alt == s.altitude for p in plan.points)
+    # the same route for the operators' tools: a QGC mission that takes off and lands, read back
+    from core.flightplan.formats import read_plan_bytes
+
+    html_text = d.controls_view.download_geojson.value
+    assert "QGroundControl .plan" in html_text and "Google Earth KML" in html_text
+    qgc = html_text[html_text.index('.plan" href="') + len('.plan" href="'):]
+    mission = read_plan_bytes(decode_data_url(qgc[:qgc.index('"')]).encode(), "qgc", "download.plan").plan
+    assert mission.points[0].alt == 0.0 and mission.points[-1].alt == 0.0
+    np.testing.assert_allclose(mission.to_metric(epsg=small_city.grid.crs).xy[1:-1], route.vertices, atol=1e-3)
 
     s.selected_route = 0  # from the state side: the scatter follows
     assert list(d.pareto_view.routes.selected) == [0]
@@ -486,6 +495,15 @@ def test_upload_a_flight_plan(small_city):
     assert s.load_flight_plan(json.dumps({"type": "LineString", "coordinates": flat}).encode(), "flat.geojson")
     assert s.message_level == "info" and "heights are all 0" in s.message and "65 m" in s.message, s.message
     assert s.altitude == 65.0
+
+
+def test_upload_an_operators_mission(small_city, shared_data):
+    """A QGroundControl mission from its own test suite, uploaded: read by its format, warnings shown."""
+    s = AppState(small_city)
+    data = (shared_data / "formats" / "qgc_simple_square.plan").read_bytes()
+    s.load_flight_plan(data, "qgc_simple_square.plan")
+    # the square lies elsewhere on Earth than the synthetic city: loaded all the same, said so
+    assert s.message_level == "info" and "points" in s.message and "outside the grid" in s.message, s.message
 
 
 def test_a_failed_load_leaves_the_whole_state_as_it_was(small_city):

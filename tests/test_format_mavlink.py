@@ -1,5 +1,5 @@
 """QGroundControl .plan and MAVLink waypoint text (QGC WPL 110): every rule of
-core.flightplan.formats._mavlink, qgc and wpl, the real files, round trips, and cross-checks against
+core.flightplan.formats.mission, qgc and wpl, the real files, round trips, and cross-checks against
 pymavlink's own loader (WPL) and a plain json reading (QGC)."""
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from core.flightplan.formats import (
     ReadOptions,
     Terrain,
     WriteOptions,
-    _mavlink,
+    mission as mission_rules,
     plan_bytes,
     read_plan,
     read_plan_bytes,
@@ -211,7 +211,7 @@ def test_rtl_ends_at_home_and_later_items_are_listed():
     assert not any("ends in the air" in w for w in pf.warnings)
 
 
-@pytest.mark.parametrize("command", sorted(_mavlink.FLOWN - {20, 21, 85}))
+@pytest.mark.parametrize("command", sorted(mission_rules.FLOWN - {20, 21, 85}))
 def test_every_flown_command_is_a_point(command):
     pf = read_qgc(qgc([simple(22, alt=10), simple(command, 47.40, 8.55, 25)]))
     assert lonlatalt(pf.plan)[-1] == (8.55, 47.40, 25.0)
@@ -321,14 +321,14 @@ def test_points_are_bounded_while_flying(monkeypatch):
     with pytest.raises(KeywordError, match=r"m\.plan has more than 4 points \(at item 2.*max_points="):
         read_qgc(jump_mission(), unroll_jumps=True, max_points=4)
     calls = []
-    monkeypatch.setattr(_mavlink, "heights_above_ground", lambda *a, **k: calls.append(1))
+    monkeypatch.setattr(mission_rules, "heights_above_ground", lambda *a, **k: calls.append(1))
     with pytest.raises(KeywordError):
         read_qgc(jump_mission(), unroll_jumps=True, max_points=4)
     assert calls == []  # refused before any height was converted
 
 
 def test_unrolling_is_bounded(monkeypatch):
-    monkeypatch.setattr(_mavlink, "MAX_UNROLLED_ITEMS", 10)
+    monkeypatch.setattr(mission_rules, "MAX_UNROLLED_ITEMS", 10)
     with pytest.raises(PlanFileError, match=r"more than 10 items.*MAX_UNROLLED_ITEMS"):
         read_qgc(jump_mission(), unroll_jumps=True)
 
@@ -550,7 +550,7 @@ def grounded_plans(draw):
                                draw(st.floats(0.01, 400.0))))
     if draw(st.booleans()):
         points.append(Waypoint(points[-1].lon, points[-1].lat, 0.0))
-    assume(not any(_mavlink.near_null_island(p.lon, p.lat) for p in points))
+    assume(not any(mission_rules.near_null_island(p.lon, p.lat) for p in points))
     speeds = [draw(st.sampled_from([3.0, 5.0, 12.345678, 20.0])) for _ in range(len(points) - 1)]
     return FlightPlan.from_points(points, speeds)
 
@@ -650,7 +650,7 @@ def test_writer_refusals_name_what_cannot_be_represented(fmt):
     slope = FlightPlan.from_points([Waypoint(*HOME, 0), Waypoint(*HOME, 50), Waypoint(8.55, 47.40, 0)], 5.0)
     with pytest.raises(PlanFileError, match=r"ends on the ground after a segment \(point 1 to point 2\)"):
         plan_bytes(slope, fmt)
-    back = read_plan_bytes(plan_bytes(_mavlink.grounded(in_air), fmt), fmt, "back").plan
+    back = read_plan_bytes(plan_bytes(mission_rules.grounded(in_air), fmt), fmt, "back").plan
     assert lonlatalt(back) == [(*HOME, 0.0), (*HOME, 50.0), (8.55, 47.40, 50.0), (8.55, 47.40, 0.0)]
 
 
@@ -666,7 +666,7 @@ def test_writer_refuses_points_read_back_as_the_current_position():
     with pytest.raises(ValueError, match=r"plan must be a FlightPlan"):
         plan_bytes("a plan", "qgc")
     with pytest.raises(PlanFileError, match=r"grounded: the plan is timed"):
-        _mavlink.grounded(FlightPlan.from_points([Waypoint(*HOME, 10, 0.0), Waypoint(*HOME, 30, 10.0)], 3.0))
+        mission_rules.grounded(FlightPlan.from_points([Waypoint(*HOME, 10, 0.0), Waypoint(*HOME, 30, 10.0)], 3.0))
 
 
 def test_plan_ending_in_the_air_round_trips_with_a_warning():

@@ -110,3 +110,32 @@ def test_pareto_ends_in_lonlat_and_a_route_written_as_a_plan(tmp_path, capsys):
     status, _, err = run(capsys, "pareto", "--scenario", "synthetic-city", "--plan-out", tmp_path / "x.geojson",
                          "--route", 100000)
     assert status == 2 and "--route must be 0 to" in err
+
+
+def test_pareto_route_written_as_a_mission_takes_off_and_lands(tmp_path, capsys):
+    from core.flightplan.formats import read_plan
+
+    for name in ("route.plan", "route.waypoints", "route.kml"):
+        status, _, err = run(capsys, "pareto", "--scenario", "synthetic-city", "--plan-out", tmp_path / name)
+        assert status == 0, err
+        plan = read_plan(tmp_path / name).plan
+        heights = [p.alt for p in plan.points]
+        if name.endswith(".kml"):
+            assert min(heights) > 0  # a line at the route's height, as Google Earth shows it
+        else:
+            assert heights[0] == pytest.approx(0.0) and heights[-1] == pytest.approx(0.0) and max(heights) > 0
+
+
+def test_convert_between_operators_formats(tmp_path, capsys, shared_data):
+    src = shared_data / "formats" / "qgc_simple_square.plan"
+    for out in ("copy.waypoints", "copy.kml", "copy.geojson"):
+        status, _, err = run(capsys, "plan", "convert", src, tmp_path / out)
+        assert status == 0, err
+    status, out, err = run(capsys, "plan", "show", tmp_path / "copy.waypoints", "--json")
+    again = json.loads(out)
+    status, out, err = run(capsys, "plan", "show", src, "--json")
+    first = json.loads(out)
+    assert len(again["points"]) == len(first["points"])
+    for a, b in zip(again["points"], first["points"]):
+        assert (a["lon"], a["lat"]) == pytest.approx((b["lon"], b["lat"]), abs=1e-7)
+        assert a["height_m"] == pytest.approx(b["height_m"], abs=0.01)

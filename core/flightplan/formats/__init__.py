@@ -53,6 +53,8 @@ __all__ = [
     "read_plan_bytes",
     "write_plan",
     "plan_bytes",
+    "MISSION_FORMATS",
+    "flyable",
 ]
 
 FORMATS = {
@@ -176,6 +178,22 @@ def read_plan(path, fmt: str | None = None, options: ReadOptions | None = None) 
     data = path.read_bytes()
     fmt = format_of(path, data) if fmt is None else _format_name(fmt, "fmt")
     return read_plan_bytes(data, fmt, str(path), options)
+
+
+MISSION_FORMATS = ("qgc", "wpl")
+"""Formats of autopilot missions, which start with a take-off from the ground and end with a landing."""
+
+
+def flyable(plan, fmt: str):
+    """``plan`` as ``fmt``'s tools fly it: for an autopilot mission (:data:`MISSION_FORMATS`) a route
+    flown at one height (a Pareto route) gains a vertical climb from the ground at its start and a
+    descent at its end (:func:`core.flightplan.formats.mission.grounded`); other formats as it is."""
+    fmt = _format_name(fmt, "fmt")
+    if fmt not in MISSION_FORMATS:
+        return plan
+    from core.flightplan.formats.mission import grounded
+
+    return grounded(plan)
 
 
 def plan_bytes(plan, fmt: str, options: WriteOptions | None = None) -> bytes:

@@ -18,6 +18,7 @@ heights, the reader refuses, naming the option (``home_elevation=`` / ``--home-e
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -224,9 +225,11 @@ class Terrain:
             x, y = Transformer.from_crs("OGC:CRS84", self._crs, always_xy=True).transform(lon, lat)
         else:
             x, y = lon, lat
-        col, row = ~self._transform * (np.asarray(x), np.asarray(y))
-        row = np.floor(row).astype(np.int64)
-        col = np.floor(col).astype(np.int64)
+        from rasterio.transform import rowcol
+
+        row, col = rowcol(self._transform, np.asarray(x), np.asarray(y), op=math.floor)
+        row = np.asarray(row, dtype=np.int64).reshape(-1)
+        col = np.asarray(col, dtype=np.int64).reshape(-1)
         n, m = self._data.shape
         outside = (row < 0) | (row >= n) | (col < 0) | (col >= m)
         if outside.any():
@@ -280,8 +283,9 @@ def heights_above_ground(lon, lat, heights, reference: str, *, home=None, home_e
     elif terrain is not None:
         ground = terrain.elevation(lon, lat)
         if reference == "home":
-            if home is None:
-                raise PlanFileError(f"{where}: heights are relative to home, but the file gives no home position")
+            if home is None and home_elevation is None:
+                raise PlanFileError(f"{where}: heights are relative to home, but the file gives no home position; "
+                                    "give the home's elevation (home_elevation= / --home-elevation M)")
             base = float(terrain.elevation([home[0]], [home[1]])[0]) if home_elevation is None else home_elevation
             agl = base + h - ground
         else:

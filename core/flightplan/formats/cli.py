@@ -107,7 +107,10 @@ def _cmd_convert(args) -> int:
     from core.validate import printable
 
     result = read_for_command(args.input, args, _vehicle(args))
-    options = WriteOptions(terrain=args.terrain, home_elevation=args.home_elevation)
+    # The home's elevation the file gave (QGC, WPL) carries over unless one is given here.
+    file_home = result.home[2] if result.home is not None and len(result.home) > 2 else None
+    options = WriteOptions(terrain=args.terrain,
+                           home_elevation=args.home_elevation if args.home_elevation is not None else file_home)
     out = write_plan(result.plan, args.output, args.to_format, options)
     print(f"{printable(args.input)} ({result.format}, {result.plan.n_segments + 1} points) → {printable(str(out))}")
     return 0

@@ -5,7 +5,7 @@ Reading
 * The file is a JSON object with ``fileType: "Plan"`` and a ``mission`` of ``version`` 2 whose
   ``plannedHomePosition`` is ``[lat, lon, alt AMSL]``: the plan starts there, on the ground, and
   its altitude is the home's elevation (for AMSL heights without a DEM). ``mission.items`` are
-  flown as :mod:`core.flightplan.formats._mavlink` says (which commands are points; TAKEOFF, LAND
+  flown as :mod:`core.flightplan.formats.mission` says (which commands are points; TAKEOFF, LAND
   and RETURN_TO_LAUNCH, which ends at home; what is skipped — listed in the warnings with its
   index — and what is refused; DO_JUMP, whose param1 is the ``doJumpId`` jumped to, with
   ``unroll_jumps=`` / ``--unroll-jumps``).
@@ -27,7 +27,7 @@ Reading
 * **Speeds.** Until a DO_CHANGE_SPEED the plan flies ``mission.hoverSpeed`` when
   ``mission.vehicleType`` is a multirotor (MAV_TYPE 2, 13, 14, 15) and ``mission.cruiseSpeed``
   otherwise; the file's speed beats ``speed=`` (which is read only when the file has neither).
-* **Heights** as :mod:`~core.flightplan.formats._mavlink` says: with ``terrain=`` through the DEM,
+* **Heights** as :mod:`~core.flightplan.formats.mission` says: with ``terrain=`` through the DEM,
   else flat ground at the home elevation (``plannedHomePosition[2]`` or ``home_elevation=``),
   stated in a warning and in ``height_conversion``.
 * **geoFence** (version 2): each polygon (``polygon: [[lat, lon], ...]``) and circle
@@ -44,15 +44,15 @@ Reading
 Writing
 -------
 A ``.plan`` QGroundControl opens: ``plannedHomePosition`` at the plan's take-off with the elevation
-of :func:`~core.flightplan.formats._mavlink.mission_items` (``home_elevation=``, else the DEM's at
+of :func:`~core.flightplan.formats.mission.mission_items` (``home_elevation=``, else the DEM's at
 home, else 0 m), ``firmwareType`` 3 (ArduPilot, which flies frame 10), ``vehicleType`` from
-``vehicle_type=`` or the plan's vehicle (:func:`~core.flightplan.formats._mavlink.mav_type`,
+``vehicle_type=`` or the plan's vehicle (:func:`~core.flightplan.formats.mission.mav_type`,
 default quadrotor), ``hoverSpeed`` and ``cruiseSpeed`` both the first segment's speed; items
 TAKEOFF, WAYPOINTs, DO_CHANGE_SPEED wherever the speed changes and LAND when the plan ends on the
 ground, in frame 3 (``AltitudeMode`` 1, relative to home) or 10 (``AltitudeMode`` 4, above terrain,
 with ``terrain=``); empty geofence and rally points. **Lost:** the plan's name and its vehicle
 beyond a MAV_TYPE, and times (a timed plan is refused: write it untimed). Refused as
-:func:`~core.flightplan.formats._mavlink.mission_items` says. Writing then reading gives back the
+:func:`~core.flightplan.formats.mission.mission_items` says. Writing then reading gives back the
 plan exactly (JSON keeps every float).
 """
 
@@ -63,7 +63,7 @@ import math
 
 import numpy as np
 
-from core.flightplan.formats import _mavlink
+from core.flightplan.formats import mission as rules
 from core.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions, heights_above_ground
 
 __all__ = ["ALTITUDE_MODES", "CIRCLE_VERTICES"]
@@ -124,7 +124,7 @@ def _simple(obj, label: str, where: str):
                             f"altitude), got {len(params)}")
     alt, reference = values[6], None
     mode = obj.get("AltitudeMode")
-    if command in _mavlink.FLOWN and mode is not None:
+    if command in rules.FLOWN and mode is not None:
         mode = _integer(mode, where, f"{label}: AltitudeMode")
         use_altitude = mode == 3 or math.isnan(alt)
         if use_altitude:
@@ -135,7 +135,7 @@ def _simple(obj, label: str, where: str):
             reference = ALTITUDE_MODES[mode]
             fields = (*fields[:2], "Altitude")
     jump_id = obj.get("doJumpId")
-    item = _mavlink.MissionItem(label, command, frame, tuple(values[:4]), values[4], values[5], alt, reference, fields)
+    item = rules.MissionItem(label, command, frame, tuple(values[:4]), values[4], values[5], alt, reference, fields)
     return item, jump_id
 
 
@@ -169,9 +169,9 @@ def _items(mission, where: str):
             flat.append(item)
     out = []
     for item in flat:  # DO_JUMP's param1 is the doJumpId of its target
-        if item.command == _mavlink.DO_JUMP and math.isfinite(item.params[0]):
+        if item.command == rules.DO_JUMP and math.isfinite(item.params[0]):
             target = jump_ids.get(int(item.params[0])) if item.params[0] == int(item.params[0]) else None
-            item = _mavlink.MissionItem(item.label, item.command, item.frame, item.params, item.lat, item.lon,
+            item = rules.MissionItem(item.label, item.command, item.frame, item.params, item.lat, item.lon,
                                         item.alt, item.reference, item.fields, target)
         out.append(item)
     return out
@@ -293,7 +293,7 @@ def read(data: bytes, where: str, options: ReadOptions) -> PlanFile:
     items = _items(mission, where)
 
     vehicle_type = mission.get("vehicleType")
-    key = "hoverSpeed" if vehicle_type in _mavlink.MULTIROTOR_TYPES else "cruiseSpeed"
+    key = "hoverSpeed" if vehicle_type in rules.MULTIROTOR_TYPES else "cruiseSpeed"
     default_speed = None
     if mission.get(key) is not None:
         default_speed = _number(mission[key], where, f"mission.{key}", allow_null=False)
@@ -303,7 +303,7 @@ def read(data: bytes, where: str, options: ReadOptions) -> PlanFile:
     home = (lon, lat)
     geofence = _geofence(doc, where)
     rally = _rally_points(doc, where, home, elevation, options, warnings)
-    return _mavlink.fly_mission(items, home=home, home_elevation=elevation, where=where, fmt="qgc", options=options,
+    return rules.fly_mission(items, home=home, home_elevation=elevation, where=where, fmt="qgc", options=options,
                                 default_speed=default_speed, warnings=warnings, geofence=geofence, rally_points=rally)
 
 
@@ -313,13 +313,13 @@ def _json_number(value: float):
 
 def write(plan, options: WriteOptions, fmt: str = "qgc") -> bytes:
     """The plan as a QGroundControl ``.plan`` (see the module docstring)."""
-    (lat0, lon0), items, frame, elevation = _mavlink.mission_items(plan, options, "qgc")
+    (lat0, lon0), items, frame, elevation = rules.mission_items(plan, options, "qgc")
     mode = 4 if frame == 10 else 1
     out = []
     for k, (command, item_frame, p) in enumerate(items, start=1):
         obj = {"autoContinue": True, "command": command, "doJumpId": k, "frame": item_frame,
                "params": [_json_number(v) for v in p], "type": "SimpleItem"}
-        if command in _mavlink.FLOWN:
+        if command in rules.FLOWN:
             obj = {"AMSLAltAboveTerrain": None, "Altitude": p[6], "AltitudeMode": mode, **obj}
         out.append(obj)
     speed = float(plan.speeds[0])
@@ -334,7 +334,7 @@ def write(plan, options: WriteOptions, fmt: str = "qgc") -> bytes:
             "hoverSpeed": speed,
             "items": out,
             "plannedHomePosition": [lat0, lon0, elevation],
-            "vehicleType": _mavlink.mav_type(options.vehicle_type, plan.vehicle),
+            "vehicleType": rules.mav_type(options.vehicle_type, plan.vehicle),
             "version": 2,
         },
         "rallyPoints": {"points": [], "version": 2},

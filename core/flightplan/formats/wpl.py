@@ -13,7 +13,7 @@ Reading
 * **Row 0 is home**, not a mission item: its latitude and longitude are where the plan starts, on
   the ground, and its altitude is the home's elevation above mean sea level (ArduPilot's home is
   always absolute, whatever the row's frame). A home at latitude and longitude 0 is refused.
-* Rows 1.. are flown as :mod:`core.flightplan.formats._mavlink` says: which commands are points,
+* Rows 1.. are flown as :mod:`core.flightplan.formats.mission` says: which commands are points,
   TAKEOFF, LAND and RETURN_TO_LAUNCH, what is skipped (listed in the warnings with its row) and
   refused, DO_JUMP (``unroll_jumps=`` / ``--unroll-jumps``), heights by frame (0/5 AMSL, 3/6
   relative to home, 10/11 above ground; with ``terrain=`` through the DEM, else flat ground at the
@@ -28,13 +28,13 @@ Reading
 Writing
 -------
 Row 0 is home at the plan's take-off with the elevation of
-:func:`~core.flightplan.formats._mavlink.mission_items` (``home_elevation=``, else the DEM's at
+:func:`~core.flightplan.formats.mission.mission_items` (``home_elevation=``, else the DEM's at
 home, else 0 m); row 1 a DO_CHANGE_SPEED to the first segment's speed (so the file reads back
 without ``--speed``); then TAKEOFF, WAYPOINTs, DO_CHANGE_SPEED wherever the speed changes, and LAND
 when the plan ends on the ground — frame 3 (relative to home) or 10 (above terrain, with
 ``terrain=``). Latitudes and longitudes are written with 9 decimals, heights and speeds with 6.
 **Lost:** the plan's name and vehicle, and its times (a timed plan is refused: write it untimed).
-Refused as :func:`~core.flightplan.formats._mavlink.mission_items` says. Writing then reading gives
+Refused as :func:`~core.flightplan.formats.mission.mission_items` says. Writing then reading gives
 back the plan (positions within 1e-7°, heights within 1 cm, speeds within 1 mm/s).
 """
 
@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import math
 
-from core.flightplan.formats import _mavlink
+from core.flightplan.formats import mission as rules
 from core.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions
 
 __all__ = ["COLUMNS", "HEADER"]
@@ -114,13 +114,13 @@ def read(data: bytes, where: str, options: ReadOptions) -> PlanFile:
     items = []
     for row in rows[1:]:
         target = None
-        if row[3] == _mavlink.DO_JUMP:
+        if row[3] == rules.DO_JUMP:
             p1 = row[4]
             if math.isfinite(p1) and p1 == int(p1) and 1 <= int(p1) < len(rows):
                 target = int(p1) - 1  # seq s is items[s - 1]: row 0 is home
-        items.append(_mavlink.MissionItem(f"row {row[0]}", row[3], row[2], tuple(row[4:8]), row[8], row[9], row[10],
+        items.append(rules.MissionItem(f"row {row[0]}", row[3], row[2], tuple(row[4:8]), row[8], row[9], row[10],
                                           None, COLUMNS[8:11], target))
-    return _mavlink.fly_mission(items, home=(lon, lat), home_elevation=elevation, where=where, fmt="wpl",
+    return rules.fly_mission(items, home=(lon, lat), home_elevation=elevation, where=where, fmt="wpl",
                                 options=options)
 
 
@@ -130,9 +130,9 @@ def _number(value: float, decimals: int) -> str:
 
 def write(plan, options: WriteOptions, fmt: str = "wpl") -> bytes:
     """The plan as ``QGC WPL 110`` text (see the module docstring)."""
-    (lat0, lon0), items, _, elevation = _mavlink.mission_items(plan, options, "wpl")
-    rows = [(_mavlink.NAV_WAYPOINT, 0, [0.0, 0.0, 0.0, 0.0, lat0, lon0, elevation])]
-    rows.append((_mavlink.DO_CHANGE_SPEED, 2, [1.0, float(plan.speeds[0]), -1.0, 0.0, 0.0, 0.0, 0.0]))
+    (lat0, lon0), items, _, elevation = rules.mission_items(plan, options, "wpl")
+    rows = [(rules.NAV_WAYPOINT, 0, [0.0, 0.0, 0.0, 0.0, lat0, lon0, elevation])]
+    rows.append((rules.DO_CHANGE_SPEED, 2, [1.0, float(plan.speeds[0]), -1.0, 0.0, 0.0, 0.0, 0.0]))
     rows += items
     lines = [HEADER]
     for seq, (command, row_frame, p) in enumerate(rows):

@@ -281,7 +281,7 @@ def _walk(items, where: str, unroll: bool):
         walked += 1
         if walked > MAX_UNROLLED_ITEMS:
             raise PlanFileError(f"{where}: the DO_JUMP loops unroll to more than {MAX_UNROLLED_ITEMS:,} items "
-                                "(core.flightplan.formats._mavlink.MAX_UNROLLED_ITEMS)")
+                                "(core.flightplan.formats.mission.MAX_UNROLLED_ITEMS)")
         if item.command != DO_JUMP:
             yield k
             k += 1
@@ -602,18 +602,18 @@ def mission_items(plan, options: WriteOptions, fmt: str):
     p0, p1 = pts[0], pts[1]
     if p0.alt >= _GROUND_M:
         raise PlanFileError(f"{fmt}: the plan's take-off is {p0.alt:g} m above ground, but a MAVLink mission starts "
-                            "on the ground at home; start the plan on the ground (core.flightplan.formats._mavlink."
+                            "on the ground at home; start the plan on the ground (core.flightplan.formats.mission."
                             "grounded(plan) adds a vertical climb and descent)")
     if not _same_position(p0, p1) or p1.alt < _GROUND_M:
         raise PlanFileError(f"{fmt}: the plan's first segment (point 0 to point 1) is not a vertical climb, but a "
                             "mission's TAKEOFF climbs vertically above home; add a point above the take-off "
-                            "(core.flightplan.formats._mavlink.grounded(plan) does)")
+                            "(core.flightplan.formats.mission.grounded(plan) does)")
     n = len(pts)
     lands = pts[-1].alt < _GROUND_M
     if lands and (n < 3 or not _same_position(pts[-2], pts[-1])):
         raise PlanFileError(f"{fmt}: the plan ends on the ground after a segment (point {n - 2} to point {n - 1}) that "
                             "is not a vertical descent, but a mission's LAND descends vertically; add a point above "
-                            "the landing (core.flightplan.formats._mavlink.grounded(plan) does)")
+                            "the landing (core.flightplan.formats.mission.grounded(plan) does)")
     for k, p in enumerate(pts[2:], start=2):
         if near_null_island(p.lon, p.lat):  # the take-off's (0, 0) is home itself, and reads back so
             raise PlanFileError(f"{fmt}: point {k} lies at latitude 0, longitude 0, which a MAVLink mission reads as "
