@@ -17,7 +17,7 @@ import math
 import os
 import sys
 
-from core.batch.cli import add_batch_parser
+from core.batch.cli import add_batch_parser, geozone_no_fly
 from core.flightplan.formats.cli import add_plan_parser, add_read_arguments, read_for_command
 from core.validate import printable
 
@@ -253,7 +253,8 @@ def _cmd_pareto(args) -> int:
         name for name in ("start", "goal") if getattr(args, f"{name}_lonlat") is None))
     _lonlat_ends(args, grid)
     _check_r(grid, args.r)  # the routes' union exposure is counted at the end
-    graph = build_graph(grid, args.r, args.sigma, no_fly=getattr(args, "no_fly", None) or None, weight=args.weight)
+    no_fly = list(getattr(args, "no_fly", None) or []) + geozone_no_fly(args, grid.crs, grid.bounds)
+    graph = build_graph(grid, args.r, args.sigma, no_fly=no_fly or None, weight=args.weight)
     progress = _progress_printer(args.verbose)
     if args.max_labels is None:
         args.max_labels = DEFAULT_MAX_LABELS
@@ -436,6 +437,39 @@ def _roads_of(frame):
     return make_roads(list(frame.geometry.values), list(frame["road_class"]), crs=frame.crs)
 
 
+def _plan_geozones(args, plan, epsg):
+    """With --geozones: the zones each segment meets (:func:`core.models.airspace.geozones.segment_geozones`)."""
+    if args.geozones is None:
+        if args.departure is not None:
+            raise ValueError("--departure applies with --geozones FILE")
+        return None
+    from datetime import datetime
+
+    from core.models.airspace.geozones import read_geozones, segment_geozones
+
+    departure = None
+    if args.departure is not None:
+        try:
+            departure = datetime.fromisoformat(args.departure)
+        except ValueError:
+            raise ValueError(f"--departure must be an ISO-8601 time with its UTC offset, e.g. "
+                             f"2027-03-01T09:30+01:00, got {args.departure!r}") from None
+        if departure.tzinfo is None:
+            raise ValueError(f"--departure needs its UTC offset (e.g. +01:00 or Z), got {args.departure!r}")
+    return segment_geozones(plan, read_geozones(args.geozones), departure, epsg=epsg)
+
+
+def _geozone_totals(met) -> dict:
+    """The plan's zones: each once with the segments that meet it, and the assumptions made."""
+    zones: dict = {}
+    for k, m in enumerate(met):
+        for g in m.geozones:
+            zones.setdefault(g["identifier"], dict(g, segments=[]))["segments"].append(k)
+    return {"zones": list(zones.values()),
+            "time_assumed_active": any(m.time_assumed_active for m in met),
+            "flat_ground_assumed": any(m.flat_ground_assumed for m in met)}
+
+
 def _cmd_assess(args) -> int:
     from core.assessment.model import RiskModel
     from core.assessment.risk import assess, assessment_totals
@@ -474,6 +508,11 @@ def _cmd_assess(args) -> int:
     totals = assessment_totals(table)
     columns = [c for c in table.columns if c != "geometry"]
     segments = [{c: _json_value(row[c]) for c in columns} for _, row in table.iterrows()]
+    met = _plan_geozones(args, plan, table.attrs["epsg"])
+    if met is not None:
+        for seg, m in zip(segments, met):
+            seg["geozones"] = [dict(g) for g in m.geozones]
+        totals["geozones"] = _geozone_totals(met)
     # The preset (None when the scenario has no zones) and the models the table was computed with.
     models = {k: table.attrs[k] for k in ("zones_preset", "critical_area_model", "descent_model", "fatality_model",
                                           "air_model")}
@@ -502,6 +541,15 @@ def _cmd_assess(args) -> int:
     print(f"plan: {totals['total_per_fh']:.2e} expected fatalities per flight hour, "
           f"{totals['total_per_flight']:.2e} per flight; {totals['segments_over_threshold']} segments over the threshold "
           f"{totals['threshold_per_fh']:.1e} per flight hour")
+    if met is not None:
+        gz = totals["geozones"]
+        for z in gz["zones"]:
+            print(f"geozone {printable(z['identifier'])} ({z['restriction']}, {printable(z['name'] or '')}): "
+                  f"segments {', '.join(map(str, z['segments']))}")
+        if gz["time_assumed_active"]:
+            print("note: zones with time limits were counted as active (give --departure to check their times)")
+        if gz["flat_ground_assumed"]:
+            print("note: zones with limits above sea level were read over flat ground at 0 m")
     if outside:
         print(f"warning: {totals['outside_fraction']:.1%} of the ground risk area lies outside the population data "
               "and counts nobody: the risks above are lower bounds", file=sys.stderr)
@@ -582,6 +630,10 @@ def _parser() -> argparse.ArgumentParser:
                    help="with --method exact: search one hull edge at a time (bounded memory, same frontier)")
     p.add_argument("--smooth", action="store_true", help="also report each route after any-angle smoothing")
     p.add_argument("--geojson", metavar="OUT", help="write the routes as a lon/lat FeatureCollection")
+    p.add_argument("--geozones", metavar="FILE",
+                   help="U-space geozones (EUROCAE ED-269 JSON or ED-318 GeoJSON): routes never enter PROHIBITED ones")
+    p.add_argument("--avoid", metavar="R1,R2",
+                   help="with --geozones: also avoid these restrictions (REQ_AUTHORISATION, CONDITIONAL, ...)")
     p.add_argument("--plan-out", metavar="FILE",
                    help="write one route as a flight plan to fly (QGC .plan, .waypoints, .kml/.kmz, .gpx, Litchi .csv, "
                         ".geojson; --to wpml for DJI), at the vehicle's altitude and cruise speed")
@@ -625,6 +677,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--max-extent", type=float, default=_MAX_EXTENT_DEFAULT_M, metavar="METRES",
                    help=f"refuse a plan with a point farther from the take-off (default {_MAX_EXTENT_DEFAULT_M:,.0f} m)")
     add_read_arguments(p, skip=("--altitude", "--max-points", "--max-extent"))
+    p.add_argument("--geozones", metavar="FILE",
+                   help="U-space geozones (ED-269 JSON or ED-318 GeoJSON): list the zones each segment crosses")
+    p.add_argument("--departure", metavar="ISO",
+                   help="with --geozones: the take-off time with its UTC offset, e.g. 2027-03-01T09:30+01:00 "
+                        "(without it, zones with time limits count as active, and the result says so)")
     p.add_argument("--wind-speed", type=float, default=0.0, metavar="M_S", help="wind speed [m/s]")
     p.add_argument("--wind-from", type=float, default=0.0, metavar="DEG", help="direction the wind blows from [deg]")
     p.add_argument("--threshold", type=float, default=None, metavar="X",

@@ -25,5 +25,5 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "core.batch.sources": ("grid_source", "GridSource", "Lattice", "InMemorySource", "GeoTiffSource",
                            "VectorGridSource", "SsbCsvSource", "WholeFileSource"),
     "core.batch.window": ("solve_pair", "certified_prefix", "outside_length", "vertex_window", "PairParameters"),
-    "core.batch.cli": ("add_batch_parser", "batch_command"),
+    "core.batch.cli": ("add_batch_parser", "batch_command", "geozone_no_fly"),
 })

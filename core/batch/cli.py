@@ -20,7 +20,7 @@ import warnings
 
 from core.validate import printable
 
-__all__ = ["add_batch_parser", "batch_command"]
+__all__ = ["add_batch_parser", "batch_command", "geozone_no_fly"]
 
 
 def add_batch_parser(subparsers) -> None:
@@ -37,6 +37,10 @@ def add_batch_parser(subparsers) -> None:
     p.add_argument("--pairs", required=True, metavar="PAIRS.csv",
                    help="CSV with id, start_x, start_y, goal_x, goal_y (grid CRS, m) or id, start_lon, start_lat, "
                         "goal_lon, goal_lat (degrees)")
+    p.add_argument("--geozones", metavar="FILE",
+                   help="U-space geozones (ED-269 JSON or ED-318 GeoJSON): routes never enter PROHIBITED ones")
+    p.add_argument("--avoid", metavar="R1,R2",
+                   help="with --geozones: also avoid these restrictions (REQ_AUTHORISATION, CONDITIONAL, ...)")
     p.add_argument("--r", type=float, metavar="M", help="impact half-width r [m]")
     p.add_argument("--sigma", type=float, metavar="M", help="neighbourhood radius σ of G_σ [m]")
     p.add_argument("--method", choices=("hull", "exact"), default="hull",
@@ -160,6 +164,7 @@ def _batch(args, step) -> int:
     step(f"reading the grid ({_file_size(args.grid)} in {args.grid!r})" if args.grid else
          f"building the scenario {args.scenario!r}")
     source, r, sigma, no_fly = _source_and_defaults(args)
+    no_fly = tuple(no_fly) + tuple(geozone_no_fly(args, source.lattice.crs, source.lattice.bounds))
     output_format(args.out)
     # bad parameters and a pairs file without its columns are refused before a cluster starts
     params = pair_parameters(source, r, sigma, args.method, args.weight, no_fly, args.max_detour,
@@ -223,6 +228,25 @@ def _batch(args, step) -> int:
     for _, row in summary[summary["status"] != "ok"].head(10).iterrows():
         print(f"  {printable(row['pair_id'])}: {row['status']}: {printable(row['error'])}")
     return 0
+
+
+def geozone_no_fly(args, epsg, bounds) -> list:
+    """The polygons of ``--geozones`` that no route may enter (PROHIBITED and ``--avoid``'s), in the
+    grid's CRS ``epsg`` and within its ``bounds``; [] without ``--geozones`` (``skyrisk pareto`` and
+    ``skyrisk batch``)."""
+    if args.geozones is None:
+        if args.avoid:
+            raise ValueError("--avoid applies with --geozones FILE")
+        return []
+    from core.models.airspace.geozones import avoided_restrictions, no_fly_polygons, read_geozones
+
+    if epsg is None:
+        raise ValueError("--geozones: the grid has no CRS (a local frame), so lon/lat zones cannot be placed on it")
+    try:
+        avoid = avoided_restrictions(args.avoid)
+    except ValueError as exc:
+        raise ValueError(f"--{exc}") from None
+    return no_fly_polygons(read_geozones(args.geozones), epsg, avoid, bounds=bounds)
 
 
 def _grid_source(args):

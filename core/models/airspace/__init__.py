@@ -3,7 +3,9 @@
 One module per part: :mod:`~core.models.airspace.runways`, :mod:`~core.models.airspace.zones`,
 :mod:`~core.models.airspace.collision` (air risk near airports, [1]'s per-segment reading),
 :mod:`~core.models.airspace.tfr`, and :mod:`~core.models.airspace.strike` (this project's
-additive reading of both, the default of :func:`core.assessment.risk.assess`).
+additive reading of both, the default of :func:`core.assessment.risk.assess`), and
+:mod:`~core.models.airspace.geozones` (U-space geozones from EUROCAE ED-269 / ED-318 files: which
+zones a segment meets, and the no-fly polygons of those a route must avoid).
 
 Computed in metres in a projected CRS (by default the local WGS 84 UTM zone,
 :func:`core.crs.utm_epsg_for`); longitude and latitude appear only at the edges: a
@@ -98,6 +100,11 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "core.models.airspace.collision": (
         "AIRCRAFT_DENSITY", "AIR_RISK_DEFAULTS", "closing_speed", "collision_energy", "AirRisk", "air_risk",
         "zone_pieces", "aircraft_densities",
+    ),
+    "core.models.airspace.geozones": (
+        "RESTRICTIONS", "VERTICAL_REFERENCES", "WEEKDAYS", "CEILING_SENTINEL", "CIRCLE_VERTICES",
+        "MAX_CIRCLE_RADIUS_M", "DEFAULT_MAX_BYTES", "DailyPeriod", "Applicability", "GeoZone", "GeoZones", "ZonesMet",
+        "read_geozones", "geodesic_circle", "zones_met", "segment_geozones", "no_fly_polygons", "avoided_restrictions",
     ),
     "core.models.airspace.strike": (
         "AIRCRAFT_DIMENSIONS", "aircraft_exposed_area", "strike_risk_per_flight", "AirStrike", "air_strike_risk",

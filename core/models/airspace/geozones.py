@@ -180,6 +180,7 @@ __all__ = [
     "zones_met",
     "segment_geozones",
     "no_fly_polygons",
+    "avoided_restrictions",
 ]
 
 RESTRICTIONS = ("PROHIBITED", "REQ_AUTHORISATION", "CONDITIONAL", "NO_RESTRICTION", "USPACE")
@@ -1401,3 +1402,20 @@ def no_fly_polygons(zones, epsg, avoid=("PROHIBITED",), *, altitude=None, time=N
         poly = metric[i]
         out.extend(poly.geoms if isinstance(poly, MultiPolygon) else [poly])
     return out
+
+
+def avoided_restrictions(extra=None) -> tuple[str, ...]:
+    """``("PROHIBITED",)`` and the restrictions of ``extra`` (a comma-separated text such as the
+    command line's ``--avoid REQ_AUTHORISATION,CONDITIONAL``, or an iterable of names).
+
+    Raises
+    ------
+    ValueError
+        On a name not in :data:`RESTRICTIONS` (the message lists them).
+    """
+    names = [] if extra is None else (extra.split(",") if isinstance(extra, str) else list(extra))
+    names = [str(n).strip().upper() for n in names if str(n).strip()]
+    bad = [n for n in names if n not in RESTRICTIONS]
+    if bad:
+        raise ValueError(f"avoid: unknown restriction(s) {', '.join(map(repr, bad))}; valid: {', '.join(RESTRICTIONS)}")
+    return tuple(dict.fromkeys(["PROHIBITED", *names]))
