@@ -139,3 +139,65 @@ def test_convert_between_operators_formats(tmp_path, capsys, shared_data):
     for a, b in zip(again["points"], first["points"]):
         assert (a["lon"], a["lat"]) == pytest.approx((b["lon"], b["lat"]), abs=1e-7)
         assert a["height_m"] == pytest.approx(b["height_m"], abs=0.01)
+
+
+def test_a_qgc_mission_assesses_as_the_same_plan_written_by_hand(tmp_path, capsys):
+    """Issue 23: a QGroundControl mission, converted by `skyrisk plan convert` and assessed with
+    --geozones, gives the same per-segment numbers as the plan written by hand in skyrisk's GeoJSON
+    (home on the ground, TAKEOFF straight up, the waypoints, LAND straight down; heights relative
+    to home over flat ground; hoverSpeed for a multirotor)."""
+    from core.crs import transformer
+    from core.scenarios import get_scenario
+
+    sc = get_scenario("synthetic-city")
+    to_lonlat = transformer(f"EPSG:{sc.grid.crs}", "OGC:CRS84")
+    x0, y0, x1, y1 = sc.grid.bounds
+    pts = [to_lonlat.transform(x, y) for x, y in ((x0 + 800, y0 + 900), (x0 + 1600, y0 + 1500),
+                                                   (x0 + 2300, y0 + 1200))]
+    (hlon, hlat), (alon, alat), (blon, blat) = pts
+
+    def item(seq, command, lat, lon, alt):
+        return {"type": "SimpleItem", "autoContinue": True, "command": command, "doJumpId": seq, "frame": 3,
+                "params": [0, 0, 0, None, lat, lon, alt], "AltitudeMode": 1, "Altitude": alt}
+
+    mission = {"fileType": "Plan", "version": 1, "groundStation": "QGroundControl",
+               "geoFence": {"circles": [], "polygons": [], "version": 2}, "rallyPoints": {"points": [], "version": 2},
+               "mission": {"version": 2, "firmwareType": 3, "vehicleType": 2, "cruiseSpeed": 15, "hoverSpeed": 6,
+                           "plannedHomePosition": [hlat, hlon, 30.0],
+                           "items": [item(1, 22, hlat, hlon, 50.0), item(2, 16, alat, alon, 50.0),
+                                     item(3, 16, blat, blon, 50.0), item(4, 21, blat, blon, 0.0)]}}
+    qgc = tmp_path / "mission.plan"
+    qgc.write_text(json.dumps(mission))
+    status, _, err = run(capsys, "plan", "convert", qgc, tmp_path / "converted.geojson")
+    assert status == 0, err
+    from core.flightplan import Waypoint
+
+    by_hand = FlightPlan.from_points([Waypoint(hlon, hlat, 0.0), Waypoint(hlon, hlat, 50.0),
+                                      Waypoint(alon, alat, 50.0), Waypoint(blon, blat, 50.0),
+                                      Waypoint(blon, blat, 0.0)], [6.0] * 4)
+    by_hand.write(tmp_path / "by_hand.geojson")
+    zones = tmp_path / "zones.json"
+    mid = to_lonlat.transform(x0 + 1600, y0 + 1500)
+    zones.write_text(json.dumps({"title": "t", "description": "", "features": [{
+        "identifier": "Z1", "country": "SWE", "name": "z", "type": "COMMON", "restriction": "REQ_AUTHORISATION",
+        "restrictionConditions": [], "region": 0, "reason": ["OTHER"], "otherReasonInfo": "",
+        "regulationExemption": "NO", "uSpaceClass": "", "message": "", "zoneAuthority": [{"name": "t"}],
+        "applicability": [{"permanent": "YES"}],
+        "geometry": [{"uomDimensions": "M", "lowerLimit": 0, "lowerVerticalReference": "AGL", "upperLimit": 100,
+                      "upperVerticalReference": "AGL",
+                      "horizontalProjection": {"type": "Circle", "center": list(mid), "radius": 200}}],
+        "extendedProperties": {}}]}))
+    results = []
+    for plan in (qgc, tmp_path / "converted.geojson", tmp_path / "by_hand.geojson"):
+        status, out, err = run(capsys, "assess", "--plan", plan, "--scenario", "synthetic-city", "--geozones", zones,
+                               "--json")
+        assert status == 0, err
+        results.append(json.loads(out))
+    keys = ("length_m", "duration_s", "altitude_m", "ground_people_per_flight", "ground_vehicles_per_flight",
+            "air_aircraft_per_flight", "total_per_flight", "geozones")
+    for got in results[:2]:
+        assert len(got["segments"]) == len(results[2]["segments"]) == 4
+        for a, b in zip(got["segments"], results[2]["segments"]):
+            for k in keys:
+                assert a[k] == (pytest.approx(b[k], rel=1e-9, abs=1e-15) if k != "geozones" else b[k]), k
+    assert results[2]["totals"]["geozones"]["zones"][0]["segments"] == [1, 2]
