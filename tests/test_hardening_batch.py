@@ -625,7 +625,9 @@ def test_a_memory_error_in_the_command_is_a_one_line_value_error(tmp_path, monke
 
 
 def test_printed_pair_ids_have_their_control_characters_escaped():
-    from core.batch.cli import _printable
+    import core.batch.cli as batch_cli
+    from core.validate import printable
 
-    assert _printable("a\x1b[2Jb\nskyrisk: error: forged") == "a\\x1b[2Jb\\nskyrisk: error: forged"
-    assert _printable("Ångström ok") == "Ångström ok"
+    assert batch_cli.printable is printable  # the batch prints ids and errors through it
+    assert printable("a\x1b[2Jb\nskyrisk: error: forged") == "a\\x1b[2Jb\\nskyrisk: error: forged"
+    assert printable("Ångström ok") == "Ångström ok"

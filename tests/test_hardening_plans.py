@@ -399,7 +399,8 @@ def test_every_remedy_option_exists_in_the_command_that_raises_it():
 
     sub = next(a for a in _parser()._actions if a.dest == "command")
     flags = {name: {s for a in p._actions for s in a.option_strings} for name, p in sub.choices.items()}
-    where = {"altitude": "assess", "max_points": "assess", "max_extent_m": "assess", "max_vertices": "exposure"}
+    where = {"altitude": "assess", "max_points": "assess", "max_extent_m": "assess", "max_vertices": "exposure",
+             "select": "assess"}
     assert set(where) == set(_OPTION_OF_KEYWORD)
     for keyword, command in where.items():
         assert _OPTION_OF_KEYWORD[keyword].strip() in flags[command]
