@@ -13,13 +13,26 @@ import numpy as np
 
 from ._colormaps import COLORMAPS
 
-__all__ = ["RISK_CMAP", "OVER_COLOUR", "REPLANNED_COLOUR", "risk_span", "risk_colours", "risk_legend_html"]
+__all__ = ["RISK_CMAP", "OVER_COLOUR", "REPLANNED_COLOUR", "GEOZONE_COLOURS", "geozone_colour", "risk_span",
+           "risk_colours", "risk_legend_html", "geozone_legend_html"]
 
 RISK_CMAP = "viridis"
 OVER_COLOUR = "#d62728"
 """Outline of segments over the threshold."""
 REPLANNED_COLOUR = "#ff7f0e"
 """The replanned route."""
+
+GEOZONE_COLOURS = {
+    "PROHIBITED": "#D55E00",         # vermillion
+    "REQ_AUTHORISATION": "#E69F00",  # orange
+    "CONDITIONAL": "#56B4E9",        # sky blue
+    "NO_RESTRICTION": "#009E73",     # bluish green
+    "USPACE": "#CC79A7",             # reddish purple
+}
+"""Colour of each geozone restriction (:data:`core.models.airspace.geozones.RESTRICTIONS`): the
+Okabe–Ito palette, told apart with each kind of colour blindness."""
+
+_GEOZONE_OTHER = "#999999"
 
 _BELOW, _ABOVE = 3.0, 2.0  # decades shown below and above the threshold
 
@@ -75,3 +88,31 @@ def risk_legend_html(threshold: float) -> str:
         f'{threshold:.3g} &nbsp; <span style="color:{REPLANNED_COLOUR};font-weight:600">┅</span> replanned</div>'
         '</div>'
     )
+
+
+def geozone_colour(restriction: str) -> str:
+    """Colour of a geozone restriction (:data:`GEOZONE_COLOURS`; grey for another)."""
+    return GEOZONE_COLOURS.get(restriction, _GEOZONE_OTHER)
+
+
+def geozone_legend_html(counts: dict, drawn: int | None = None, total: int | None = None) -> str:
+    """A legend of the geozones on the map: one swatch per restriction present, with its count.
+
+    ``counts`` maps restrictions to numbers of zone volumes drawn; ``drawn`` of ``total`` says when
+    only part of the file is drawn (the zones over the map). Empty without zones.
+    """
+    if not counts:
+        return ""
+    import html
+
+    rows = "".join(
+        f'<span class="skyrisk-geozone-key" data-restriction="{html.escape(r)}" style="margin-right:0.8em">'
+        f'<span style="display:inline-block;width:0.9em;height:0.9em;background:{geozone_colour(r)};opacity:0.8;'
+        f'border:1px solid {geozone_colour(r)};vertical-align:middle;margin-right:0.3em"></span>'
+        f"{html.escape(r.replace('_', ' ').lower())} {n:,}</span>" for r, n in counts.items())
+    more = (f"<div><small>{drawn:,} of {total:,} zone volumes drawn: those over the map</small></div>"
+            if drawn is not None and total is not None and drawn < total else "")
+    return ('<div class="skyrisk-geozone-legend" style="background:rgba(255,255,255,0.85);padding:4px 8px;'
+            'border-radius:4px;font-size:11px;width:max-content;white-space:nowrap;line-height:1.4">'
+            '<div style="text-align:center">U-space geozones (routes avoid the prohibited ones)</div>'
+            f"<div>{rows}</div>{more}</div>")

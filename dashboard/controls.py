@@ -1,5 +1,5 @@
 """The controls: scenario, r (manual or from the vehicle), vehicle, altitude, wind, σ, method,
-flight-plan upload and downloads, and the drawn path's exposure.
+flight-plan upload and downloads, the geozones upload, and the drawn path's exposure.
 
 Every input writes to the state; a value the state refuses shows its message and the widget
 returns to the state's value. CSS classes for browser tests: inputs ``skyrisk-scenario``,
@@ -13,7 +13,9 @@ returns to the state's value. CSS classes for browser tests: inputs ``skyrisk-sc
 flight plan) (each holding an ``<a download>``
 with class ``skyrisk-download-link`` when there is something to download); the exposure
 values ``skyrisk-exposure-length``, ``skyrisk-exposure-additive``, ``skyrisk-exposure-buffer``,
-``skyrisk-exposure-union``, ``skyrisk-exposure-efr`` and the warning ``skyrisk-exposure-outside``.
+``skyrisk-exposure-union``, ``skyrisk-exposure-efr`` and the warning ``skyrisk-exposure-outside``;
+the geozones upload ``skyrisk-geozones-upload`` (EUROCAE ED-269 JSON or ED-318 GeoJSON), the button
+``skyrisk-clear-geozones`` and the status ``skyrisk-geozones-status``.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import ipywidgets as widgets
 from . import _format as fmt
 from ._guard import Syncing, guarded
 from .exports import data_url, geojson_text, route_downloads
-from .state import MAX_SIGMA_CELLS, MAX_UPLOAD_BYTES
+from .state import GEOZONE_AVOID, MAX_GEOZONES_BYTES, MAX_SIGMA_CELLS, MAX_UPLOAD_BYTES
 
 __all__ = ["ControlsView"]
 
@@ -54,6 +56,9 @@ class ControlsView:
     refine : ipywidgets.Button
         Replaces the frontier between the selected route's hull neighbours by the exact one.
     download_geojson, download_csv, download_risk_csv, download_replanned : ipywidgets.HTML
+    geozones_upload : ipywidgets.FileUpload
+    clear_geozones : ipywidgets.Button
+    geozones_status : ipywidgets.HTML
     exposure_length, exposure_additive, exposure_buffer, exposure_union, exposure_efr, exposure_outside : ipywidgets.Label
     """
 
@@ -113,6 +118,14 @@ class ControlsView:
                                                   description="upload plan", tooltip="A GeoJSON flight plan or LineString "
                                                   f"(at most {MAX_UPLOAD_BYTES // 1000:,} kB)"),
                                "skyrisk-upload")
+        self.geozones_upload = _classed(widgets.FileUpload(
+            accept=".json,.geojson", multiple=False, description="upload zones",
+            tooltip="U-space geozones: EUROCAE ED-269 JSON or ED-318 GeoJSON, as aviation authorities publish "
+                    f"them (at most {MAX_GEOZONES_BYTES // 1_000_000:,} MB)"), "skyrisk-geozones-upload")
+        self.clear_geozones = _classed(widgets.Button(description="clear zones", icon="times",
+                                                      tooltip="remove the loaded geozones", disabled=True),
+                                       "skyrisk-clear-geozones")
+        self.geozones_status = _classed(widgets.HTML(), "skyrisk-geozones-status")
         self.download_geojson = _classed(widgets.HTML(), "skyrisk-download-geojson")
         self.download_csv = _classed(widgets.HTML(), "skyrisk-download-csv")
         self.download_risk_csv = _classed(widgets.HTML(), "skyrisk-download-risk-csv")
@@ -148,6 +161,8 @@ class ControlsView:
             *self._risk_model_widgets(state),
             _section("flight plans"), self.upload, self.download_geojson, self.download_csv,
             self.download_risk_csv, self.download_replanned,
+            _section("U-space geozones"), widgets.HBox([self.geozones_upload, self.clear_geozones]),
+            self.geozones_status,
         ], layout=widgets.Layout(width="340px", flex="0 0 340px"))
         self.widget.add_class("skyrisk-controls")
 
@@ -158,6 +173,8 @@ class ControlsView:
             getattr(self, name).observe(guarded(state, self._writer(name), on_error=self._refresh), "value")
         self.scenario.observe(guarded(state, self._on_scenario_choice, on_error=self._refresh), "value")
         self.upload.observe(guarded(state, self._on_upload), "value")
+        self.geozones_upload.observe(guarded(state, self._on_geozones_upload), "value")
+        self.clear_geozones.on_click(guarded(state, lambda _: state.clear_geozones()))
         self.refine.on_click(guarded(state, lambda _: state.refine_frontier()))
         # state → widgets
         state.observe(guarded(state, self._refresh), ["scenario", "r", "r_mode", "vehicle", "impact_rule", "altitude",
@@ -168,7 +185,9 @@ class ControlsView:
                       ["selected_route", "frontier", "route_table", "altitude", "vehicle"])
         state.observe(guarded(state, self._on_risk_downloads), ["risk_table", "replan_result"])
         state.observe(guarded(state, self._on_refinable), ["frontier", "selected_route", "busy"])
+        state.observe(guarded(state, self._on_geozones), ["geozones", "geozones_no_fly"])
         self._refresh()
+        self._on_geozones()
         self._on_refinable()
         self._on_exposure()
         self._on_downloads()
@@ -260,7 +279,37 @@ class ControlsView:
             with self._sync.hold():
                 self.upload.value = ()  # the same file can be uploaded again
 
+    def _on_geozones_upload(self, change):
+        if self._sync.active or not change["new"]:
+            return
+        item = change["new"][0]
+        name = item.get("name") or "upload"
+        try:
+            if int(item.get("size") or 0) > MAX_GEOZONES_BYTES:
+                self.state.show_error(f"geozones {name!r} are {int(item['size']):,} bytes, more than the "
+                                      f"{MAX_GEOZONES_BYTES:,} bytes accepted; cut the file to the zones around the grid")
+                return
+            self.state.load_geozones(bytes(item["content"]), name=name)
+        finally:
+            with self._sync.hold():
+                self.geozones_upload.value = ()  # the same file can be uploaded again
+
     # --- state → widgets -----------------------------------------------------------------
+    def _on_geozones(self, change=None):
+        s = self.state
+        zones = s.geozones
+        self.clear_geozones.disabled = zones is None
+        if zones is None:
+            self.geozones_status.value = ("<small>no geozones: load an ED-269 or ED-318 file to route around its "
+                                          "prohibited zones and list the zones each segment crosses</small>")
+            return
+        counts = ", ".join(f"{n:,} {html.escape(r.replace('_', ' ').lower())}" for r, n in zones.counts().items())
+        name = html.escape(s.geozones_name or "uploaded file")
+        self.geozones_status.value = (
+            f"<small><b>{name}</b>: {fmt.count(len(zones), 'zone volume')}{' (' + counts + ')' if counts else ''}; "
+            f"routes avoid {fmt.count(len(s.geozones_no_fly), 'polygon')} ({'/'.join(GEOZONE_AVOID).lower()}) "
+            "on this grid</small>")
+
     def _refresh(self, change=None):
         s = self.state
         d = s.grid.cell_size

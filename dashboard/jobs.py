@@ -257,7 +257,7 @@ class FrontierJob(BackgroundJob):
                 return None
             return self.submit(dict(scenario=s.scenario, r=s.r, sigma=s.sigma, weight=s.weight, method=s.method,
                                     tolerance=s.tolerance if s.method == "tolerance" else 0.0,
-                                    start=start, goal=goal))
+                                    start=start, goal=goal, no_fly=tuple(s.geozones_no_fly)))
 
     def refine(self) -> threading.Thread | None:
         """Start "exact around the selected route"; None (and a message) when nothing was started."""
@@ -278,7 +278,7 @@ class FrontierJob(BackgroundJob):
             return self.submit(dict(scenario=s.scenario, r=s.r, sigma=s.sigma, weight=s.weight, method="refine",
                                     start=base.start, goal=base.goal, base=base, k=k, range=length_range,
                                     known={rt.path: row for rt, row in zip(base.routes, s.route_table)},
-                                    selected=base.routes[k]))
+                                    selected=base.routes[k], no_fly=tuple(s.geozones_no_fly)))
 
     def started(self, request):
         self.state.progress = 0.0
@@ -303,15 +303,19 @@ class FrontierJob(BackgroundJob):
                     s.selected_route = route_index(frontier, request["selected"])
             request["published"] = frontier
             families = sorted({rt.family for rt in frontier.routes})
+            avoided = (f"; avoiding {fmt.count(len(request['no_fly']), 'geozone polygon')}"
+                       if request["no_fly"] else "")
             s.show_info(
                 f"{fmt.count(len(frontier.routes), 'route')} ({frontier.method}) in {time.perf_counter() - t0:.1f} s; "
                 f"start snapped {frontier.start_snap_m:.1f} m, goal {frontier.goal_snap_m:.1f} m; "
-                f"families: {', '.join(families)}"
+                f"families: {', '.join(families)}{avoided}"
             )
 
         t0 = time.perf_counter()
         scenario, method = request["scenario"], request["method"]
         args = {key: request[key] for key in ("scenario", "r", "sigma", "weight", "method", "start", "goal")}
+        if request["no_fly"]:  # plain WKB: the worker rebuilds the polygons
+            args["no_fly"] = list(request["no_fly"])
         if method == "refine":
             args.update(base=request["base"], k=request["k"], known=request["known"])
         else:
@@ -345,6 +349,9 @@ class FrontierJob(BackgroundJob):
                         "select a route and press 'exact around the selected route', or method 'tolerance' "
                         "with a larger tolerance")
             return f"{self.failure}: {text}"
+        if request.get("no_fly") and isinstance(exc, ValueError) and "no-fly area" in str(exc):
+            return (f"{self.failure}: {exc}; the no-fly areas include the prohibited geozones: move the path's "
+                    "first or last vertex out of them")
         return super().error_text(request, exc)
 
     def finished(self, request):
@@ -382,7 +389,7 @@ class RiskJob(BackgroundJob):
                 self.publish(None, "", str(exc), key=None)
                 return
             key = (id(s.scenario), s.vehicle, s.wind_speed, s.wind_from, s.altitude, source,
-                   xy.tobytes(), s.zones_preset, s.critical_area_model)
+                   xy.tobytes(), s.zones_preset, s.critical_area_model, id(s.geozones_data))
             table = s.risk_table
             if table is not None and key == self.key:
                 # Only the threshold changed: flag again, no new assessment.
@@ -390,29 +397,38 @@ class RiskJob(BackgroundJob):
                 table = table.copy()
                 table["over_threshold"] = table["total_per_fh"].to_numpy() > s.threshold
                 table.attrs = dict(s.risk_table.attrs, threshold_per_fh=s.threshold)
-                self.publish(table, source, "", key=key, lonlat=s.risk_lonlat,
-                             totals=s.compute.run("totals", {"table": table}))
+                self.publish(table, source, s.risk_note, key=key, lonlat=s.risk_lonlat,
+                             totals=s.compute.run("totals", {"table": table}), geozones=s.risk_geozones)
                 return
             self.submit(dict(xy=xy, source=source, key=key, scenario=s.scenario, vehicle=s.vehicle,
                              wind_speed=s.wind_speed, wind_from=s.wind_from, threshold=s.threshold,
-                             zones_preset=s.zones_preset, critical_area_model=s.critical_area_model))
+                             zones_preset=s.zones_preset, critical_area_model=s.critical_area_model,
+                             geozones=s.geozones_data))
 
     def run(self, request):
         s, source, scenario = self.state, request["source"], request["scenario"]
         plan = s.make_plan(request["xy"], source)
-        out = s.compute.run("assess", dict(
-            scenario=scenario, plan=plan, vehicle=request["vehicle"], zones_preset=request["zones_preset"],
-            wind_speed=request["wind_speed"], wind_from=request["wind_from"], threshold=request["threshold"],
-            critical_area_model=request["critical_area_model"]), cancel=request["cancel"])
+        args = dict(scenario=scenario, plan=plan, vehicle=request["vehicle"], zones_preset=request["zones_preset"],
+                    wind_speed=request["wind_speed"], wind_from=request["wind_from"], threshold=request["threshold"],
+                    critical_area_model=request["critical_area_model"])
+        if request["geozones"] is not None:  # the file's bytes: plain data for the worker
+            args["geozones"] = request["geozones"]
+        out = s.compute.run("assess", args, cancel=request["cancel"])
         table = out["table"]
         outside = table.attrs["outside_fraction"]
-        note = ""
+        notes = []
         if outside > 0:
-            note = (f"{outside:.1%} of the ground risk area lies outside the population data and counts "
-                    "nobody: these risks are lower bounds")
+            notes.append(f"{outside:.1%} of the ground risk area lies outside the population data and counts "
+                         "nobody: these risks are lower bounds")
+        met = out.get("geozones") or []
+        if any(m["time_assumed_active"] for m in met):
+            notes.append("time-limited geozones are listed as active (no departure time is set)")
+        if any(m["flat_ground_assumed"] for m in met):
+            notes.append("geozone limits above mean sea level were read over flat ground at 0 m AMSL")
         with self.lock:
             if self.is_current(request):  # else stale: a newer request is pending (or was answered at once)
-                self.publish(table, source, note, key=request["key"], lonlat=out["lonlat"], totals=out["totals"])
+                self.publish(table, source, "; ".join(notes), key=request["key"], lonlat=out["lonlat"],
+                             totals=out["totals"], geozones=[m["geozones"] for m in met])
 
     def error_text(self, request, exc):
         return f"could not assess the {request['source']}: {exc}"
@@ -422,13 +438,14 @@ class RiskJob(BackgroundJob):
             if self.is_current(request):
                 self.publish(None, "", text, key=None)
 
-    def publish(self, table, source: str, note: str, key, lonlat=(), totals=None) -> None:
-        """Show ``table`` (or none) with its ``totals`` (:func:`dashboard.ops.totals`), source and
-        note (call under the lock)."""
+    def publish(self, table, source: str, note: str, key, lonlat=(), totals=None, geozones=()) -> None:
+        """Show ``table`` (or none) with its ``totals`` (:func:`dashboard.ops.totals`), source, note
+        and the geozones each segment crosses (call under the lock)."""
         s = self.state
         self.key = key
         s.risk_lonlat = [list(p) for p in lonlat]
         with s.hold_trait_notifications():
+            s.risk_geozones = [list(g) for g in geozones]
             s.risk_source = source
             s.risk_note = note
             s.risk_totals = totals

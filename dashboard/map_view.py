@@ -26,6 +26,15 @@ each segment over the threshold a thicker red outline (``skyrisk-risk-over``). i
 ``Polyline`` has no ``className`` option, so both are ``GeoJSON`` layers with one styled
 feature per segment (fewer widgets, too). The replanned route (:attr:`AppState.replan_result`)
 is a dashed orange line, ``path.skyrisk-replanned-route``; the legend ``.skyrisk-risk-legend``.
+
+Geozones. The "geozones" layer (:attr:`MapView.geozones_layer`) draws the loaded U-space zones
+(:attr:`AppState.geozones`) over the map's area, at most :data:`MAX_MAP_GEOZONES` volumes, one
+feature each, filled by restriction in the Okabe–Ito colours of
+:data:`dashboard._risk_style.GEOZONE_COLOURS` (SVG class ``skyrisk-geozone`` and
+``skyrisk-geozone-<restriction>``, lower case with hyphens, e.g. ``skyrisk-geozone-req-authorisation``;
+time-limited zones dashed). Hovering a zone shows its
+name, identifier, restriction, height band and message in ``.skyrisk-geozone-info`` under the map,
+beside the legend ``.skyrisk-geozone-legend``.
 """
 
 from __future__ import annotations
@@ -42,7 +51,14 @@ from core.population import PopulationGrid
 from . import _format as fmt
 from ._colormaps import COLORMAPS
 from ._guard import Syncing, guarded
-from ._risk_style import OVER_COLOUR, REPLANNED_COLOUR, risk_colours, risk_legend_html
+from ._risk_style import (
+    OVER_COLOUR,
+    REPLANNED_COLOUR,
+    geozone_colour,
+    geozone_legend_html,
+    risk_colours,
+    risk_legend_html,
+)
 from .density import DENSITY_COLORMAP, density_range, png_data_url
 
 __all__ = [
@@ -56,6 +72,9 @@ __all__ = [
     "MapView",
     "PATH_COLOUR",
     "SELECTED_COLOUR",
+    "MAX_MAP_GEOZONES",
+    "geozone_features",
+    "geozone_info_html",
 ]
 
 PATH_COLOUR = "#e8175d"
@@ -66,6 +85,10 @@ SELECTED_COLOUR = "#0091d5"
 
 BLANK_COLOUR = (244, 243, 240)
 """RGB of the blank base layer: a light neutral under the density overlay."""
+
+MAX_MAP_GEOZONES = 2000
+"""Most geozone volumes drawn (each is a GeoJSON feature sent to the browser; a circle has 256
+vertices); the legend says when a file has more over the map."""
 
 OFFLINE_ENV = "SKYRISK_OFFLINE"
 """Environment variable: 1 / true / yes / on → blank base layer only, no tile requests."""
@@ -168,6 +191,64 @@ def scenario_layers(scenario) -> list:
             data=_geojson(geoms, [{"name": t.name} for t in tfrs]), name="flight restrictions", pm_ignore=True,
             style={"weight": 2, "color": "#c2185b", "fillOpacity": 0.08}))
     return layers
+
+
+def _limit_text(value: float, reference: str) -> str:
+    return "unlimited" if math.isinf(value) else f"{value:g} m {reference}"
+
+
+def geozone_features(zones, lonlat_bounds=None, max_features: int = MAX_MAP_GEOZONES) -> tuple[list, int]:
+    """GeoJSON features (lon/lat) of the geozone volumes over ``lonlat_bounds``, and how many there are.
+
+    Parameters
+    ----------
+    zones : core.models.airspace.geozones.GeoZones
+    lonlat_bounds : ((lat0, lon0), (lat1, lon1)), optional
+        The map's area (an ImageOverlay's bounds); default every zone.
+    max_features : int
+        Most features returned, in file order.
+
+    Returns
+    -------
+    (list of dict, int)
+        The features (properties ``identifier``, ``name``, ``restriction``, ``message``, ``floor``,
+        ``ceiling``, ``when`` and a ``style``) and the number of volumes over the area.
+    """
+    import shapely
+
+    if lonlat_bounds is not None:
+        (lat0, lon0), (lat1, lon1) = lonlat_bounds
+        zones = zones.intersecting(shapely.box(min(lon0, lon1), min(lat0, lat1), max(lon0, lon1), max(lat0, lat1)))
+    features = []
+    for z in list(zones)[:max_features]:
+        colour = geozone_colour(z.restriction)
+        prohibited = z.restriction == "PROHIBITED"
+        features.append({"type": "Feature", "geometry": shapely.geometry.mapping(z.polygon), "properties": {
+            "identifier": z.identifier, "name": z.name or "", "restriction": z.restriction,
+            "message": z.message or "", "volume": z.volume,
+            "floor": _limit_text(z.floor_m, z.floor_reference), "ceiling": _limit_text(z.ceiling_m, z.ceiling_reference),
+            "when": "permanent" if z.permanent else "at times only",
+            "style": {"color": colour, "fillColor": colour, "weight": 2 if prohibited else 1.5, "opacity": 0.9,
+                      "fillOpacity": 0.3 if prohibited else 0.18,
+                      "className": f"skyrisk-geozone skyrisk-geozone-{z.restriction.lower().replace('_', '-')}",
+                      **({} if z.permanent else {"dashArray": "6 4"})}}})  # dashed: active at times only
+    return features, len(zones)
+
+
+def geozone_info_html(properties: dict | None) -> str:
+    """What hovering a geozone shows: name, identifier, restriction, band, times and its message."""
+    import html
+
+    if not properties:
+        return "<small>hover a geozone to read its message</small>"
+    p = {k: html.escape(str(properties.get(k, "") or "")) for k in
+         ("identifier", "name", "restriction", "message", "floor", "ceiling", "when")}
+    colour = geozone_colour(str(properties.get("restriction", "")))
+    title = p["name"] or p["identifier"]
+    return (f'<div style="font-size:12px;max-width:28em;white-space:normal"><b>{title}</b> '
+            f'<span style="color:{colour};font-weight:600">{p["restriction"]}</span>'
+            f'<br><small>{p["identifier"]} · {p["floor"]} to {p["ceiling"]} · {p["when"]}</small>'
+            + (f"<br>{p['message']}" if p["message"] else "") + "</div>")
 
 
 def _blank_tile_url() -> str:
@@ -283,6 +364,10 @@ class MapView:
         self.vertices_layer = self.selected_layer = None
         self.risk_layer = self.risk_segments_layer = self.risk_over_layer = self.replanned_layer = None
         self.risk_legend = None
+        self.geozones_layer = None
+        self.geozone_legend = widgets.HTML()
+        self.geozone_info = widgets.HTML()
+        self.geozone_info.add_class("skyrisk-geozone-info")
         self.projection: Projection | None = None
 
         self.click_mode = widgets.ToggleButton(value=True, description="click adds vertices", icon="map-marker",
@@ -311,6 +396,7 @@ class MapView:
         state.observe(guarded(state, self._on_selection), ["selected_route", "frontier"])
         state.observe(guarded(state, self._on_risk), ["risk_table", "threshold"])
         state.observe(guarded(state, self._on_replan), "replan_result")
+        state.observe(guarded(state, self._on_geozones), "geozones")
         self._on_scenario()
 
     # --- building -----------------------------------------------------------------------
@@ -321,6 +407,7 @@ class MapView:
             self.map = self.draw = self.overlay = self.vertices_layer = self.selected_layer = None
             self.risk_layer = self.risk_segments_layer = self.risk_over_layer = self.replanned_layer = None
             self.risk_legend = None
+            self.geozones_layer = None
             self.projection = None
             self.scenario_layers = []
             self.notice.value = (
@@ -339,6 +426,7 @@ class MapView:
         self._on_selection()
         self._on_risk()
         self._on_replan()
+        self._on_geozones()
 
     def _build(self, grid: PopulationGrid):
         self.projection = Projection(grid.crs)
@@ -364,6 +452,10 @@ class MapView:
                                                 name="segment risk", pm_ignore=True)
         self.replanned_layer = ipyleaflet.GeoJSON(data=_EMPTY, style=_REPLANNED_STYLE, name="replanned route",
                                                   pm_ignore=True)
+        self.geozones_layer = ipyleaflet.GeoJSON(data=_EMPTY, name="geozones", pm_ignore=True,
+                                                 hover_style={"fillOpacity": 0.45, "weight": 3})
+        self.geozones_layer.on_hover(guarded(self.state, self._on_geozone_hover))
+        m.add(self.geozones_layer)
         m.add(self.risk_layer)
         m.add(self.replanned_layer)
         m.add(self.selected_layer)
@@ -378,7 +470,7 @@ class MapView:
         # The legends sit under the map, not on it: on it they hid the scenario's south-east corner
         # and the control's box clipped the colour bars' end labels.
         self.risk_legend = widgets.HTML(risk_legend_html(self.state.threshold))
-        self.legends = widgets.HBox([colour_bar_html(grid), self.risk_legend],
+        self.legends = widgets.HBox([self.geozone_info, self.geozone_legend, colour_bar_html(grid), self.risk_legend],
                                     layout=widgets.Layout(flex_flow="row wrap", justify_content="flex-end",
                                                           grid_gap="8px", overflow="visible"))
         self.legends.add_class("skyrisk-map-legends")
@@ -524,3 +616,28 @@ class MapView:
             "type": "Feature",
             "properties": {"method": result.method, "converged": bool(result.converged), "style": dict(_REPLANNED_STYLE)},
             "geometry": {"type": "LineString", "coordinates": coords}}]}
+
+    def _on_geozones(self, change=None):
+        zones = self.state.geozones
+        if self.map is None or zones is None:
+            if self.geozones_layer is not None:
+                self.geozones_layer.data = _EMPTY
+            self.geozone_legend.value = self.geozone_info.value = ""
+            return
+        features, total = geozone_features(zones, self.overlay.bounds)
+        self.geozones_layer.data = {"type": "FeatureCollection", "features": features}
+        counts: dict = {}
+        for f in features:
+            r = f["properties"]["restriction"]
+            counts[r] = counts.get(r, 0) + 1
+        if features:
+            self.geozone_legend.value = geozone_legend_html(counts, len(features), total)
+            self.geozone_info.value = geozone_info_html(None)
+        else:
+            self.geozone_legend.value = ('<div class="skyrisk-geozone-legend"><small>no geozone lies over the map '
+                                         f"({fmt.count(len(zones), 'volume')} loaded)</small></div>")
+            self.geozone_info.value = ""
+
+    def _on_geozone_hover(self, **event):
+        """A zone hovered in the browser (ipyleaflet's ``on_hover``): show its message."""
+        self.geozone_info.value = geozone_info_html(event.get("properties"))

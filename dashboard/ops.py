@@ -14,6 +14,7 @@ that computes in a worker never imports it.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -89,7 +90,8 @@ def exposure(ctx: Context, scenario, vertices, r: float, keys) -> dict:
 
 
 def frontier(ctx: Context, scenario, r: float, sigma: float, weight: str, method: str, start, goal,
-             tolerance: float = 0.0, base=None, k: int | None = None, known: dict | None = None) -> list[dict]:
+             tolerance: float = 0.0, base=None, k: int | None = None, known: dict | None = None,
+             no_fly=None) -> list[dict]:
     """The Pareto search from ``start`` to ``goal`` on G_σ, its route families, then its route table.
 
     ``method``: "hull" (:func:`core.routing.hull.lower_hull`), "exact" / "tolerance"
@@ -100,6 +102,9 @@ def frontier(ctx: Context, scenario, r: float, sigma: float, weight: str, method
     (:func:`core.routing.workflow.route_rows` with the union exposure and EFR at ``r``, reusing the
     rows of ``known``) is returned. Progress: 2 % building G_σ, 10–80 % the search, 82 % the
     families, 90 % the table.
+
+    ``no_fly``: WKB polygons in the grid's CRS that no route enters (the avoided geozones),
+    besides the scenario's own no-fly areas (:meth:`core.routing.graph.Graph.with_no_fly`).
     """
     reports = [0]
 
@@ -114,6 +119,10 @@ def frontier(ctx: Context, scenario, r: float, sigma: float, weight: str, method
 
     ctx.report(0.02, f"building G_σ (σ = {sigma:g} m, r = {r:g} m)", True)
     graph = ctx.graphs.get(scenario, sigma, r, weight)
+    if no_fly:
+        import shapely
+
+        graph = graph.with_no_fly([shapely.from_wkb(b) for b in no_fly])
     if ctx.cancel.is_set():
         raise Cancelled("graph")
     if method == "hull":
@@ -143,17 +152,34 @@ def risk_layers(scenario, zones_preset: str) -> dict:
     return layers
 
 
+@functools.lru_cache(maxsize=2)
+def _geozones(data: bytes):
+    """The zones of a geozones file's bytes (read once per file: the risk job sends them with each request)."""
+    from core.models.airspace.geozones import read_geozones
+
+    return read_geozones(data)
+
+
 def assess(ctx: Context, scenario, plan, vehicle: str, zones_preset: str, wind_speed: float, wind_from: float,
-           threshold: float, critical_area_model: str) -> dict:
+           threshold: float, critical_area_model: str, geozones: bytes | None = None) -> dict:
     """:func:`core.assessment.risk.assess` of ``plan`` over ``scenario`` (outside parts allowed, counted as nobody).
 
     Returns a dict: ``table`` (the GeoDataFrame), ``totals`` (:func:`core.assessment.risk.assessment_totals`
-    plus ``max_segment_per_fh``) and ``lonlat`` (the plan's points, [[lon, lat], ...]).
+    plus ``max_segment_per_fh``), ``lonlat`` (the plan's points, [[lon, lat], ...]) and ``geozones``:
+    with ``geozones`` (the bytes of an ED-269 / ED-318 file), one
+    :meth:`core.models.airspace.geozones.ZonesMet.to_dict` per segment
+    (:func:`core.models.airspace.geozones.segment_geozones`, segments straight in the grid's CRS,
+    no departure time), else [].
     """
     model = RiskModel(zones_preset=zones_preset, critical_area_model=critical_area_model)
     table = assess_plan(plan, vehicle, Layers(scenario.grid, **risk_layers(scenario, zones_preset)), model=model,
                         wind_speed=wind_speed, wind_from=wind_from, threshold=threshold, allow_outside=True)
-    return {"table": table, "totals": totals(ctx, table), "lonlat": plan_lonlat(plan)}
+    met = []
+    if geozones is not None:
+        from core.models.airspace.geozones import segment_geozones
+
+        met = [m.to_dict() for m in segment_geozones(plan, _geozones(bytes(geozones)), epsg=scenario.grid.crs)]
+    return {"table": table, "totals": totals(ctx, table), "lonlat": plan_lonlat(plan), "geozones": met}
 
 
 def totals(ctx: Context, table) -> dict:

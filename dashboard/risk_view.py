@@ -14,7 +14,9 @@ CSS classes for browser tests: the view ``skyrisk-risk-view``; inputs ``skyrisk-
 ``skyrisk-totals-replanned``, rows ``tr[data-total=KEY]``, KEY e.g. ``segments_over_threshold``);
 the segment table ``table.skyrisk-risk-table`` (rows ``tr.skyrisk-risk-row``, those over the
 threshold also ``skyrisk-risk-over``; cells ``td[data-col=COLUMN]``, COLUMN a
-:data:`dashboard.state.RISK_TABLE_COLUMNS` name such as ``total_per_fh``); the note
+:data:`dashboard.state.RISK_TABLE_COLUMNS` name such as ``total_per_fh``, and ``geozones`` when
+geozones are loaded: the zones the segment crosses, each a ``span.skyrisk-segment-geozone`` with
+``data-identifier`` and ``data-restriction``); the note
 ``skyrisk-risk-note`` (why there is no table).
 """
 
@@ -27,7 +29,7 @@ import ipywidgets as widgets
 
 from . import _format as fmt
 from ._guard import Syncing, guarded
-from ._risk_style import OVER_COLOUR, risk_colours
+from ._risk_style import OVER_COLOUR, geozone_colour, risk_colours
 
 __all__ = ["RiskView", "MAX_TABLE_ROWS", "risk_table_html", "totals_html"]
 
@@ -44,15 +46,34 @@ def _sci(value) -> str:
     return "0" if value == 0 else f"{value:.3g}"
 
 
-def risk_table_html(table, threshold: float, max_rows: int = MAX_TABLE_ROWS) -> str:
-    """The segment table as HTML (``table.skyrisk-risk-table``)."""
+def _geozones_cell(zones) -> str:
+    """The zones a segment crosses: each "identifier (restriction)" in its restriction's colour, or –."""
+    if not zones:
+        return "–"
+    return ", ".join(
+        f'<span class="skyrisk-segment-geozone" data-identifier="{html.escape(str(z["identifier"]), quote=True)}" '
+        f'data-restriction="{html.escape(str(z["restriction"]))}" title="{html.escape(str(z.get("name") or ""))}">'
+        f'<span style="color:{geozone_colour(str(z["restriction"]))};font-weight:600">■</span> '
+        f'{html.escape(str(z["identifier"]))} ({html.escape(str(z["restriction"]).replace("_", " ").lower())})</span>'
+        for z in zones)
+
+
+def risk_table_html(table, threshold: float, max_rows: int = MAX_TABLE_ROWS, geozones=None) -> str:
+    """The segment table as HTML (``table.skyrisk-risk-table``).
+
+    ``geozones``: per segment, the zones it crosses (``AppState.risk_geozones``); None (no zones
+    loaded) leaves the column out.
+    """
+    if geozones is not None and len(geozones) != len(table):
+        geozones = None  # not this table's (cannot happen: published together)
     head = ("<tr><th>segment</th><th>length</th><th>ground people</th><th>ground vehicles</th>"
-            "<th>air</th><th>TFR</th><th>total</th><th>over</th></tr>")
+            "<th>air</th><th>TFR</th><th>total</th><th>over</th>"
+            + ("<th>geozones</th>" if geozones is not None else "") + "</tr>")
     rows = []
     n = len(table)
     sub = table.iloc[:max_rows]
     colours = risk_colours(sub["total_per_fh"].to_numpy(dtype=float), threshold)
-    for (_, row), colour in zip(sub.iterrows(), colours):
+    for k, ((_, row), colour) in enumerate(zip(sub.iterrows(), colours)):
         over = bool(row["over_threshold"])
         cls = "skyrisk-risk-row" + (" skyrisk-risk-over" if over else "")
         flag = f'<b style="color:{OVER_COLOUR}">yes</b>' if over else "no"
@@ -66,7 +87,9 @@ def risk_table_html(table, threshold: float, max_rows: int = MAX_TABLE_ROWS) -> 
             f'<td data-col="air_tfr_per_fh">{_sci(row["air_tfr_per_fh"])}</td>'
             f'<td data-col="total_per_fh"><span style="display:inline-block;width:0.8em;height:0.8em;'
             f'background:{colour};margin-right:0.3em"></span>{_sci(row["total_per_fh"])}</td>'
-            f'<td data-col="over_threshold">{flag}</td></tr>')
+            f'<td data-col="over_threshold">{flag}</td>'
+            + (f'<td data-col="geozones" style="text-align:left">{_geozones_cell(geozones[k])}</td>'
+               if geozones is not None else "") + "</tr>")
     more = (f'<div class="skyrisk-risk-more"><small>first {max_rows:,} of {fmt.count(n, "segment")} shown; '
             "the CSV download has all</small></div>" if n > max_rows else "")
     return ('<div style="max-height:320px;overflow:auto"><table class="skyrisk-risk-table" '
@@ -161,7 +184,8 @@ class RiskView:
         self.adopt_button.on_click(guarded(state, lambda _: state.adopt_replanned()))
         state.observe(guarded(state, self._refresh_inputs), ["threshold", "replan_method"])
         state.observe(guarded(state, self._on_risk),
-                      ["risk_table", "risk_totals", "risk_note", "risk_busy", "replan_result", "risk_source"])
+                      ["risk_table", "risk_totals", "risk_note", "risk_busy", "replan_result", "risk_source",
+                       "risk_geozones"])
         state.observe(guarded(state, self._on_busy), ["replan_busy", "replan_message", "risk_table", "replan_result"])
         self._refresh_inputs()
         self._on_risk()
@@ -205,7 +229,8 @@ class RiskView:
             replanned = dict(result.totals)
             note = f"replanned ({result.method}): {result.reason}"
         self.totals.value = totals_html(totals, replanned, s.risk_source, note)
-        self.table.value = risk_table_html(table, s.threshold)
+        self.table.value = risk_table_html(table, s.threshold,
+                                           geozones=s.risk_geozones if s.geozones is not None else None)
 
     def _on_busy(self, change=None):
         s = self.state

@@ -10,15 +10,27 @@ Derived values are recomputed by one observer per group, listing all of the grou
   ← ``path``, ``r``, ``scenario``;
 * ``r`` when ``r_mode == "vehicle"`` ← ``r_mode``, ``vehicle``, ``altitude``, ``wind_speed``,
   ``impact_rule`` (:func:`core.models.impact.impact_radius`);
-* ``frontier`` is cleared (and a running search cancelled) ← ``scenario``, ``r``, ``sigma``;
+* ``geozones_no_fly`` (the polygons of the loaded geozones that routes avoid, WKB in the grid's
+  CRS) ← ``geozones``, ``scenario``;
+* ``frontier`` is cleared (and a running search cancelled) ← ``scenario``, ``r``, ``sigma``,
+  ``weight``, ``geozones_no_fly``;
 * ``route_table`` and ``selected_route`` ← ``frontier`` (the table's union exposure and EFR
   follow from the background job);
 * ``selected_exposure`` ← ``selected_route``, ``frontier``;
 * ``risk_table`` (:func:`core.assessment.risk.assess` of the selected route, else the drawn path) and
   ``risk_totals``, with ``replan_result`` cleared ← ``path``, ``selected_route``, ``frontier``,
   ``scenario``, ``vehicle``, ``altitude``, ``wind_speed``, ``wind_from``, ``threshold``,
-  ``zones_preset`` (the zone classes and Tables I–II: the paper's by default), ``critical_area_model``
-  (assessed by the risk job, the latest request only; a threshold change only re-flags).
+  ``zones_preset`` (the zone classes and Tables I–II: the paper's by default), ``critical_area_model``,
+  ``geozones`` (assessed by the risk job, the latest request only; a threshold change only re-flags);
+  ``risk_geozones`` (the geozones each segment of it crosses) with them.
+
+U-space geozones (:meth:`AppState.load_geozones`, EUROCAE ED-269 JSON or ED-318 GeoJSON,
+:mod:`core.models.airspace.geozones`) are read here, in the kernel, and reach the compute as plain
+data only: the frontier gets the polygons to avoid as WKB in the grid's CRS (those of
+:data:`GEOZONE_AVOID`, whatever their height band and times: a route is planned in 2-D), the risk
+assessment the file's bytes (it lists the zones each segment meets at its altitude, by
+:func:`core.models.airspace.geozones.segment_geozones`; without a departure time a time-limited zone
+counts as active, and the risk note says so).
 
 The long work (the frontier, the risk assessment, the replanning) runs in the background jobs of
 :mod:`dashboard.jobs`; the downloads are built by :mod:`dashboard.exports`; G_σ is cached by
@@ -81,6 +93,8 @@ __all__ = [
     "MAX_SIGMA_CELLS",
     "MAX_PATH_VERTICES",
     "MAX_UPLOAD_BYTES",
+    "MAX_GEOZONES_BYTES",
+    "GEOZONE_AVOID",
     "MAX_LABELS",
     "EXPOSURE_KEYS",
     "REPLAN_METHODS",
@@ -106,6 +120,13 @@ MAX_PATH_VERTICES = 5000
 
 MAX_UPLOAD_BYTES = 1_000_000
 """Largest flight-plan upload read [bytes] (a flight plan is a few kB)."""
+
+MAX_GEOZONES_BYTES = 8_000_000
+"""Largest geozones upload read [bytes]: a city's or a small country's ED-269 file is tens of kB to a
+few MB; the risk job sends the file to the compute with each assessment."""
+
+GEOZONE_AVOID = ("PROHIBITED",)
+"""Restrictions of the geozones that frontier routes never enter (as ``skyrisk pareto --geozones``)."""
 
 EXPOSURE_KEYS = ("length_m", "people_additive", "people_buffer", "people_union", "efr_per_flight_hour",
                  "outside_fraction")
@@ -135,6 +156,13 @@ def _finite(name: str, value, unit: str) -> float:
     if not math.isfinite(out):
         raise TraitError(f"{name} must be a finite number [{unit}], got {value!r}")
     return out
+
+
+def _geozone_text(error) -> str:
+    """A reader's message or warning about an upload, on one line, without the reader's name for the
+    bytes (the panel's message names the file)."""
+    text = " ".join(str(error).split())
+    return text.removeprefix("the geozone bytes: ").replace("the geozone bytes", "the file")
 
 
 class AppState(HasTraits):
@@ -219,6 +247,15 @@ class AppState(HasTraits):
     replan_result = Instance(object, allow_none=True, help="The last core.assessment.replanning.ReplanResult, or None.")
     replan_busy = Bool(False, help="Whether a replanning is running.")
     replan_message = Unicode("", help="What the running replanning is doing.")
+
+    # --- U-space geozones -------------------------------------------------------------------
+    geozones = Instance(object, allow_none=True,
+                        help="The loaded geozones (core.models.airspace.geozones.GeoZones), or None.")
+    geozones_data = Instance(bytes, allow_none=True, help="The loaded geozones file's bytes (what the compute reads), or None.")
+    geozones_name = Unicode("", help="The loaded geozones file's name, or ''.")
+    geozones_no_fly = List(help="WKB of the polygons, in the grid's CRS, of the geozones routes avoid (GEOZONE_AVOID).")
+    risk_geozones = List(help="Per segment of risk_table: the geozones it crosses, [{identifier, restriction, name}, "
+                              "...]; [] without geozones.")
 
     def __init__(self, scenario: Scenario | None = None, *, compute=None, **kwargs):
         super().__init__()
@@ -419,7 +456,40 @@ class AppState(HasTraits):
         if change["new"] in VEHICLES:
             self.altitude = VEHICLES[change["new"]].altitude
 
-    @observe("scenario", "r", "sigma", "weight")
+    @observe("geozones", "scenario")
+    def _update_geozones_no_fly(self, change=None):
+        """The loaded zones' polygons to avoid on this grid; a grid they cannot be placed on unloads them."""
+        zones = self.geozones
+        if zones is None or self.scenario is None:
+            wkb = []
+        else:
+            try:
+                wkb = self._geozone_no_fly_wkb(zones)
+            except ValueError as exc:
+                with self.hold_trait_notifications():
+                    self.geozones = self.geozones_data = None
+                    self.geozones_name = ""
+                    self.geozones_no_fly = []
+                self.show_error(f"the geozones were removed: {exc}")
+                return
+        if wkb != self.geozones_no_fly:
+            self.geozones_no_fly = wkb
+
+    def _geozone_no_fly_wkb(self, zones) -> list:
+        """WKB of ``zones``' polygons to avoid (:data:`GEOZONE_AVOID`) that meet the grid, in its CRS.
+
+        Raises ValueError on a grid without a CRS, or zones that do not map into it."""
+        if self.grid.crs is None:
+            raise ValueError(f"scenario {self.scenario.name!r}'s grid has no CRS (a local frame), so lon/lat "
+                             "geozones cannot be placed on it")
+        import shapely
+
+        from core.models.airspace.geozones import no_fly_polygons
+
+        polygons = no_fly_polygons(zones, self.grid.crs, GEOZONE_AVOID, bounds=self.grid.bounds)
+        return [shapely.to_wkb(p) for p in polygons]
+
+    @observe("scenario", "r", "sigma", "weight", "geozones_no_fly")
     def _invalidate_frontier(self, change=None):
         self._frontier_job.invalidate()  # a running search's result would be for other inputs
         if self.frontier is not None:
@@ -497,7 +567,7 @@ class AppState(HasTraits):
         return self.make_plan(xy, source), source
 
     @observe("path", "selected_route", "frontier", "scenario", "vehicle", "altitude", "wind_speed",
-             "wind_from", "threshold", "zones_preset", "critical_area_model")
+             "wind_from", "threshold", "zones_preset", "critical_area_model", "geozones")
     def _update_risk(self, change=None):
         """Assess the selected route (else the path) in the background worker.
 
@@ -716,6 +786,66 @@ class AppState(HasTraits):
         inside = int(self.grid.contains(xy[:, 0], xy[:, 1]).sum())
         where = "" if inside == len(xy) else f"; {len(xy) - inside} of them outside the grid (counted as nobody)"
         self.show_info(f"loaded {label}: {fmt.count(len(xy), 'point')}{where}{flat}")
+        return True
+
+    # --- U-space geozones -------------------------------------------------------------------
+    def load_geozones(self, data, name: str | None = None) -> bool:
+        """Load U-space geozones: routes avoid the prohibited ones, the risk table lists those crossed.
+
+        Parameters
+        ----------
+        data : bytes
+            The file's bytes, EUROCAE ED-269 JSON or ED-318 GeoJSON
+            (:func:`core.models.airspace.geozones.read_geozones`), at most :data:`MAX_GEOZONES_BYTES`.
+            Empty bytes remove the loaded zones (:meth:`clear_geozones`).
+        name : str, optional
+            The file name, for messages.
+
+        Returns
+        -------
+        bool
+            Whether the zones were loaded (or removed); otherwise ``message`` says why and the
+            zones loaded before stay.
+        """
+        label = f"geozones {name!r}" if name else "the geozones"
+        try:
+            raw = bytes(data)
+        except TypeError:
+            self.show_error(f"{label}: expected the bytes of an ED-269 or ED-318 JSON file, got {type(data).__name__}")
+            return False
+        if not raw:
+            return self.clear_geozones()
+        if len(raw) > MAX_GEOZONES_BYTES:
+            self.show_error(f"{label} is {len(raw):,} bytes, more than the {MAX_GEOZONES_BYTES:,} bytes accepted; "
+                            "cut the file to the zones around the grid")
+            return False
+        try:
+            from core.models.airspace.geozones import read_geozones
+
+            zones = read_geozones(raw, max_bytes=MAX_GEOZONES_BYTES)
+            avoided = len(self._geozone_no_fly_wkb(zones))
+        except ValueError as exc:
+            self.show_error(f"could not read {label}: {_geozone_text(exc)}")
+            return False
+        with self.hold_trait_notifications():
+            self.geozones_data = raw
+            self.geozones_name = name or ""
+            self.geozones = zones
+        counts = ", ".join(f"{n} {r}" for r, n in zones.counts().items()) or "none"
+        avoid = "/".join(GEOZONE_AVOID)
+        warned = "".join(f"; {_geozone_text(w)}" for w in zones.warnings)
+        self.show_info(f"loaded {label}: {fmt.count(len(zones), 'zone volume')} ({counts}); "
+                       f"{fmt.count(avoided, f'{avoid} polygon')} on this grid, which routes of the frontier avoid"
+                       f"{warned}")
+        return True
+
+    def clear_geozones(self) -> bool:
+        """Remove the loaded geozones: the frontier and the risk table are then as without them."""
+        had = self.geozones is not None
+        with self.hold_trait_notifications():
+            self.geozones = self.geozones_data = None
+            self.geozones_name = ""
+        self.show_info("geozones removed" if had else "no geozones loaded")
         return True
 
     def selected_route_plan(self) -> FlightPlan:
