@@ -183,3 +183,153 @@ class SegmentArea:
         t = np.clip(t, 0.0, 1.0)
         c0, c1, c2 = self.omega
         return c0 + t * (c1 + t * c2)
+
+
+# --- many segments at once (the batched path of core.assessment.risk.assess) -----------------
+
+__all__ += ["axis_moments_many", "SegmentAreas"]
+
+_POLYGON, _MULTI_POLYGON, _COLLECTION = 3, 6, 7
+
+
+def _polygon_parts(geoms) -> tuple[np.ndarray, np.ndarray]:
+    """The polygons inside ``geoms`` (Multi / collections opened, other parts dropped) and the
+    index of the geometry each came from, as :func:`axis_moments` walks them."""
+    import shapely
+
+    geoms = np.asarray(geoms, dtype=object)
+    owner = np.arange(len(geoms))
+    polys, owners = [], []
+    while geoms.size:
+        kind = shapely.get_type_id(geoms)
+        polys.append(geoms[kind == _POLYGON])
+        owners.append(owner[kind == _POLYGON])
+        nested = (kind == _MULTI_POLYGON) | (kind == _COLLECTION)
+        parts, which = shapely.get_parts(geoms[nested], return_index=True)
+        geoms, owner = np.asarray(parts, dtype=object), owner[nested][which]
+    return np.concatenate(polys), np.concatenate(owners)
+
+
+def axis_moments_many(geoms, origins, axes) -> np.ndarray:
+    """:func:`axis_moments` of many geometries, each with its own origin and axis.
+
+    Parameters
+    ----------
+    geoms : array_like of shapely geometries, shape (m,)
+    origins, axes : ndarray, shape (m, 2)
+        [m] and unit vectors.
+
+    Returns
+    -------
+    ndarray, shape (m, 3)
+        Row k is ``axis_moments(geoms[k], origins[k], axes[k])`` [m², m³, m⁴] (equal up to the
+        order of the sums).
+    """
+    import shapely
+
+    geoms = np.asarray(geoms, dtype=object)
+    out = np.zeros((len(geoms), 3))
+    if len(geoms) == 0:
+        return out
+    polys, owner = _polygon_parts(geoms)
+    rings, ring_poly = shapely.get_rings(polys, return_index=True)
+    if len(rings) == 0:
+        return out
+    exterior = np.r_[True, ring_poly[1:] != ring_poly[:-1]]
+    ring_owner = owner[ring_poly]
+    c, ring_of = shapely.get_coordinates(rings, return_index=True)
+    g = ring_owner[ring_of]
+    origins = np.asarray(origins, dtype=np.float64)
+    axes = np.asarray(axes, dtype=np.float64)
+    # The same operations as axis_moments, point by point, so that only the sums' order differs.
+    dx, dy = c[:, 0] - origins[g, 0], c[:, 1] - origins[g, 1]
+    ex, ey = axes[g, 0], axes[g, 1]
+    u, v = dx * ex + dy * ey, -dx * ey + dy * ex
+    edge = np.flatnonzero(ring_of[1:] == ring_of[:-1])
+    u0, v0, u1, v1 = u[edge], v[edge], u[edge + 1], v[edge + 1]
+    cross = u0 * v1 - u1 * v0
+    which = ring_of[edge]
+    n = len(rings)
+    m = np.column_stack([np.bincount(which, cross, n) / 2.0,
+                         np.bincount(which, (u0 + u1) * cross, n) / 6.0,
+                         np.bincount(which, (u0 * u0 + u0 * u1 + u1 * u1) * cross, n) / 12.0])
+    sign = np.where(m[:, 0] != 0, np.copysign(1.0, m[:, 0]), 1.0)
+    signed = m * np.where(exterior, sign, -sign)[:, None]
+    for j in range(3):
+        out[:, j] = np.bincount(ring_owner, signed[:, j], len(geoms))
+    return out
+
+
+@dataclass(frozen=True)
+class SegmentAreas:
+    """Many segments' ground risk areas at once: the arrays of :class:`SegmentArea`'s attributes.
+
+    Attributes
+    ----------
+    polygon : ndarray of shapely Polygons, shape (n,)
+    area_m2 : ndarray, shape (n,)
+        [m²], > 0.
+    start, axis : ndarray, shape (n, 2)
+        [m] and unit vectors ((0, 0) for a hover).
+    length_m : ndarray, shape (n,)
+        [m].
+    omega : ndarray, shape (n, 3)
+    """
+
+    polygon: np.ndarray
+    area_m2: np.ndarray
+    start: np.ndarray
+    axis: np.ndarray
+    length_m: np.ndarray
+    omega: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.area_m2)
+
+    def uniform(self) -> np.ndarray:
+        """Whether each segment's time weights are uniform (ω ≡ 1) [bool]."""
+        return (self.length_m <= 0) | ((self.omega[:, 1] == 0.0) & (self.omega[:, 2] == 0.0))
+
+    def time_shares(self, geoms, owner) -> np.ndarray:
+        """:meth:`SegmentArea.time_share` of each geometry over its segment's area [-].
+
+        Parameters
+        ----------
+        geoms : array_like of shapely geometries, shape (m,)
+        owner : ndarray of int, shape (m,)
+            The segment (row of this batch) each geometry belongs to.
+        """
+        import shapely
+
+        geoms = np.asarray(geoms, dtype=object)
+        owner = np.asarray(owner, dtype=np.int64)
+        out = np.zeros(len(geoms))
+        if len(geoms) == 0:
+            return out
+        live = ~(shapely.is_missing(geoms) | shapely.is_empty(geoms))
+        uniform = self.uniform()[owner]
+        flat = live & uniform
+        out[flat] = shapely.area(geoms[flat]) / self.area_m2[owner[flat]]
+        bent = np.flatnonzero(live & ~uniform)
+        if bent.size:
+            k = owner[bent]
+            mom = axis_moments_many(geoms[bent], self.start[k], self.axis[k])
+            length = self.length_m[k]
+            c0, c1, c2 = self.omega[k, 0], self.omega[k, 1], self.omega[k, 2]
+            out[bent] = (c0 * mom[:, 0] + c1 * mom[:, 1] / length + c2 * mom[:, 2] / length**2) / self.area_m2[k]
+        return out
+
+    def weights_at(self, owner, x, y) -> np.ndarray:
+        """:meth:`SegmentArea.weights_at` of points (x, y), each in its segment ``owner``."""
+        owner = np.asarray(owner, dtype=np.int64)
+        x = np.asarray(x, dtype=np.float64)
+        y = np.asarray(y, dtype=np.float64)
+        out = np.ones_like(x)
+        bent = np.flatnonzero(~self.uniform()[owner])
+        if bent.size:
+            k = owner[bent]
+            t = ((x[bent] - self.start[k, 0]) * self.axis[k, 0]
+                 + (y[bent] - self.start[k, 1]) * self.axis[k, 1]) / self.length_m[k]
+            t = np.clip(t, 0.0, 1.0)
+            out[bent] = self.omega[k, 0] + t * (self.omega[k, 1] + t * self.omega[k, 2])
+        return out

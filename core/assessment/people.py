@@ -15,11 +15,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.geometry.convex import convex_cell_areas
+from core.geometry.convex import convex_cell_areas, convex_cell_areas_many
 from core.models.dasymetric import zone_densities
 from core.models.zone_presets import ZONE_CLASS_COLUMN, resolved_shelter_factors
 
-__all__ = ["PeopleSource", "PeoplePieces"]
+__all__ = ["PeopleSource", "PeoplePieces", "ManyPeoplePieces"]
 
 
 class PeoplePieces:
@@ -44,6 +44,17 @@ class PeoplePieces:
 
 
 _NONE = PeoplePieces(np.zeros(0), np.zeros(0), np.zeros(0))
+
+
+class ManyPeoplePieces(PeoplePieces):
+    """The people of many ground risk areas by piece: :class:`PeoplePieces` with ``owner``, the
+    area (row of the batch) each piece belongs to. An area with no piece has no people."""
+
+    __slots__ = ("owner",)
+
+    def __init__(self, owner, people, weighted, shelter):
+        super().__init__(people, weighted, shelter)
+        self.owner = np.asarray(owner, dtype=np.int64)
 
 
 class PeopleSource:
@@ -104,6 +115,98 @@ class PeopleSource:
         if self.source == "zones":
             return self._zone_pieces(area)
         return _NONE
+
+    def pieces_many(self, corners_local, counts, areas) -> ManyPeoplePieces:
+        """:meth:`pieces` of many ground risk areas at once (the same pieces' people, up to the
+        order of the sums).
+
+        Parameters
+        ----------
+        corners_local : ndarray, shape (m, n, 2)
+            Each area's corners relative to the grid's origin [m], area k's the first
+            ``counts[k]``.
+        counts : ndarray of int, shape (m,)
+        areas : core.assessment.exposure_time.SegmentAreas
+            The same m areas.
+        """
+        if self.source == "grid":
+            return self._grid_pieces_many(corners_local, counts, areas)
+        if self.source == "zones":
+            return self._zone_pieces_many(areas)
+        return ManyPeoplePieces(np.zeros(0, np.int64), np.zeros(0), np.zeros(0), np.zeros(0))
+
+    def _grid_pieces_many(self, corners_local, counts, areas) -> ManyPeoplePieces:
+        import shapely
+
+        g = self.grid
+        d = g.cell_size
+        d2 = d * d
+        m = len(counts)
+        owner, rows, cols, cell_area, _ = convex_cell_areas_many(corners_local, counts, 0.0, 0.0, d, g.shape)
+        people_cells = g.people[rows, cols]
+        omega = areas.weights_at(owner, g.x0 + (cols + 0.5) * d, g.y0 - (rows + 0.5) * d)
+        every = np.arange(m)
+        if self.zones is None:
+            return ManyPeoplePieces(every, np.bincount(owner, people_cells * cell_area, m) / d2,
+                                    np.bincount(owner, people_cells * cell_area * omega, m) / d2,
+                                    np.full(m, self.shelter_default))
+        nz = len(self.zone_local)
+        local = _polygons(corners_local, counts)
+        # The zones each area meets (zone_cell_areas for each): a zone that covers the whole area
+        # holds each of its cells' part (zone ∩ area ∩ cell is area ∩ cell); the others are
+        # overlaid cell by cell.
+        pair_seg, pair_zone = self.tree.query(local, predicate="intersects")
+        full = shapely.covers(self.zone_local[pair_zone], local[pair_seg])
+        lo = np.searchsorted(owner, every, side="left")
+        hi = np.searchsorted(owner, every, side="right")
+        cell_f, zone_f = _expand(lo, hi, pair_seg[full], pair_zone[full])
+        cell, zone = _expand(lo, hi, pair_seg[~full], pair_zone[~full])
+        a = np.zeros(len(cell))
+        if len(cell):
+            zg = self.zone_local[zone]
+            boxes = shapely.box(cols[cell] * d, -(rows[cell] + 1) * d, (cols[cell] + 1) * d, -rows[cell] * d)
+            hit = np.flatnonzero(shapely.intersects(zg, boxes))
+            inside = hit[shapely.covers(zg[hit], boxes[hit])]
+            a[inside] = cell_area[cell[inside]]
+            edge = np.setdiff1d(hit, inside, assume_unique=True)
+            # Cells the zone only touches (a shared edge or corner) hold none of it.
+            edge = edge[~shapely.touches(zg[edge], boxes[edge])]
+            if edge.size:
+                key = owner[cell[edge]] * nz + zone[edge]
+                keys, first, back = np.unique(key, return_index=True, return_inverse=True)
+                e = edge[first]
+                piece = shapely.intersection(self.zone_local[zone[e]], local[owner[cell[e]]])
+                a[edge] = shapely.area(shapely.intersection(boxes[edge], piece[back.ravel()]))
+                dead = keys[shapely.is_empty(piece)]
+                if dead.size:
+                    # A zone whose intersection with the area is empty holds none of it at all.
+                    a[np.isin(owner[cell] * nz + zone, dead)] = 0.0
+        cell = np.concatenate([cell_f, cell])
+        zone = np.concatenate([zone_f, zone])
+        a = np.concatenate([cell_area[cell_f], a])
+        covered = np.bincount(cell, a, len(cell_area))
+        pc = people_cells[cell]
+        keys, back = np.unique(owner[cell] * nz + zone, return_inverse=True)
+        back = back.ravel()
+        zone_people = np.bincount(back, pc * a, len(keys)) / d2
+        zone_weighted = np.bincount(back, pc * a * omega[cell], len(keys)) / d2
+        # Rounding only (a cell's zone pieces add up to its area to ~1e-16 relative): no
+        # cell holds fewer than no people outside the zones.
+        rest = np.clip(cell_area - covered, 0.0, None)
+        return ManyPeoplePieces(
+            np.concatenate([keys // nz, every]),
+            np.concatenate([zone_people, np.bincount(owner, people_cells * rest, m) / d2]),
+            np.concatenate([zone_weighted, np.bincount(owner, people_cells * rest * omega, m) / d2]),
+            np.concatenate([self.zone_c[keys % nz], np.full(m, self.shelter_default)]))
+
+    def _zone_pieces_many(self, areas) -> ManyPeoplePieces:
+        import shapely
+
+        seg, idx = self.zones.sindex.query(areas.polygon, predicate="intersects")
+        parts = shapely.intersection(self.zone_geoms[idx], areas.polygon[seg])
+        a = shapely.area(parts)
+        shares = areas.time_shares(parts, seg)
+        return ManyPeoplePieces(seg, self.rho[idx] * a, self.rho[idx] * shares * areas.area_m2[seg], self.zone_c[idx])
 
     def _grid_pieces(self, corners_local, area) -> PeoplePieces:
         import shapely
@@ -178,3 +281,22 @@ def zone_cell_areas(zone, area_polygon, boxes, cell_areas):
     elif not inside.any():
         return None
     return out
+
+
+def _polygons(corners, counts):
+    """Shapely polygons of the first ``counts[k]`` rows of ``corners[k]``, for every k."""
+    import shapely
+
+    out = np.empty(len(counts), dtype=object)
+    for n in np.unique(counts):
+        k = np.flatnonzero(counts == n)
+        out[k] = shapely.polygons(corners[k, :n])
+    return out
+
+
+def _expand(lo, hi, seg, zone):
+    """(cell, zone) for every cell ``lo[seg]:hi[seg]`` of each (seg, zone) pair."""
+    n = hi[seg] - lo[seg]
+    start = np.repeat(lo[seg], n)
+    step = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
+    return (start + step).astype(np.int64), np.repeat(zone, n)

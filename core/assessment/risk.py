@@ -84,8 +84,14 @@ import warnings
 import numpy as np
 from shapely.geometry import Polygon
 
-from core.assessment.components import airport_rate, people_rate, road_vehicle_rate, tfr_rate
-from core.assessment.exposure_time import SegmentArea, time_profiles
+from core.assessment.components import (
+    SegmentParameters,
+    airport_rates,
+    people_rates,
+    road_vehicle_rates,
+    tfr_rates,
+)
+from core.assessment.exposure_time import SegmentAreas, time_profiles
 from core.assessment.layers import Layers
 from core.assessment.model import RiskModel
 from core.assessment.options import DEFAULT_THRESHOLD_PER_FH, MODEL_OPTIONS, model_options
@@ -95,11 +101,9 @@ from core.crs import check_metric_crs, metric_epsg
 from core.flightplan.plan import FlightPlan
 from core.models.dasymetric import dasymetric_densities
 from core.models.ground_risk import (
-    drift_offset,
-    ground_risk_corners,
-    ground_risk_parameters,
     clip_half_plane,
-    ground_risk_quadrilateral,
+    downwind_unit,
+    ground_risk_parameters,
     mitre_joints,
 )
 from core.models.roads import reproject_roads, validate_roads
@@ -310,9 +314,9 @@ def assess(
     layers, model = _inputs(scenario, model, deprecated)
     setup = _setup(plan, vehicle, layers, dict(wind_speed=wind_speed, wind_from=wind_from, threshold=threshold,
                                                epsg=epsg, allow_outside=allow_outside), model)
-    rows = [_segment_row(setup, seg) for seg in setup.segments]
-    _check_outside(setup, rows, allow_outside)
-    return _assessment_table(setup, rows)
+    columns, geometry = _segment_rows(setup)
+    _check_outside(setup, columns, allow_outside)
+    return _assessment_table(setup, columns, geometry)
 
 
 def _inputs(scenario, model, deprecated: dict) -> tuple[Layers, RiskModel]:
@@ -380,8 +384,7 @@ def _setup(plan, vehicle, layers: Layers, conditions: dict, risk_model: RiskMode
     s.extent = _data_extent(grid, s.zones)
     s.omega = time_profiles(s.metric.xy, code)
     s.segments = plan.segments()
-    memo = {}
-    s.parameters = [_segment_parameters(s, seg, memo) for seg in s.segments]
+    s.parameters = _segment_parameters(s)
     s.local = s.metric.xy - s.origin
     s.corners = _area_corners_of_runs(s)
     return s
@@ -438,52 +441,94 @@ def _air_layers(airports, tfrs, code):
     return zones, tfr_list
 
 
-def _on_the_ground_row(rec: dict):
-    rec.update(half_width_m=0.0, drift_m=0.0, area_m2=0.0, impact_energy_j=0.0, people_exposed=0.0,
-               vehicles_exposed=0.0, outside_fraction=0.0)
-    rec.update({c: 0.0 for c in RISK_COLUMNS})
-    return rec, Polygon()
-
-
-def _segment_parameters(s: _Setup, seg, memo: dict):
-    """(altitude [m], GroundRiskParameters, drawn half width [m]) of a segment; None on the ground.
-    ``memo`` holds the parameters already found by (altitude, speed): a plan flies a few of them."""
-    k = seg.index
-    alt = float(max(s.metric.altitude[k], s.metric.altitude[k + 1]))
-    if alt <= 0.0:
-        return None
+def _segment_parameters(s: _Setup) -> list:
+    """Each segment's (altitude [m], GroundRiskParameters, drawn half width [m]), None on the ground.
+    The parameters are found once per (altitude, horizontal speed): a plan flies a few of them."""
+    alt = np.maximum(s.metric.altitude[:-1], s.metric.altitude[1:]).astype(np.float64)
     m = s.model
-    horizontal = seg.speed_m_s * (seg.length_m / seg.length3d_m) if seg.length3d_m > 0 else 0.0
-    if (alt, horizontal) not in memo:
-        memo[alt, horizontal] = ground_risk_parameters(
-            s.vehicle, alt, s.wind_speed, horizontal, half_width=m["half_width"],
-            critical_area_model=m["critical_area_model"], descent_model=m["descent_model"])
-    p = memo[alt, horizontal]
-    r = p.area_half_width(bool(np.array_equal(s.metric.xy[k], s.metric.xy[k + 1])))
-    return alt, p, r
+    memo, out = {}, []
+    xy = s.metric.xy
+    zero = np.all(xy[:-1] == xy[1:], axis=1)
+    for k, seg in enumerate(s.segments):
+        a = float(alt[k])
+        if a <= 0.0:
+            out.append(None)
+            continue
+        horizontal = seg.speed_m_s * (seg.length_m / seg.length3d_m) if seg.length3d_m > 0 else 0.0
+        key = (a, horizontal, bool(zero[k]))
+        if key not in memo:
+            if (a, horizontal) not in memo:
+                memo[a, horizontal] = ground_risk_parameters(
+                    s.vehicle, a, s.wind_speed, horizontal, half_width=m["half_width"],
+                    critical_area_model=m["critical_area_model"], descent_model=m["descent_model"])
+            p = memo[a, horizontal]
+            memo[key] = (a, p, p.area_half_width(bool(zero[k])))
+        out.append(memo[key])
+    return out
 
 
 def _straight_runs(s: _Setup) -> list[tuple[int, int]]:
     """Maximal runs (k0, k1) of consecutive airborne segments of positive length that continue
     straight on with the same half width and drift: one straight leg however it was cut."""
     xy = s.local
-    runs = []
-    for k, q in enumerate(s.parameters):
-        if q is None or np.array_equal(xy[k], xy[k + 1]):
-            continue
-        if runs and runs[-1][1] == k - 1 and _continues(xy, k, s.parameters[k - 1], q):
-            runs[-1] = (runs[-1][0], k)
-        else:
-            runs.append((k, k))
-    return runs
+    n = len(s.parameters)
+    d = np.diff(xy, axis=0)
+    valid = np.array([q is not None for q in s.parameters], dtype=bool) & ~np.all(xy[:-1] == xy[1:], axis=1)
+    r = np.array([np.nan if q is None else q[2] for q in s.parameters])
+    drift = np.array([np.nan if q is None else q[1].drift_m for q in s.parameters])
+    cont = np.zeros(n, dtype=bool)
+    if n > 1:
+        d1, d2 = d[:-1], d[1:]
+        cross = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+        dot = d1[:, 0] * d2[:, 0] + d1[:, 1] * d2[:, 1]
+        cont[1:] = (valid[1:] & valid[:-1] & (r[1:] == r[:-1]) & (drift[1:] == drift[:-1]) & (dot > 0)
+                    & (cross <= 1e-9 * np.hypot(d1[:, 0], d1[:, 1]) * np.hypot(d2[:, 0], d2[:, 1])))
+    starts = np.flatnonzero(valid & ~cont)
+    if starts.size == 0:
+        return []
+    # A run goes on while its segments continue the one before: it ends before the next break.
+    breaks = np.r_[np.flatnonzero(~cont), n]
+    ends = breaks[np.searchsorted(breaks, starts, side="right")] - 1
+    return list(zip(starts.tolist(), ends.tolist()))
 
 
-def _continues(xy, k: int, before, here) -> bool:
-    """Whether segment k continues segment k − 1 straight on, at the same half width and drift."""
-    d1, d2 = xy[k] - xy[k - 1], xy[k + 1] - xy[k]
-    cross = abs(d1[0] * d2[1] - d1[1] * d2[0])
-    return (before[2] == here[2] and before[1].drift_m == here[1].drift_m and float(d1 @ d2) > 0
-            and cross <= 1e-9 * math.hypot(*d1) * math.hypot(*d2))
+def _quadrilaterals(a, b, r, drift, wind_from, before, after) -> np.ndarray:
+    """:func:`core.models.ground_risk.ground_risk_quadrilateral` of many segments a→b (each of
+    positive length), mitred at the start where ``before`` (the previous vertex, NaN where not)
+    and at the end where ``after`` is finite: shape (m, 4, 2)."""
+    ux, uy = downwind_unit(wind_from)
+    d = b - a
+    length = np.hypot(d[:, 0], d[:, 1])
+    nx = -d[:, 1] / length * r
+    ny = d[:, 0] / length * r
+    rect = np.stack([np.column_stack([a[:, 0] - nx, a[:, 1] - ny]), np.column_stack([b[:, 0] - nx, b[:, 1] - ny]),
+                     np.column_stack([b[:, 0] + nx, b[:, 1] + ny]), np.column_stack([a[:, 0] + nx, a[:, 1] + ny])],
+                    axis=1)
+    corners = rect.copy()
+    corners[:, :, 0] += (drift * ux)[:, None]
+    corners[:, :, 1] += (drift * uy)[:, None]
+    shift = corners[:, 0] - rect[:, 0]
+    u = d / length[:, None]
+
+    def mitre_end(point, u_in, u_out, rows):
+        n_in = np.column_stack([-u_in[:, 1], u_in[:, 0]])
+        n_out = np.column_stack([-u_out[:, 1], u_out[:, 0]])
+        m = n_in + n_out
+        m /= np.hypot(m[:, 0], m[:, 1])[:, None]
+        scale = r[rows] / (m[:, 0] * n_in[:, 0] + m[:, 1] * n_in[:, 1])
+        return point - scale[:, None] * m, point + scale[:, None] * m
+
+    j = np.flatnonzero(np.isfinite(before[:, 0]))
+    if j.size:
+        e = a[j] - before[j]
+        right, left = mitre_end(a[j], e / np.hypot(e[:, 0], e[:, 1])[:, None], u[j], j)
+        corners[j, 0], corners[j, 3] = right + shift[j], left + shift[j]
+    j = np.flatnonzero(np.isfinite(after[:, 0]))
+    if j.size:
+        e = after[j] - b[j]
+        right, left = mitre_end(b[j], u[j], e / np.hypot(e[:, 0], e[:, 1])[:, None], j)
+        corners[j, 1], corners[j, 2] = right + shift[j], left + shift[j]
+    return corners
 
 
 def _area_corners_of_runs(s: _Setup) -> dict:
@@ -492,32 +537,39 @@ def _area_corners_of_runs(s: _Setup) -> dict:
     (:func:`core.models.ground_risk.mitre_joints` on the runs, so that cutting a leg near a turn
     changes nothing), shared among the run's pieces by the perpendiculars at their joints."""
     runs = _straight_runs(s)
-    ends = [(s.local[k0], s.local[k1 + 1]) for k0, k1 in runs]
+    if not runs:
+        return {}
+    k0s = np.array([k0 for k0, _ in runs])
+    k1s = np.array([k1 for _, k1 in runs])
+    a_all, b_all = s.local[k0s], s.local[k1s + 1]
+    r = np.array([s.parameters[k][2] for k in k0s.tolist()])
+    drift = np.array([s.parameters[k][1].drift_m for k in k0s.tolist()])
     mitred = np.zeros(len(runs) + 1, dtype=bool)
-    if s.model["joints"] == "mitre" and runs:
+    if s.model["joints"] == "mitre":
         # Consecutive runs (no segment between them) form polylines whose turns may be mitred.
-        chains, start = [], 0
-        for j in range(1, len(runs) + 1):
-            if j == len(runs) or runs[j][0] != runs[j - 1][1] + 1:
-                chains.append((start, j))
-                start = j
-        for j0, j1 in chains:
-            xy = np.vstack([ends[j][0] for j in range(j0, j1)] + [ends[j1 - 1][1]])
-            r = [s.parameters[runs[j][0]][2] for j in range(j0, j1)]
-            drift = [s.parameters[runs[j][0]][1].drift_m for j in range(j0, j1)]
-            mitred[j0:j1 + 1] |= mitre_joints(xy, r, drift)
+        cut = np.flatnonzero(k0s[1:] != k1s[:-1] + 1) + 1
+        for j0, j1 in zip(np.r_[0, cut].tolist(), np.r_[cut, len(runs)].tolist()):
+            xy = np.vstack([a_all[j0:j1], b_all[j1 - 1:j1]])
+            mitred[j0:j1 + 1] |= mitre_joints(xy, r[j0:j1], drift[j0:j1])
+    nan = np.full((len(runs), 2), np.nan)
+    before, after = nan.copy(), nan.copy()
+    jb = np.flatnonzero(mitred[:-1])
+    jb = jb[jb > 0]
+    before[jb] = a_all[jb - 1]
+    ja = np.flatnonzero(mitred[1:])
+    ja = ja[ja + 1 < len(runs)]
+    after[ja] = b_all[ja + 1]
+    quads = _quadrilaterals(a_all, b_all, r, drift, s.wind_from, before, after)
     out = {}
+    ux, uy = downwind_unit(s.wind_from)
     for j, (k0, k1) in enumerate(runs):
-        _, p, r = s.parameters[k0]
-        a, b = ends[j]
-        quad = ground_risk_quadrilateral(a, b, r, p.drift_m, s.wind_from,
-                                         before=ends[j - 1][0] if mitred[j] and j > 0 else None,
-                                         after=ends[j + 1][1] if mitred[j + 1] and j + 1 < len(runs) else None)
+        quad = quads[j]
         if k0 == k1:
             out[k0] = quad
             continue
+        a, b = a_all[j], b_all[j]
         u = (b - a) / math.hypot(*(b - a))
-        shift = np.array(drift_offset(p.drift_m, s.wind_from))
+        shift = np.array((drift[j] * ux, drift[j] * uy))
         for k in range(k0, k1 + 1):
             piece = quad
             if k > k0:
@@ -528,54 +580,102 @@ def _area_corners_of_runs(s: _Setup) -> dict:
     return out
 
 
-def _segment_area(s: _Setup, k: int, r: float, drift: float) -> tuple[SegmentArea, np.ndarray]:
-    """Segment k's ground risk area, and its corners relative to the population grid's origin."""
-    a, b = s.local[k], s.local[k + 1]
-    zero = bool(np.array_equal(a, b))
-    if zero:
-        corners, area = _area_corners(a, b, r, drift, s.wind_from, zero)
-    else:
-        corners = s.corners[k]
-        area = 2.0 * r * math.hypot(b[0] - a[0], b[1] - a[1])
-    dx, dy = drift_offset(drift, s.wind_from)
-    length = 0.0 if zero else float(math.hypot(*(b - a)))
-    axis = np.zeros(2) if zero else (b - a) / length
-    start = s.metric.xy[k] + np.array([dx, dy])
-    return SegmentArea(Polygon(corners + s.origin), corners + s.origin, area, start, axis, length, s.omega[k]), corners
+def _segment_rows(s: _Setup) -> tuple[dict, np.ndarray]:
+    """Every column of the table (arrays, one entry per segment) and the ground risk areas: the
+    segments' geometry, exposure and four risks, all airborne segments at once."""
+    import shapely
 
-
-def _segment_row(s: _Setup, seg) -> tuple[dict, object]:
-    """One row of the table: the segment's geometry, exposure and the four risks."""
-    k = seg.index
-    rec = {"segment": k, "start_time_s": seg.start_time_s, "end_time_s": seg.end_time_s, "length_m": seg.length_m,
-           "duration_s": seg.duration_s, "altitude_m": float(max(s.metric.altitude[k], s.metric.altitude[k + 1])),
-           "speed_m_s": seg.speed_m_s}
-    if s.parameters[k] is None:
-        return _on_the_ground_row(rec)
-    alt, p, r = s.parameters[k]
+    segs = s.segments
+    n = len(segs)
+    cols = {c: np.zeros(n) for c in ASSESSMENT_COLUMNS if c != "over_threshold"}
+    cols["segment"] = np.arange(n, dtype=np.int64)
+    for c in ("start_time_s", "end_time_s", "length_m", "duration_s", "speed_m_s"):
+        cols[c] = np.array([getattr(seg, c) for seg in segs], dtype=np.float64)
+    cols["altitude_m"] = np.maximum(s.metric.altitude[:-1], s.metric.altitude[1:]).astype(np.float64)
+    geometry = np.empty(n, dtype=object)
+    geometry[:] = Polygon()  # on the ground: no area
+    live = np.array([q is not None for q in s.parameters], dtype=bool)
+    k = np.flatnonzero(live)
+    if k.size == 0:
+        return cols, geometry
     m = s.model
+    params = [s.parameters[i][1] for i in k.tolist()]
+    r = np.array([s.parameters[i][2] for i in k.tolist()])
+    drift = np.array([p.drift_m for p in params])
     a_loc, b_loc = s.local[k], s.local[k + 1]
-    area, corners = _segment_area(s, k, r, p.drift_m)
-    people, people_fh = people_rate(area, s.people, corners, p, m["fatality_model"])
-    vehicles, vehicle_fh = 0.0, 0.0
+    zero = np.all(a_loc == b_loc, axis=1)
+    # Corners relative to the grid's origin: the runs' areas, and a hover's square.
+    counts = np.array([4 if z else len(s.corners[i]) for i, z in zip(k.tolist(), zero.tolist())], dtype=np.int64)
+    corners = np.zeros((k.size, int(counts.max()), 2))
+    ux, uy = downwind_unit(s.wind_from)
+    shift = np.column_stack([drift * ux, drift * uy])
+    for j, i in enumerate(k.tolist()):
+        if not zero[j]:
+            corners[j, :counts[j]] = s.corners[i]
+    h = np.flatnonzero(zero)
+    if h.size:
+        x, y, rh = a_loc[h, 0], a_loc[h, 1], r[h]
+        square = np.stack([np.column_stack([x - rh, y - rh]), np.column_stack([x + rh, y - rh]),
+                           np.column_stack([x + rh, y + rh]), np.column_stack([x - rh, y + rh])], axis=1)
+        corners[h, :4] = square + shift[h, None, :]
+    d = b_loc - a_loc
+    length = np.where(zero, 0.0, np.hypot(d[:, 0], d[:, 1]))
+    axis = np.zeros_like(d)
+    axis[~zero] = d[~zero] / length[~zero, None]
+    area_m2 = np.where(zero, 4.0 * r * r, 2.0 * r * length)
+    world = corners + s.origin
+    polygons = np.empty(k.size, dtype=object)
+    for c in np.unique(counts).tolist():
+        j = np.flatnonzero(counts == c)
+        polygons[j] = shapely.polygons(world[j, :c])
+    areas = SegmentAreas(polygons, area_m2, s.metric.xy[k] + shift, axis, length, s.omega[k])
+    heading = np.degrees(np.arctan2(d[:, 0], d[:, 1])) % 360.0
+    fallback = np.array([segs[i].heading_deg for i in k.tolist()])
+    heading[zero] = np.where(np.isfinite(fallback[zero]), fallback[zero], 0.0)
+    p = SegmentParameters(params, cols["speed_m_s"][k], heading)
+    alt = cols["altitude_m"][k]
+
+    people, people_fh = people_rates(areas, s.people, corners, counts, p, m["fatality_model"])
+    vehicles, vehicle_fh = np.zeros(k.size), np.zeros(k.size)
     if s.roads is not None and len(s.roads):
-        vehicles, vehicle_fh = road_vehicle_rate(area, s.roads, p, _heading(a_loc, b_loc, seg.heading_deg),
-                                                 m["fatality_model"], m["occupancy"])
-    air_fh = airport_rate(area, alt, s.airport_zones, s.vehicle, p, seg.speed_m_s, m["air_model"], s.air_options)
-    tfr_fh = tfr_rate(area, alt, s.tfrs, s.vehicle, p, seg.speed_m_s, m["air_model"], s.tfr_options) if s.tfrs else 0.0
-    rec.update(half_width_m=r, drift_m=p.drift_m, area_m2=area.area_m2, impact_energy_j=p.impact_energy_j,
-               people_exposed=people, vehicles_exposed=vehicles, outside_fraction=_outside(area.polygon, s.extent))
-    hours = seg.duration_s / 3600.0
+        vehicles, vehicle_fh = road_vehicle_rates(areas, s.roads, p, m["fatality_model"], m["occupancy"])
+    air_fh = airport_rates(areas, alt, s.airport_zones, s.vehicle, p, m["air_model"], s.air_options)
+    tfr_fh = tfr_rates(areas, alt, s.tfrs, s.vehicle, p, m["air_model"], s.tfr_options) if s.tfrs else np.zeros(k.size)
+
+    cols["half_width_m"][k] = r
+    cols["drift_m"][k] = drift
+    cols["area_m2"][k] = area_m2
+    cols["impact_energy_j"][k] = p.impact_energy_j
+    cols["people_exposed"][k] = people
+    cols["vehicles_exposed"][k] = vehicles
+    cols["outside_fraction"][k] = _outside_many(polygons, s.extent)
+    hours = cols["duration_s"][k] / 3600.0
     rates = {"ground_people": people_fh, "ground_vehicles": vehicle_fh, "air_aircraft": air_fh, "air_tfr": tfr_fh}
     rates["total"] = people_fh + vehicle_fh + air_fh + tfr_fh
     for name, rate in rates.items():
-        rec[f"{name}_per_fh"] = rate
-        rec[f"{name}_per_flight"] = rate * hours
-    return rec, area.polygon
+        cols[f"{name}_per_fh"][k] = rate
+        cols[f"{name}_per_flight"][k] = rate * hours
+    geometry[k] = polygons
+    return cols, geometry
 
 
-def _check_outside(s: _Setup, rows, allow_outside: bool) -> None:
-    outside = _plan_outside([rec for rec, _ in rows])
+def _outside_many(polygons, extent) -> np.ndarray:
+    """:func:`_outside` of each polygon [-] (those inside the extent need no difference)."""
+    import shapely
+
+    out = np.zeros(len(polygons))
+    if extent is None or len(polygons) == 0:
+        return out
+    shapely.prepare(extent)
+    area = shapely.area(polygons)
+    j = np.flatnonzero((area > 0) & ~shapely.is_empty(polygons) & ~shapely.covers(extent, polygons))
+    if j.size:
+        out[j] = np.minimum(1.0, shapely.area(shapely.difference(polygons[j], extent)) / area[j])
+    return out
+
+
+def _check_outside(s: _Setup, columns: dict, allow_outside: bool) -> None:
+    outside = _plan_outside(columns)
     if outside > OUTSIDE_LIMIT and not allow_outside:
         x0, y0, x1, y1 = s.extent.bounds
         raise ValueError(
@@ -587,15 +687,13 @@ def _check_outside(s: _Setup, rows, allow_outside: bool) -> None:
         )
 
 
-def _assessment_table(s: _Setup, rows):
-    """The rows as a GeoDataFrame with :data:`ASSESSMENT_COLUMNS` and the models in ``attrs``."""
+def _assessment_table(s: _Setup, columns: dict, geometry):
+    """The columns as a GeoDataFrame with :data:`ASSESSMENT_COLUMNS` and the models in ``attrs``."""
     import geopandas as gpd
 
-    records = [rec for rec, _ in rows]
-    for rec in records:
-        rec["over_threshold"] = bool(rec["total_per_fh"] > s.threshold)
-    columns = {c: [rec[c] for rec in records] for c in ASSESSMENT_COLUMNS}
-    table = gpd.GeoDataFrame(columns, geometry=[g for _, g in rows], crs=f"EPSG:{s.code}")
+    columns = dict(columns)
+    columns["over_threshold"] = columns["total_per_fh"] > s.threshold
+    table = gpd.GeoDataFrame({c: columns[c] for c in ASSESSMENT_COLUMNS}, geometry=geometry, crs=f"EPSG:{s.code}")
     table["segment"] = table["segment"].astype(np.int64)
     table["over_threshold"] = table["over_threshold"].astype(bool)
     m = s.model
@@ -611,7 +709,7 @@ def _assessment_table(s: _Setup, rows):
         fatality_model=m["fatality_model"],
         air_model=m["air_model"],
         model=s.risk_model,
-        outside_fraction=_plan_outside(records),
+        outside_fraction=_plan_outside(columns),
     )
     return table
 
@@ -634,25 +732,12 @@ def _outside(polygon, extent) -> float:
     return float(min(1.0, polygon.difference(extent).area / polygon.area))
 
 
-def _plan_outside(records) -> float:
+def _plan_outside(columns) -> float:
     """The plan's share outside the data: the segments' shares weighted by their areas."""
-    area = math.fsum(rec["area_m2"] for rec in records)
+    area = math.fsum(columns["area_m2"].tolist())
     if area <= 0:
         return 0.0
-    return math.fsum(rec["area_m2"] * rec["outside_fraction"] for rec in records) / area
-
-
-def _area_corners(a, b, r, drift, wind_from, zero):
-    """Corners of the ground risk area (relative coordinates) and its exact area [m²]."""
-    corners = ground_risk_corners(a, a if zero else b, r, drift, wind_from)
-    area = 4.0 * r * r if zero else 2.0 * r * math.hypot(b[0] - a[0], b[1] - a[1])
-    return corners, area
-
-
-def _heading(a, b, fallback) -> float:
-    if np.array_equal(a, b):
-        return float(fallback) if math.isfinite(fallback) else 0.0
-    return math.degrees(math.atan2(b[0] - a[0], b[1] - a[1])) % 360.0
+    return math.fsum((columns["area_m2"] * columns["outside_fraction"]).tolist()) / area
 
 
 def assessment_totals(table) -> dict:

@@ -344,3 +344,83 @@ def merge_collinear(xy) -> np.ndarray:
     dot = (d[:-1] * d[1:]).sum(axis=1)
     turn = ~((np.abs(cross) <= 1e-9 * np.hypot(*d[:-1].T) * np.hypot(*d[1:].T)) & (dot > 0))
     return np.vstack([xy[:1], xy[1:-1][turn], xy[-1:]])
+
+
+# --- many polygons, each cell reported (the batched path of core.assessment.people) -------------
+
+__all__ += ["convex_cell_areas_many"]
+
+
+@numba.njit(cache=True)
+def _convex_cells_many(px, py, nv, x0, y0, d, nrows, ncols, offsets, out_i, out_j, out_a, counts, areas):
+    """:func:`clip_convex_to_cells` of each polygon k = (px[k, :nv[k]], py[k, :nv[k]]) into its own
+    slice ``offsets[k]:offsets[k + 1]`` of the outputs; its cell count and area into counts, areas."""
+    for k in range(px.shape[0]):
+        n = nv[k]
+        lo, hi = offsets[k], offsets[k + 1]
+        count, area = clip_convex_to_cells(px[k, :n].copy(), py[k, :n].copy(), x0, y0, d, nrows, ncols,
+                                           out_i[lo:hi], out_j[lo:hi], out_a[lo:hi])
+        counts[k] = count
+        areas[k] = area
+
+
+def convex_cell_areas_many(polygons, counts, x0: float, y0: float, cell_size: float, shape):
+    """:func:`convex_cell_areas` of many convex polygons at once.
+
+    Parameters
+    ----------
+    polygons : array_like, shape (m, n, 2)
+        Vertices [m]; polygon k is ``polygons[k, :counts[k]]``, in order, not closed.
+    counts : array_like of int, shape (m,)
+        Vertices of each polygon, each in [3, n] and ≤ 64.
+    x0, y0, cell_size, shape
+        As :func:`convex_cell_areas`.
+
+    Returns
+    -------
+    owner, rows, cols : ndarray of int64
+        The polygon, row and column of each overlapped cell (polygon by polygon, in the order
+        :func:`convex_cell_areas` gives each).
+    areas : ndarray of float64
+        Area of polygon ``owner[k]`` inside cell (rows[k], cols[k]) [m²], each > 0.
+    polygon_areas : ndarray of float64, shape (m,)
+        Each polygon's whole area [m²].
+    """
+    poly = np.ascontiguousarray(polygons, dtype=np.float64)
+    nv = np.ascontiguousarray(counts, dtype=np.int64)
+    if poly.ndim != 3 or poly.shape[2] != 2 or nv.shape != (poly.shape[0],):
+        raise ValueError(f"polygons must be an (m, n, 2) array and counts (m,), got {poly.shape} and {nv.shape}")
+    if len(nv) and (nv.min() < 3 or nv.max() > min(poly.shape[1], _MAX_VERTICES)):
+        raise ValueError(f"counts must lie in [3, {min(poly.shape[1], _MAX_VERTICES)}], got {nv.min()}…{nv.max()}")
+    px = np.ascontiguousarray(poly[:, :, 0])
+    py = np.ascontiguousarray(poly[:, :, 1])
+    caps = _capacities(px, py, nv, x0, y0, cell_size, shape)
+    offsets = np.zeros(len(nv) + 1, np.int64)
+    np.cumsum(caps, out=offsets[1:])
+    out_i = np.empty(offsets[-1], np.int64)
+    out_j = np.empty(offsets[-1], np.int64)
+    out_a = np.empty(offsets[-1], np.float64)
+    got = np.zeros(len(nv), np.int64)
+    areas = np.zeros(len(nv), np.float64)
+    nrows, ncols = shape
+    _convex_cells_many(px, py, nv, float(x0), float(y0), float(cell_size), int(nrows), int(ncols), offsets,
+                       out_i, out_j, out_a, got, areas)
+    keep = np.arange(offsets[-1]) - np.repeat(offsets[:-1], caps) < np.repeat(got, caps)
+    owner = np.repeat(np.arange(len(nv)), caps)[keep]
+    return owner, out_i[keep], out_j[keep], out_a[keep], areas
+
+
+def _capacities(px, py, nv, x0, y0, d, shape) -> np.ndarray:
+    """:func:`_capacity` of each polygon, vectorised (the padding beyond nv[k] ignored)."""
+    nrows, ncols = shape
+    pad = np.arange(px.shape[1])[None, :] >= nv[:, None]
+    xmin = np.where(pad, np.inf, px).min(axis=1)
+    xmax = np.where(pad, -np.inf, px).max(axis=1)
+    ymin = np.where(pad, np.inf, py).min(axis=1)
+    ymax = np.where(pad, -np.inf, py).max(axis=1)
+    j0 = np.maximum(0.0, np.floor((xmin - x0) / d) - 1)
+    j1 = np.minimum(ncols - 1.0, np.floor((xmax - x0) / d) + 1)
+    i0 = np.maximum(0.0, np.floor((y0 - ymax) / d) - 1)
+    i1 = np.minimum(nrows - 1.0, np.floor((y0 - ymin) / d) + 1)
+    empty = (j1 < j0) | (i1 < i0)
+    return np.where(empty, 1, (j1 - j0 + 1) * (i1 - i0 + 1)).astype(np.int64)

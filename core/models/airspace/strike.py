@@ -66,6 +66,7 @@ __all__ = [
     "strike_risk_per_flight",
     "AirStrike",
     "air_strike_risk",
+    "strike_constants",
     "tfr_density",
 ]
 
@@ -236,16 +237,51 @@ def air_strike_risk(
     ValueError
         On a zone without a density, or any value out of its range (the message names it).
     """
+    lam, area, energy, p_fatal, occ = strike_constants(
+        vehicle, vertical_speed_m_s, aircraft_speed=aircraft_speed, drone_speed=drone_speed,
+        encounter_angle_deg=encounter_angle_deg, shelter_factor=shelter_factor, occupants=occupants,
+        crash_rate=crash_rate, aircraft_dimensions=aircraft_dimensions)
+    density = aircraft_densities(aircraft_density)
+    times = {k: float(t) for k, t in zone_times_s.items()}
+    risk = strike_risk_per_flight(times, density, lam, area, p_fatal, occ)
+    return AirStrike(times, area, float(energy), float(p_fatal), lam, risk)
+
+
+def strike_constants(
+    vehicle,
+    vertical_speed_m_s: float,
+    *,
+    aircraft_speed: float = AIR_RISK_DEFAULTS["aircraft_speed_m_s"],
+    drone_speed: float | None = None,
+    encounter_angle_deg: float = AIR_RISK_DEFAULTS["encounter_angle_deg"],
+    shelter_factor: float = AIR_RISK_DEFAULTS["shelter_factor"],
+    occupants: float = AIR_RISK_DEFAULTS["occupants"],
+    crash_rate: float | None = None,
+    aircraft_dimensions: Mapping[str, float] | None = None,
+) -> tuple[float, float, float, float, float]:
+    """The factors of :func:`air_strike_risk` that do not depend on the zones' times, checked.
+
+    A plan flies a few (descent speed, drone speed) pairs: a caller of many segments finds these
+    once per pair and multiplies, ``λ / 3600 · A_exp · P · n · Σ_z ρ_z·t_z``
+    (:func:`strike_risk_per_flight`, in that order).
+
+    Parameters
+    ----------
+    vehicle, vertical_speed_m_s, aircraft_speed, drone_speed, encounter_angle_deg, shelter_factor, occupants, crash_rate, aircraft_dimensions
+        As :func:`air_strike_risk`.
+
+    Returns
+    -------
+    (float, float, float, float, float)
+        λ [1/h], A_exp,aircraft [m²], E [J], P(E, c) [-] and the occupants per aircraft.
+    """
     v = as_vehicle(vehicle)
     vd = v.cruise_speed if drone_speed is None else nonnegative_scalar("drone_speed", drone_speed, "m/s")
     lam, energy, p_fatal, occ, _ = composition(v, crash_rate, vd, aircraft_speed, encounter_angle_deg, shelter_factor,
                                                occupants, None)
     v_close = closing_speed(vd, aircraft_speed, encounter_angle_deg)
-    density = aircraft_densities(aircraft_density)
     area = aircraft_exposed_area(0.5 * v.characteristic_dimension, v_close, vertical_speed_m_s, aircraft_dimensions)
-    times = {k: float(t) for k, t in zone_times_s.items()}
-    risk = strike_risk_per_flight(times, density, lam, area, p_fatal, occ)
-    return AirStrike(times, area, float(energy), float(p_fatal), lam, risk)
+    return lam, area, energy, p_fatal, occ
 
 
 def tfr_density(tfr) -> float:
