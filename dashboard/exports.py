@@ -78,17 +78,23 @@ def route_table_csv(rows: list[dict]) -> str:
     return buf.getvalue()
 
 
-def risk_table_csv(table) -> str:
+def risk_table_csv(table, geozones=None) -> str:
     """A segment table (:func:`core.assessment.risk.assess`) as CSV text, columns
-    :data:`RISK_TABLE_COLUMNS` (floats written in full, ``repr``); empty for None."""
+    :data:`RISK_TABLE_COLUMNS` (floats written in full, ``repr``), and with ``geozones`` (per segment,
+    the zones it crosses: ``[{identifier, restriction, name}, ...]``) a last column ``geozones``
+    (``identifier (restriction)``, ``; ``-separated); empty for None."""
     if table is None:
         return ""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(RISK_TABLE_COLUMNS)
-    for row in table[list(RISK_TABLE_COLUMNS)].itertuples(index=False):
-        writer.writerow([int(v) if k == "segment" else bool(v) if k == "over_threshold" else repr(float(v))
-                         for k, v in zip(RISK_TABLE_COLUMNS, row)])
+    writer.writerow(RISK_TABLE_COLUMNS + (("geozones",) if geozones else ()))
+    for k, row in enumerate(table[list(RISK_TABLE_COLUMNS)].itertuples(index=False)):
+        cells = [int(v) if c == "segment" else bool(v) if c == "over_threshold" else repr(float(v))
+                 for c, v in zip(RISK_TABLE_COLUMNS, row)]
+        if geozones:
+            met = geozones[k] if k < len(geozones) else []
+            cells.append("; ".join(f"{g['identifier']} ({g['restriction']})" for g in met))
+        writer.writerow(cells)
     return buf.getvalue()
 
 

@@ -622,8 +622,9 @@ class AppState(HasTraits):
         return True
 
     def risk_table_csv(self) -> str:
-        """The segment table (:data:`RISK_TABLE_COLUMNS`) as CSV text; empty without one."""
-        return exports.risk_table_csv(self.risk_table)
+        """The segment table (:data:`RISK_TABLE_COLUMNS`, and the zones each segment crosses while
+        geozones are loaded) as CSV text; empty without one."""
+        return exports.risk_table_csv(self.risk_table, list(self.risk_geozones) or None)
 
     # --- scenario -----------------------------------------------------------------------
     def load_scenario(self, scenario: Scenario) -> None:

@@ -309,3 +309,18 @@ def test_the_map_draws_at_most_its_bound_and_says_so(small_city):
     assert "skyrisk-geozone-req-authorisation" in geozone_features(zones)[0][1]["properties"]["style"]["className"]
     assert "1 of 2 zone volumes drawn" in geozone_legend_html({"PROHIBITED": 1}, 1, 2)
     assert "drawn" not in geozone_legend_html({"PROHIBITED": 1}, 2, 2)
+
+
+def test_the_risk_csv_carries_the_zones_while_they_are_loaded():
+    from dashboard.exports import risk_table_csv
+    import pandas as pd
+
+    from dashboard.exports import RISK_TABLE_COLUMNS
+
+    table = pd.DataFrame({c: [0, 1] if c == "segment" else [False, True] if c == "over_threshold" else [0.5, 1.5]
+                          for c in RISK_TABLE_COLUMNS})
+    plain = risk_table_csv(table)
+    assert plain.splitlines()[0].split(",") == list(RISK_TABLE_COLUMNS)
+    zoned = risk_table_csv(table, [[], [{"identifier": "Z1", "restriction": "PROHIBITED", "name": "z"}]])
+    lines = zoned.splitlines()
+    assert lines[0].endswith(",geozones") and lines[1].endswith(",") and lines[2].endswith(",Z1 (PROHIBITED)")
