@@ -41,9 +41,13 @@ def data_url(text, mime: str) -> str:
 ROUTE_FORMATS = (("qgc", ".plan", "QGroundControl .plan", "application/json"),
                  ("wpl", ".waypoints", "Mission Planner .waypoints", "text/plain"),
                  ("kml", ".kml", "Google Earth KML", "application/vnd.google-earth.kml+xml"),
+                 ("kmz", ".kmz", "Google Earth KMZ", "application/vnd.google-earth.kmz"),
+                 ("wpml", "-dji.kmz", "DJI Pilot 2 WPML", "application/vnd.google-earth.kmz"),
                  ("litchi", ".csv", "Litchi CSV", "text/csv"))
 """The operators' formats a selected route is offered in besides skyrisk's GeoJSON: (format name
-of :data:`core.flightplan.formats.FORMATS`, extension, label, MIME type)."""
+of :data:`core.flightplan.formats.FORMATS`, extension, label, MIME type). GPX is not offered: its
+``ele`` is a height above sea level, which the panel does not know (``skyrisk plan convert
+--home-elevation M`` writes one)."""
 
 
 def route_downloads(plan) -> list[tuple[str, str, str, bytes]]:
