@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.geometry.convex import convex_cell_areas, convex_cell_areas_many
+from core.geometry.convex import convex_cell_areas, convex_cell_areas_many, polygon_cell_window_areas
 from core.models.dasymetric import zone_densities
 from core.models.zone_presets import ZONE_CLASS_COLUMN, resolved_shelter_factors
 
@@ -95,6 +95,8 @@ class PeopleSource:
                 self.zone_local = shapely.transform(self.zone_geoms, lambda xy: xy - origin)
                 # Prepared: the covers / intersects tests of every cell against a zone use its index.
                 shapely.prepare(self.zone_local)
+                self.zone_edges = shapely.boundary(self.zone_local)
+                shapely.prepare(self.zone_edges)
                 self.tree = shapely.STRtree(self.zone_local)
         elif zones is not None:
             self.source = "zones"
@@ -155,7 +157,10 @@ class PeopleSource:
         # The zones each area meets (zone_cell_areas for each): a zone that covers the whole area
         # holds each of its cells' part (zone ∩ area ∩ cell is area ∩ cell); the others are
         # overlaid cell by cell.
-        pair_seg, pair_zone = self.tree.query(local, predicate="intersects")
+        pair_seg, pair_zone = self.tree.query(local)
+        # The zones are prepared: testing them against the areas is faster than the reverse.
+        meets = shapely.intersects(self.zone_local[pair_zone], local[pair_seg])
+        pair_seg, pair_zone = pair_seg[meets], pair_zone[meets]
         full = shapely.covers(self.zone_local[pair_zone], local[pair_seg])
         lo = np.searchsorted(owner, every, side="left")
         hi = np.searchsorted(owner, every, side="right")
@@ -163,24 +168,25 @@ class PeopleSource:
         cell, zone = _expand(lo, hi, pair_seg[~full], pair_zone[~full])
         a = np.zeros(len(cell))
         if len(cell):
-            zg = self.zone_local[zone]
-            boxes = shapely.box(cols[cell] * d, -(rows[cell] + 1) * d, (cols[cell] + 1) * d, -rows[cell] * d)
-            hit = np.flatnonzero(shapely.intersects(zg, boxes))
-            inside = hit[shapely.covers(zg[hit], boxes[hit])]
+            # Where each cell lies for each zone, found once per (cell, zone) of the plan: outside,
+            # inside (the zone's boundary does not meet it: it holds the area's part of the
+            # cell), or crossed by the boundary (intersected; a cell the zone covers up to its
+            # boundary, or only touches, gives its part, or 0, to rounding: as zone_cell_areas,
+            # which tells them apart with covers and touches, slower).
+            ncols = g.shape[1]
+            key, back = np.unique((rows[cell] * ncols + cols[cell]) * nz + zone, return_inverse=True)
+            back = back.ravel()
+            ki, kj, kz = key // nz // ncols, key // nz % ncols, key % nz
+            boxes = shapely.box(kj * d, -(ki + 1) * d, (kj + 1) * d, -ki * d)
+            meets = shapely.intersects(self.zone_local[kz], boxes)
+            crossed = np.zeros(len(key), dtype=bool)
+            crossed[meets] = shapely.intersects(self.zone_edges[kz[meets]], boxes[meets])
+            meets, crossed = meets[back], crossed[back]
+            inside, edge = np.flatnonzero(meets & ~crossed), np.flatnonzero(crossed)
             a[inside] = cell_area[cell[inside]]
-            edge = np.setdiff1d(hit, inside, assume_unique=True)
-            # Cells the zone only touches (a shared edge or corner) hold none of it.
-            edge = edge[~shapely.touches(zg[edge], boxes[edge])]
-            if edge.size:
-                key = owner[cell[edge]] * nz + zone[edge]
-                keys, first, back = np.unique(key, return_index=True, return_inverse=True)
-                e = edge[first]
-                piece = shapely.intersection(self.zone_local[zone[e]], local[owner[cell[e]]])
-                a[edge] = shapely.area(shapely.intersection(boxes[edge], piece[back.ravel()]))
-                dead = keys[shapely.is_empty(piece)]
-                if dead.size:
-                    # A zone whose intersection with the area is empty holds none of it at all.
-                    a[np.isin(owner[cell] * nz + zone, dead)] = 0.0
+            # zone ∩ area ∩ cell for the cells the zone's boundary crosses.
+            a[edge] = polygon_cell_window_areas(corners_local, counts, owner[cell[edge]], rows[cell[edge]],
+                                                cols[cell[edge]], d, self.zone_local, zone[edge])
         cell = np.concatenate([cell_f, cell])
         zone = np.concatenate([zone_f, zone])
         a = np.concatenate([cell_area[cell_f], a])

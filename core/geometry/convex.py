@@ -424,3 +424,159 @@ def _capacities(px, py, nv, x0, y0, d, shape) -> np.ndarray:
     i1 = np.minimum(nrows - 1.0, np.floor((y0 - ymin) / d) + 1)
     empty = (j1 < j0) | (i1 < i0)
     return np.where(empty, 1, (j1 - j0 + 1) * (i1 - i0 + 1)).astype(np.int64)
+
+
+# --- a polygon with holes inside a convex polygon's part of a cell (zones under a ground risk area)
+
+__all__ += ["polygon_cell_window_areas"]
+
+
+@numba.njit(cache=True)
+def _clip_line(xs, ys, n, ax, ay, bx, by, orient, out_x, out_y):
+    """Sutherland–Hodgman: the part of polygon (xs, ys)[:n] left of a→b (right when orient < 0).
+    Right for any simple polygon's area (its degenerate edges have none). Returns the count, or
+    −1 when it would not fit in out_x."""
+    m = 0
+    if n == 0:
+        return 0
+    if 2 * n > out_x.shape[0]:
+        return -1
+    ex = bx - ax
+    ey = by - ay
+    for k in range(n):
+        k1 = k + 1 if k + 1 < n else 0
+        sa = orient * (ex * (ys[k] - ay) - ey * (xs[k] - ax))
+        sb = orient * (ex * (ys[k1] - ay) - ey * (xs[k1] - ax))
+        if sa >= 0.0:
+            out_x[m] = xs[k]
+            out_y[m] = ys[k]
+            m += 1
+        if (sa >= 0.0) != (sb >= 0.0):
+            t = sa / (sa - sb)
+            out_x[m] = xs[k] + t * (xs[k1] - xs[k])
+            out_y[m] = ys[k] + t * (ys[k1] - ys[k])
+            m += 1
+    return m
+
+
+@numba.njit(cache=True)
+def _window_areas(px, py, nv, owner, rows, cols, zone, d, rx, ry, ring_lo, ring_hi, ring_sign,
+                  zone_lo, zone_hi, out):
+    cap_ring = 8
+    for z in range(zone_lo.shape[0]):
+        for r in range(zone_lo[z], zone_hi[z]):
+            cap_ring = max(cap_ring, 4 * (ring_hi[r] - ring_lo[r]) + 64)
+    wx = np.empty(2 * px.shape[1] + 16)
+    wy = np.empty(2 * px.shape[1] + 16)
+    tx = np.empty(2 * px.shape[1] + 16)
+    ty = np.empty(2 * px.shape[1] + 16)
+    ax = np.empty(cap_ring)
+    ay = np.empty(cap_ring)
+    bx = np.empty(cap_ring)
+    by = np.empty(cap_ring)
+    for t in range(out.shape[0]):
+        k = owner[t]
+        n = nv[k]
+        # Relative to the cell's south-west corner: small coordinates, small rounding.
+        ox = cols[t] * d
+        oy = -(rows[t] + 1) * d
+        for v in range(n):
+            wx[v] = px[k, v] - ox
+            wy[v] = py[k, v] - oy
+        q = _clip_axis(wx, wy, n, 0, 0.0, False, tx, ty)
+        q = _clip_axis(tx, ty, q, 0, d, True, wx, wy)
+        q = _clip_axis(wx, wy, q, 1, 0.0, False, tx, ty)
+        q = _clip_axis(tx, ty, q, 1, d, True, wx, wy)
+        if q < 3:
+            out[t] = 0.0
+            continue
+        window = _shoelace(wx, wy, q)
+        if window == 0.0:
+            out[t] = 0.0
+            continue
+        orient = 1.0 if window > 0.0 else -1.0
+        total = 0.0
+        z = zone[t]
+        for r in range(zone_lo[z], zone_hi[z]):
+            m = ring_hi[r] - ring_lo[r]
+            for v in range(m):
+                ax[v] = rx[ring_lo[r] + v] - ox
+                ay[v] = ry[ring_lo[r] + v] - oy
+            src_x, src_y, dst_x, dst_y = ax, ay, bx, by
+            for e in range(q):
+                e1 = e + 1 if e + 1 < q else 0
+                m = _clip_line(src_x, src_y, m, wx[e], wy[e], wx[e1], wy[e1], orient, dst_x, dst_y)
+                src_x, src_y, dst_x, dst_y = dst_x, dst_y, src_x, src_y
+                if m <= 0:
+                    break
+            if m < 0:
+                total = np.nan  # did not fit: the caller overlays this one with shapely
+                break
+            if m >= 3:
+                total += ring_sign[r] * abs(_shoelace(src_x, src_y, m))
+        out[t] = total if np.isnan(total) else max(total, 0.0)
+
+
+def polygon_cell_window_areas(polygons, counts, owner, rows, cols, cell_size, zones, which):
+    """Area of ``zones[which[t]] ∩ polygons[owner[t]] ∩ cell (rows[t], cols[t])`` for every t.
+
+    Exact up to rounding: the convex polygon clipped to the cell is the window; each ring of the
+    zone (any polygon, with holes, or a multipolygon) is clipped to the window
+    (Sutherland–Hodgman, right for the area of a non-convex ring), exteriors counted positive and
+    holes negative. O(vertices of the zone) per t.
+
+    Parameters
+    ----------
+    polygons : ndarray, shape (m, n, 2)
+        Convex polygons [m] in the lattice's frame with origin (0, 0) at its top-left corner,
+        polygon k the first ``counts[k]`` rows.
+    counts : ndarray of int, shape (m,)
+    owner, rows, cols : ndarray of int, shape (T,)
+        The polygon and the cell (row 0 north: cell (i, j) spans x ∈ [jδ, (j+1)δ],
+        y ∈ [−(i+1)δ, −iδ]) of each area asked for.
+    cell_size : float
+        δ [m].
+    zones : sequence of shapely Polygons / MultiPolygons
+        In the same frame [m].
+    which : ndarray of int, shape (T,)
+        The zone of each t.
+
+    Returns
+    -------
+    ndarray, shape (T,)
+        [m²], ≥ 0.
+    """
+    import shapely
+
+    zones = np.asarray(zones, dtype=object)
+    parts, part_zone = shapely.get_parts(zones, return_index=True)
+    rings, ring_part = shapely.get_rings(parts, return_index=True)
+    exterior = np.r_[True, ring_part[1:] != ring_part[:-1]] if len(rings) else np.zeros(0, bool)
+    ring_zone = part_zone[ring_part]
+    xy, ring_of = shapely.get_coordinates(rings, return_index=True)
+    # Rings without their closing vertex.
+    n_coords = np.bincount(ring_of, minlength=len(rings))
+    start = np.r_[0, np.cumsum(n_coords)[:-1]]
+    ring_lo = start.astype(np.int64)
+    ring_hi = (start + np.maximum(n_coords - 1, 0)).astype(np.int64)
+    zone_lo = np.searchsorted(ring_zone, np.arange(len(zones)), side="left").astype(np.int64)
+    zone_hi = np.searchsorted(ring_zone, np.arange(len(zones)), side="right").astype(np.int64)
+    poly = np.ascontiguousarray(polygons, dtype=np.float64)
+    out = np.zeros(len(owner))
+    if len(owner) == 0:
+        return out
+    _window_areas(np.ascontiguousarray(poly[:, :, 0]), np.ascontiguousarray(poly[:, :, 1]),
+                  np.ascontiguousarray(counts, dtype=np.int64), np.ascontiguousarray(owner, dtype=np.int64),
+                  np.ascontiguousarray(rows, dtype=np.int64), np.ascontiguousarray(cols, dtype=np.int64),
+                  np.ascontiguousarray(which, dtype=np.int64), float(cell_size),
+                  np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]), ring_lo, ring_hi,
+                  np.where(exterior, 1.0, -1.0), zone_lo, zone_hi, out)
+    bad = np.flatnonzero(np.isnan(out))
+    if bad.size:
+        d = float(cell_size)
+        boxes = shapely.box(cols[bad] * d, -(rows[bad] + 1) * d, (cols[bad] + 1) * d, -rows[bad] * d)
+        own = np.empty(bad.size, dtype=object)
+        for j, k in enumerate(owner[bad].tolist()):
+            own[j] = shapely.Polygon(poly[k, :counts[k]])
+        out[bad] = shapely.area(shapely.intersection(shapely.intersection(boxes, own), zones[which[bad]]))
+    return out
