@@ -751,12 +751,13 @@ class AppState(HasTraits):
             options = ReadOptions(default_altitude=self.altitude, default_speed=self.cruise_speed(),
                                   max_points=MAX_PATH_VERTICES)
             try:
-                read = read_plan_bytes(bytes(data), file_format, label, options)
+                read = read_plan_bytes(bytes(data), file_format, name or "the upload", options)
             except KeywordError as exc:
                 if exc.keyword != "altitude":
                     raise
                 # Every height 0 (a GIS line written in 3-D): flown at the panel's altitude, and said so.
-                read = read_plan_bytes(bytes(data), file_format, label, replace(options, altitude=self.altitude))
+                read = read_plan_bytes(bytes(data), file_format, name or "the upload",
+                                       replace(options, altitude=self.altitude))
                 flat = (f"; its heights are all 0, so it is flown at the altitude set here, {self.altitude:g} m "
                         "(change the altitude to assess another)")
             plan = read.plan
