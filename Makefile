@@ -68,6 +68,19 @@ app: install
 test: install
 	$(BIN)/python -m pytest
 
+# make docs: the documentation site into docs/_build/html, offline, warnings as errors; the
+# notebooks run once per change of their code (the cache is in docs/_build/.jupyter_cache).
+DOCS_STAMP := $(VENV)/.installed-docs
+
+.PHONY: docs
+
+$(DOCS_STAMP): pyproject.toml $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[test,docs]'
+	touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP)
+	$(BIN)/python -m sphinx -W --keep-going -b html docs docs/_build/html
+
 bench: install
 	@for b in benchmarks/*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
 
