@@ -351,9 +351,12 @@ def _setup(plan, vehicle, layers: Layers, conditions: dict, risk_model: RiskMode
         raise ValueError(f"plan must be a core.flightplan.plan.FlightPlan, got {type(plan).__name__}")
     if not isinstance(conditions["allow_outside"], (bool, np.bool_)):
         raise ValueError(f"allow_outside must be True or False, got {conditions['allow_outside']!r}")
-    if not plan.duration_s > 0:
+    segments = plan.segments()
+    # FlightPlan.duration_s, from the segments found once (it would find them again).
+    duration = plan.landing.time - plan.takeoff.time if plan.is_timed else float(sum(g.duration_s for g in segments))
+    if not duration > 0:
         raise ValueError(
-            f"plan: it takes no time (duration {plan.duration_s!r} s: its vertices coincide and it has no "
+            f"plan: it takes no time (duration {duration!r} s: its vertices coincide and it has no "
             "times), so it has no risk per flight hour; give it two distinct positions or times (a hover)"
         )
     s = _Setup()
@@ -383,7 +386,7 @@ def _setup(plan, vehicle, layers: Layers, conditions: dict, risk_model: RiskMode
     s.origin = np.array([grid.x0, grid.y0]) if grid is not None else s.metric.xy[0].copy()
     s.extent = _data_extent(grid, s.zones)
     s.omega = time_profiles(s.metric.xy, code)
-    s.segments = plan.segments()
+    s.segments = segments
     s.parameters = _segment_parameters(s)
     s.local = s.metric.xy - s.origin
     s.corners = _area_corners_of_runs(s)
