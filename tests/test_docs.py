@@ -26,11 +26,17 @@ NOTEBOOKS = sorted(p for p in (ROOT / "notebooks").glob("*.ipynb") if p.name[:2]
 
 pytestmark = pytest.mark.slow
 
+try:
+    import myst_nb  # noqa: F401
+    import sphinx  # noqa: F401
+except ImportError as e:  # CI must build the docs: there a missing dependency is a failure, not a skip
+    if os.environ.get("CI"):
+        raise ImportError(f"{e}: CI builds the docs, install them with pip install -e '.[test,docs]'") from e
+    pytest.skip(f"the docs dependencies are not installed ({e}): pip install -e '.[docs]'", allow_module_level=True)
+
 sys.path.insert(0, str(DOCS / "_ext"))
 skyrisk_api = importlib.import_module("skyrisk_api")
 skyrisk_cli = importlib.import_module("skyrisk_cli")
-
-pytest.importorskip("sphinx", reason="the docs dependencies are not installed: pip install -e '.[docs]'")
 
 
 class _Page(HTMLParser):
@@ -74,7 +80,7 @@ def site(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("docs")
     cmd = [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-b", "html", "-q",
            "-D", "nb_execution_mode=force", "-d", str(out / "doctrees"), str(DOCS), str(out / "html")]
-    run = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=1800,
+    run = subprocess.run(cmd, check=False, cwd=ROOT, capture_output=True, text=True, timeout=1800,
                          env={**os.environ, "PYDEVD_DISABLE_FILE_VALIDATION": "1"})
     assert run.returncode == 0, f"sphinx-build -W failed:\n{run.stderr[-20000:]}"
     return out / "html"
@@ -144,14 +150,13 @@ def test_links_inside_the_site_resolve(site, pages):
     for path, page in pages.items():
         for url in page.links + [u for _, u in page.loads]:
             parts = urlsplit(url)
-            if parts.scheme or url.startswith("//") or url.startswith("mailto:"):
+            if parts.scheme or url.startswith(("//", "mailto:")):
                 continue
             target = path if not parts.path else (path.parent / unquote(parts.path)).resolve()
             if parts.path.endswith("/") or target.is_dir():
                 target = target / "index.html"
             if not target.is_file():
                 broken.append(f"{path.relative_to(site)}: {url}")
-            elif parts.fragment and target.suffix == ".html":
-                if parts.fragment not in pages.get(target, _Page()).ids:
-                    broken.append(f"{path.relative_to(site)}: {url} (no such anchor)")
+            elif parts.fragment and target.suffix == ".html" and parts.fragment not in pages.get(target, _Page()).ids:
+                broken.append(f"{path.relative_to(site)}: {url} (no such anchor)")
     assert not broken, f"{len(broken)} broken links: {broken[:20]}"
