@@ -8,6 +8,7 @@ fails the build.
 
 from __future__ import annotations
 
+import json
 import re
 import shutil
 import sys
@@ -50,6 +51,9 @@ nb_execution_timeout = 900
 nb_execution_raise_on_error = True
 nb_execution_show_tb = True
 nb_merge_streams = True
+# Only the workshop's solutions are folded (_solutions_folded below).
+nb_code_prompt_show = "Show the solution"
+nb_code_prompt_hide = "Hide the solution"
 # The widgets' embed script and require.js would come from a CDN: none (the notebooks show
 # matplotlib figures; a widget output renders as its text fallback).
 nb_ipywidgets_js = {}
@@ -122,7 +126,21 @@ def _docstring_as_rst(app, what, name, obj, options, lines):
     lines[:] = out
 
 
+def _solutions_folded(app, docname, source):
+    """A notebook's cells tagged ``solution`` (their source hidden in JupyterLab) fold on the site
+    too, source and output, behind a "show" toggle (myst-nb's ``hide-cell`` tag)."""
+    if not docname.startswith("tutorials/") or '"solution"' not in source[0]:
+        return
+    nb = json.loads(source[0])
+    for cell in nb["cells"]:
+        tags = cell.get("metadata", {}).get("tags", [])
+        if "solution" in tags and "hide-cell" not in tags:
+            tags.append("hide-cell")
+    source[0] = json.dumps(nb)
+
+
 def setup(app):
+    app.connect("source-read", _solutions_folded)
     app.connect("autodoc-process-docstring", _docstring_as_rst, priority=400)
     _mathjax_source()  # fails early, with the package's name, when the docs dependencies are missing
     app.connect("build-finished", _copy_mathjax)
