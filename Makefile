@@ -42,7 +42,7 @@ install: $(STAMP)
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet -e '.[test,docs]'
 	# numba compiles at first use: fill its caches now, not when the first visitor comes
 	$(BIN)/python -m dashboard.warmup
 	touch $(STAMP)
