@@ -341,7 +341,13 @@ def test_air_options_reach_the_batched_strike_model(city):
 # --- the batched pieces against their one-at-a-time forms ---------------------------------------
 
 
-def test_convex_cell_areas_many_is_convex_cell_areas_of_each():
+@pytest.mark.parametrize("chunk", [None, 1, 150])
+def test_convex_cell_areas_many_is_convex_cell_areas_of_each(monkeypatch, chunk):
+    """Also when the polygons are taken in chunks (of one polygon, or a few)."""
+    import core.geometry.convex as convex
+
+    if chunk is not None:
+        monkeypatch.setattr(convex, "_CHUNK_CELLS", chunk)
     rng = np.random.default_rng(11)
     polys, counts = np.zeros((40, 6, 2)), np.zeros(40, np.int64)
     for k in range(40):

@@ -395,19 +395,35 @@ def convex_cell_areas_many(polygons, counts, x0: float, y0: float, cell_size: fl
     px = np.ascontiguousarray(poly[:, :, 0])
     py = np.ascontiguousarray(poly[:, :, 1])
     caps = _capacities(px, py, nv, x0, y0, cell_size, shape)
-    offsets = np.zeros(len(nv) + 1, np.int64)
-    np.cumsum(caps, out=offsets[1:])
-    out_i = np.empty(offsets[-1], np.int64)
-    out_j = np.empty(offsets[-1], np.int64)
-    out_a = np.empty(offsets[-1], np.float64)
-    got = np.zeros(len(nv), np.int64)
-    areas = np.zeros(len(nv), np.float64)
     nrows, ncols = shape
-    _convex_cells_many(px, py, nv, float(x0), float(y0), float(cell_size), int(nrows), int(ncols), offsets,
-                       out_i, out_j, out_a, got, areas)
-    keep = np.arange(offsets[-1]) - np.repeat(offsets[:-1], caps) < np.repeat(got, caps)
-    owner = np.repeat(np.arange(len(nv)), caps)[keep]
-    return owner, out_i[keep], out_j[keep], out_a[keep], areas
+    parts = []
+    # In chunks of at most _CHUNK_CELLS output slots (one polygon at least): the slots are the
+    # polygons' boxes, far more than the cells they overlap for long thin ones.
+    ends = np.cumsum(caps)
+    lo = 0
+    while lo < len(nv):
+        hi = max(lo + 1, int(np.searchsorted(ends, (ends[lo - 1] if lo else 0) + _CHUNK_CELLS, side="right")))
+        c = caps[lo:hi]
+        offsets = np.zeros(hi - lo + 1, np.int64)
+        np.cumsum(c, out=offsets[1:])
+        out_i = np.empty(offsets[-1], np.int64)
+        out_j = np.empty(offsets[-1], np.int64)
+        out_a = np.empty(offsets[-1], np.float64)
+        got = np.zeros(hi - lo, np.int64)
+        areas = np.zeros(hi - lo, np.float64)
+        _convex_cells_many(px[lo:hi], py[lo:hi], nv[lo:hi], float(x0), float(y0), float(cell_size), int(nrows),
+                           int(ncols), offsets, out_i, out_j, out_a, got, areas)
+        keep = np.arange(offsets[-1]) - np.repeat(offsets[:-1], c) < np.repeat(got, c)
+        parts.append((np.repeat(np.arange(lo, hi), c)[keep], out_i[keep], out_j[keep], out_a[keep], areas))
+        lo = hi
+    if not parts:
+        empty = np.zeros(0, np.int64)
+        return empty, empty, empty, np.zeros(0), np.zeros(0)
+    return tuple(np.concatenate([part[k] for part in parts]) for k in range(5))
+
+
+_CHUNK_CELLS = 1 << 21
+"""Output slots of one pass of :func:`convex_cell_areas_many` (≈ 50 MB)."""
 
 
 def _capacities(px, py, nv, x0, y0, d, shape) -> np.ndarray:
