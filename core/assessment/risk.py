@@ -57,6 +57,12 @@ project's, stated in the modules cited):
   :func:`core.models.airspace.collision.air_risk` and :func:`core.models.airspace.tfr.tfr_risk`, the
   paper's per-segment reading (documented there), whose per-flight value falls as 1/k when a
   segment is cut into k. :mod:`core.assessment.components` holds the four per-equation models.
+* **All segments at once.** :func:`assess` computes every airborne segment of a plan together
+  (the ``*_rates`` functions of :mod:`core.assessment.components`: shapely's operations on arrays
+  of areas, the cell overlay of :func:`core.geometry.convex.convex_cell_areas_many`, the strike
+  model's constants once per speed pair), about 45 µs a segment on a city with every layer
+  (``benchmarks/long_plans.py``); its numbers are those of the one-segment models
+  (``people_rate`` …) to rounding, which ``tests/test_long_plans.py`` checks to 1e-12.
 
 Units. Each risk is given twice: ``*_per_fh``, expected fatalities per flight hour while
 flying that segment (the rate λ·P_impact·P_fatality), and ``*_per_flight``, expected
