@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _common import fmt_seconds, table  # noqa: E402
+from _common import fmt_seconds, table
 
 ROOT = Path(__file__).resolve().parents[1]
 BASELINE = "969f786"

@@ -182,8 +182,8 @@ def _ref_row(s, seg):
 def reference_assess(plan, vehicle, scenario, model=None, wind_speed=0.0, wind_from=0.0):
     """The table's numbers (dict of columns, and the geometries) one segment at a time."""
     layers, model = risk._inputs(scenario, model, {})
-    s = risk._setup(plan, vehicle, layers, dict(wind_speed=wind_speed, wind_from=wind_from, threshold=None,
-                                                epsg=None, allow_outside=True), model)
+    s = risk._setup(plan, vehicle, layers, {"wind_speed": wind_speed, "wind_from": wind_from, "threshold": None,
+                                                "epsg": None, "allow_outside": True}, model)
     memo = {}
     s.parameters = [_ref_parameters(s, seg, memo) for seg in s.segments]
     s.corners = _ref_corners(s)
@@ -290,8 +290,8 @@ def test_city_plan_meets_every_layer(city):
     assert (table["area_m2"] == 0).sum() >= 2  # on the ground
     assert (table["length_m"] == 0).any()  # the hover
     assert (table["outside_fraction"] > 0).any()
-    assert len(risk._straight_runs(risk._setup(plan, city.vehicle, Layers.of(city, None), dict(
-        wind_speed=0.0, wind_from=0.0, threshold=None, epsg=None, allow_outside=True), RiskModel()))) < len(table) - 5
+    assert len(risk._straight_runs(risk._setup(plan, city.vehicle, Layers.of(city, None), {
+        "wind_speed": 0.0, "wind_from": 0.0, "threshold": None, "epsg": None, "allow_outside": True}, RiskModel()))) < len(table) - 5
 
 
 @pytest.mark.parametrize("name", ["default", "su2022-air", "su2022-joints", "skyrisk-zones", "paper"])
@@ -344,7 +344,7 @@ def test_air_options_reach_the_batched_strike_model(city):
 @pytest.mark.parametrize("chunk", [None, 1, 150])
 def test_convex_cell_areas_many_is_convex_cell_areas_of_each(monkeypatch, chunk):
     """Also when the polygons are taken in chunks (of one polygon, or a few)."""
-    import core.geometry.convex as convex
+    from core.geometry import convex
 
     if chunk is not None:
         monkeypatch.setattr(convex, "_CHUNK_CELLS", chunk)

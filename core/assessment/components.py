@@ -372,7 +372,7 @@ def airport_rates(areas, altitude, zones, vehicle, p: SegmentParameters, air_mod
     """
     import shapely
 
-    from core.models.airspace.collision import aircraft_densities, air_risk
+    from core.models.airspace.collision import air_risk, aircraft_densities
     from core.models.airspace.strike import air_strike_risk, strike_risk_per_flight
 
     m = len(areas)
@@ -413,8 +413,8 @@ def airport_rates(areas, altitude, zones, vehicle, p: SegmentParameters, air_mod
         remaining[hit[whole]] = _EMPTY
         alive[hit[whole]] = False
     any_listed = np.zeros(m, dtype=bool)
-    for name in listed:
-        any_listed |= listed[name]
+    for seen in listed.values():
+        any_listed |= seen
     rows = np.flatnonzero(any_listed)
     if rows.size == 0:
         return out

@@ -669,7 +669,8 @@ def _segment_rows(s: _Setup) -> tuple[dict, np.ndarray]:
 
 
 def _outside_many(polygons, extent) -> np.ndarray:
-    """:func:`_outside` of each polygon [-] (those inside the extent need no difference)."""
+    """Share [-] of each ground risk area outside the data extent (0 without data): its difference
+    with the extent over its area (an area inside the extent needs no difference)."""
     import shapely
 
     out = np.zeros(len(polygons))
@@ -732,13 +733,6 @@ def _data_extent(grid, zones):
     if zones is not None and len(zones):
         return box(*zones.total_bounds)
     return None
-
-
-def _outside(polygon, extent) -> float:
-    """Share [-] of a ground risk area outside the data extent (0 without data)."""
-    if extent is None or polygon.is_empty or polygon.area <= 0:
-        return 0.0
-    return float(min(1.0, polygon.difference(extent).area / polygon.area))
 
 
 def _plan_outside(columns) -> float:
