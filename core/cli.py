@@ -42,7 +42,7 @@ _OPTION_OF_KEYWORD = {
 }
 # The defaults of those options, written out so that the parser imports no model (tests check
 # that they agree with core.flightplan).
-_MAX_POINTS_DEFAULT = 10_000
+_MAX_POINTS_DEFAULT = 100_000
 _MAX_EXTENT_DEFAULT_M = 1_000_000.0
 _MAX_VERTICES_DEFAULT = 100_000
 
@@ -507,7 +507,8 @@ def _cmd_assess(args) -> int:
               file=sys.stderr)
     totals = assessment_totals(table)
     columns = [c for c in table.columns if c != "geometry"]
-    segments = [{c: _json_value(row[c]) for c in columns} for _, row in table.iterrows()]
+    values = {c: table[c].tolist() for c in columns}  # column by column: iterrows takes seconds on a long track
+    segments = [{c: _json_value(values[c][i]) for c in columns} for i in range(len(table))]
     met = _plan_geozones(args, plan, table.attrs["epsg"])
     if met is not None:
         for seg, m in zip(segments, met):
@@ -673,7 +674,7 @@ def _parser() -> argparse.ArgumentParser:
                         "whose heights are all 0 (default: the plan's heights; a 2-D LineString flies at the "
                         "vehicle's altitude)")
     p.add_argument("--max-points", type=int, default=_MAX_POINTS_DEFAULT, metavar="N",
-                   help=f"refuse a plan of more points (default {_MAX_POINTS_DEFAULT:,}; about 1.5 ms each)")
+                   help=f"refuse a plan of more points (default {_MAX_POINTS_DEFAULT:,}; about 0.05 ms each)")
     p.add_argument("--max-extent", type=float, default=_MAX_EXTENT_DEFAULT_M, metavar="METRES",
                    help=f"refuse a plan with a point farther from the take-off (default {_MAX_EXTENT_DEFAULT_M:,.0f} m)")
     add_read_arguments(p, skip=("--altitude", "--max-points", "--max-extent"))

@@ -303,7 +303,7 @@ def test_gpx_long_recorded_track_is_bounded_by_max_points_and_reads_past_it():
                    for k, a in enumerate(lat))
     data = _gpx(f"<trk><trkseg>{body}</trkseg></trk>")
     with pytest.raises(ValueError, match=r"long.gpx: trk 0 has 20,000 points, more than the bound of 10,000.*max_points="):
-        gpx.read(data, "long.gpx", ReadOptions(home_elevation=90.0))
+        gpx.read(data, "long.gpx", ReadOptions(home_elevation=90.0, max_points=10_000))
     pf = gpx.read(data, "long.gpx", ReadOptions(home_elevation=90.0, max_points=n))
     assert pf.plan.n_segments == n - 1 and pf.plan.duration_s == n - 1
 

@@ -106,9 +106,10 @@ SCHEMA = "flightplan/1"
 DEFAULT_MAX_BYTES = 1_000_000
 """Largest flight-plan file or upload read by default [bytes]."""
 
-DEFAULT_MAX_POINTS = 10_000
-"""Most points of a flight plan read by default. An assessment takes about 1.5 ms per segment
-(synthetic-city: 10,000 points in some 15 s); raise it with ``max_points`` (``--max-points``)."""
+DEFAULT_MAX_POINTS = 100_000
+"""Most points of a flight plan read by default: a recorded 1 Hz track of a day has 86,400. An
+assessment takes about 0.05 ms per segment (synthetic-city with every layer: 100,000 segments in
+about 4.6 s, ``benchmarks/long_plans.py``); raise it with ``max_points`` (``--max-points``)."""
 
 DEFAULT_MAX_EXTENT_M = 1_000_000.0
 """Farthest a point of a flight plan read by default may lie from its take-off [m] (1,000 km).
@@ -820,7 +821,7 @@ class FlightPlan:
         if len(coords) > point_limit:
             raise KeywordError(
                 f"{where} has {len(coords):,} points, more than the bound of {point_limit:,} (an assessment takes "
-                "about 1.5 ms per segment)", "max_points", "pass {option}N to raise the bound")
+                "about 0.05 ms per segment)", "max_points", "pass {option}N to raise the bound")
         return _from_parts(coords, props, where, default_altitude, default_speed, name, vehicle, altitude,
                            extent_limit)
 

@@ -140,7 +140,7 @@ def _check_bounds(plan, options: ReadOptions, where: str) -> None:
     n = plan.n_segments + 1
     if n > options.max_points:
         raise KeywordError(f"{where} has {n:,} points, more than the bound of {options.max_points:,} (an assessment "
-                           "takes about 1.5 ms per segment)", "max_points", "pass {option}N to raise the bound")
+                           "takes about 0.05 ms per segment)", "max_points", "pass {option}N to raise the bound")
     extent = plan.extent_m
     if extent > options.max_extent_m:
         raise KeywordError(f"{where}: a point lies {extent / 1000:,.1f} km from the take-off, farther than the bound "

@@ -91,7 +91,7 @@ class ReadOptions:
     unroll_jumps: bool = False
     name: str | None = None
     vehicle: str | None = None
-    max_points: int = 10_000
+    max_points: int = 100_000
     max_extent_m: float = 1_000_000.0
     select: str | None = None
 

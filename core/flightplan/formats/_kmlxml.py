@@ -114,4 +114,4 @@ def check_count(n: int, options: ReadOptions, where: str) -> None:
         from core.flightplan.geojson import KeywordError
 
         raise KeywordError(f"{where} has {n:,} points, more than the bound of {bound:,} (an assessment takes about "
-                           "1.5 ms per segment)", "max_points", "pass {option}N to raise the bound")
+                           "0.05 ms per segment)", "max_points", "pass {option}N to raise the bound")

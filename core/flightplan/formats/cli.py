@@ -35,7 +35,7 @@ def add_read_arguments(p, *, skip=()) -> None:
                         help="cruise speed [m/s] for files that store none (default: the vehicle's)"),
         "--altitude": dict(type=float, metavar="M", help="fly every point at M m above ground"),
         "--unroll-jumps": dict(action="store_true", help="expand DO_JUMP loops (QGC, WPL) instead of refusing them"),
-        "--max-points": dict(type=int, metavar="N", help="most points a plan may have (default 10,000)"),
+        "--max-points": dict(type=int, metavar="N", help="most points a plan may have (default 100,000)"),
         "--max-extent": dict(type=float, metavar="M", help="farthest a point may lie from the take-off [m] "
                                                            "(default 1,000 km)"),
         "--select": dict(metavar="ITEM", help="which of several routes or tracks to read (GPX: 'rte 0', 'trk 1' "

@@ -53,7 +53,7 @@ digits, so positions, heights and speeds read back exactly and times to the micr
 **Bounds.** The file's size is bounded by :data:`core.flightplan.formats.MAX_PLAN_BYTES`;
 reading is linear in the number of points (a day's 1 Hz track of 86,400 points, 8.5 MB, reads in
 some 7 s, most of it gpxpy's parse), and the plan's points are bounded by ``max_points=``
-(``--max-points``, default 10,000) before the plan is built. Documents with a ``<!DOCTYPE`` are refused: GPX needs no DTD, and refusing it rules out
+(``--max-points``, default 100,000) before the plan is built. Documents with a ``<!DOCTYPE`` are refused: GPX needs no DTD, and refusing it rules out
 entity expansion.
 """
 
@@ -256,7 +256,7 @@ def _check_points(n: int, options: ReadOptions, where: str) -> None:
     """The bound on points before the plan is built (read_plan_bytes checks it again, after)."""
     if n > options.max_points:
         raise KeywordError(f"{where} has {n:,} points, more than the bound of {options.max_points:,} (an assessment "
-                           "takes about 1.5 ms per segment)", "max_points", "pass {option}N to raise the bound")
+                           "takes about 0.05 ms per segment)", "max_points", "pass {option}N to raise the bound")
 
 
 def read(data: bytes, where: str, options: ReadOptions, *, select: str | None = None) -> PlanFile:

@@ -44,7 +44,7 @@ its speeds (each moving segment's speed equals its 3-D length over its duration,
 has no hover): Litchi stores no times, and the start time is then the only thing lost.
 
 **Bounds.** The file's size is bounded by :data:`core.flightplan.formats.MAX_PLAN_BYTES` and its
-waypoints by ``max_points=`` (``--max-points``, default 10,000) before any row is parsed; reading
+waypoints by ``max_points=`` (``--max-points``, default 100,000) before any row is parsed; reading
 is one linear pass.
 """
 
@@ -103,7 +103,7 @@ def _check_points(n: int, options: ReadOptions, where: str) -> None:
     """The bound on points before any row is parsed (read_plan_bytes checks it again, after)."""
     if n > options.max_points:
         raise KeywordError(f"{where} has {n:,} points, more than the bound of {options.max_points:,} (an assessment "
-                           "takes about 1.5 ms per segment)", "max_points", "pass {option}N to raise the bound")
+                           "takes about 0.05 ms per segment)", "max_points", "pass {option}N to raise the bound")
 
 
 def _listed(rows: list[int], limit: int = 20) -> str:

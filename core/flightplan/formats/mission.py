@@ -372,7 +372,7 @@ def fly_mission(items, *, home, home_elevation, where: str, fmt: str, options: R
             from core.flightplan.geojson import KeywordError
 
             raise KeywordError(f"{where} has more than {options.max_points:,} points (at {item.label}; an assessment "
-                               "takes about 1.5 ms per segment)", "max_points", "pass {option}N to raise the bound")
+                               "takes about 0.05 ms per segment)", "max_points", "pass {option}N to raise the bound")
         if ended_by is not None:
             if c in FLOWN:
                 skip(item, f"after the mission ended at {ended_by}; not flown")
