@@ -9,8 +9,11 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "core.assessment.model": ("RiskModel",),
     "core.assessment.layers": ("Layers",),
     "core.assessment.people": ("PeopleSource", "PeoplePieces"),
-    "core.assessment.components": ("AIR_MODELS", "people_rate", "road_vehicle_rate", "airport_rate", "tfr_rate"),
-    "core.assessment.exposure_time": ("time_profiles", "axis_moments", "SegmentArea"),
+    "core.assessment.components": (
+        "AIR_MODELS", "people_rate", "road_vehicle_rate", "airport_rate", "tfr_rate", "SegmentParameters",
+        "people_rates", "road_vehicle_rates", "airport_rates", "tfr_rates",
+    ),
+    "core.assessment.exposure_time": ("time_profiles", "axis_moments", "SegmentArea", "axis_moments_many", "SegmentAreas"),
     "core.assessment.obstacles": ("replan_obstacles", "ObstacleStrategy"),
     "core.assessment.replan_driver": ("replan", "REPLAN_STRATEGIES", "strategy_of"),
     "core.assessment.replan_loop": ("DEFAULT_PATIENCE",),

@@ -4,6 +4,9 @@ from core._exports import attach
 
 __getattr__, __dir__, __all__ = attach(__name__, {
     "core.geometry.buffer_area": ("buffer_cell_areas",),
-    "core.geometry.convex": ("convex_cell_areas", "rasterise_convex_polygons", "merge_collinear",),
+    "core.geometry.convex": (
+        "convex_cell_areas", "rasterise_convex_polygons", "merge_collinear", "convex_cell_areas_many",
+        "polygon_cell_window_areas",
+    ),
     "core.geometry.rectangle": ("rectangle_corners", "rectangle_polygon",),
 })
