@@ -8,7 +8,7 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "core.assessment.compare": ("COMPARISON_COLUMNS", "compare_replanning",),
     "core.assessment.model": ("RiskModel",),
     "core.assessment.layers": ("Layers",),
-    "core.assessment.people": ("PeopleSource", "PeoplePieces"),
+    "core.assessment.people": ("PeopleSource", "PeoplePieces", "ManyPeoplePieces"),
     "core.assessment.components": (
         "AIR_MODELS", "people_rate", "road_vehicle_rate", "airport_rate", "tfr_rate", "SegmentParameters",
         "people_rates", "road_vehicle_rates", "airport_rates", "tfr_rates",
