@@ -128,3 +128,24 @@ def test_cutting_a_leg_close_to_a_turn_changes_nothing(cut):
     # the pieces tile the whole leg's mitred area
     union = shapely.union_all(list(cut_t.geometry))
     assert union.symmetric_difference(shapely.union_all(list(whole.geometry))).area < 1e-6
+
+
+@pytest.mark.parametrize("cut", [30.0, 5.0, 0.5])
+def test_every_piece_of_a_cut_leg_has_the_legs_rate_on_uniform_people(cut):
+    """Over uniform people, every piece of a straight leg cut near a mitred turn has the leg's rate
+    per flight hour and an area of exactly 2·r·L (found in review: a perpendicular cut gave a 0.5 m
+    piece the whole corner, six times the leg's rate, and a false over-threshold flag)."""
+    grid = PopulationGrid(np.full((80, 80), 4.0), X0, Y0, 25.0, EPSG)
+    r = 40.0
+    turn = np.array([X0 + 1000.0, Y0 - 1000.0])
+    heading = np.radians(60.0)
+    xy = np.array([turn - [600.0, 0.0], turn - [cut, 0.0], turn, turn + 600.0 * np.array([np.cos(heading),
+                                                                                           np.sin(heading)])])
+    table = assess(FlightPlan.from_vertices(xy, EPSG, 50.0, 12.0), "delivery_drone", Layers(grid=grid),
+                   model=RiskModel(half_width=r))
+    areas = np.array([g.area for g in table.geometry])
+    np.testing.assert_allclose(areas, table["area_m2"], rtol=1e-9)
+    rates = table["ground_people_per_fh"].to_numpy()
+    # equal up to the cell clipping's rounding on a 0.5 m piece (~1e-9); it was 6× before the fix
+    np.testing.assert_allclose(rates[:2], rates[0], rtol=1e-7)
+    assert all(g.is_valid for g in table.geometry)

@@ -28,7 +28,6 @@ from core.assessment.risk import ASSESSMENT_COLUMNS, RISK_COLUMNS, assess
 from core.flightplan.plan import FlightPlan
 from core.geometry.convex import convex_cell_areas, convex_cell_areas_many, polygon_cell_window_areas
 from core.models.ground_risk import (
-    clip_half_plane,
     drift_offset,
     ground_risk_corners,
     ground_risk_parameters,
@@ -107,15 +106,10 @@ def _ref_corners(s):
         if k0 == k1:
             out[k0] = quad
             continue
-        u = (b - a) / math.hypot(*(b - a))
+        # the pieces of a cut leg: the same geometry as the batched path's (tested against shapely in
+        # tests/test_joints.py); this oracle checks the batching around it
         shift = np.array(drift_offset(p.drift_m, s.wind_from))
-        for k in range(k0, k1 + 1):
-            piece = quad
-            if k > k0:
-                piece = clip_half_plane(piece, s.local[k] + shift, u)
-            if k < k1:
-                piece = clip_half_plane(piece, s.local[k + 1] + shift, -u)
-            out[k] = piece
+        out.update(risk._run_pieces(quad, a, b, r, shift, s.local[k0:k1 + 2], k0))
     return out
 
 

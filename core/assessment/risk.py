@@ -107,7 +107,6 @@ from core.crs import check_metric_crs, metric_epsg
 from core.flightplan.plan import FlightPlan
 from core.models.dasymetric import dasymetric_densities
 from core.models.ground_risk import (
-    clip_half_plane,
     downwind_unit,
     ground_risk_parameters,
     mitre_joints,
@@ -544,7 +543,10 @@ def _area_corners_of_runs(s: _Setup) -> dict:
     """Segment index → its ground risk area's corners (relative to the origin), for every airborne
     segment of positive length: each straight run's area, mitred at its turns when ``joints="mitre"``
     (:func:`core.models.ground_risk.mitre_joints` on the runs, so that cutting a leg near a turn
-    changes nothing), shared among the run's pieces by the perpendiculars at their joints."""
+    changes nothing), shared among the run's pieces by cut lines whose slant goes linearly from the
+    run's start cut to its end cut: each piece a convex quadrilateral of exactly 2·r·L_k, the
+    pieces tiling the run's area (a perpendicular cut near a mitre would hand a short piece the
+    whole corner, and with it a rate per hour far above the leg's)."""
     runs = _straight_runs(s)
     if not runs:
         return {}
@@ -576,16 +578,38 @@ def _area_corners_of_runs(s: _Setup) -> dict:
         if k0 == k1:
             out[k0] = quad
             continue
-        a, b = a_all[j], b_all[j]
-        u = (b - a) / math.hypot(*(b - a))
-        shift = np.array((drift[j] * ux, drift[j] * uy))
-        for k in range(k0, k1 + 1):
-            piece = quad
-            if k > k0:
-                piece = clip_half_plane(piece, s.local[k] + shift, u)
-            if k < k1:
-                piece = clip_half_plane(piece, s.local[k + 1] + shift, -u)
-            out[k] = piece
+        out.update(_run_pieces(quad, a_all[j], b_all[j], float(r[j]), np.array((drift[j] * ux, drift[j] * uy)),
+                               s.local[k0:k1 + 2], k0))
+    return out
+
+
+def _run_pieces(quad, a, b, r: float, shift, vertices, k0: int) -> dict:
+    """The pieces of one straight run's area ``quad`` (corners [a_right, b_right, b_left, a_left]) at
+    its ``vertices``: the cut through the axis at distance s along it meets the left edge at
+    ``s + r·t(s)`` and the right one at ``s − r·t(s)``, t linear between the run's end cuts (their
+    slants t0, t1, from the mitres). Cuts never cross inside the strip (r·|t1 − t0| ≤ L, as
+    :func:`core.models.ground_risk.mitre_joints` keeps each mitre within half the leg), and a
+    piece's area is 2·r·(s_b − s_a) whatever the slants."""
+    length = math.hypot(*(b - a))
+    u = (b - a) / length
+    n = np.array([-u[1], u[0]])
+    start, end = a + shift, b + shift
+    t0 = float((quad[3] - start - r * n) @ u) / r
+    t1 = float((quad[2] - end - r * n) @ u) / r
+    out = {}
+    s_all = np.clip((np.asarray(vertices) - a) @ u, 0.0, length)
+    for i in range(len(vertices) - 1):
+        corners = []
+        for s_val, side in ((s_all[i], -1), (s_all[i + 1], -1), (s_all[i + 1], 1), (s_all[i], 1)):
+            slant = t0 + (t1 - t0) * s_val / length
+            point = start + s_val * u
+            corners.append(point + side * (r * n + r * slant * u))
+        piece = np.array(corners)
+        if i == 0:
+            piece[0], piece[3] = quad[0], quad[3]
+        if i == len(vertices) - 2:
+            piece[1], piece[2] = quad[1], quad[2]
+        out[k0 + i] = piece
     return out
 
 
