@@ -226,6 +226,23 @@ def _lonlat_ends(args, grid) -> None:
         setattr(args, name, [float(x), float(y)])
 
 
+def _check_plan_out(args) -> None:
+    """--plan-out's options, checked before the search: its format, and the options that need it."""
+    if args.plan_out is None:
+        for flag, value in (("--route", args.route), ("--to", args.to_format), ("--vehicle", args.vehicle)):
+            if value is not None:
+                raise ValueError(f"{flag} applies with --plan-out FILE")
+        return
+    from core.flightplan.formats import format_of
+
+    fmt = args.to_format or format_of(args.plan_out)
+    if fmt == "gpx":
+        raise ValueError("--plan-out: GPX stores heights above sea level, which pareto does not know; write another "
+                         "format and convert it with skyrisk plan convert ... --home-elevation M")
+    if args.route is not None and args.route < 0:
+        raise ValueError(f"--route must be ≥ 0, got {args.route}")
+
+
 def _write_route_plan(args, grid, frontier, routes) -> None:
     """--plan-out: route --route (default the least-people one) as a flight plan in any format."""
     from core.flightplan.formats import flyable, format_of, write_plan
@@ -253,6 +270,7 @@ def _cmd_pareto(args) -> int:
         name for name in ("start", "goal") if getattr(args, f"{name}_lonlat") is None))
     _lonlat_ends(args, grid)
     _check_r(grid, args.r)  # the routes' union exposure is counted at the end
+    _check_plan_out(args)
     no_fly = list(getattr(args, "no_fly", None) or []) + geozone_no_fly(args, grid.crs, grid.bounds)
     graph = build_graph(grid, args.r, args.sigma, no_fly=no_fly or None, weight=args.weight)
     progress = _progress_printer(args.verbose)
@@ -437,7 +455,16 @@ def _roads_of(frame):
     return make_roads(list(frame.geometry.values), list(frame["road_class"]), crs=frame.crs)
 
 
-def _plan_geozones(args, plan, epsg):
+def _home_elevation(args, plan_file):
+    """The ground elevation above sea level under the plan [m] as far as it is known: --home-elevation,
+    else the file's home elevation (QGC, WPL); None when neither says."""
+    if args.home_elevation is not None:
+        return args.home_elevation
+    home = plan_file.home
+    return home[2] if home is not None and len(home) > 2 and home[2] is not None else None
+
+
+def _plan_geozones(args, plan, epsg, ground_elevation=None):
     """With --geozones: the zones each segment meets (:func:`core.models.airspace.geozones.segment_geozones`)."""
     if args.geozones is None:
         if args.departure is not None:
@@ -456,7 +483,8 @@ def _plan_geozones(args, plan, epsg):
                              f"2027-03-01T09:30+01:00, got {args.departure!r}") from None
         if departure.tzinfo is None:
             raise ValueError(f"--departure needs its UTC offset (e.g. +01:00 or Z), got {args.departure!r}")
-    return segment_geozones(plan, read_geozones(args.geozones), departure, epsg=epsg)
+    return segment_geozones(plan, read_geozones(args.geozones), departure, epsg=epsg,
+                            ground_elevation=ground_elevation)
 
 
 def _geozone_totals(met) -> dict:
@@ -479,7 +507,8 @@ def _cmd_assess(args) -> int:
     # A plain LineString takes the defaults of --vehicle or the scenario's vehicle; a skyrisk plan
     # carries its speeds and heights, and names its own vehicle, which --vehicle overrides.
     vehicle = get_vehicle(args.vehicle or default_vehicle or scenario.vehicle)
-    plan = read_for_command(args.plan, args, vehicle).plan
+    plan_file = read_for_command(args.plan, args, vehicle)
+    plan = plan_file.plan
     if args.vehicle is not None:
         vehicle_source = "--vehicle"
     elif plan.vehicle is not None:
@@ -509,7 +538,7 @@ def _cmd_assess(args) -> int:
     columns = [c for c in table.columns if c != "geometry"]
     values = {c: table[c].tolist() for c in columns}  # column by column: iterrows takes seconds on a long track
     segments = [{c: _json_value(values[c][i]) for c in columns} for i in range(len(table))]
-    met = _plan_geozones(args, plan, table.attrs["epsg"])
+    met = _plan_geozones(args, plan, table.attrs["epsg"], _home_elevation(args, plan_file))
     if met is not None:
         for seg, m in zip(segments, met):
             seg["geozones"] = [dict(g) for g in m.geozones]
@@ -550,7 +579,7 @@ def _cmd_assess(args) -> int:
         if gz["time_assumed_active"]:
             print("note: zones with time limits were counted as active (give --departure to check their times)")
         if gz["flat_ground_assumed"]:
-            print("note: zones with limits above sea level were read over flat ground at 0 m")
+            print("note: zones with limits above sea level were read over flat ground at 0 m (give --home-elevation M)")
     if outside:
         print(f"warning: {totals['outside_fraction']:.1%} of the ground risk area lies outside the population data "
               "and counts nobody: the risks above are lower bounds", file=sys.stderr)

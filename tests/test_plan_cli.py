@@ -135,7 +135,10 @@ def test_convert_between_operators_formats(tmp_path, capsys, shared_data):
     again = json.loads(out)
     status, out, err = run(capsys, "plan", "show", src, "--json")
     first = json.loads(out)
-    assert len(again["points"]) == len(first["points"])
+    # the square ends in the air: written as a mission it gains a landing (a descent to the ground)
+    assert len(again["points"]) == len(first["points"]) + 1
+    last, landing = first["points"][-1], again["points"][-1]
+    assert (landing["lon"], landing["lat"], landing["height_m"]) == pytest.approx((last["lon"], last["lat"], 0.0))
     for a, b in zip(again["points"], first["points"]):
         assert (a["lon"], a["lat"]) == pytest.approx((b["lon"], b["lat"]), abs=1e-7)
         assert a["height_m"] == pytest.approx(b["height_m"], abs=0.01)
@@ -201,3 +204,25 @@ def test_a_qgc_mission_assesses_as_the_same_plan_written_by_hand(tmp_path, capsy
             for k in keys:
                 assert a[k] == (pytest.approx(b[k], rel=1e-9, abs=1e-15) if k != "geozones" else b[k]), k
     assert results[2]["totals"]["geozones"]["zones"][0]["segments"] == [1, 2]
+
+
+def test_review_fixes_for_missions_and_plan_out(tmp_path, capsys, shared_data):
+    """--altitude is refused (not ignored) for MAVLink missions; plan convert gives a line taking off
+    and landing when written as a mission; pareto refuses a --plan-out it cannot write before searching."""
+    from core.flightplan.formats import read_plan
+
+    mission = shared_data / "formats" / "ardupilot_do_change_speed.waypoints"
+    status, _, err = run(capsys, "plan", "show", mission, "--altitude", "99")
+    assert status == 2 and "--altitude" in err and "does not apply to a WPL mission" in err
+    line = FlightPlan.from_points([__import__("core.flightplan", fromlist=["Waypoint"]).Waypoint(16.1, 58.6, 60.0),
+                                   __import__("core.flightplan", fromlist=["Waypoint"]).Waypoint(16.11, 58.6, 60.0)],
+                                  [10.0])
+    line.write(tmp_path / "line.geojson")
+    status, _, err = run(capsys, "plan", "convert", tmp_path / "line.geojson", tmp_path / "line.plan")
+    assert status == 0, err
+    heights = [p.alt for p in read_plan(tmp_path / "line.plan").plan.points]
+    assert heights[0] == 0.0 and heights[-1] == 0.0 and max(heights) == pytest.approx(60.0)
+    status, _, err = run(capsys, "pareto", "--scenario", "synthetic-city", "--plan-out", tmp_path / "r.gpx")
+    assert status == 2 and "GPX stores heights above sea level" in err
+    status, _, err = run(capsys, "pareto", "--scenario", "synthetic-city", "--route", 2)
+    assert status == 2 and "--route applies with --plan-out" in err

@@ -103,7 +103,7 @@ def _vehicle(args):
 
 
 def _cmd_convert(args) -> int:
-    from core.flightplan.formats import WriteOptions, write_plan
+    from core.flightplan.formats import WriteOptions, flyable, format_of, write_plan
     from core.validate import printable
 
     result = read_for_command(args.input, args, _vehicle(args))
@@ -111,7 +111,9 @@ def _cmd_convert(args) -> int:
     file_home = result.home[2] if result.home is not None and len(result.home) > 2 else None
     options = WriteOptions(terrain=args.terrain,
                            home_elevation=args.home_elevation if args.home_elevation is not None else file_home)
-    out = write_plan(result.plan, args.output, args.to_format, options)
+    # A path flown at one height (a KML line, a Pareto route) takes off and lands for an autopilot mission.
+    plan = flyable(result.plan, args.to_format or format_of(args.output))
+    out = write_plan(plan, args.output, args.to_format, options)
     print(f"{printable(args.input)} ({result.format}, {result.plan.n_segments + 1} points) → {printable(str(out))}")
     return 0
 

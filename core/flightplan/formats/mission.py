@@ -338,6 +338,11 @@ def fly_mission(items, *, home, home_elevation, where: str, fmt: str, options: R
     """
     from core.flightplan.plan import SPEED_RANGE, FlightPlan, Waypoint
 
+    if options.altitude is not None:
+        # A mission's items carry their heights (take-off and landing on the ground): one height for
+        # every point would fly another mission, so it is refused rather than quietly ignored.
+        raise PlanFileError(f"{where}: altitude= (--altitude) does not apply to a {fmt.upper()} mission, whose items "
+                            "carry their own heights; convert it first (skyrisk plan convert) to change them")
     warnings = list(warnings)
     skipped: dict[tuple[int, str], list[str]] = {}
     noted: set[str] = set()
