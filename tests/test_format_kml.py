@@ -223,10 +223,6 @@ def test_kml_refuses_several_paths_and_lists_them():
 
 
 def test_kml_select_names_the_placemark_to_read():
-    import dataclasses
-
-    if "select" not in {f.name for f in dataclasses.fields(ReadOptions)}:
-        pytest.skip("this version of ReadOptions has no select")
     body = line_placemark("1,2,10 1.01,2,10", name="first") + line_placemark("3,4,10 3.01,4,10", name="second")
     with pytest.raises(PlanFileError, match=r"2 paths .*pass select= 'placemark N' or the placemark's name"):
         read_kml(kml_doc(body))

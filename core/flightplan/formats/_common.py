@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from core.flightplan.plan import DEFAULT_MAX_EXTENT_M, DEFAULT_MAX_POINTS
 from core.validate import finite_scalar, positive_scalar
 
 __all__ = [
@@ -91,8 +92,8 @@ class ReadOptions:
     unroll_jumps: bool = False
     name: str | None = None
     vehicle: str | None = None
-    max_points: int = 100_000
-    max_extent_m: float = 1_000_000.0
+    max_points: int = DEFAULT_MAX_POINTS
+    max_extent_m: float = DEFAULT_MAX_EXTENT_M
     select: str | None = None
 
     def __post_init__(self):

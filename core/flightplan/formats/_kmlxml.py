@@ -109,8 +109,8 @@ def is_kml(el, local: str) -> bool:
 
 def check_count(n: int, options: ReadOptions, where: str) -> None:
     """Refuse more points than ``max_points`` before building them (read_plan_bytes checks again after)."""
-    bound = getattr(options, "max_points", None)
-    if bound is not None and n > bound:
+    bound = options.max_points
+    if n > bound:
         from core.flightplan.geojson import KeywordError
 
         raise KeywordError(f"{where} has {n:,} points, more than the bound of {bound:,} (an assessment takes about "

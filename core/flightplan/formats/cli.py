@@ -64,13 +64,13 @@ def read_options(args, vehicle):
     )
 
 
-def read_for_command(path, args, vehicle, echo: bool = True):
-    """The :class:`core.flightplan.formats.PlanFile` of ``path`` with the command's read options;
-    with ``echo`` its warnings go to stderr (escaped)."""
+def read_for_command(path, args, vehicle, echo: bool = True, options=None):
+    """The :class:`core.flightplan.formats.PlanFile` of ``path`` with the command's read options
+    (``options``: already made, e.g. to reuse its terrain); with ``echo`` its warnings go to stderr."""
     from core.flightplan.formats import read_plan
     from core.validate import printable
 
-    result = read_plan(path, getattr(args, "from_format", None), read_options(args, vehicle))
+    result = read_plan(path, getattr(args, "from_format", None), options or read_options(args, vehicle))
     for warning in result.warnings if echo else ():
         print(f"warning: {printable(warning)}", file=sys.stderr)
     return result
@@ -106,10 +106,11 @@ def _cmd_convert(args) -> int:
     from core.flightplan.formats import WriteOptions, flyable, format_of, write_plan
     from core.validate import printable
 
-    result = read_for_command(args.input, args, _vehicle(args))
+    read = read_options(args, _vehicle(args))  # its DEM, read once, serves the writer too
+    result = read_for_command(args.input, args, _vehicle(args), options=read)
     # The home's elevation the file gave (QGC, WPL) carries over unless one is given here.
     file_home = result.home[2] if result.home is not None and len(result.home) > 2 else None
-    options = WriteOptions(terrain=args.terrain,
+    options = WriteOptions(terrain=read.terrain,
                            home_elevation=args.home_elevation if args.home_elevation is not None else file_home)
     # A path flown at one height (a KML line, a Pareto route) takes off and lands for an autopilot mission.
     plan = flyable(result.plan, args.to_format or format_of(args.output))

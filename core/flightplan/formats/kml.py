@@ -83,7 +83,6 @@ refused before it is inflated (a zip bomb).
 
 from __future__ import annotations
 
-import dataclasses
 import io
 import math
 import re
@@ -314,15 +313,13 @@ def read(data: bytes, where: str, options: ReadOptions) -> PlanFile:
     if not found:
         raise PlanFileError(f"{where}: holds no LineString or gx:Track in a Placemark, so no path to fly "
                             f"({len(placemarks)} placemark(s))")
-    select = getattr(options, "select", None)  # ReadOptions.select, where this version has it
-    if select is not None:
-        found = _selected(found, select, where)
+    if options.select is not None:
+        found = _selected(found, options.select, where)
     if len(found) > 1:
         listed = "; ".join(f"placemark {i}" + (f" {short_repr(n)}" if n else "") + f" "
                            f"{'gx:Track' if _is_gx(p, 'Track') else 'LineString'}" for i, n, _, p in found[:20])
         more = f"; and {len(found) - 20} more" if len(found) > 20 else ""
-        remedy = ("pass select= 'placemark N' or the placemark's name to read one" if
-                  any(f.name == "select" for f in dataclasses.fields(options)) else "keep only the path to fly")
+        remedy = "pass select= 'placemark N' or the placemark's name to read one"
         raise PlanFileError(f"{where}: holds {len(found)} paths ({listed}{more}); skyrisk reads one flight plan "
                             f"per file: {remedy}")
     index, pm_name, pm, path = found[0]
