@@ -44,17 +44,17 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test,docs]'
 	# numba compiles at first use: fill its caches now, not when the first visitor comes
-	$(BIN)/python -m dashboard.warmup
+	$(BIN)/python -m skyrisk.dashboard.warmup
 	touch $(STAMP)
 
 app: install
 	@echo "skyrisk dashboard: http://$(HOST):$(PORT)/"
 	@if [ "$(WORKER)" != 0 ]; then \
 	    dir=$$(mktemp -d "$${TMPDIR:-/tmp}/skyrisk-XXXXXX") || exit 1; \
-	    $(BIN)/python -m dashboard.worker --socket "$$dir/worker.sock" --parent $$$$ --remove-dir & \
+	    $(BIN)/python -m skyrisk.dashboard.worker --socket "$$dir/worker.sock" --parent $$$$ --remove-dir & \
 	    export SKYRISK_WORKER="$$dir/worker.sock"; \
 	fi; \
-	exec $(BIN)/python -m dashboard.serve notebooks/app.ipynb --no-browser --port=$(PORT) \
+	exec $(BIN)/python -m skyrisk.dashboard.serve notebooks/app.ipynb --no-browser --port=$(PORT) \
 	    --Voila.ip=$(HOST) --show_tracebacks=False --strip_sources=True \
 	    --preheat_kernel=True --pool_size=$(POOL) --VoilaKernelManager.fill_delay=$(FILL_DELAY) \
 	    --Voila.tornado_settings=disable_check_xsrf=True \

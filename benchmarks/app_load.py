@@ -86,7 +86,7 @@ def worker_memory_mib(server: MakeAppServer) -> tuple[float, float] | None:
         return None
     for child in children:
         try:
-            if "dashboard.worker" in " ".join(child.cmdline()):
+            if "skyrisk.dashboard.worker" in " ".join(child.cmdline()):
                 info = child.memory_full_info()
                 return info.rss / MIB, info.uss / MIB
         except psutil.Error:

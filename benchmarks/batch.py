@@ -78,7 +78,7 @@ def run(source, pairs, r, sigma, workers, **options):
     """(wall s, cluster start s, summary, peak RSS per worker [bytes]); ``options`` go to run_pairs."""
     from distributed import Client, LocalCluster
 
-    from core.batch import run_pairs
+    from skyrisk.batch import run_pairs
 
     t0 = time.perf_counter()
     with warnings.catch_warnings():
@@ -174,8 +174,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # so that the big GeoTIFF is deleted
 
-    from core import synthetic_city
-    from core.batch import grid_source
+    from skyrisk import synthetic_city
+    from skyrisk.batch import grid_source
 
     header = ["instance", "cells", "pairs", "workers", "wall", "pairs/s", "speed-up", "ok/incomplete/failed",
               "median window cells", "most windows", "median s per pair", "mean CPU s per pair",

@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/cover.py [--repeat N] [--instances B1,B2-120,B2-300]
 
-:func:`core.routing.cover.certified_cover` at ε = 0.5 %, ε_l = 0.1 % with the buffer weight, 2
+:func:`skyrisk.routing.cover.certified_cover` at ε = 0.5 %, ε_l = 0.1 % with the buffer weight, 2
 threads: ``completions=False`` (the previous method: each searched hull edge a direct tolerance
 search of at most 1 M labels, then warm-start passes of decreasing length tolerance) against
 ``completions=True`` (one pass per edge whose bound set grows with its labels' completions).
@@ -40,7 +40,7 @@ def instance(name: str):
     if name == "B1":
         grid, start, goal = b1()
         return "B1 synthetic city, r = 120 m", grid, 120.0, 65.0, start, goal
-    from core.population import load
+    from skyrisk.population import load
 
     r = float(name.split("-")[1])
     nk = load(SHARED / "norrkoping_scb_100m.geojson", column="B")
@@ -51,7 +51,7 @@ def instance(name: str):
 
 def run(name: str, completions: bool) -> dict:
     """One cover in this (fresh) process: seconds (with the hull's), routes, certificate, peak RSS."""
-    from core.routing import build_graph, certified_cover, lower_hull
+    from skyrisk.routing import build_graph, certified_cover, lower_hull
 
     _, grid, r, sigma, s, t = instance(name)
     graph = build_graph(grid, r, sigma)

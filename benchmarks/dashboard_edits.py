@@ -5,7 +5,7 @@
 Builds the panel on the default scenario (the synthetic city) without a browser, clicks the map
 through ipyleaflet's interaction callback, and times until the union-exposure label has its new
 value, for paths of growing length: once with the kernel computing itself (JupyterLab, ``make
-app WORKER=0``), once through a compute worker (``make app``'s default: ``dashboard.worker``
+app WORKER=0``), once through a compute worker (``make app``'s default: ``skyrisk.dashboard.worker``
 started here on a temporary socket, one forked child per request). The same seeded clicks in
 both. Target (issue 5): ≤ 50 ms on the default scenario. The risk table is assessed in the
 background and is not part of this latency.
@@ -27,9 +27,9 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from _common import fmt_seconds, table  # noqa: E402
 
-from dashboard.app import Dashboard  # noqa: E402
-from dashboard.compute import LocalCompute, WorkerCompute  # noqa: E402
-from dashboard.state import AppState  # noqa: E402
+from skyrisk.dashboard.app import Dashboard  # noqa: E402
+from skyrisk.dashboard.compute import LocalCompute, WorkerCompute  # noqa: E402
+from skyrisk.dashboard.state import AppState  # noqa: E402
 
 
 def click_times(compute) -> dict[int, list[float]]:
@@ -56,7 +56,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         address = os.path.join(tmp, "worker.sock")
         env = {k: v for k, v in os.environ.items() if k != "SKYRISK_WORKER"}
-        worker = subprocess.Popen([sys.executable, "-m", "dashboard.worker", "--socket", address],
+        worker = subprocess.Popen([sys.executable, "-m", "skyrisk.dashboard.worker", "--socket", address],
                                   env=env, stderr=subprocess.DEVNULL)
         try:
             remote = click_times(WorkerCompute(address))

@@ -34,10 +34,10 @@ from shapely.geometry import LineString, Polygon
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _common import fmt_seconds, median_seconds, table  # noqa: E402
 
-from core.exposure import offset_edge_weights, union_exposure  # noqa: E402
-from core.population import PopulationGrid  # noqa: E402
-from core.routing import primitive_offsets  # noqa: E402
-from core.scenarios import synthetic_city  # noqa: E402
+from skyrisk.exposure import offset_edge_weights, union_exposure  # noqa: E402
+from skyrisk.population import PopulationGrid  # noqa: E402
+from skyrisk.routing import primitive_offsets  # noqa: E402
+from skyrisk.scenarios import synthetic_city  # noqa: E402
 
 R = 120.0
 SIGMA_CELLS = 5
@@ -205,7 +205,7 @@ def old_kernel():
     os.makedirs(folder, exist_ok=True)
     name = f"old_buffer_area_{OLD_KERNEL}"
     path = os.path.join(folder, name + ".py")
-    src = src.replace("from .validate import", "from core.validate import")
+    src = src.replace("from .validate import", "from skyrisk.validate import")
     if not os.path.exists(path) or open(path).read() != src:
         with open(path, "w") as f:
             f.write(src)
@@ -301,7 +301,7 @@ def bench_exposure_process(n: int = 10_000, repeat: int = 5) -> list:
         with tempfile.NamedTemporaryFile("w", suffix=".geojson", delete=False) as f:
             json.dump(doc, f)
         exe = os.path.join(os.path.dirname(sys.executable), "skyrisk")
-        cmd = [exe] if os.path.exists(exe) else [sys.executable, "-c", "from core.cli import main; main()"]
+        cmd = [exe] if os.path.exists(exe) else [sys.executable, "-c", "from skyrisk.cli import main; main()"]
         cmd += ["exposure", "--scenario", "synthetic-city", "--path", f.name, "--r", f"{R:g}", "--json"]
         subprocess.run(cmd, stdout=subprocess.DEVNULL, check=True)  # numba caches warm
         times = []

@@ -24,10 +24,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _common import table  # noqa: E402
 
-from core.assessment.model import RiskModel  # noqa: E402
-from core.assessment.risk import assess, assessment_totals  # noqa: E402
-from core.flightplan.plan import FlightPlan  # noqa: E402
-from core.scenarios.registry import get_scenario  # noqa: E402
+from skyrisk.assessment.model import RiskModel  # noqa: E402
+from skyrisk.assessment.risk import assess, assessment_totals  # noqa: E402
+from skyrisk.flightplan.plan import FlightPlan  # noqa: E402
+from skyrisk.scenarios.registry import get_scenario  # noqa: E402
 
 COLUMNS = ("ground_people", "ground_vehicles", "air_aircraft", "air_tfr", "total")
 DEFAULT_GRID = Path(__file__).resolve().parents[2] / "shared" / "data" / "norrkoping_scb_100m.geojson"

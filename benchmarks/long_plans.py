@@ -55,9 +55,9 @@ SKIP_SECONDS = 600.0
 CHILD = r'''
 import json, sys, time
 import numpy as np
-from core.scenarios.registry import get_scenario
-from core.flightplan.plan import FlightPlan
-from core.assessment.risk import assess
+from skyrisk.scenarios.registry import get_scenario
+from skyrisk.flightplan.plan import FlightPlan
+from skyrisk.assessment.risk import assess
 
 def plan_of(s, n):
     x0, y0, x1, y1 = s.grid.bounds
@@ -69,7 +69,7 @@ def plan_of(s, n):
 
 s = get_scenario("synthetic-city")
 try:
-    from core.assessment.model import RiskModel  # noqa: F401  (the scenario-first interface)
+    from skyrisk.assessment.model import RiskModel  # noqa: F401  (the scenario-first interface)
     run = lambda plan: assess(plan, s.vehicle, s)
 except ImportError:  # the baseline: layers as keywords
     run = lambda plan: assess(plan, s.vehicle, **s.assess_layers())

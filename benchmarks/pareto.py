@@ -3,13 +3,13 @@
     .venv/bin/python benchmarks/pareto.py [--skip-exact-b1] [--weights-only]
 
 First, both edge weights side by side (the buffer weight, skyrisk's default, and the paper's
-no-cap rectangles): graph build (and its correlations alone, by :class:`core.exposure.correlate.Correlator`,
+no-cap rectangles): graph build (and its correlations alone, by :class:`skyrisk.exposure.correlate.Correlator`,
 beside the same correlations summed directly over each kernel's taps, the build's previous
 method, as the baseline), hull routes and time, the longest hull route, how far each hull
 route's count is from the people under it ((people − people_union) / people_union: largest and
 median over the hull routes with at least one person under them, and the most negative, i.e.
 undercounted), and the certified ε-cover at
-ε = 0.5 %, ε_l = 0.1 % (:func:`core.routing.cover.certified_cover`): routes, time, edges certified by the
+ε = 0.5 %, ε_l = 0.1 % (:func:`skyrisk.routing.cover.certified_cover`): routes, time, edges certified by the
 hull line and searched, whether the result is a proven cover, peak memory.
 
 B1: the synthetic city (250×250 cells of 13 m), r = 120 m, σ = 5 cells, start and goal 100 m in
@@ -41,7 +41,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _common import fmt_seconds, median_seconds, table  # noqa: E402
 
-from core.exposure import (  # noqa: E402  # noqa: E402
+from skyrisk.exposure import (  # noqa: E402  # noqa: E402
     Correlator,
     direct_correlation,
     disc_kernel,
@@ -50,7 +50,7 @@ from core.exposure import (  # noqa: E402  # noqa: E402
     path_weight,
     union_exposure,
 )
-from core.routing import (  # noqa: E402  # noqa: E402
+from skyrisk.routing import (  # noqa: E402  # noqa: E402
     DEFAULT_MAX_LABELS,
     WEIGHTS,
     build_graph,
@@ -58,7 +58,7 @@ from core.routing import (  # noqa: E402  # noqa: E402
     exact_frontier,
     lower_hull,
 )
-from core.scenarios import synthetic_city  # noqa: E402
+from skyrisk.scenarios import synthetic_city  # noqa: E402
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
 LABEL_BUDGET = DEFAULT_MAX_LABELS
@@ -142,7 +142,7 @@ def b1_size_estimate(graph, start, goal, samples: int = 12):
 
 def correlation_seconds(graph) -> tuple[float, float]:
     """Seconds of the build's correlations (one per reversed pair of offsets, plus the vertex
-    discs for the buffer weight): by :class:`core.exposure.correlate.Correlator`, and summed directly
+    discs for the buffer weight): by :class:`skyrisk.exposure.correlate.Correlator`, and summed directly
     over every kernel's taps (the build's previous method, the baseline)."""
     g = graph.grid
     seen, kernels = set(), []
@@ -210,7 +210,7 @@ def main(argv=None) -> None:
     grid, start, goal = b1()
     instances = [("B1 synthetic city, r = 120 m", grid, 120.0, 5 * 13.0, start, goal)]
     if SHARED.is_dir():
-        from core.population import load
+        from skyrisk.population import load
 
         nk = load(SHARED / "norrkoping_scb_100m.geojson", column="B")
         i, j = np.unravel_index(np.argmax(nk.people), nk.shape)

@@ -2,12 +2,12 @@
 
     .venv/bin/python benchmarks/replan.py [--repeat 3] [--baseline [REV]] [--hull] [--no-patience] [--profile]
 
-What it times is what pressing "replan" does: :class:`dashboard.state.AppState` on
-:func:`core.scenarios.registry.default_scenario` (the path is the scenario's start → goal straight line,
-its vehicle, altitude 50 m, the threshold :data:`core.assessment.risk.DEFAULT_THRESHOLD_PER_FH`, σ the
+What it times is what pressing "replan" does: :class:`skyrisk.dashboard.state.AppState` on
+:func:`skyrisk.scenarios.registry.default_scenario` (the path is the scenario's start → goal straight line,
+its vehicle, altitude 50 m, the threshold :data:`skyrisk.assessment.risk.DEFAULT_THRESHOLD_PER_FH`, σ the
 scenario's), ``replan_method`` set, then :meth:`AppState.replan` and :meth:`AppState.wait_replan`
-— the background job calls :func:`core.assessment.obstacles.replan_obstacles` or
-:func:`core.assessment.pareto_replan.replan_pareto` with the scenario's layers exactly as the dashboard does.
+— the background job calls :func:`skyrisk.assessment.obstacles.replan_obstacles` or
+:func:`skyrisk.assessment.pareto_replan.replan_pareto` with the scenario's layers exactly as the dashboard does.
 
 Rows:
 
@@ -15,8 +15,8 @@ Rows:
   replanning's raster and G_σ cache cleared before each press: the first press of a session)
   and *warm* (pressed again with the same inputs: the cache hit).
 * ``obstacles (patience off)`` with ``--no-patience``: the obstacle method without its patience
-  rule (:class:`core.assessment.obstacles.ObstacleStrategy` ``(patience=None)`` through
-  :func:`core.assessment.replan_driver.replan`), once: up to ``max_iterations`` (10), as before
+  rule (:class:`skyrisk.assessment.obstacles.ObstacleStrategy` ``(patience=None)`` through
+  :func:`skyrisk.assessment.replan_driver.replan`), once: up to ``max_iterations`` (10), as before
   the rule; the ``obstacles`` row stops after 2 iterations that improve neither the largest
   segment risk nor the risk over the threshold, with the best plan.
 * ``pareto (hull)`` with ``--hull``: the whole lower hull walked in increasing length
@@ -39,6 +39,7 @@ import cProfile
 import importlib.util
 import os
 import pstats
+import re
 import statistics
 import subprocess
 import sys
@@ -50,10 +51,10 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from _common import table  # noqa: E402
 
-import core.assessment as replan_module  # noqa: E402
-import core.assessment.pareto_replan as pareto_replan  # noqa: E402
-from dashboard.ops import risk_layers  # noqa: E402
-from dashboard.state import AppState  # noqa: E402
+import skyrisk.assessment as replan_module  # noqa: E402
+import skyrisk.assessment.pareto_replan as pareto_replan  # noqa: E402
+from skyrisk.dashboard.ops import risk_layers  # noqa: E402
+from skyrisk.dashboard.state import AppState  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -75,17 +76,18 @@ BASELINE_REV = "e0a6ddc^"
 
 
 def head_module(rev: str = BASELINE_REV):
-    """core/replan.py at git revision ``rev`` as module ``core._replan_head`` (None outside git)."""
+    """core/replan.py at git revision ``rev`` as module ``skyrisk._replan_head`` (None outside git)."""
     try:
         text = subprocess.run(["git", "show", f"{rev}:core/replan.py"], cwd=ROOT, capture_output=True, text=True,
                               check=True).stdout
     except (OSError, subprocess.CalledProcessError):
         return None
+    text = re.sub(r"\b(from|import) core\b", r"\1 skyrisk", text)  # the package's name before the rename
     path = Path(tempfile.mkdtemp()) / "_replan_head.py"
     path.write_text(text)
-    spec = importlib.util.spec_from_file_location("core._replan_head", path)
+    spec = importlib.util.spec_from_file_location("skyrisk._replan_head", path)
     module = importlib.util.module_from_spec(spec)
-    sys.modules["core._replan_head"] = module
+    sys.modules["skyrisk._replan_head"] = module
     try:
         spec.loader.exec_module(module)
     except ImportError:  # revisions before core's subpackages import the flat modules of their time
@@ -112,7 +114,7 @@ def press(state: AppState, method: str):
 
 
 def direct(module, state: AppState, method: str, **extra):
-    """The dashboard's call, made directly on ``module`` (core.assessment or its baseline version)."""
+    """The dashboard's call, made directly on ``module`` (skyrisk.assessment or its baseline version)."""
     plan, _ = state.risk_plan()
     sc = state.scenario
     fn = module.replan_obstacles if method == "obstacles" else module.replan_pareto
@@ -129,10 +131,10 @@ def direct(module, state: AppState, method: str, **extra):
 
 def without_patience(state: AppState):
     """The dashboard's obstacle replanning without the patience rule, through the driver."""
-    from core.assessment import Layers, RiskModel
-    from core.assessment.obstacles import ObstacleStrategy
-    from core.assessment.replan_driver import replan
-    from core.assessment.replanning import ReplanConditions
+    from skyrisk.assessment import Layers, RiskModel
+    from skyrisk.assessment.obstacles import ObstacleStrategy
+    from skyrisk.assessment.replan_driver import replan
+    from skyrisk.assessment.replanning import ReplanConditions
 
     plan, _ = state.risk_plan()
     sc = state.scenario

@@ -20,17 +20,17 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _common import fmt_seconds, median_seconds, table  # noqa: E402
 
-import core.scenarios.registry as sc  # noqa: E402
+import skyrisk.scenarios.registry as sc  # noqa: E402
 
 TARGETS = {"synthetic-city": 1.0}
 """Build-time targets [s] by scenario name."""
 
 
 def _clear_caches() -> None:
-    """Forget every cached scenario (the lru_caches of core.scenarios.registry and of its builders)."""
-    import core.scenarios.helsinki
+    """Forget every cached scenario (the lru_caches of skyrisk.scenarios.registry and of its builders)."""
+    import skyrisk.scenarios.helsinki
 
-    for module in (sc, core.scenarios.helsinki):
+    for module in (sc, skyrisk.scenarios.helsinki):
         for value in vars(module).values():
             if callable(getattr(value, "cache_clear", None)):
                 value.cache_clear()

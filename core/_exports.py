@@ -1,9 +1,9 @@
-"""Lazy re-exports for ``core`` and its subpackages (PEP 562).
+"""Lazy re-exports for ``skyrisk`` and its subpackages (PEP 562).
 
 A package's public names are listed once, by the module that defines them, and load on first use:
-``import core`` and ``import core.routing`` stay cheap (the command line's and the dashboard
+``import skyrisk`` and ``import skyrisk.routing`` stay cheap (the command line's and the dashboard
 kernel's start-up time), and importing one name imports only the modules it needs. Names never
-equal a submodule's name, so ``from core.models import descent`` cannot mean two things.
+equal a submodule's name, so ``from skyrisk.models import descent`` cannot mean two things.
 """
 
 from __future__ import annotations

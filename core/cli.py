@@ -3,7 +3,7 @@
 Every sub-command prints a short readable table, or one JSON object with ``--json``. Bad input
 exits with status 2 and a one-line message naming the argument; never a traceback. Text that
 comes from the user or a file (a plan's name, a path, a message quoting a file) is printed with
-its control characters escaped (:func:`core.validate.printable`), so that it cannot move the
+its control characters escaped (:func:`skyrisk.validate.printable`), so that it cannot move the
 cursor, clear the screen or start a line of its own; JSON escapes them by itself.
 """
 
@@ -17,9 +17,9 @@ import math
 import os
 import sys
 
-from core.batch.cli import add_batch_parser, geozone_no_fly
-from core.flightplan.formats.cli import add_plan_parser, add_read_arguments, read_for_command
-from core.validate import printable
+from skyrisk.batch.cli import add_batch_parser, geozone_no_fly
+from skyrisk.flightplan.formats.cli import add_plan_parser, add_read_arguments, read_for_command
+from skyrisk.validate import printable
 
 __all__ = ["main"]
 
@@ -31,7 +31,7 @@ _DESCENT_CHOICES = ("su2022", "casex")
 _AIR_MODEL_CHOICES = ("skyrisk", "su2022")
 _JOINTS_CHOICES = ("mitre", "su2022")
 
-# The library's keyword arguments that lift a refusal (core.flightplan.geojson.KeywordError) and
+# The library's keyword arguments that lift a refusal (skyrisk.flightplan.geojson.KeywordError) and
 # the options that pass them here: a message names the option, never the keyword.
 _OPTION_OF_KEYWORD = {
     "altitude": "--altitude ",
@@ -41,7 +41,7 @@ _OPTION_OF_KEYWORD = {
     "select": "--select ",
 }
 # The defaults of those options, written out so that the parser imports no model (tests check
-# that they agree with core.flightplan).
+# that they agree with skyrisk.flightplan).
 _MAX_POINTS_DEFAULT = 100_000
 _MAX_EXTENT_DEFAULT_M = 1_000_000.0
 _MAX_VERTICES_DEFAULT = 100_000
@@ -55,7 +55,7 @@ class _Parser(argparse.ArgumentParser):
 def _load_grid(args):
     """The grid of --grid, with --column, --band and --max-cells; the loaders' refusals of band and
     size reworded to name these flags."""
-    from core.population.io import GridSizeError, RasterBandError, grid_kind, load
+    from skyrisk.population.io import GridSizeError, RasterBandError, grid_kind, load
 
     kind = grid_kind(args.grid)
     name = os.path.basename(args.grid)
@@ -84,8 +84,8 @@ def _grid_and_defaults(args, needed: tuple[str, ...]):
 
     With --scenario, a Statistics Sweden scenario reads its grid from --grid when given.
     """
-    from core.scenarios.registry import get_scenario
-    from core.scenarios.scb import SCB_SCENARIOS
+    from skyrisk.scenarios.registry import get_scenario
+    from skyrisk.scenarios.scb import SCB_SCENARIOS
 
     if args.scenario is None:
         if args.grid is None:
@@ -112,8 +112,8 @@ def _table(rows: list[tuple[str, str]]) -> str:
 
 
 def _cmd_exposure(args) -> int:
-    from core.exposure.path import path_exposure
-    from core.flightplan.geojson import read_linestring, to_grid_crs
+    from skyrisk.exposure.path import path_exposure
+    from skyrisk.flightplan.geojson import read_linestring, to_grid_crs
 
     grid = _grid_and_defaults(args, ("r",))
     vertices, crs = read_linestring(args.path, max_vertices=args.max_vertices)
@@ -143,7 +143,7 @@ def _cmd_exposure(args) -> int:
 
 def _check_r(grid, r, vertices=None) -> None:
     """--r at least the smallest half-width the buffer counts keep exact (before any work)."""
-    from core.exposure.path import MIN_R_RELATIVE, minimum_r
+    from skyrisk.exposure.path import MIN_R_RELATIVE, minimum_r
 
     low = minimum_r(grid, vertices)
     if r is not None and math.isfinite(r) and 0 < r < low:
@@ -170,7 +170,7 @@ def _progress_printer(enabled: bool):
 
 def _routes_geojson(grid, frontier) -> dict:
     """The frontier's routes as a lon/lat FeatureCollection (RFC 7946)."""
-    from core.crs import transformer
+    from skyrisk.crs import transformer
 
     if grid.crs is None:
         raise ValueError("--geojson needs a georeferenced grid; this one is in a local frame (crs=None)")
@@ -191,7 +191,7 @@ def _routes_geojson(grid, frontier) -> dict:
 def _label_memory(method: str):
     """An exact search's label memory error in the command's words (--max-labels, not max_labels=),
     with the remedies ``method`` takes."""
-    from core.routing.exact import LABEL_BYTES, LabelMemoryError
+    from skyrisk.routing.exact import LABEL_BYTES, LabelMemoryError
 
     try:
         yield
@@ -216,7 +216,7 @@ def _lonlat_ends(args, grid) -> None:
             raise ValueError(f"give --{name} X Y or --{name}-lonlat LON LAT, not both")
         if grid.crs is None:
             raise ValueError(f"--{name}-lonlat: the grid has no CRS (a local frame); give --{name} X Y in its metres")
-        from core.crs import transformer
+        from skyrisk.crs import transformer
 
         lon, lat = lonlat
         if not (-180.0 <= lon <= 180.0 and -90.0 <= lat <= 90.0):
@@ -233,7 +233,7 @@ def _check_plan_out(args) -> None:
             if value is not None:
                 raise ValueError(f"{flag} applies with --plan-out FILE")
         return
-    from core.flightplan.formats import format_of
+    from skyrisk.flightplan.formats import format_of
 
     fmt = args.to_format or format_of(args.plan_out)
     if fmt == "gpx":
@@ -245,9 +245,9 @@ def _check_plan_out(args) -> None:
 
 def _write_route_plan(args, grid, frontier, routes) -> None:
     """--plan-out: route --route (default the least-people one) as a flight plan in any format."""
-    from core.flightplan.formats import flyable, format_of, write_plan
-    from core.flightplan.plan import FlightPlan
-    from core.models.vehicles import get_vehicle
+    from skyrisk.flightplan.formats import flyable, format_of, write_plan
+    from skyrisk.flightplan.plan import FlightPlan
+    from skyrisk.models.vehicles import get_vehicle
 
     if grid.crs is None:
         raise ValueError("--plan-out: the grid has no CRS (a local frame), so the route has no lon/lat to write")
@@ -261,10 +261,10 @@ def _write_route_plan(args, grid, frontier, routes) -> None:
 
 
 def _cmd_pareto(args) -> int:
-    from core.routing.exact import DEFAULT_MAX_LABELS, pareto_frontier
-    from core.routing.graph import build_graph
-    from core.routing.smoothing import smooth_route
-    from core.routing.workflow import frontier_certificate, route_rows, with_families
+    from skyrisk.routing.exact import DEFAULT_MAX_LABELS, pareto_frontier
+    from skyrisk.routing.graph import build_graph
+    from skyrisk.routing.smoothing import smooth_route
+    from skyrisk.routing.workflow import frontier_certificate, route_rows, with_families
 
     grid = _grid_and_defaults(args, ("r", "sigma") + tuple(
         name for name in ("start", "goal") if getattr(args, f"{name}_lonlat") is None))
@@ -279,7 +279,7 @@ def _cmd_pareto(args) -> int:
     elif args.max_labels < 1:
         raise ValueError(f"--max-labels must be a whole number ≥ 1, got {args.max_labels}")
     if args.method == "cover":
-        from core.routing.cover import COVER_LENGTH_TOLERANCE, COVER_RELATIVE_TOLERANCE, certified_cover
+        from skyrisk.routing.cover import COVER_LENGTH_TOLERANCE, COVER_RELATIVE_TOLERANCE, certified_cover
 
         if args.tolerance or args.length_range is not None or args.split:
             raise ValueError("--tolerance, --length-range and --split apply to --method exact; a cover is "
@@ -346,8 +346,8 @@ def _cmd_pareto(args) -> int:
 
 
 def _cmd_descent(args) -> int:
-    from core.models.fatality import fatality_probability
-    from core.models.impact import descent, descent_from_parameters
+    from skyrisk.models.fatality import fatality_probability
+    from skyrisk.models.impact import descent, descent_from_parameters
 
     custom = [args.mass, args.area, args.drag_coefficient, args.speed]
     if args.vehicle is not None:
@@ -381,7 +381,7 @@ def _cmd_descent(args) -> int:
 
 
 def _cmd_vehicles(args) -> int:
-    from core.models.vehicles import VEHICLES
+    from skyrisk.models.vehicles import VEHICLES
 
     rows = [{"name": v.name, "kind": v.kind, "mass_kg": v.mass, "cruise_speed_m_s": v.cruise_speed,
              "altitude_m": v.altitude, "crash_rate_class": v.crash_rate_class,
@@ -407,8 +407,8 @@ def _json_value(v):
 
 def _assess_place(args):
     """(what assess reads the layers of, its name, its default vehicle) from --scenario or --grid."""
-    from core.assessment.layers import Layers
-    from core.scenarios.registry import get_scenario
+    from skyrisk.assessment.layers import Layers
+    from skyrisk.scenarios.registry import get_scenario
 
     if args.scenario is not None:
         for flag, value in (("--zones", args.zones), ("--roads", args.roads)):
@@ -424,7 +424,7 @@ def _assess_place(args):
 
 def _grid_and_defaults_for_assess(args, get_scenario):
     if args.grid is not None:
-        from core.scenarios.scb import SCB_SCENARIOS
+        from skyrisk.scenarios.scb import SCB_SCENARIOS
 
         if args.scenario not in SCB_SCENARIOS:
             raise ValueError(f"--grid applies with --scenario only to the scenarios that read a grid file "
@@ -448,7 +448,7 @@ def _roads_of(frame):
     """Road pieces from a frame of centre lines with a road_class column."""
     if frame is None:
         return None
-    from core.models.roads import make_roads
+    from skyrisk.models.roads import make_roads
 
     if "road_class" not in frame.columns:
         raise ValueError(f"--roads: the file needs a road_class column; it has {', '.join(map(str, frame.columns))}")
@@ -465,14 +465,14 @@ def _home_elevation(args, plan_file):
 
 
 def _plan_geozones(args, plan, epsg, ground_elevation=None):
-    """With --geozones: the zones each segment meets (:func:`core.models.airspace.geozones.segment_geozones`)."""
+    """With --geozones: the zones each segment meets (:func:`skyrisk.models.airspace.geozones.segment_geozones`)."""
     if args.geozones is None:
         if args.departure is not None:
             raise ValueError("--departure applies with --geozones FILE")
         return None
     from datetime import datetime
 
-    from core.models.airspace.geozones import read_geozones, segment_geozones
+    from skyrisk.models.airspace.geozones import read_geozones, segment_geozones
 
     departure = None
     if args.departure is not None:
@@ -499,9 +499,9 @@ def _geozone_totals(met) -> dict:
 
 
 def _cmd_assess(args) -> int:
-    from core.assessment.model import RiskModel
-    from core.assessment.risk import assess, assessment_totals
-    from core.models.vehicles import get_vehicle
+    from skyrisk.assessment.model import RiskModel
+    from skyrisk.assessment.risk import assess, assessment_totals
+    from skyrisk.models.vehicles import get_vehicle
 
     scenario, place, default_vehicle = _assess_place(args)
     # A plain LineString takes the defaults of --vehicle or the scenario's vehicle; a skyrisk plan
@@ -512,7 +512,7 @@ def _cmd_assess(args) -> int:
     if args.vehicle is not None:
         vehicle_source = "--vehicle"
     elif plan.vehicle is not None:
-        from core.models.vehicles import VEHICLES
+        from skyrisk.models.vehicles import VEHICLES
 
         if plan.vehicle not in VEHICLES:
             raise ValueError(
@@ -598,7 +598,7 @@ def _grid_arguments(p) -> None:
 
 
 def _cmd_scenarios(args) -> int:
-    from core.scenarios.registry import scenarios_table
+    from skyrisk.scenarios.registry import scenarios_table
 
     rows = scenarios_table()
     if args.json:
@@ -716,8 +716,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--wind-from", type=float, default=0.0, metavar="DEG", help="direction the wind blows from [deg]")
     p.add_argument("--threshold", type=float, default=None, metavar="X",
                    help="flag segments above this many expected fatalities per flight hour")
-    # The choices are core.models.zone_presets.ZONE_PRESETS, core.models.ground_risk.CRITICAL_AREA_MODELS and
-    # core.models.impact.DESCENT_MODELS, written out so that the parser imports no model (tests/test_cli.py
+    # The choices are skyrisk.models.zone_presets.ZONE_PRESETS, skyrisk.models.ground_risk.CRITICAL_AREA_MODELS and
+    # skyrisk.models.impact.DESCENT_MODELS, written out so that the parser imports no model (tests/test_cli.py
     # checks that they agree).
     p.add_argument("--zones-preset", choices=_ZONES_PRESET_CHOICES, default="su2022",
                    help="zone classes and their Tables I-II: su2022 (Su, Xu, Inalhan 2022, as published; default) "
@@ -772,7 +772,7 @@ def _interrupted(exc: BaseException) -> bool:
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 1 out of memory, 2 bad input, 130
     interrupted)."""
-    from core.flightplan.geojson import KeywordError
+    from skyrisk.flightplan.geojson import KeywordError
 
     args = _parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(message)s")

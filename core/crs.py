@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from core.validate import finite_scalar
+from skyrisk.validate import finite_scalar
 
 __all__ = ["MAX_SCALE_ERROR", "check_metric_crs", "check_crs_scale", "utm_epsg_for", "metric_epsg", "transformer",
            "geod"]

@@ -1,8 +1,8 @@
 """OpenStreetMap → skyrisk: functional zones from land-use tags and roads from ``highway`` ways.
 
-The tag tables themselves belong to the models they feed (:data:`core.models.zone_tags.OSM_ZONE_TAGS`
-and :data:`~core.models.zone_tags.SU2022_OSM_ZONE_TAGS` per zone preset,
-:data:`core.models.roads.OSM_HIGHWAY_CLASSES`); this module reads OSM features (a GeoDataFrame
+The tag tables themselves belong to the models they feed (:data:`skyrisk.models.zone_tags.OSM_ZONE_TAGS`
+and :data:`~skyrisk.models.zone_tags.SU2022_OSM_ZONE_TAGS` per zone preset,
+:data:`skyrisk.models.roads.OSM_HIGHWAY_CLASSES`); this module reads OSM features (a GeoDataFrame
 as pyrosm or osmnx return them) with them.
 """
 
@@ -13,19 +13,19 @@ import math
 import re
 from collections.abc import Mapping
 
-from core.crs import metric_epsg, utm_epsg_for
-from core.models.roads import LANE_WIDTH, OSM_HIGHWAY_CLASSES, make_roads
-from core.models.zone_presets import (
+from skyrisk.crs import metric_epsg, utm_epsg_for
+from skyrisk.models.roads import LANE_WIDTH, OSM_HIGHWAY_CLASSES, make_roads
+from skyrisk.models.zone_presets import (
     ZONE_CLASS_COLUMN,
     ZONE_PRESETS,
     ZonePreset,
 )
-from core.models.zone_tags import (
+from skyrisk.models.zone_tags import (
     OSM_TAG_PRECEDENCE,
     OSM_ZONE_TAGS,
     OSM_ZONE_TAGS_BY_PRESET,
 )
-from core.models.zones import (
+from skyrisk.models.zones import (
     polygonal_part,
     resolve_overlaps,
     validate_zones,

@@ -1,4 +1,4 @@
-"""Argument checks shared by the public functions of ``core``.
+"""Argument checks shared by the public functions of ``skyrisk``.
 
 Every check raises :class:`ValueError` whose message names the argument, the value it got and
 what would be valid, so that the command line and the dashboard can show it as it is.

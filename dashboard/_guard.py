@@ -10,7 +10,7 @@ from traitlets import TraitError
 
 __all__ = ["guarded", "Syncing"]
 
-log = logging.getLogger("dashboard")
+log = logging.getLogger("skyrisk.dashboard")
 
 
 def guarded(state, fn, on_error=None):

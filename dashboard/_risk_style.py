@@ -29,7 +29,7 @@ GEOZONE_COLOURS = {
     "NO_RESTRICTION": "#009E73",     # bluish green
     "USPACE": "#CC79A7",             # reddish purple
 }
-"""Colour of each geozone restriction (:data:`core.models.airspace.geozones.RESTRICTIONS`): the
+"""Colour of each geozone restriction (:data:`skyrisk.models.airspace.geozones.RESTRICTIONS`): the
 Okabe–Ito palette, told apart with each kind of colour blindness."""
 
 _GEOZONE_OTHER = "#999999"

@@ -1,9 +1,9 @@
-"""The dashboard: the views composed around one :class:`~dashboard.state.AppState`.
+"""The dashboard: the views composed around one :class:`~skyrisk.dashboard.state.AppState`.
 
 ``Dashboard(scenario)`` is itself a widget (a VBox), so a notebook cell ending in it shows the
 whole panel in JupyterLab and in Voila alike::
 
-    from dashboard.app import Dashboard
+    from skyrisk.dashboard.app import Dashboard
     Dashboard.demo()
 
 Nothing heavy runs at start: the population overlay, the drawn path's exposure (≈ 1 ms) and
@@ -17,7 +17,7 @@ import html
 
 import ipywidgets as widgets
 
-from core.scenarios.base import Scenario
+from skyrisk.scenarios.base import Scenario
 
 from .controls import ControlsView
 from .map_view import MapView
@@ -78,8 +78,8 @@ class Dashboard(widgets.VBox):
 
     Parameters
     ----------
-    scenario : core.scenarios.base.Scenario, optional
-        Default :func:`core.scenarios.registry.default_scenario`.
+    scenario : skyrisk.scenarios.base.Scenario, optional
+        Default :func:`skyrisk.scenarios.registry.default_scenario`.
     offline : bool, optional
         Blank base map only, no tile requests (default: the ``SKYRISK_OFFLINE`` variable).
     state : AppState, optional
@@ -122,7 +122,7 @@ class Dashboard(widgets.VBox):
     def demo(cls, offline: bool | None = None) -> "Dashboard":
         """The default scenario (the synthetic city), its default start → goal as the path.
 
-        Computes in the worker of ``make app`` when there is one (:func:`dashboard.compute.default_compute`),
+        Computes in the worker of ``make app`` when there is one (:func:`skyrisk.dashboard.compute.default_compute`),
         which also holds the scenario: the kernel then builds nothing itself.
         """
         return cls(offline=offline)

@@ -1,12 +1,12 @@
 """Where the dashboard's numerics run: in the kernel itself, or in one compute worker shared by every kernel.
 
 The panel's state and jobs never call the numerical core directly: they ask a *compute* to run
-an operation of :mod:`dashboard.ops` (the drawn path's exposure, the Pareto search, the risk
+an operation of :mod:`skyrisk.dashboard.ops` (the drawn path's exposure, the Pareto search, the risk
 assessment, the replanning) by name, with keyword arguments, and get its result back.
 
 * :class:`LocalCompute` runs it in this process (JupyterLab, tests, the command line's panel):
   the kernel then imports numba, scipy, pandas' and geopandas' stack on first use.
-* :class:`WorkerCompute` sends it to a :mod:`dashboard.worker` process over a Unix socket. The
+* :class:`WorkerCompute` sends it to a :mod:`skyrisk.dashboard.worker` process over a Unix socket. The
   worker has imported and warmed everything once; it forks one child per request, so every
   request starts from the warm state and many kernels' requests run side by side. A kernel of
   ``make app`` then holds only the widgets, the scenario's data and the results (about half the
@@ -105,11 +105,11 @@ def _ask_to_stop(sock) -> bool:
 
 
 class LocalCompute:
-    """Runs the operations of :mod:`dashboard.ops` in this process.
+    """Runs the operations of :mod:`skyrisk.dashboard.ops` in this process.
 
     Attributes
     ----------
-    graphs : dashboard.graphs.GraphCache
+    graphs : skyrisk.dashboard.graphs.GraphCache
         G_σ of the last frontier search, reused by the next one with the same scenario, σ and
         weight (another r through ``Graph.with_r``).
     """
@@ -122,13 +122,13 @@ class LocalCompute:
         self.graphs = GraphCache()
 
     def scenario(self, name: str | None = None):
-        """The scenario ``name`` of :func:`core.scenarios.registry.get_scenario` (default: the default one)."""
+        """The scenario ``name`` of :func:`skyrisk.scenarios.registry.get_scenario` (default: the default one)."""
         from . import ops
 
         return ops.scenario(ops.Context(), name=name)
 
     def run(self, op: str, kwargs: dict, *, report=None, cancel=None, emit=None):
-        """Run ``op`` with ``kwargs``: what :data:`dashboard.ops.OPS` ``[op]`` returns, or what it raises.
+        """Run ``op`` with ``kwargs``: what :data:`skyrisk.dashboard.ops.OPS` ``[op]`` returns, or what it raises.
 
         ``report(fraction, text, force=False)`` receives progress and returns True to stop;
         ``cancel`` (an Event) stops the work once set; ``emit(kind, value)`` receives what the
@@ -145,7 +145,7 @@ class LocalCompute:
 
 
 class WorkerCompute:
-    """Runs the operations of :mod:`dashboard.ops` in the :mod:`dashboard.worker` at ``address``.
+    """Runs the operations of :mod:`skyrisk.dashboard.ops` in the :mod:`skyrisk.dashboard.worker` at ``address``.
 
     A run sends the request, then receives progress, handed-over values and the result (or the
     exception, raised here as it was raised there), over a connection of its own or, for the

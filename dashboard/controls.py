@@ -225,14 +225,14 @@ class ControlsView:
 
     # --- options ------------------------------------------------------------------------
     def _fill_options(self):
-        from core.scenarios import SCENARIOS
+        from skyrisk.scenarios import SCENARIOS
 
         if self.state.scenario.name not in SCENARIOS:  # a scenario given by the caller: keep it on offer
             self._scenarios[self.state.scenario.name] = self.state.scenario
         with self._sync.hold():
             self.scenario.options = list(SCENARIOS) + [n for n in self._scenarios if n not in SCENARIOS]
             try:
-                from core.models import VEHICLES
+                from skyrisk.models import VEHICLES
             except ImportError:
                 VEHICLES = None
             if VEHICLES is None:
@@ -241,7 +241,7 @@ class ControlsView:
             else:
                 self.vehicle.options = sorted(VEHICLES)
             try:
-                from core.models import IMPACT_RADIUS_RULES
+                from skyrisk.models import IMPACT_RADIUS_RULES
             except ImportError:
                 IMPACT_RADIUS_RULES = (self.state.impact_rule,)
             labels = {"descent": "descent + wind drift", "easa_1to1": "EASA 1:1 (r = altitude)"}
@@ -346,9 +346,9 @@ class ControlsView:
     def _vehicle_info(self):
         s = self.state
         try:
-            from core.models import VEHICLES, impact_radius
+            from skyrisk.models import VEHICLES, impact_radius
         except ImportError:
-            self.vehicle_info.value = ("<small>vehicle models (core.models.vehicles, core.models.impact) are not available: "
+            self.vehicle_info.value = ("<small>vehicle models (skyrisk.models.vehicles, skyrisk.models.impact) are not available: "
                                        "r is set by hand</small>")
             return
         v = VEHICLES.get(s.vehicle)

@@ -1,7 +1,7 @@
 """The population overlay's image: the grid's density on Web Mercator as a PNG, and its colour scale.
 
 :func:`density_image` warps the grid onto Web Mercator (rasterio) and colours it; it runs where
-the numerics run (:func:`dashboard.ops.density_image`: in the worker of ``make app``), so that a
+the numerics run (:func:`skyrisk.dashboard.ops.density_image`: in the worker of ``make app``), so that a
 kernel loads neither rasterio nor GDAL. :func:`density_range` is the log colour scale's range,
 which the map's colour bar shows too. No widget library.
 """
@@ -13,15 +13,15 @@ import io
 
 import numpy as np
 
-from core.crs import transformer
-from core.population.grid import PopulationGrid
+from skyrisk.crs import transformer
+from skyrisk.population.grid import PopulationGrid
 
 from ._colormaps import COLORMAPS, log_norm
 
 __all__ = ["DENSITY_COLORMAP", "density_range", "density_image", "png_data_url"]
 
 DENSITY_COLORMAP = "magma_r"
-"""The overlay's colour map (:data:`dashboard._colormaps.COLORMAPS`)."""
+"""The overlay's colour map (:data:`skyrisk.dashboard._colormaps.COLORMAPS`)."""
 
 
 def density_range(grid: PopulationGrid) -> tuple[float, float]:
@@ -68,7 +68,7 @@ def density_image(grid: PopulationGrid) -> tuple[str, tuple]:
     """The grid's density as a PNG data URL on Web Mercator, and its ((south, west), (north, east)) bounds.
 
     Nearest-cell resampling, the log colour scale of :func:`density_range` in ``magma_r``; empty
-    cells transparent. Runs where the numerics run (rasterio's warp): :func:`dashboard.ops.density_image`.
+    cells transparent. Runs where the numerics run (rasterio's warp): :func:`skyrisk.dashboard.ops.density_image`.
     """
     density, bounds = _mercator_density(grid)
     vmin, vmax = density_range(grid)

@@ -1,7 +1,7 @@
 """What the dashboard lets a user download: the route and segment tables as CSV, routes as
 GeoJSON flight plans, and the ``data:`` URLs that carry them (download links that work in Voila).
 
-Plain functions of the state's values; :class:`dashboard.state.AppState` calls them for its
+Plain functions of the state's values; :class:`skyrisk.dashboard.state.AppState` calls them for its
 ``route_table_csv``, ``risk_table_csv`` and ``selected_route_geojson``.
 """
 
@@ -29,7 +29,7 @@ RISK_TABLE_COLUMNS = ("segment", "length_m", "ground_people_per_fh", "ground_veh
 
 ROUTE_TABLE_FIELDS = ("index", "length_m", "people", "people_union", "efr_per_flight_hour", "on_hull", "family")
 """Columns of the route table's CSV (:func:`route_table_csv`), those of
-:func:`core.routing.workflow.route_rows`."""
+:func:`skyrisk.routing.workflow.route_rows`."""
 
 
 def data_url(text, mime: str) -> str:
@@ -45,7 +45,7 @@ ROUTE_FORMATS = (("qgc", ".plan", "QGroundControl .plan", "application/json"),
                  ("wpml", "-dji.kmz", "DJI Pilot 2 WPML", "application/vnd.google-earth.kmz"),
                  ("litchi", ".csv", "Litchi CSV", "text/csv"))
 """The operators' formats a selected route is offered in besides skyrisk's GeoJSON: (format name
-of :data:`core.flightplan.formats.FORMATS`, extension, label, MIME type). GPX is not offered: its
+of :data:`skyrisk.flightplan.formats.FORMATS`, extension, label, MIME type). GPX is not offered: its
 ``ele`` is a height above sea level, which the panel does not know (``skyrisk plan convert
 --home-elevation M`` writes one)."""
 
@@ -53,8 +53,8 @@ of :data:`core.flightplan.formats.FORMATS`, extension, label, MIME type). GPX is
 def route_downloads(plan) -> list[tuple[str, str, str, bytes]]:
     """``plan`` in each of :data:`ROUTE_FORMATS` that can hold it: (label, extension, MIME type, bytes);
     a format whose writer refuses the plan (a height or speed beyond its range) is left out. The
-    missions (QGC, WPL) take off from the ground and land (:func:`core.flightplan.formats.flyable`)."""
-    from core.flightplan.formats import PlanFileError, flyable, plan_bytes
+    missions (QGC, WPL) take off from the ground and land (:func:`skyrisk.flightplan.formats.flyable`)."""
+    from skyrisk.flightplan.formats import PlanFileError, flyable, plan_bytes
 
     out = []
     for fmt, ext, label, mime in ROUTE_FORMATS:
@@ -71,7 +71,7 @@ def geojson_text(obj: dict) -> str:
 
 
 def route_table_csv(rows: list[dict]) -> str:
-    """The route table (:func:`core.routing.workflow.route_rows`) as CSV text; empty without rows."""
+    """The route table (:func:`skyrisk.routing.workflow.route_rows`) as CSV text; empty without rows."""
     if not rows:
         return ""
     buf = io.StringIO()
@@ -83,7 +83,7 @@ def route_table_csv(rows: list[dict]) -> str:
 
 
 def risk_table_csv(table, geozones=None) -> str:
-    """A segment table (:func:`core.assessment.risk.assess`) as CSV text, columns
+    """A segment table (:func:`skyrisk.assessment.risk.assess`) as CSV text, columns
     :data:`RISK_TABLE_COLUMNS` (floats written in full, ``repr``), and with ``geozones`` (per segment,
     the zones it crosses: ``[{identifier, restriction, name}, ...]``) a last column ``geozones``
     (``identifier (restriction)``, ``; ``-separated); empty for None."""
@@ -103,15 +103,15 @@ def risk_table_csv(table, geozones=None) -> str:
 
 
 def route_flight_plan(vertices, crs, altitude: float, speed: float, name: str, vehicle: str):
-    """A route's vertices [m, in ``crs``] as a :class:`core.flightplan.plan.FlightPlan` at ``altitude``
-    [m] and ``speed`` [m/s] (:meth:`~core.flightplan.plan.FlightPlan.from_vertices`).
+    """A route's vertices [m, in ``crs``] as a :class:`skyrisk.flightplan.plan.FlightPlan` at ``altitude``
+    [m] and ``speed`` [m/s] (:meth:`~skyrisk.flightplan.plan.FlightPlan.from_vertices`).
 
     Raises
     ------
     ValueError
         Without a CRS (a local frame has no lon/lat).
     """
-    from core.flightplan import FlightPlan
+    from skyrisk.flightplan import FlightPlan
 
     if crs is None:
         raise ValueError("this scenario's grid has no CRS (a local frame): a route cannot be written in lon/lat")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import core.routing
+import skyrisk.routing
 
 __all__ = ["GraphCache"]
 
@@ -11,7 +11,7 @@ class GraphCache:
     """G_σ of the scenario the frontier jobs search, built once per (scenario, σ, weight).
 
     One entry only (G_σ is tens of MB): the graph built for the last (scenario, σ, weight), and
-    the last graph derived from it for another r (:meth:`core.routing.graph.Graph.with_r`, which
+    the last graph derived from it for another r (:meth:`skyrisk.routing.graph.Graph.with_r`, which
     reuses the offsets and recomputes only the weights).
     """
 
@@ -20,14 +20,14 @@ class GraphCache:
 
     def get(self, scenario, sigma: float, r: float, weight: str | None = None):
         """G_σ of ``scenario``'s grid and no-fly areas for σ [m], r [m] and ``weight``
-        (default :data:`core.routing.graph.DEFAULT_WEIGHT`)."""
-        # build_graph is looked up in core.routing at each call, so that tests can stand in for it.
-        weight = core.routing.DEFAULT_WEIGHT if weight is None else weight
+        (default :data:`skyrisk.routing.graph.DEFAULT_WEIGHT`)."""
+        # build_graph is looked up in skyrisk.routing at each call, so that tests can stand in for it.
+        weight = skyrisk.routing.DEFAULT_WEIGHT if weight is None else weight
         # No lock: only the one frontier job builds, and clear() must not wait for a build.
         entry = self._entry
         if entry.get("scenario") is not scenario or entry.get("sigma") != sigma or entry.get("weight") != weight:
             no_fly = scenario.no_fly() if hasattr(scenario, "no_fly") else []
-            base = core.routing.build_graph(scenario.grid, r, sigma, no_fly=no_fly or None, weight=weight)
+            base = skyrisk.routing.build_graph(scenario.grid, r, sigma, no_fly=no_fly or None, weight=weight)
             entry = {"scenario": scenario, "sigma": sigma, "weight": weight, "base": base}
             self._entry = entry
         for graph in (entry["base"], entry.get("last")):

@@ -6,19 +6,19 @@ when it was made and its own cancel event; :meth:`BackgroundJob.invalidate` (an 
 moves the generation on and sets the event, so a result that arrives afterwards is dropped instead
 of shown. Progress goes to the state at most every :data:`PROGRESS_INTERVAL` s (:class:`Throttle`).
 An exception becomes one line for the user (a message or a note), never a traceback; unexpected
-ones are logged with theirs. The work itself is an operation of :mod:`dashboard.ops`, run by the
-state's compute (:attr:`dashboard.state.AppState.compute`: the kernel, or the shared worker of
+ones are logged with theirs. The work itself is an operation of :mod:`skyrisk.dashboard.ops`, run by the
+state's compute (:attr:`skyrisk.dashboard.state.AppState.compute`: the kernel, or the shared worker of
 ``make app``); the jobs only say what to run and publish what comes back.
 
-Results are published under the state's lock (:attr:`dashboard.state.AppState.lock`), which every
+Results are published under the state's lock (:attr:`skyrisk.dashboard.state.AppState.lock`), which every
 trait assignment and every hold of notifications takes too, so a job never interleaves with the
 panel's own writes.
 
 * :class:`FrontierJob`: the Pareto search (hull, exact, tolerance, cover, or exact around the
   selected route), route families and the route table; ``busy``, ``progress``, ``progress_message``.
-* :class:`RiskJob`: :func:`core.assessment.risk.assess` of the selected route, else the path;
+* :class:`RiskJob`: :func:`skyrisk.assessment.risk.assess` of the selected route, else the path;
   ``risk_busy``, ``risk_table``, ``risk_totals``, ``risk_note``.
-* :class:`ReplanJob`: :func:`core.assessment.pareto_replan.replan_pareto` or ``replan_obstacles``;
+* :class:`ReplanJob`: :func:`skyrisk.assessment.pareto_replan.replan_pareto` or ``replan_obstacles``;
   ``replan_busy``, ``replan_message``, ``replan_result``.
 
 """
@@ -31,8 +31,8 @@ import math
 import threading
 import time
 
-from core.routing.frontier import Cancelled, LabelBudgetExceeded, NoRouteError
-from core.routing.route_table import refine_range, route_index
+from skyrisk.routing.frontier import Cancelled, LabelBudgetExceeded, NoRouteError
+from skyrisk.routing.route_table import refine_range, route_index
 
 from . import _format as fmt
 
@@ -57,7 +57,7 @@ MAX_LABELS = 6_000_000
 
 REFINE_WARM_START = (1e-3, 1e-4)
 """Length tolerances of the passes that prepare "exact around the selected route" when a direct
-search needs more than a sixth of :data:`MAX_LABELS` (:func:`core.routing.workflow.exact_part`):
+search needs more than a sixth of :data:`MAX_LABELS` (:func:`skyrisk.routing.workflow.exact_part`):
 on the default city's heaviest hull edges they keep every pass within MAX_LABELS and take a third
 of the time; on light edges the direct search is as quick."""
 
@@ -78,7 +78,7 @@ class Throttle:
 
 
 class BackgroundJob(abc.ABC):
-    """One kind of long work of an :class:`~dashboard.state.AppState`, in a background thread.
+    """One kind of long work of an :class:`~skyrisk.dashboard.state.AppState`, in a background thread.
 
     Subclasses set :attr:`name` (the thread's), :attr:`busy_trait` (the state's Bool that is True
     while the job has work), :attr:`failure` (how an error message starts) and implement
@@ -189,7 +189,7 @@ class BackgroundJob(abc.ABC):
         """Called in the submitting thread once ``request`` is queued."""
 
     def cancelled(self, request: dict) -> None:
-        """``request`` stopped on :class:`core.routing.frontier.Cancelled`."""
+        """``request`` stopped on :class:`skyrisk.routing.frontier.Cancelled`."""
         self.state.show_info(f"{self.name} cancelled")
 
     def error_text(self, request: dict, exc: Exception) -> str:
@@ -364,7 +364,7 @@ class FrontierJob(BackgroundJob):
 
 
 class RiskJob(BackgroundJob):
-    """:func:`core.assessment.risk.assess` of what ``state.risk_vertices()`` names, the latest request only.
+    """:func:`skyrisk.assessment.risk.assess` of what ``state.risk_vertices()`` names, the latest request only.
 
     A threshold change alone only flags the segments again, at once (no assessment). An error
     becomes ``risk_note``, not a message: the table is a readout, not an action.
@@ -439,7 +439,7 @@ class RiskJob(BackgroundJob):
                 self.publish(None, "", text, key=None)
 
     def publish(self, table, source: str, note: str, key, lonlat=(), totals=None, geozones=()) -> None:
-        """Show ``table`` (or none) with its ``totals`` (:func:`dashboard.ops.totals`), source, note
+        """Show ``table`` (or none) with its ``totals`` (:func:`skyrisk.dashboard.ops.totals`), source, note
         and the geozones each segment crosses (call under the lock)."""
         s = self.state
         self.key = key

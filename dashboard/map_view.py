@@ -21,7 +21,7 @@ the grid's CRS with pyproj. Clicking the map appends a vertex while "click adds 
 
 Segment risk. The "segment risk" ``LayerGroup`` (:attr:`MapView.risk_layer`) draws
 :attr:`AppState.risk_table`: one LineString per segment coloured by log10 of its
-``total_per_fh`` (:mod:`dashboard._risk_style`; SVG class ``skyrisk-risk-segment``), and under
+``total_per_fh`` (:mod:`skyrisk.dashboard._risk_style`; SVG class ``skyrisk-risk-segment``), and under
 each segment over the threshold a thicker red outline (``skyrisk-risk-over``). ipyleaflet 0.20's
 ``Polyline`` has no ``className`` option, so both are ``GeoJSON`` layers with one styled
 feature per segment (fewer widgets, too). The replanned route (:attr:`AppState.replan_result`)
@@ -30,7 +30,7 @@ is a dashed orange line, ``path.skyrisk-replanned-route``; the legend ``.skyrisk
 Geozones. The "geozones" layer (:attr:`MapView.geozones_layer`) draws the loaded U-space zones
 (:attr:`AppState.geozones`) over the map's area, at most :data:`MAX_MAP_GEOZONES` volumes, one
 feature each, filled by restriction in the Okabe–Ito colours of
-:data:`dashboard._risk_style.GEOZONE_COLOURS` (SVG class ``skyrisk-geozone`` and
+:data:`skyrisk.dashboard._risk_style.GEOZONE_COLOURS` (SVG class ``skyrisk-geozone`` and
 ``skyrisk-geozone-<restriction>``, lower case with hyphens, e.g. ``skyrisk-geozone-req-authorisation``;
 time-limited zones dashed). Hovering a zone shows its
 name, identifier, restriction, height band and message in ``.skyrisk-geozone-info`` under the map,
@@ -46,7 +46,7 @@ import ipyleaflet
 import ipywidgets as widgets
 import numpy as np
 
-from core.population import PopulationGrid
+from skyrisk.population import PopulationGrid
 
 from . import _format as fmt
 from ._colormaps import COLORMAPS
@@ -95,7 +95,7 @@ OFFLINE_ENV = "SKYRISK_OFFLINE"
 
 
 def population_overlay(grid: PopulationGrid, opacity: float = 0.75, compute=None) -> ipyleaflet.ImageOverlay:
-    """The grid's density as an ImageOverlay in lon/lat bounds (:func:`dashboard.density.density_image`,
+    """The grid's density as an ImageOverlay in lon/lat bounds (:func:`skyrisk.dashboard.density.density_image`,
     by ``compute``: default this process)."""
     if compute is None:
         from .compute import LocalCompute
@@ -202,7 +202,7 @@ def geozone_features(zones, lonlat_bounds=None, max_features: int = MAX_MAP_GEOZ
 
     Parameters
     ----------
-    zones : core.models.airspace.geozones.GeoZones
+    zones : skyrisk.models.airspace.geozones.GeoZones
     lonlat_bounds : ((lat0, lon0), (lat1, lon1)), optional
         The map's area (an ImageOverlay's bounds); default every zone.
     max_features : int

@@ -1,10 +1,10 @@
-"""The dashboard's numerical operations, by name: what a :mod:`dashboard.compute` runs for the panel.
+"""The dashboard's numerical operations, by name: what a :mod:`skyrisk.dashboard.compute` runs for the panel.
 
 Each operation takes a :class:`Context` and keyword arguments of plain data (a scenario, vertices,
 numbers, a flight plan) and returns plain data, so that it can run in the kernel
-(:class:`dashboard.compute.LocalCompute`) or in the shared worker
-(:class:`dashboard.compute.WorkerCompute`, :mod:`dashboard.worker`) with the same result. None
-of them reads or writes the panel's state: the jobs of :mod:`dashboard.jobs` publish what they
+(:class:`skyrisk.dashboard.compute.LocalCompute`) or in the shared worker
+(:class:`skyrisk.dashboard.compute.WorkerCompute`, :mod:`skyrisk.dashboard.worker`) with the same result. None
+of them reads or writes the panel's state: the jobs of :mod:`skyrisk.dashboard.jobs` publish what they
 return.
 
 :data:`OPS` maps the names to the functions: ``scenario``, ``exposure``, ``frontier``, ``assess``,
@@ -18,13 +18,13 @@ import functools
 import math
 from dataclasses import dataclass
 
-from core.assessment import Layers, RiskModel, assessment_totals, replan_obstacles, replan_pareto
-from core.assessment import assess as assess_plan
-from core.exposure import path_exposure
-from core.routing import Cancelled, certified_cover, exact_frontier, lower_hull
-from core.routing.route_table import route_rows
-from core.routing.workflow import refine_around, with_families
-from core.scenarios import default_scenario, get_scenario
+from skyrisk.assessment import Layers, RiskModel, assessment_totals, replan_obstacles, replan_pareto
+from skyrisk.assessment import assess as assess_plan
+from skyrisk.exposure import path_exposure
+from skyrisk.routing import Cancelled, certified_cover, exact_frontier, lower_hull
+from skyrisk.routing.route_table import route_rows
+from skyrisk.routing.workflow import refine_around, with_families
+from skyrisk.scenarios import default_scenario, get_scenario
 
 from . import _format as fmt
 from . import density
@@ -79,12 +79,12 @@ class Context:
 
 
 def scenario(ctx: Context, name: str | None = None):
-    """The scenario ``name`` (:func:`core.scenarios.registry.get_scenario`; None: the default one)."""
+    """The scenario ``name`` (:func:`skyrisk.scenarios.registry.get_scenario`; None: the default one)."""
     return default_scenario() if name is None else get_scenario(name)
 
 
 def exposure(ctx: Context, scenario, vertices, r: float, keys) -> dict:
-    """:func:`core.exposure.path.path_exposure` of ``vertices`` [m] at ``r`` [m]: its fields ``keys``, as floats."""
+    """:func:`skyrisk.exposure.path.path_exposure` of ``vertices`` [m] at ``r`` [m]: its fields ``keys``, as floats."""
     e = path_exposure(scenario.grid, vertices, r)
     return {key: float(getattr(e, key)) for key in keys}
 
@@ -94,17 +94,17 @@ def frontier(ctx: Context, scenario, r: float, sigma: float, weight: str, method
              no_fly=None) -> list[dict]:
     """The Pareto search from ``start`` to ``goal`` on G_σ, its route families, then its route table.
 
-    ``method``: "hull" (:func:`core.routing.hull.lower_hull`), "exact" / "tolerance"
-    (:func:`core.routing.exact.exact_frontier` with ``tolerance`` [persons]), "cover"
-    (:func:`core.routing.cover.certified_cover`) or "refine" (:func:`core.routing.workflow.refine_around`
+    ``method``: "hull" (:func:`skyrisk.routing.hull.lower_hull`), "exact" / "tolerance"
+    (:func:`skyrisk.routing.exact.exact_frontier` with ``tolerance`` [persons]), "cover"
+    (:func:`skyrisk.routing.cover.certified_cover`) or "refine" (:func:`skyrisk.routing.workflow.refine_around`
     of route ``k`` of the frontier ``base``). The frontier, with families, is handed over as
     ``emit("frontier", frontier)`` as soon as it is found; the route table
-    (:func:`core.routing.workflow.route_rows` with the union exposure and EFR at ``r``, reusing the
+    (:func:`skyrisk.routing.workflow.route_rows` with the union exposure and EFR at ``r``, reusing the
     rows of ``known``) is returned. Progress: 2 % building G_σ, 10–80 % the search, 82 % the
     families, 90 % the table.
 
     ``no_fly``: WKB polygons in the grid's CRS that no route enters (the avoided geozones),
-    besides the scenario's own no-fly areas (:meth:`core.routing.graph.Graph.with_no_fly`).
+    besides the scenario's own no-fly areas (:meth:`skyrisk.routing.graph.Graph.with_no_fly`).
     """
     reports = [0]
 
@@ -155,20 +155,20 @@ def risk_layers(scenario, zones_preset: str) -> dict:
 @functools.lru_cache(maxsize=2)
 def _geozones(data: bytes):
     """The zones of a geozones file's bytes (read once per file: the risk job sends them with each request)."""
-    from core.models.airspace.geozones import read_geozones
+    from skyrisk.models.airspace.geozones import read_geozones
 
     return read_geozones(data)
 
 
 def assess(ctx: Context, scenario, plan, vehicle: str, zones_preset: str, wind_speed: float, wind_from: float,
            threshold: float, critical_area_model: str, geozones: bytes | None = None) -> dict:
-    """:func:`core.assessment.risk.assess` of ``plan`` over ``scenario`` (outside parts allowed, counted as nobody).
+    """:func:`skyrisk.assessment.risk.assess` of ``plan`` over ``scenario`` (outside parts allowed, counted as nobody).
 
-    Returns a dict: ``table`` (the GeoDataFrame), ``totals`` (:func:`core.assessment.risk.assessment_totals`
+    Returns a dict: ``table`` (the GeoDataFrame), ``totals`` (:func:`skyrisk.assessment.risk.assessment_totals`
     plus ``max_segment_per_fh``), ``lonlat`` (the plan's points, [[lon, lat], ...]) and ``geozones``:
     with ``geozones`` (the bytes of an ED-269 / ED-318 file), one
-    :meth:`core.models.airspace.geozones.ZonesMet.to_dict` per segment
-    (:func:`core.models.airspace.geozones.segment_geozones`, segments straight in the grid's CRS,
+    :meth:`skyrisk.models.airspace.geozones.ZonesMet.to_dict` per segment
+    (:func:`skyrisk.models.airspace.geozones.segment_geozones`, segments straight in the grid's CRS,
     no departure time), else [].
     """
     model = RiskModel(zones_preset=zones_preset, critical_area_model=critical_area_model)
@@ -176,14 +176,14 @@ def assess(ctx: Context, scenario, plan, vehicle: str, zones_preset: str, wind_s
                         wind_speed=wind_speed, wind_from=wind_from, threshold=threshold, allow_outside=True)
     met = []
     if geozones is not None:
-        from core.models.airspace.geozones import segment_geozones
+        from skyrisk.models.airspace.geozones import segment_geozones
 
         met = [m.to_dict() for m in segment_geozones(plan, _geozones(bytes(geozones)), epsg=scenario.grid.crs)]
     return {"table": table, "totals": totals(ctx, table), "lonlat": plan_lonlat(plan), "geozones": met}
 
 
 def totals(ctx: Context, table) -> dict:
-    """:func:`core.assessment.risk.assessment_totals` of ``table`` plus ``max_segment_per_fh``."""
+    """:func:`skyrisk.assessment.risk.assessment_totals` of ``table`` plus ``max_segment_per_fh``."""
     out = assessment_totals(table)
     out["max_segment_per_fh"] = float(table["total_per_fh"].max()) if len(table) else 0.0
     return out
@@ -193,10 +193,10 @@ def replan(ctx: Context, scenario, plan, method: str, vehicle: str, threshold: f
            wind_speed: float, wind_from: float, altitude: float, speed: float, sigma: float,
            critical_area_model: str):
     """Replanning of ``plan`` around its segments over ``threshold``: a
-    :class:`core.assessment.replan_result.ReplanResult`.
+    :class:`skyrisk.assessment.replan_result.ReplanResult`.
 
-    ``method`` "obstacles" (:func:`core.assessment.obstacles.replan_obstacles`) or "pareto"
-    (:func:`core.assessment.pareto_replan.replan_pareto`); progress texts go to ``ctx.report``.
+    ``method`` "obstacles" (:func:`skyrisk.assessment.obstacles.replan_obstacles`) or "pareto"
+    (:func:`skyrisk.assessment.pareto_replan.replan_pareto`); progress texts go to ``ctx.report``.
     """
     fn = replan_obstacles if method == "obstacles" else replan_pareto
 
@@ -209,7 +209,7 @@ def replan(ctx: Context, scenario, plan, method: str, vehicle: str, threshold: f
 
 
 def density_image(ctx: Context, grid) -> tuple[str, tuple]:
-    """The population overlay's PNG data URL and lon/lat bounds (:func:`dashboard.density.density_image`)."""
+    """The population overlay's PNG data URL and lon/lat bounds (:func:`skyrisk.dashboard.density.density_image`)."""
     return density.density_image(grid)
 
 

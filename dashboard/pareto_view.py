@@ -1,6 +1,6 @@
 """The Pareto plot: every frontier route as a point (length, people); click one to select it.
 
-Points are coloured by route family (:mod:`core.routing.families`); the vertices of the lower convex
+Points are coloured by route family (:mod:`skyrisk.routing.families`); the vertices of the lower convex
 hull carry a black ring; the drawn path's own (length, people) is a cross, for comparison. The
 people axis counts what the search counts (:attr:`AppState.weight`): the buffer bound (never below
 the people under a route) or the paper's no-cap rectangles; the axis label says which. The compute and cancel buttons, a progress bar and "adopt as path" sit under the
@@ -8,7 +8,7 @@ plot. CSS classes for browser tests: the figure ``skyrisk-pareto``, the buttons
 ``skyrisk-compute``, ``skyrisk-cancel``, ``skyrisk-adopt``, the bar ``skyrisk-progress``, its
 text ``skyrisk-progress-message``, the selected route's numbers ``skyrisk-selected-info``, the
 family legend ``skyrisk-family-legend``, the certificate ``skyrisk-certificate`` (what the
-routes left out could save at most, :func:`core.routing.workflow.frontier_certificate`).
+routes left out could save at most, :func:`skyrisk.routing.workflow.frontier_certificate`).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import bqplot
 import ipywidgets as widgets
 import numpy as np
 
-from core.routing.route_table import frontier_certificate
+from skyrisk.routing.route_table import frontier_certificate
 
 from . import _format as fmt
 from ._guard import Syncing, guarded
@@ -38,7 +38,7 @@ _PEOPLE_NAMES = {"buffer": "people (buffer bound)", "rectangle": "people (paper'
 
 
 def _certificate_html(frontier, cert) -> str:
-    """One line on what the routes left out could save at most (see core.routing.cover)."""
+    """One line on what the routes left out could save at most (see skyrisk.routing.cover)."""
     if frontier is None or not frontier.routes:
         return ""
     if cert is None:

@@ -1,11 +1,11 @@
 """The comprehensive risk panel: threshold, per-segment table, plan totals, replanning.
 
-:attr:`AppState.risk_table` (:func:`core.assessment.risk.assess` of the selected route, else the drawn
+:attr:`AppState.risk_table` (:func:`skyrisk.assessment.risk.assess` of the selected route, else the drawn
 path) as an HTML table, one row per segment: length, ground risk to people and to road vehicles'
 occupants, air risk near airports and in TFRs, the total [expected fatalities per flight hour]
 and whether it is over the threshold. The plan's totals stand beside those of the replanned
 route (:attr:`AppState.replan_result`) once "replan" has run. The map layer lives in
-:class:`dashboard.map_view.MapView` (views do not talk to each other).
+:class:`skyrisk.dashboard.map_view.MapView` (views do not talk to each other).
 
 CSS classes for browser tests: the view ``skyrisk-risk-view``; inputs ``skyrisk-threshold``
 (a text input: ``1e-7`` is accepted), ``skyrisk-replan-method``; buttons ``skyrisk-replan``,
@@ -14,7 +14,7 @@ CSS classes for browser tests: the view ``skyrisk-risk-view``; inputs ``skyrisk-
 ``skyrisk-totals-replanned``, rows ``tr[data-total=KEY]``, KEY e.g. ``segments_over_threshold``);
 the segment table ``table.skyrisk-risk-table`` (rows ``tr.skyrisk-risk-row``, those over the
 threshold also ``skyrisk-risk-over``; cells ``td[data-col=COLUMN]``, COLUMN a
-:data:`dashboard.state.RISK_TABLE_COLUMNS` name such as ``total_per_fh``, and ``geozones`` when
+:data:`skyrisk.dashboard.state.RISK_TABLE_COLUMNS` name such as ``total_per_fh``, and ``geozones`` when
 geozones are loaded: the zones the segment crosses, each a ``span.skyrisk-segment-geozone`` with
 ``data-identifier`` and ``data-restriction``); the note
 ``skyrisk-risk-note`` (why there is no table).

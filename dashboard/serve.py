@@ -1,6 +1,6 @@
 """The app's server: Voila, whose kernels a page nobody opens does not keep, and at most so many.
 
-``make app`` runs ``python -m dashboard.serve notebooks/app.ipynb ...`` with Voila's own options.
+``make app`` runs ``python -m skyrisk.dashboard.serve notebooks/app.ipynb ...`` with Voila's own options.
 Two things differ from the plain ``voila`` command:
 
 * **A page that never connects.** Voila gives every ``GET /`` a kernel, and a link preview or a
@@ -303,7 +303,7 @@ def _asset_handler(cls):
 
 
 def main(argv=None) -> None:
-    """``python -m dashboard.serve NOTEBOOK [Voila's options]``."""
+    """``python -m skyrisk.dashboard.serve NOTEBOOK [Voila's options]``."""
     SkyriskVoila.launch_instance(argv)
 
 

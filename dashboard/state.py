@@ -9,7 +9,7 @@ Derived values are recomputed by one observer per group, listing all of the grou
 * ``exposure`` (length, additive and union people, EFR, outside fraction of the drawn path)
   ← ``path``, ``r``, ``scenario``;
 * ``r`` when ``r_mode == "vehicle"`` ← ``r_mode``, ``vehicle``, ``altitude``, ``wind_speed``,
-  ``impact_rule`` (:func:`core.models.impact.impact_radius`);
+  ``impact_rule`` (:func:`skyrisk.models.impact.impact_radius`);
 * ``geozones_no_fly`` (the polygons of the loaded geozones that routes avoid, WKB in the grid's
   CRS) ← ``geozones``, ``scenario``;
 * ``frontier`` is cleared (and a running search cancelled) ← ``scenario``, ``r``, ``sigma``,
@@ -17,7 +17,7 @@ Derived values are recomputed by one observer per group, listing all of the grou
 * ``route_table`` and ``selected_route`` ← ``frontier`` (the table's union exposure and EFR
   follow from the background job);
 * ``selected_exposure`` ← ``selected_route``, ``frontier``;
-* ``risk_table`` (:func:`core.assessment.risk.assess` of the selected route, else the drawn path) and
+* ``risk_table`` (:func:`skyrisk.assessment.risk.assess` of the selected route, else the drawn path) and
   ``risk_totals``, with ``replan_result`` cleared ← ``path``, ``selected_route``, ``frontier``,
   ``scenario``, ``vehicle``, ``altitude``, ``wind_speed``, ``wind_from``, ``threshold``,
   ``zones_preset`` (the zone classes and Tables I–II: the paper's by default), ``critical_area_model``,
@@ -25,16 +25,16 @@ Derived values are recomputed by one observer per group, listing all of the grou
   ``risk_geozones`` (the geozones each segment of it crosses) with them.
 
 U-space geozones (:meth:`AppState.load_geozones`, EUROCAE ED-269 JSON or ED-318 GeoJSON,
-:mod:`core.models.airspace.geozones`) are read here, in the kernel, and reach the compute as plain
+:mod:`skyrisk.models.airspace.geozones`) are read here, in the kernel, and reach the compute as plain
 data only: the frontier gets the polygons to avoid as WKB in the grid's CRS (those of
 :data:`GEOZONE_AVOID`, whatever their height band and times: a route is planned in 2-D), the risk
 assessment the file's bytes (it lists the zones each segment meets at its altitude, by
-:func:`core.models.airspace.geozones.segment_geozones`; without a departure time a time-limited zone
+:func:`skyrisk.models.airspace.geozones.segment_geozones`; without a departure time a time-limited zone
 counts as active, and the risk note says so).
 
 The long work (the frontier, the risk assessment, the replanning) runs in the background jobs of
-:mod:`dashboard.jobs`; the downloads are built by :mod:`dashboard.exports`; G_σ is cached by
-:class:`dashboard.graphs.GraphCache`.
+:mod:`skyrisk.dashboard.jobs`; the downloads are built by :mod:`skyrisk.dashboard.exports`; G_σ is cached by
+:class:`skyrisk.dashboard.graphs.GraphCache`.
 
 Coordinates are the grid's CRS in metres throughout; the map view converts at its edge.
 """
@@ -62,12 +62,12 @@ from traitlets import (
     validate,
 )
 
-from core.assessment.options import DEFAULT_THRESHOLD_PER_FH
-from core.exposure.weights import DEFAULT_WEIGHT, WEIGHTS
-from core.flightplan.formats import ReadOptions, format_of, read_plan_bytes
-from core.flightplan.geojson import KeywordError
-from core.flightplan.plan import FlightPlan
-from core.models import (
+from skyrisk.assessment.options import DEFAULT_THRESHOLD_PER_FH
+from skyrisk.exposure.weights import DEFAULT_WEIGHT, WEIGHTS
+from skyrisk.flightplan.formats import ReadOptions, format_of, read_plan_bytes
+from skyrisk.flightplan.geojson import KeywordError
+from skyrisk.flightplan.plan import FlightPlan
+from skyrisk.models import (
     CRITICAL_AREA_MODELS,
     DEFAULT_ZONE_PRESET,
     IMPACT_RADIUS_RULES,
@@ -75,10 +75,10 @@ from core.models import (
     ZONE_PRESETS,
     impact_radius,
 )
-from core.ranges import check_range
-from core.routing.frontier import Frontier
-from core.routing.route_table import REFINED, frontier_certificate, route_rows
-from core.scenarios.base import Scenario
+from skyrisk.ranges import check_range
+from skyrisk.routing.frontier import Frontier
+from skyrisk.routing.route_table import REFINED, frontier_certificate, route_rows
+from skyrisk.scenarios.base import Scenario
 
 from . import _format as fmt
 from . import exports
@@ -107,10 +107,10 @@ __all__ = [
 
 ROUTE_METHODS = ("hull", "exact", "tolerance", "cover")
 """Frontier methods: the lower convex hull, the exact frontier, the exact frontier within a tolerance,
-a certified ε-cover of it (:func:`core.routing.cover.certified_cover` at its default ε = 0.5 %, ε_l = 0.1 %)."""
+a certified ε-cover of it (:func:`skyrisk.routing.cover.certified_cover` at its default ε = 0.5 %, ε_l = 0.1 %)."""
 
 R_MODES = ("manual", "vehicle")
-"""Where r comes from: the slider, or the vehicle's descent (:func:`core.models.impact.impact_radius`)."""
+"""Where r comes from: the slider, or the vehicle's descent (:func:`skyrisk.models.impact.impact_radius`)."""
 
 MAX_SIGMA_CELLS = 8
 """Largest σ offered, in cells: G_σ's memory grows with σ² (≈ 120 offsets at 8 cells)."""
@@ -130,17 +130,17 @@ GEOZONE_AVOID = ("PROHIBITED",)
 
 EXPOSURE_KEYS = ("length_m", "people_additive", "people_buffer", "people_union", "efr_per_flight_hour",
                  "outside_fraction")
-"""The numbers of :attr:`AppState.exposure` (those of :class:`core.exposure.path.PathExposure`)."""
+"""The numbers of :attr:`AppState.exposure` (those of :class:`skyrisk.exposure.path.PathExposure`)."""
 
 REPLAN_METHODS = ("obstacles", "pareto")
-"""Replanning methods: :func:`core.assessment.obstacles.replan_obstacles` and :func:`core.assessment.pareto_replan.replan_pareto`."""
+"""Replanning methods: :func:`skyrisk.assessment.obstacles.replan_obstacles` and :func:`skyrisk.assessment.pareto_replan.replan_pareto`."""
 
 ZONES_PRESETS = tuple(ZONE_PRESETS)
-"""Zone presets the risk assessment can use (:data:`core.models.zone_presets.ZONE_PRESETS`): ``"su2022"``, the
+"""Zone presets the risk assessment can use (:data:`skyrisk.models.zone_presets.ZONE_PRESETS`): ``"su2022"``, the
 paper's Tables I–II as published (default), and ``"skyrisk"``, this project's classes."""
 
 def _in_physical_range(name: str, value: float) -> float:
-    """``value`` if it lies in its range of :data:`core.ranges.PHYSICAL_RANGES`, else a
+    """``value`` if it lies in its range of :data:`skyrisk.ranges.PHYSICAL_RANGES`, else a
     TraitError with that range and its reason."""
     try:
         return check_range(name, value)
@@ -170,18 +170,18 @@ class AppState(HasTraits):
 
     Parameters
     ----------
-    scenario : core.scenarios.base.Scenario, optional
-        Default :func:`core.scenarios.registry.default_scenario` (from the compute). The path starts
+    scenario : skyrisk.scenarios.base.Scenario, optional
+        Default :func:`skyrisk.scenarios.registry.default_scenario` (from the compute). The path starts
         as the scenario's start → goal, r and σ as its defaults.
-    compute : dashboard.compute.LocalCompute or dashboard.compute.WorkerCompute, optional
+    compute : skyrisk.dashboard.compute.LocalCompute or skyrisk.dashboard.compute.WorkerCompute, optional
         Where the exposure, frontier, risk and replanning are computed (default
-        :func:`dashboard.compute.default_compute`: the worker of ``make app``, else this process).
+        :func:`skyrisk.dashboard.compute.default_compute`: the worker of ``make app``, else this process).
     **kwargs
         Initial values of other traits (e.g. ``r=80.0``), applied after the scenario.
 
     Notes
     -----
-    :meth:`compute_frontier` runs the Pareto search in a background thread (:mod:`dashboard.jobs`);
+    :meth:`compute_frontier` runs the Pareto search in a background thread (:mod:`skyrisk.dashboard.jobs`);
     progress, results and errors arrive as trait changes (``progress``, ``frontier``, ``message``).
     Traits set from that thread notify observers in that thread.
 
@@ -189,7 +189,7 @@ class AppState(HasTraits):
     ----------
     lock : threading.RLock
         Taken by every trait assignment and every hold of notifications; the jobs publish under it.
-    graphs : dashboard.graphs.GraphCache
+    graphs : skyrisk.dashboard.graphs.GraphCache
         G_σ of the current scenario.
     risk_lonlat : list
         [[lon, lat], ...] of the assessed plan's points (segment k: k → k + 1).
@@ -200,8 +200,8 @@ class AppState(HasTraits):
     path = List(help="The editable path: vertices [[x, y], ...] in the grid's CRS [m].")
     r = Float(120.0, help="Impact half-width r [m].")
     r_mode = Enum(R_MODES, default_value="manual", help="'manual' (slider) or 'vehicle' (descent model).")
-    vehicle = Unicode("delivery_drone", help="Vehicle name (core.models.vehicles.VEHICLES).")
-    impact_rule = Unicode("descent", help="Rule of core.models.impact.impact_radius: 'descent' or 'easa_1to1'.")
+    vehicle = Unicode("delivery_drone", help="Vehicle name (skyrisk.models.vehicles.VEHICLES).")
+    impact_rule = Unicode("descent", help="Rule of skyrisk.models.impact.impact_radius: 'descent' or 'easa_1to1'.")
     altitude = Float(50.0, help="Flight altitude above ground [m].")
     wind_speed = Float(0.0, help="Wind speed [m/s].")
     wind_from = Float(0.0, help="Direction the wind blows from [deg clockwise from north].")
@@ -233,24 +233,24 @@ class AppState(HasTraits):
     replan_method = Enum(REPLAN_METHODS, default_value="pareto",
                          help="'pareto' (default: converges on the demo in seconds) or 'obstacles'.")
     zones_preset = Enum(ZONES_PRESETS, default_value=DEFAULT_ZONE_PRESET,
-                        help="Zone classes and their density weights and shelter factors (core.models.zone_presets.ZONE_PRESETS): "
+                        help="Zone classes and their density weights and shelter factors (skyrisk.models.zone_presets.ZONE_PRESETS): "
                              "'su2022' (Su, Xu, Inalhan 2022, Tables I-II as published) or 'skyrisk'.")
     critical_area_model = Enum(CRITICAL_AREA_MODELS, default_value="dalamagkidis",
-                               help="A person's exposed area of an impact (core.models.ground_risk.CRITICAL_AREA_MODELS).")
+                               help="A person's exposed area of an impact (skyrisk.models.ground_risk.CRITICAL_AREA_MODELS).")
     risk_source = Unicode("", help="What risk_table assesses: 'route k', 'path', or '' (nothing).")
     risk_table = Instance(object, allow_none=True,
-                          help="core.assessment.risk.assess of the selected route, else of the path (a GeoDataFrame), or None.")
-    risk_totals = Dict(default_value=None, allow_none=True, help="core.assessment.risk.assessment_totals of risk_table, or None.")
+                          help="skyrisk.assessment.risk.assess of the selected route, else of the path (a GeoDataFrame), or None.")
+    risk_totals = Dict(default_value=None, allow_none=True, help="skyrisk.assessment.risk.assessment_totals of risk_table, or None.")
     risk_note = Unicode("", help="Why there is no risk table (no path, no CRS, an error), what to know about the "
                                  "one shown (part of it outside the population data), or ''.")
     risk_busy = Bool(False, help="Whether the background worker is assessing the route.")
-    replan_result = Instance(object, allow_none=True, help="The last core.assessment.replanning.ReplanResult, or None.")
+    replan_result = Instance(object, allow_none=True, help="The last skyrisk.assessment.replanning.ReplanResult, or None.")
     replan_busy = Bool(False, help="Whether a replanning is running.")
     replan_message = Unicode("", help="What the running replanning is doing.")
 
     # --- U-space geozones -------------------------------------------------------------------
     geozones = Instance(object, allow_none=True,
-                        help="The loaded geozones (core.models.airspace.geozones.GeoZones), or None.")
+                        help="The loaded geozones (skyrisk.models.airspace.geozones.GeoZones), or None.")
     geozones_data = Instance(bytes, allow_none=True, help="The loaded geozones file's bytes (what the compute reads), or None.")
     geozones_name = Unicode("", help="The loaded geozones file's name, or ''.")
     geozones_no_fly = List(help="WKB of the polygons, in the grid's CRS, of the geozones routes avoid (GEOZONE_AVOID).")
@@ -296,7 +296,7 @@ class AppState(HasTraits):
 
     @property
     def graphs(self):
-        """The compute's G_σ cache (:class:`dashboard.graphs.GraphCache`) when the kernel computes
+        """The compute's G_σ cache (:class:`skyrisk.dashboard.graphs.GraphCache`) when the kernel computes
         itself; None when a worker does (its children build their own)."""
         return getattr(self.compute, "graphs", None)
 
@@ -315,11 +315,11 @@ class AppState(HasTraits):
     # --- validation ---------------------------------------------------------------------
     @property
     def grid(self):
-        """The scenario's :class:`core.population.grid.PopulationGrid`."""
+        """The scenario's :class:`skyrisk.population.grid.PopulationGrid`."""
         return self.scenario.grid
 
     def max_r(self) -> float:
-        """Largest r accepted [m]: the grid's :attr:`core.population.grid.PopulationGrid.reach_m`, its larger
+        """Largest r accepted [m]: the grid's :attr:`skyrisk.population.grid.PopulationGrid.reach_m`, its larger
         side (a strip that wide covers the whole grid), as everywhere in core."""
         return float(self.grid.reach_m)
 
@@ -484,7 +484,7 @@ class AppState(HasTraits):
                              "geozones cannot be placed on it")
         import shapely
 
-        from core.models.airspace.geozones import no_fly_polygons
+        from skyrisk.models.airspace.geozones import no_fly_polygons
 
         polygons = no_fly_polygons(zones, self.grid.crs, GEOZONE_AVOID, bounds=self.grid.bounds)
         return [shapely.to_wkb(p) for p in polygons]
@@ -520,7 +520,7 @@ class AppState(HasTraits):
         self.selected_exposure = out
 
     def _exposure_of(self, vertices) -> dict:
-        """:data:`EXPOSURE_KEYS` of ``vertices`` [m] at ``r`` (:func:`core.exposure.path.path_exposure`, by the compute)."""
+        """:data:`EXPOSURE_KEYS` of ``vertices`` [m] at ``r`` (:func:`skyrisk.exposure.path.path_exposure`, by the compute)."""
         return self.compute.run("exposure", dict(scenario=self.scenario, vertices=np.asarray(vertices, dtype=np.float64),
                                                  r=self.r, keys=EXPOSURE_KEYS))
 
@@ -554,7 +554,7 @@ class AppState(HasTraits):
 
         Returns
         -------
-        (core.flightplan.plan.FlightPlan, str)
+        (skyrisk.flightplan.plan.FlightPlan, str)
             The plan (``from_vertices`` at ``altitude`` and the vehicle's cruise speed) and what
             it is (``"route k"`` or ``"path"``).
 
@@ -572,7 +572,7 @@ class AppState(HasTraits):
         """Assess the selected route (else the path) in the background worker.
 
         A threshold change alone only flags the segments again (no assessment). Otherwise the
-        request replaces any pending one and the risk job (:class:`dashboard.jobs.RiskJob`)
+        request replaces any pending one and the risk job (:class:`skyrisk.dashboard.jobs.RiskJob`)
         assesses the latest (a long route over zones and roads takes ~0.1–0.5 s); ``risk_busy`` is
         True meanwhile.
         """
@@ -586,8 +586,8 @@ class AppState(HasTraits):
     def replan(self) -> threading.Thread | None:
         """Replan the assessed plan around its segments over ``threshold``, in the background.
 
-        ``replan_method`` "obstacles" (:func:`core.assessment.obstacles.replan_obstacles`) or "pareto"
-        (:func:`core.assessment.pareto_replan.replan_pareto`), with the scenario's grid and layers, the vehicle, the
+        ``replan_method`` "obstacles" (:func:`skyrisk.assessment.obstacles.replan_obstacles`) or "pareto"
+        (:func:`skyrisk.assessment.pareto_replan.replan_pareto`), with the scenario's grid and layers, the vehicle, the
         wind and σ. The result arrives in ``replan_result`` (shown beside the original); why it
         stopped, or an error, in ``message``. A change of the plan's inputs drops a running one.
 
@@ -630,7 +630,7 @@ class AppState(HasTraits):
     def load_scenario(self, scenario: Scenario) -> None:
         """Switch to ``scenario``: path start → goal, its r, σ and vehicle, no frontier."""
         if not isinstance(scenario, Scenario):
-            raise TraitError(f"scenario must be a core.scenarios.base.Scenario, got {type(scenario).__name__}")
+            raise TraitError(f"scenario must be a skyrisk.scenarios.base.Scenario, got {type(scenario).__name__}")
         self.cancel()
         with self.hold_trait_notifications():
             self.scenario = scenario
@@ -647,9 +647,9 @@ class AppState(HasTraits):
     def compute_frontier(self) -> threading.Thread | None:
         """Start the Pareto search from the path's first vertex to its last, in the background.
 
-        Uses ``method`` ("hull": :func:`core.routing.hull.lower_hull`; "exact" / "tolerance":
-        :func:`core.routing.exact.exact_frontier` with ``tolerance``), then assigns route families
-        (:func:`core.routing.families.route_families`) and the route table. Progress arrives in
+        Uses ``method`` ("hull": :func:`skyrisk.routing.hull.lower_hull`; "exact" / "tolerance":
+        :func:`skyrisk.routing.exact.exact_frontier` with ``tolerance``), then assigns route families
+        (:func:`skyrisk.routing.families.route_families`) and the route table. Progress arrives in
         ``progress`` / ``progress_message``; the result in ``frontier``; errors (no route, a
         start outside the grid or in a no-fly area, a search too large) in ``message``.
 
@@ -667,7 +667,7 @@ class AppState(HasTraits):
 
         The exact frontier of a large instance (the default city's has tens of thousands of
         routes) is out of reach as a whole, but the part between two adjacent hull routes takes
-        seconds (:func:`core.routing.exact.exact_frontier` with ``length_range``, reusing the hull). The
+        seconds (:func:`skyrisk.routing.exact.exact_frontier` with ``length_range``, reusing the hull). The
         result is a frontier of method :data:`REFINED`: the hull's routes, with the exact ones
         in that length range. Runs from the frontier's own start and goal; errors and progress
         as for :meth:`compute_frontier`.
@@ -720,7 +720,7 @@ class AppState(HasTraits):
         ----------
         data : bytes
             The file's bytes, at most :data:`MAX_UPLOAD_BYTES`; read by
-            :meth:`core.flightplan.plan.FlightPlan.from_geojson` (2-D positions take the current
+            :meth:`skyrisk.flightplan.plan.FlightPlan.from_geojson` (2-D positions take the current
             altitude, plain LineStrings the vehicle's cruise speed).
         name : str, optional
             The file name, for messages.
@@ -798,7 +798,7 @@ class AppState(HasTraits):
         ----------
         data : bytes
             The file's bytes, EUROCAE ED-269 JSON or ED-318 GeoJSON
-            (:func:`core.models.airspace.geozones.read_geozones`), at most :data:`MAX_GEOZONES_BYTES`.
+            (:func:`skyrisk.models.airspace.geozones.read_geozones`), at most :data:`MAX_GEOZONES_BYTES`.
             Empty bytes remove the loaded zones (:meth:`clear_geozones`).
         name : str, optional
             The file name, for messages.
@@ -822,7 +822,7 @@ class AppState(HasTraits):
                             "cut the file to the zones around the grid")
             return False
         try:
-            from core.models.airspace.geozones import read_geozones
+            from skyrisk.models.airspace.geozones import read_geozones
 
             zones = read_geozones(raw, max_bytes=MAX_GEOZONES_BYTES)
             avoided = len(self._geozone_no_fly_wkb(zones))
@@ -865,7 +865,7 @@ class AppState(HasTraits):
 
     def selected_route_geojson(self) -> dict:
         """The selected route as a skyrisk flight-plan GeoJSON Feature (:meth:`selected_route_plan`,
-        :meth:`core.flightplan.plan.FlightPlan.to_geojson`)."""
+        :meth:`skyrisk.flightplan.plan.FlightPlan.to_geojson`)."""
         return self.selected_route_plan().to_geojson()
 
     def route_table_csv(self) -> str:

@@ -1,6 +1,6 @@
 """Compile the kernels a first visit uses, once, at install time.
 
-    .venv/bin/python -m dashboard.warmup
+    .venv/bin/python -m skyrisk.dashboard.warmup
 
 numba keeps what it compiles in ``__pycache__`` (``cache=True``), but compiles it at first use:
 in a fresh clone the first visitor of ``make app`` would wait for it (several seconds per
@@ -19,7 +19,7 @@ import time
 
 def main() -> int:
     tic = time.perf_counter()
-    from core.routing import certified_cover, exact_frontier
+    from skyrisk.routing import certified_cover, exact_frontier
 
     from .app import Dashboard
 

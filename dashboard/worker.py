@@ -1,14 +1,14 @@
 """The compute worker: one warm process that runs the numerics of every kernel of ``make app``.
 
-    .venv/bin/python -m dashboard.worker --socket PATH [--parent PID] [--remove-dir]
+    .venv/bin/python -m skyrisk.dashboard.worker --socket PATH [--parent PID] [--remove-dir]
 
 It imports the numerical core once, builds the default scenario and runs a visitor's first work
 on it (the default path's exposure and risk, the overlay image, the default hull), so that
 numba's kernels, geopandas and the scenario are in memory. Then it listens on the Unix socket
-``PATH`` and *forks one child per connection* (:class:`dashboard.compute.WorkerCompute` makes one
+``PATH`` and *forks one child per connection* (:class:`skyrisk.dashboard.compute.WorkerCompute` makes one
 connection per long operation, and one for all of a kernel's quick calls): each child starts
 from the warm state, shares its memory with the worker page by page until it writes, runs the
-connection's operations of :data:`dashboard.ops.OPS` one after the other, sends back progress,
+connection's operations of :data:`skyrisk.dashboard.ops.OPS` one after the other, sends back progress,
 handed-over values and results, and exits when the kernel closes it. Children run side by side,
 as many as there are connections; the kernels' own memory stays that of the widgets and the
 results.
@@ -147,7 +147,7 @@ class Worker:
     def _preload_scenarios(self) -> None:
         """Build every other scenario the panel offers that this machine has, so that each child
         inherits it (a child that built one would build it for its own request only)."""
-        from core.scenarios import SCENARIOS
+        from skyrisk.scenarios import SCENARIOS
 
         try:  # pyrosm (the Helsinki scenario) reports with tqdm, whose monitor thread would block the fork
             import tqdm
@@ -325,7 +325,7 @@ class Worker:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m dashboard.worker", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m skyrisk.dashboard.worker", description=__doc__.splitlines()[0])
     parser.add_argument("--socket", required=True, help="path of the Unix socket to listen on (in a private directory)")
     parser.add_argument("--parent", type=int, default=None, help="stop when this process has ended")
     parser.add_argument("--remove-dir", action="store_true",

@@ -34,7 +34,7 @@ extensions = [
     "skyrisk_cli",
 ]
 
-# A docstring's References may list works its text does not cite (core.models.airspace): not an error.
+# A docstring's References may list works its text does not cite (skyrisk.models.airspace): not an error.
 suppress_warnings = ["ref.citation"]
 exclude_patterns = ["_build", "tutorials/app.ipynb", "**/.ipynb_checkpoints", "Thumbs.db", ".DS_Store"]
 # Options (--to), quotes in code-like text and the README's hyphens stay as written.

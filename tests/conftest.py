@@ -28,7 +28,7 @@ def shared_data() -> Path:
 
 def random_grid(rng: np.random.Generator, max_cells: int = 12):
     """A small random grid: shape, origin, cell size and counts (some zero, some large)."""
-    from core.population import PopulationGrid
+    from skyrisk.population import PopulationGrid
 
     nrows, ncols = rng.integers(1, max_cells + 1, 2)
     d = float(rng.choice([1.0, 7.0, 13.0, 100.0]))

@@ -1,6 +1,6 @@
 """Slow, obviously correct oracles that the fast kernels are tested against.
 
-Each oracle computes the same quantity as a kernel in ``core`` by an independent route
+Each oracle computes the same quantity as a kernel in ``skyrisk`` by an independent route
 (shapely polygon overlay, exact sweeps, brute force) and is only ever used in tests.
 """
 
@@ -59,7 +59,7 @@ def edge_weights(people, x0, y0, cell_size, vertices, r):
 
 # --- union exposure (round-capped buffer) oracles below ---
 
-# Two oracles for core.geometry.buffer_area.buffer_cell_areas, which sweeps vertical lines over the
+# Two oracles for skyrisk.geometry.buffer_area.buffer_cell_areas, which sweeps vertical lines over the
 # capsules' slices in double precision. Neither shares its method:
 #
 # * buffer_cell_areas_exact: Green's theorem over the buffer's boundary ∂U, built from the

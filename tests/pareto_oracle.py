@@ -1,7 +1,7 @@
-"""Small exact Pareto oracles on G_σ: slow, obviously correct references for :mod:`core.routing.exact`.
+"""Small exact Pareto oracles on G_σ: slow, obviously correct references for :mod:`skyrisk.routing.exact`.
 
 Each function here solves a problem of the fast Pareto engine by an independent, textbook route in
-plain Python and NumPy (no numba, no shared code with :mod:`core.routing.exact`), and is meant for
+plain Python and NumPy (no numba, no shared code with :mod:`skyrisk.routing.exact`), and is meant for
 instances of a few hundred vertices:
 
 * :func:`frontier_label_correcting` — the exact frontier of (length, weight) by multi-objective
@@ -17,13 +17,13 @@ A route's weight is the sum of its edges' weights plus, when the graph carries t
 buffer weight (``graph.vertex_people``), ``½·(disc(source) + disc(target))``: the same constant
 for every route between two vertices, read here straight from the array.
 
-Tolerance convention (shared with :mod:`core.routing.exact`): two values ``a``, ``b`` are one value when
+Tolerance convention (shared with :mod:`skyrisk.routing.exact`): two values ``a``, ``b`` are one value when
 ``abs(a − b) <= 1e-9 · max(abs(a), abs(b))`` (exact for zeros), since path lengths that are
 mathematically equal differ in their last bits. A point (l, w) *dominates* (l', w') when
 l ≤ l' and w ≤ w' within that tolerance and the two are not equal in both; a frontier never
 holds two points equal in both objectives.
 
-Lengths are in metres and weights in persons (the units of :class:`core.routing.graph.Graph`).
+Lengths are in metres and weights in persons (the units of :class:`skyrisk.routing.graph.Graph`).
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from collections import deque
 
 import numpy as np
 
-from core.routing import Graph
+from skyrisk.routing import Graph
 
 __all__ = [
     "REL_TOL",
@@ -77,7 +77,7 @@ def _covers(l1: float, w1: float, l2: float, w2: float) -> bool:
 def _check_graph(graph) -> tuple[int, int, int]:
     """Raise unless ``graph`` is a consistent :class:`Graph`; return (nrows, ncols, K)."""
     if not isinstance(graph, Graph):
-        raise ValueError(f"graph must be a core.routing.graph.Graph, got {type(graph).__name__}")
+        raise ValueError(f"graph must be a skyrisk.routing.graph.Graph, got {type(graph).__name__}")
     nrows, ncols = graph.grid.shape
     offsets = np.asarray(graph.offsets)
     lengths = np.asarray(graph.lengths, dtype=float)

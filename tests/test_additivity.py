@@ -19,10 +19,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.assessment.model import RiskModel
-from core.assessment.risk import RISK_COMPONENTS, assess, assessment_totals
-from core.flightplan.plan import FlightPlan
-from core.scenarios.registry import get_scenario
+from skyrisk.assessment.model import RiskModel
+from skyrisk.assessment.risk import RISK_COMPONENTS, assess, assessment_totals
+from skyrisk.flightplan.plan import FlightPlan
+from skyrisk.scenarios.registry import get_scenario
 
 TOLERANCE = {"ground_people": 1e-6, "ground_vehicles": 1e-9, "air_aircraft": 1e-9, "air_tfr": 1e-9, "total": 1e-6}
 """Largest relative change of a per-flight component under a collinear cut."""

@@ -10,10 +10,10 @@ import pytest
 from scipy.integrate import quad
 from shapely.geometry import LineString, Point, Polygon
 
-import core.models.airspace as asp
-import core.models.airspace.runways as runways_module
-from core.geometry import rectangle_corners
-from core.models import (
+import skyrisk.models.airspace as asp
+import skyrisk.models.airspace.runways as runways_module
+from skyrisk.geometry import rectangle_corners
+from skyrisk.models import (
     AIRCRAFT_DENSITY,
     AIRPORT_ZONE_DIMENSIONS,
     AirportZones,

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString, box
 
-import core
-from core.assessment import (
+import skyrisk
+from skyrisk.assessment import (
     ASSESSMENT_COLUMNS,
     DEFAULT_THRESHOLD_PER_FH,
     RISK_COLUMNS,
@@ -19,9 +19,9 @@ from core.assessment import (
     assessment_totals,
     risk_raster,
 )
-from core.exposure import edge_weights
-from core.flightplan import FlightPlan
-from core.models import (
+from skyrisk.exposure import edge_weights
+from skyrisk.flightplan import FlightPlan
+from skyrisk.models import (
     DALAMAGKIDIS_2008,
     DEFAULT_FLOWS,
     SHELTER_FACTORS,
@@ -34,7 +34,7 @@ from core.models import (
     make_zones,
     vehicle_density,
 )
-from core.population import PopulationGrid
+from skyrisk.population import PopulationGrid
 
 EPSG = 32633
 X0, Y0 = 500_000.0, 6_500_000.0
@@ -200,7 +200,7 @@ def test_zones_only_dasymetric_by_hand():
     )
     one = assess(_plan(ROUTE[:2]), "delivery_drone", zones=zones2, regional_total=total)
     area = one.geometry.iloc[0]
-    from core.models import DENSITY_WEIGHTS
+    from skyrisk.models import DENSITY_WEIGHTS
 
     w_sum = DENSITY_WEIGHTS["commercial"] * 1.2e6 + DENSITY_WEIGHTS["green"] * 2.8e6
     pieces = [
@@ -278,7 +278,7 @@ def test_risk_raster_sums_to_the_assessment_without_wind():
     r = ground_risk_parameters("delivery_drone", 50.0, 0.0, speed).half_width_m
     w = edge_weights(grid.with_people(raster), metric, r)
     # the Pareto engine's edge weights on the raster are the segments' expected fatalities per flight
-    # assess follows the projection's scale along each segment (core.assessment.exposure_time), the raster
+    # assess follows the projection's scale along each segment (skyrisk.assessment.exposure_time), the raster
     # does not: they differ by its drift over a segment, here below 1e-8.
     np.testing.assert_allclose(w, table["ground_people_per_flight"], rtol=1e-8)
     assert w.sum() == pytest.approx(assessment_totals(table)["ground_people_per_flight"], rel=1e-9)
@@ -305,7 +305,7 @@ def test_risk_raster_with_cell_aligned_zones_matches():
     raster = risk_raster(grid, "delivery_drone", 50.0, zones=zones, shelter_factor=0.3)
     r = ground_risk_parameters("delivery_drone", 50.0).half_width_m
     w = edge_weights(grid.with_people(raster), plan.to_metric(EPSG).xy, r)
-    # assess follows the projection's scale along each segment (core.assessment.exposure_time), the raster
+    # assess follows the projection's scale along each segment (skyrisk.assessment.exposure_time), the raster
     # does not: they differ by its drift over a segment, here below 1e-8.
     np.testing.assert_allclose(w, table["ground_people_per_flight"], rtol=1e-8)
     # dasymetric people instead of the grid's
@@ -338,11 +338,11 @@ def test_risk_raster_with_wind_moves_the_people_upwind():
     assert (cx, cy) == pytest.approx((float(bx) - dx, float(by) - dy), abs=1e-9)
 
 
-# --- air risk through core.models.airspace --------------------------------------------------------------------
+# --- air risk through skyrisk.models.airspace --------------------------------------------------------------------
 
 
 def test_air_components_come_from_airspace():
-    import core.models.airspace as airspace
+    import skyrisk.models.airspace as airspace
     grid = _uniform_grid()
     plan = _plan(ROUTE, timed=True)
     airports = airspace.runway_zones((X0 + 2500.0, Y0 - 600.0), (X0 + 4500.0, Y0 - 600.0), 45.0, epsg=EPSG)
@@ -362,7 +362,7 @@ def test_air_components_come_from_airspace():
 def test_bad_input():
     grid = _uniform_grid()
     plan = _plan(ROUTE)
-    with pytest.raises(ValueError, match="plan must be a core.flightplan.plan.FlightPlan"):
+    with pytest.raises(ValueError, match="plan must be a skyrisk.flightplan.plan.FlightPlan"):
         assess(ROUTE, "delivery_drone", grid=grid)
     with pytest.raises(ValueError, match="vehicle must be one of"):
         assess(plan, "blimp", grid=grid)
@@ -399,7 +399,7 @@ def test_bad_input():
         risk_raster(grid, "delivery_drone", zones=green, density_weights={"green": 2.0})
     with pytest.raises(ValueError, match="speed must be a finite number > 0"):
         risk_raster(grid, "delivery_drone", speed=0.0)
-    with pytest.raises(ValueError, match="grid must be a core.population.grid.PopulationGrid"):
+    with pytest.raises(ValueError, match="grid must be a skyrisk.population.grid.PopulationGrid"):
         risk_raster(np.ones((3, 3)), "delivery_drone")
 
 
@@ -521,7 +521,7 @@ def test_cell_aligned_zones_need_no_cell_intersections(monkeypatch):
     real = shapely.intersection
 
     def spy(a, b, *args, **kwargs):
-        if sys._getframe(1).f_globals["__name__"] == "core.assessment.risk":
+        if sys._getframe(1).f_globals["__name__"] == "skyrisk.assessment.risk":
             intersected.append(np.size(a) if isinstance(a, np.ndarray) else 1)
         return real(a, b, *args, **kwargs)
 
@@ -550,7 +550,7 @@ def test_cell_aligned_zones_need_no_cell_intersections(monkeypatch):
 def test_the_papers_preset_by_hand_and_the_models_named():
     """Table II's shelter (Su, Xu, Inalhan 2022) on the paper's classes, by hand; the table
     names the preset and models it used."""
-    from core.models import SU2022_SHELTER_FACTORS
+    from skyrisk.models import SU2022_SHELTER_FACTORS
 
     grid = _uniform_grid()
     zones = make_zones([box(X0, Y0 - 1500, X0 + 1500, Y0)], "central_business_district", crs=EPSG)
@@ -578,7 +578,7 @@ def test_the_papers_preset_by_hand_and_the_models_named():
 
 
 def test_a_users_preset_and_the_population_share_reading():
-    from core.models import ZonePreset
+    from skyrisk.models import ZonePreset
 
     mine = ZonePreset("mine", ("busy", "quiet"), {"busy": 3.0, "quiet": 1.0}, {"busy": 0.2, "quiet": 0.9})
     zones = make_zones([box(X0, Y0 - 2000, X0 + 600, Y0), box(X0 + 600, Y0 - 2000, X0 + 2000, Y0)],
@@ -617,7 +617,7 @@ def test_critical_area_and_descent_models_in_assess():
         np.testing.assert_allclose(table["ground_vehicles_per_fh"], base["ground_vehicles_per_fh"], rtol=1e-12)
         assert table.attrs["critical_area_model"] == model
     cas = assess(plan, "delivery_drone", grid=grid, descent_model="casex")
-    d = core.models.impact.descent("delivery_drone", 50.0, descent_model="casex")
+    d = skyrisk.models.impact.descent("delivery_drone", 50.0, descent_model="casex")
     np.testing.assert_allclose(cas["half_width_m"], d.threat_distance_m, rtol=1e-12)
     np.testing.assert_allclose(cas["impact_energy_j"], d.impact_energy_j, rtol=1e-12)
     assert cas.attrs["descent_model"] == "casex"
@@ -641,6 +641,6 @@ def test_risk_raster_follows_the_models_and_the_preset():
     raster = risk_raster(grid, "delivery_drone", 50.0, zones=zones, **kw)
     r = ground_risk_parameters("delivery_drone", 50.0, descent_model="casex").half_width_m
     w = edge_weights(grid.with_people(raster), plan.to_metric(EPSG).xy, r)
-    # assess follows the projection's scale along each segment (core.assessment.exposure_time), the raster
+    # assess follows the projection's scale along each segment (skyrisk.assessment.exposure_time), the raster
     # does not: they differ by its drift over a segment, here below 1e-8.
     np.testing.assert_allclose(w, table["ground_people_per_flight"], rtol=1e-8)

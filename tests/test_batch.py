@@ -1,7 +1,7 @@
-"""skyrisk batch (core.batch): windows certified equal to the whole grid, on a real Dask cluster.
+"""skyrisk batch (skyrisk.batch): windows certified equal to the whole grid, on a real Dask cluster.
 
-The oracle of every route table is :func:`core.lower_hull` on the whole grid's G_σ (and
-:func:`core.union_exposure` on the whole grid for people_union), computed here independently of
+The oracle of every route table is :func:`skyrisk.lower_hull` on the whole grid's G_σ (and
+:func:`skyrisk.union_exposure` on the whole grid for people_union), computed here independently of
 the windows; the certificate's bounds are checked against brute force over every cell.
 """
 
@@ -18,8 +18,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from core import Cancelled, build_graph, expected_fatality_rate, load, lower_hull, synthetic_city, union_exposure
-from core.batch import (InMemorySource, Lattice, PairParameters, add_batch_parser, batch_command, certified_prefix,
+from skyrisk import Cancelled, build_graph, expected_fatality_rate, load, lower_hull, synthetic_city, union_exposure
+from skyrisk.batch import (InMemorySource, Lattice, PairParameters, add_batch_parser, batch_command, certified_prefix,
                         grid_source, outside_length, read_results, run_pairs, vertex_window)
 
 PROJECT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -184,7 +184,7 @@ def test_vertex_window_holds_the_ellipse():
 
 
 def test_window_graph_weighs_its_edges_as_the_whole_grid(city, whole_graph):
-    from core.batch.window import _window_graph
+    from skyrisk.batch.window import _window_graph
 
     source = InMemorySource(city.grid)
     window = (60, 140, 90, 200)

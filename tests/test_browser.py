@@ -284,7 +284,7 @@ def plan_lonlat(fractions) -> tuple[list[list[float]], float]:
     import numpy as np
     from pyproj import Transformer
 
-    from core.scenarios import default_scenario
+    from skyrisk.scenarios import default_scenario
 
     grid = default_scenario().grid
     xmin, ymin, xmax, ymax = grid.bounds

@@ -19,7 +19,7 @@ import math
 import numpy as np
 import pytest
 
-from core.geometry.buffer_area import _buffer_cells, buffer_cell_areas
+from skyrisk.geometry.buffer_area import _buffer_cells, buffer_cell_areas
 
 from . import oracles
 from .conftest import random_grid, random_path, random_r
@@ -408,7 +408,7 @@ def test_a_far_vertex_keeps_the_buckets_small():
     pruned, total = kernel_dense(far, r, 0.0, 0.0, d, (50, 50))
     every, every_total = kernel_dense(far, r, 0.0, 0.0, d, (50, 50), prune=False)
     assert_close(pruned, total, every, every_total, d, 1e-12)
-    from core.geometry.buffer_area import _capsules, _index_capsules
+    from skyrisk.geometry.buffer_area import _capsules, _index_capsules
 
     cap, kind = _capsules(far[:, 0], far[:, 1], r)
     budget = 32 * len(cap) + 4096

@@ -4,7 +4,7 @@ Checked against independent computations:
 
 * the 60-digit Green's-theorem areas of tests/oracles.py for each capsule and disc (and shapely's
   polygonised buffer for the lattice kernels);
-* the facts the Pareto engine relies on (core.exposure.path's module docstring): c ≥ 0, symmetry,
+* the facts the Pareto engine relies on (skyrisk.exposure.path's module docstring): c ≥ 0, symmetry,
   a route's buffer bound never below its union exposure, equal to it on straight runs, and above
   it by exactly ρ·r²·(tan(θ/2) − θ/2) at one turn of θ over a uniform density ρ (the inner overlap
   of two capsules beyond the disc at their joint: a kite of area r²·tan(θ/2) minus the disc's
@@ -18,9 +18,9 @@ import math
 import numpy as np
 import pytest
 
-import core.exposure.path as exposure
-from core.population import PopulationGrid
-from core.routing import WEIGHTS, build_graph, primitive_offsets
+import skyrisk.exposure.path as exposure
+from skyrisk.population import PopulationGrid
+from skyrisk.routing import WEIGHTS, build_graph, primitive_offsets
 
 from . import oracles
 from .conftest import random_grid, random_path, random_r

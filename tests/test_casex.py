@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from core.assessment import IGRC_TABLE, NOT_APPLICABLE
-from core.models import (
+from skyrisk.assessment import IGRC_TABLE, NOT_APPLICABLE
+from skyrisk.models import (
     AIR_DENSITY,
     CRITICAL_AREA_MODELS,
     PERSON_DIMENSIONS,
@@ -228,7 +228,7 @@ ANNEX_F_DENSITIES = (2.5, 25.0, 250.0, 2_500.0, 25_000.0, 250_000.0)
 def test_annex_f_igrc_by_casex_lands_in_the_tables_class():
     """casex's Annex F model (35° impact at the column's cruise speed, obstacles, the 0.3
     conservative compensation, TLOS 1e-6 per flight hour) gives every density row's class of
-    core.assessment.sora.IGRC_TABLE; the rows SORA does not derive from a density are listed."""
+    skyrisk.assessment.sora.IGRC_TABLE; the rows SORA does not derive from a density are listed."""
     parms = casex.AnnexFParms()
     model = casex.CriticalAreaModels()
     critical_areas = []

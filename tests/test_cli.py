@@ -12,9 +12,9 @@ import pytest
 import rasterio
 from rasterio.transform import from_origin
 
-from core.cli import main
-from core.exposure import path_exposure
-from core.population import PopulationGrid
+from skyrisk.cli import main
+from skyrisk.exposure import path_exposure
+from skyrisk.population import PopulationGrid
 
 X0, Y0, D = 565_000.0, 6_496_000.0, 13.0
 
@@ -272,7 +272,7 @@ def test_ctrl_c_stops_a_search_with_one_line_and_130(extra):
 
 
 def test_interrupt_seen_through_a_compiled_kernel():
-    from core.cli import _interrupted
+    from skyrisk.cli import _interrupted
 
     try:
         try:
@@ -286,7 +286,7 @@ def test_interrupt_seen_through_a_compiled_kernel():
 
 
 def test_descent_json_keys_and_values(capsys):
-    from core.models import descent, fatality_probability
+    from skyrisk.models import descent, fatality_probability
 
     status, out, err = run(capsys, "descent", "--vehicle", "delivery_drone", "--altitude", 50, "--wind-speed", 5,
                            "--shelter", 0.5, "--json")
@@ -335,7 +335,7 @@ def test_vehicles_lists_the_catalogue(capsys):
 def city_plan(tmp_path_factory):
     import pyproj
 
-    from core.scenarios import default_scenario
+    from skyrisk.scenarios import default_scenario
 
     sc = default_scenario()
     tr = pyproj.Transformer.from_crs(sc.grid.crs, 4326, always_xy=True)
@@ -347,9 +347,9 @@ def city_plan(tmp_path_factory):
 
 
 def test_assess_json(city_plan, capsys):
-    from core.assessment import assess, assessment_totals
-    from core.flightplan import FlightPlan
-    from core.models import get_vehicle
+    from skyrisk.assessment import assess, assessment_totals
+    from skyrisk.flightplan import FlightPlan
+    from skyrisk.models import get_vehicle
 
     path, sc = city_plan
     status, out, err = run(capsys, "assess", "--plan", path, "--scenario", "synthetic-city", "--vehicle", "delivery_drone",
@@ -396,7 +396,7 @@ def test_scenarios_command(capsys):
 
 
 def test_scenario_defaults_fill_pareto_and_exposure(capsys, city_plan):
-    from core.scenarios import default_scenario
+    from skyrisk.scenarios import default_scenario
 
     sc = default_scenario()
     status, out, err = run(capsys, "pareto", "--scenario", "synthetic-city", "--r", 300, "--json")

@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from core.cli import (
+from skyrisk.cli import (
     _AIR_MODEL_CHOICES,
     _CRITICAL_AREA_CHOICES,
     _DESCENT_CHOICES,
@@ -27,7 +27,7 @@ def run(capsys, *argv):
 def plan_file(tmp_path_factory):
     import pyproj
 
-    from core.scenarios import default_scenario
+    from skyrisk.scenarios import default_scenario
 
     sc = default_scenario()
     tr = pyproj.Transformer.from_crs(sc.grid.crs, 4326, always_xy=True)
@@ -40,21 +40,21 @@ def plan_file(tmp_path_factory):
 
 
 def test_the_choices_are_the_models_of_core():
-    from core.models import CRITICAL_AREA_MODELS, DESCENT_MODELS, ZONE_PRESETS
+    from skyrisk.models import CRITICAL_AREA_MODELS, DESCENT_MODELS, ZONE_PRESETS
 
     assert _ZONES_PRESET_CHOICES == tuple(ZONE_PRESETS)
     assert _CRITICAL_AREA_CHOICES == CRITICAL_AREA_MODELS
     assert _DESCENT_CHOICES == DESCENT_MODELS
-    from core.assessment import AIR_MODELS
-    from core.models import JOINTS
+    from skyrisk.assessment import AIR_MODELS
+    from skyrisk.models import JOINTS
 
     assert _AIR_MODEL_CHOICES == AIR_MODELS and _JOINTS_CHOICES == JOINTS
 
 
 def test_assess_air_model_and_joints_are_the_librarys(plan_file, capsys):
-    from core.assessment import RiskModel, assess
-    from core.flightplan import FlightPlan
-    from core.models import get_vehicle
+    from skyrisk.assessment import RiskModel, assess
+    from skyrisk.flightplan import FlightPlan
+    from skyrisk.models import get_vehicle
 
     path, sc = plan_file
     v = get_vehicle("delivery_drone")
@@ -73,9 +73,9 @@ def test_assess_air_model_and_joints_are_the_librarys(plan_file, capsys):
 
 
 def test_assess_json_names_the_preset_and_models(plan_file, capsys):
-    from core.assessment import RiskModel, assess
-    from core.flightplan import FlightPlan
-    from core.models import get_vehicle
+    from skyrisk.assessment import RiskModel, assess
+    from skyrisk.flightplan import FlightPlan
+    from skyrisk.models import get_vehicle
 
     path, sc = plan_file
     status, out, err = run(capsys, "assess", "--plan", path, "--scenario", "synthetic-city", "--json")
@@ -122,8 +122,8 @@ def test_assess_text_names_the_models_and_bad_choices(plan_file, capsys):
 
 def test_a_plan_flown_on_the_ground_is_warned_about(tmp_path, capsys):
     """A skyrisk plan whose heights are all 0 (kept as written) assesses to zero risk: said on stderr."""
-    from core.flightplan import FlightPlan
-    from core.scenarios import get_scenario
+    from skyrisk.flightplan import FlightPlan
+    from skyrisk.scenarios import get_scenario
 
     sc = get_scenario("synthetic-city")
     x0, y0, x1, y1 = sc.grid.bounds

@@ -15,16 +15,16 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString, Polygon, box
 
-from core.assessment.components import airport_rate, people_rate, road_vehicle_rate, tfr_rate
-from core.assessment.exposure_time import SegmentArea
-from core.assessment.layers import Layers
-from core.assessment.people import PeopleSource
-from core.models import airspace
-from core.models.fatality import fatality_probability
-from core.models.ground_risk import ground_risk_parameters
-from core.models.roads import make_roads, relative_impact_speed
-from core.models.vehicles import get_vehicle
-from core.population.grid import PopulationGrid
+from skyrisk.assessment.components import airport_rate, people_rate, road_vehicle_rate, tfr_rate
+from skyrisk.assessment.exposure_time import SegmentArea
+from skyrisk.assessment.layers import Layers
+from skyrisk.assessment.people import PeopleSource
+from skyrisk.models import airspace
+from skyrisk.models.fatality import fatality_probability
+from skyrisk.models.ground_risk import ground_risk_parameters
+from skyrisk.models.roads import make_roads, relative_impact_speed
+from skyrisk.models.vehicles import get_vehicle
+from skyrisk.population.grid import PopulationGrid
 
 V = get_vehicle("delivery_drone")
 P = ground_risk_parameters(V, 50.0)
@@ -140,7 +140,7 @@ def test_strike_pieces_by_hand():
 
 
 def test_layers_of_a_scenario_a_grid_or_layers():
-    from core.scenarios.registry import get_scenario
+    from skyrisk.scenarios.registry import get_scenario
 
     s = get_scenario("synthetic-city")
     layers = Layers.of(s, "skyrisk")

@@ -1,7 +1,7 @@
 """The shared compute worker gives every kernel what the kernel would compute itself, and only that.
 
-A real :mod:`dashboard.worker` process (as ``make app`` starts it) serves these tests over its Unix
-socket. The oracle is the same operation run in this process (:class:`dashboard.compute.LocalCompute`):
+A real :mod:`skyrisk.dashboard.worker` process (as ``make app`` starts it) serves these tests over its Unix
+socket. The oracle is the same operation run in this process (:class:`skyrisk.dashboard.compute.LocalCompute`):
 a request through the worker must give the identical numbers, tables and errors, and a kernel
 that computes in the worker must load none of the numerical stack. Every wait is a hang guard.
 """
@@ -21,17 +21,17 @@ import pandas as pd
 import psutil
 import pytest
 
-from core.routing import Cancelled, NoRouteError
-from core.scenarios import default_scenario, get_scenario
-from dashboard.compute import LocalCompute, ScenarioRef, WorkerCompute, WorkerGone, default_compute
-from dashboard.state import EXPOSURE_KEYS, AppState
+from skyrisk.routing import Cancelled, NoRouteError
+from skyrisk.scenarios import default_scenario, get_scenario
+from skyrisk.dashboard.compute import LocalCompute, ScenarioRef, WorkerCompute, WorkerGone, default_compute
+from skyrisk.dashboard.state import EXPOSURE_KEYS, AppState
 
 ROOT = Path(__file__).resolve().parents[1]
 TIMEOUT = 120  # s, hang guard
 
 
 def start_worker(socket_path: Path, *args: str) -> subprocess.Popen:
-    proc = subprocess.Popen([sys.executable, "-m", "dashboard.worker", "--socket", str(socket_path), *args],
+    proc = subprocess.Popen([sys.executable, "-m", "skyrisk.dashboard.worker", "--socket", str(socket_path), *args],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env={k: v for k, v in os.environ.items() if k != "SKYRISK_WORKER"})
     t0 = time.monotonic()
@@ -252,7 +252,7 @@ def test_the_worker_stops_with_its_parent_and_cleans_up(tmp_path):
 
 def test_a_second_worker_on_the_same_socket_is_refused(worker):
     remote, _ = worker
-    out = subprocess.run([sys.executable, "-m", "dashboard.worker", "--socket", remote.address], cwd=ROOT,
+    out = subprocess.run([sys.executable, "-m", "skyrisk.dashboard.worker", "--socket", remote.address], cwd=ROOT,
                          capture_output=True, text=True, timeout=TIMEOUT)
     assert out.returncode == 1 and "exists already" in out.stderr
     assert remote.scenario().name  # the first one still serves
@@ -260,7 +260,7 @@ def test_a_second_worker_on_the_same_socket_is_refused(worker):
 
 KERNEL = """
 import json, sys
-from dashboard.app import Dashboard
+from skyrisk.dashboard.app import Dashboard
 d = Dashboard.demo(offline=True)
 assert d.state.wait_risk(120)
 first = {"heavy": [m for m in ("numba", "llvmlite", "scipy", "rasterio") if m in sys.modules],
@@ -301,7 +301,7 @@ def test_a_worker_that_stops_is_named_at_once(tmp_path, scenario, monkeypatch):
     def no_waiting(seconds):
         raise AssertionError("waited for a worker that had answered before")
 
-    monkeypatch.setattr("dashboard.compute.time.sleep", no_waiting)
+    monkeypatch.setattr("skyrisk.dashboard.compute.time.sleep", no_waiting)
     state.r = state.r / 2  # the exposure is asked again: the panel says the worker has gone
     assert state.exposure is None and "compute worker" in state.message and state.message_level == "error"
 

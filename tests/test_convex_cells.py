@@ -1,4 +1,4 @@
-"""core.geometry.convex.convex_cell_areas against shapely, and its memory for polygons larger than the grid.
+"""skyrisk.geometry.convex.convex_cell_areas against shapely, and its memory for polygons larger than the grid.
 
 The kernel sizes its output from the polygon's bounding box; before the box was clipped to the
 grid, a plan across a continent over a city's 13 m cells asked numpy for hundreds of GiB (issue 22).
@@ -12,8 +12,8 @@ import pytest
 import shapely
 from shapely.geometry import Polygon
 
-from core.geometry.convex import _capacity, convex_cell_areas
-from core.geometry.rectangle import rectangle_corners
+from skyrisk.geometry.convex import _capacity, convex_cell_areas
+from skyrisk.geometry.rectangle import rectangle_corners
 from tests.oracles import cell_boxes
 
 X0, Y0, D, SHAPE = -1600.0, 1600.0, 13.0, (250, 250)

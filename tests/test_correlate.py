@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.exposure import DIRECT_TAPS, Correlator, disc_kernel, offset_kernel
+from skyrisk.exposure import DIRECT_TAPS, Correlator, disc_kernel, offset_kernel
 
 
 def direct(people, rows, cols, frac):

@@ -1,4 +1,4 @@
-"""The certified ε-cover (core.routing.cover) against the label-correcting oracle's exact frontier.
+"""The certified ε-cover (skyrisk.routing.cover) against the label-correcting oracle's exact frontier.
 
 On the seeded instances of tests/test_pareto.py (both weights) and several (ε, ε_l): every
 Pareto-optimal point of the oracle is covered by a returned route within the tolerances, the
@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from core.routing import certificate, certified_cover, lower_hull
+from skyrisk.routing import certificate, certified_cover, lower_hull
 
 from .test_pareto import N_RANDOM, assert_frontier_shape, assert_valid_route, random_instance
 
@@ -32,10 +32,10 @@ def covered(p, routes, eps, eps_l) -> bool:
 def test_cover_covers_the_oracle_frontier_and_its_certificate_holds(seed, weight, mode, monkeypatch):
     # Every way of searching an edge: one pass with completions, the default (a trial without
     # them first, which these small edges pass), and the previous direct search then warm start.
-    import core.routing.cover
+    import skyrisk.routing.cover
 
     if mode == "completions":
-        monkeypatch.setattr(core.routing.cover, "COVER_TRIAL_LABELS", 0)
+        monkeypatch.setattr(skyrisk.routing.cover, "COVER_TRIAL_LABELS", 0)
     completions = mode != "previous"
     graph, start, goal, s, t, want = random_instance(seed, weight=weight)
     hull = lower_hull(graph, start, goal)

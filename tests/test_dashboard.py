@@ -18,11 +18,11 @@ import numpy as np
 import pytest
 from traitlets import TraitError
 
-from core.exposure import path_exposure
-from core.flightplan import FlightPlan
-from core.scenarios import Scenario, default_scenario, get_scenario
-from dashboard.app import Dashboard
-from dashboard.state import MAX_UPLOAD_BYTES, REFINE_WARM_START, REFINED, AppState
+from skyrisk.exposure import path_exposure
+from skyrisk.flightplan import FlightPlan
+from skyrisk.scenarios import Scenario, default_scenario, get_scenario
+from skyrisk.dashboard.app import Dashboard
+from skyrisk.dashboard.state import MAX_UPLOAD_BYTES, REFINE_WARM_START, REFINED, AppState
 
 NOW = datetime.datetime.now(datetime.timezone.utc)
 TIMEOUT = 120  # seconds to wait for a background computation
@@ -31,7 +31,7 @@ TIMEOUT = 120  # seconds to wait for a background computation
 @pytest.fixture(scope="module")
 def small_city() -> Scenario:
     """50×50 cells of 13 m cut from the synthetic city: mapped, and its hull takes ~0.1 s."""
-    from core.scenarios import synthetic_city
+    from skyrisk.scenarios import synthetic_city
 
     grid = synthetic_city(seed=0)
     xmin, ymin, _, _ = grid.bounds
@@ -70,14 +70,14 @@ def decode_data_url(url: str) -> str:
 
 
 def test_state_imports_no_widget_library():
-    code = ("import sys, dashboard.state; bad = [m for m in sys.modules if m.split('.')[0] in "
+    code = ("import sys, skyrisk.dashboard.state; bad = [m for m in sys.modules if m.split('.')[0] in "
             "('ipywidgets', 'ipyleaflet', 'bqplot', 'IPython')]; assert not bad, bad")
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
 def test_the_first_render_imports_no_matplotlib():
-    # Its two colour maps are dashboard._colormaps (kernel start-up: issue 12).
-    code = ("import sys; from dashboard.app import Dashboard; Dashboard.demo(offline=True).state.wait_risk(120); "
+    # Its two colour maps are skyrisk.dashboard._colormaps (kernel start-up: issue 12).
+    code = ("import sys; from skyrisk.dashboard.app import Dashboard; Dashboard.demo(offline=True).state.wait_risk(120); "
             "assert 'matplotlib' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True)
 
@@ -87,7 +87,7 @@ def test_colour_maps_are_matplotlib_s(name):
     import matplotlib
     from matplotlib.colors import LogNorm
 
-    from dashboard._colormaps import COLORMAPS, log_norm
+    from skyrisk.dashboard._colormaps import COLORMAPS, log_norm
 
     rng = np.random.default_rng(0)
     values = np.concatenate([rng.lognormal(3.0, 3.0, 20_000), [0.0, -1.0, np.nan, np.inf, 0.7, 2e4]])
@@ -144,7 +144,7 @@ def test_inputs_are_validated_with_clear_messages(paper, name, value, match):
 
 
 def test_r_from_vehicle(small_city):
-    import core.models.impact as descent
+    import skyrisk.models.impact as descent
     s = AppState(small_city)
     d = Dashboard(state=s)
     s.vehicle = "heavy_multirotor"
@@ -245,7 +245,7 @@ def test_selecting_a_route_updates_label_map_and_download(small_city):
     np.testing.assert_allclose(plan.to_metric(epsg=small_city.grid.crs).xy, route.vertices, atol=1e-6)
     assert all(p.alt == s.altitude for p in plan.points)
     # the same route for the operators' tools: a QGC mission that takes off and lands, read back
-    from core.flightplan.formats import read_plan_bytes
+    from skyrisk.flightplan.formats import read_plan_bytes
 
     html_text = d.controls_view.download_geojson.value
     assert "QGroundControl .plan" in html_text and "Google Earth KML" in html_text
@@ -318,11 +318,11 @@ def test_weight_control_switches_what_the_search_counts(small_city):
 
 
 def test_graph_is_built_once_per_scenario_and_sigma(monkeypatch, paper):
-    import core.routing
+    import skyrisk.routing
 
     calls = []
-    real = core.routing.build_graph
-    monkeypatch.setattr(core.routing, "build_graph", lambda *a, **k: calls.append(a[1:]) or real(*a, **k))
+    real = skyrisk.routing.build_graph
+    monkeypatch.setattr(skyrisk.routing, "build_graph", lambda *a, **k: calls.append(a[1:]) or real(*a, **k))
     s = AppState(paper)
     computed(s)
     s.r = 30.0
@@ -336,7 +336,7 @@ def test_graph_is_built_once_per_scenario_and_sigma(monkeypatch, paper):
 
 
 def test_refine_replaces_part_of_the_hull_by_the_exact_frontier(small_city):
-    from core.routing import build_graph, exact_frontier
+    from skyrisk.routing import build_graph, exact_frontier
 
     d = Dashboard(small_city)
     s = d.state
@@ -381,24 +381,24 @@ def test_refine_replaces_part_of_the_hull_by_the_exact_frontier(small_city):
 
 
 def test_refine_warm_starts_when_the_direct_search_is_too_large(small_city, monkeypatch):
-    import core.routing.exact
-    import core.routing.frontier
-    import core.routing.workflow
+    import skyrisk.routing.exact
+    import skyrisk.routing.frontier
+    import skyrisk.routing.workflow
 
-    real = core.routing.exact.exact_frontier
+    real = skyrisk.routing.exact.exact_frontier
     calls = []
 
     def exact_frontier(*args, **kwargs):
         if "progress" in kwargs:  # the dashboard's calls (the passes of a warm start come through here too)
             calls.append(kwargs.get("warm_start", ()))
             if not kwargs.get("warm_start"):
-                raise core.routing.frontier.LabelBudgetExceeded("max_labels: the search needs more than 10 labels; raise max_labels")
+                raise skyrisk.routing.frontier.LabelBudgetExceeded("max_labels: the search needs more than 10 labels; raise max_labels")
         return real(*args, **kwargs)
 
     s = computed(AppState(small_city))
     hull = s.frontier
     s.selected_route = k = len(hull.routes) // 2
-    monkeypatch.setattr(core.routing.workflow, "exact_frontier", exact_frontier)  # where the refinement looks it up
+    monkeypatch.setattr(skyrisk.routing.workflow, "exact_frontier", exact_frontier)  # where the refinement looks it up
     s.refine_frontier().join(TIMEOUT)
     monkeypatch.undo()
     assert calls == [(), REFINE_WARM_START]
@@ -600,7 +600,7 @@ def test_offline_basemap(monkeypatch, small_city):
 
 
 def test_unexpected_errors_in_callbacks_are_one_line_messages(small_city):
-    from dashboard._guard import guarded
+    from skyrisk.dashboard._guard import guarded
 
     s = AppState(small_city)
 
@@ -647,7 +647,7 @@ def _block_xy(x, y):
 @pytest.fixture(scope="module")
 def block() -> Scenario:
     """1 km² of 10 m cells at 100 people/km², a 150 m block at 20,000 /km² on the straight line."""
-    from core.population import PopulationGrid
+    from skyrisk.population import PopulationGrid
 
     people = np.full((100, 100), 100.0 * BLOCK_CELL ** 2 / 1e6)
     people[43:58, 43:58] = 20_000.0 * BLOCK_CELL ** 2 / 1e6
@@ -664,7 +664,7 @@ def _block_state(block, **kwargs) -> AppState:
 
 
 def test_risk_table_follows_path_vehicle_and_threshold(block):
-    from core.assessment import DEFAULT_THRESHOLD_PER_FH
+    from skyrisk.assessment import DEFAULT_THRESHOLD_PER_FH
 
     assert AppState(block).threshold == DEFAULT_THRESHOLD_PER_FH
     s = _block_state(block)
@@ -679,7 +679,7 @@ def test_risk_table_follows_path_vehicle_and_threshold(block):
     assert s.wait_risk(TIMEOUT) and len(s.risk_table) == 4
     # The vehicle: another crash rate, mass and speed → other numbers.
     before = s.risk_totals["total_per_flight"]
-    other = next(v for v in __import__("core.models.vehicles", fromlist=["VEHICLES"]).VEHICLES if v != s.vehicle)
+    other = next(v for v in __import__("skyrisk.models.vehicles", fromlist=["VEHICLES"]).VEHICLES if v != s.vehicle)
     s.vehicle = other
     assert s.wait_risk(TIMEOUT)
     assert s.risk_totals["total_per_flight"] != before
@@ -727,7 +727,7 @@ def test_risk_table_cells_and_totals_are_addressable(block):
     """Browser tests find a segment's column by ``data-col`` and a total by ``data-total``."""
     import re
 
-    from dashboard.state import RISK_TABLE_COLUMNS
+    from skyrisk.dashboard.state import RISK_TABLE_COLUMNS
 
     d = Dashboard(state=_block_state(block), offline=True)
     s, v = d.state, d.risk_view
@@ -825,7 +825,7 @@ def test_replan_errors_and_stale_results_are_messages(block):
 
 
 def test_scenario_layers_on_the_map():
-    from dashboard.map_view import scenario_layers
+    from skyrisk.dashboard.map_view import scenario_layers
 
     d = Dashboard.demo()
     names = [layer.name for layer in d.map_view.scenario_layers]
@@ -845,7 +845,7 @@ def test_scenario_layers_on_the_map():
 
 
 def test_counts_agree_in_number(block):
-    from dashboard import _format as fmt
+    from skyrisk.dashboard import _format as fmt
 
     assert fmt.count(1, "segment") == "1 segment" and fmt.count(2, "segment") == "2 segments"
     assert fmt.count(0, "route") == "0 routes" and fmt.count(1_234, "route") == "1,234 routes"
@@ -862,7 +862,7 @@ def test_counts_agree_in_number(block):
 
 
 def test_risk_table_overflow_note_agrees_in_number(block):
-    from dashboard.risk_view import risk_table_html
+    from skyrisk.dashboard.risk_view import risk_table_html
 
     s = _block_state(block)
     assert "first 2 of 3 segments shown" in risk_table_html(s.risk_table, s.threshold, max_rows=2)
@@ -874,7 +874,7 @@ def test_risk_legend_rows_do_not_wrap(threshold):
     """The end tick (``1e-5`` for 1e-7) sits at ``left:100%``: without nowrap it breaks after its hyphen."""
     import re
 
-    from dashboard._risk_style import risk_legend_html
+    from skyrisk.dashboard._risk_style import risk_legend_html
 
     text = risk_legend_html(threshold)
     root = re.match(r'<div class="skyrisk-risk-legend" style="([^"]*)">', text)

@@ -17,12 +17,12 @@ import pytest
 import shapely
 from shapely.geometry import LineString, Point
 
-from core.crs import transformer
-from core.scenarios import Scenario
-from dashboard import ops
-from dashboard._risk_style import GEOZONE_COLOURS
-from dashboard.app import Dashboard
-from dashboard.state import MAX_GEOZONES_BYTES, AppState
+from skyrisk.crs import transformer
+from skyrisk.scenarios import Scenario
+from skyrisk.dashboard import ops
+from skyrisk.dashboard._risk_style import GEOZONE_COLOURS
+from skyrisk.dashboard.app import Dashboard
+from skyrisk.dashboard.state import MAX_GEOZONES_BYTES, AppState
 
 NOW = datetime.datetime.now(datetime.UTC)
 TIMEOUT = 120  # seconds to wait for a background computation
@@ -32,7 +32,7 @@ RADIUS = 90.0  # [m] of the prohibited circle
 @pytest.fixture(scope="module")
 def small_city() -> Scenario:
     """50×50 cells of 13 m cut from the synthetic city (as tests/test_dashboard.py's)."""
-    from core.scenarios import synthetic_city
+    from skyrisk.scenarios import synthetic_city
 
     grid = synthetic_city(seed=0)
     xmin, ymin, _, _ = grid.bounds
@@ -242,7 +242,7 @@ def test_a_bad_file_is_a_one_line_message_and_keeps_the_zones_before(small_city,
 
 
 def test_too_big_and_wrong_grids_are_refused(small_city):
-    from core.scenarios import get_scenario
+    from skyrisk.scenarios import get_scenario
 
     d = Dashboard(small_city, offline=True)
     s = d.state
@@ -273,7 +273,7 @@ def test_the_worker_routes_around_and_lists_the_zones_as_the_kernel_does(small_c
     # the numbers the kernel computes itself.
     import os
 
-    from dashboard.compute import WorkerCompute
+    from skyrisk.dashboard.compute import WorkerCompute
     from tests.test_compute_worker import start_worker
 
     socket_path = tmp_path / "w.sock"
@@ -298,9 +298,9 @@ def test_the_worker_routes_around_and_lists_the_zones_as_the_kernel_does(small_c
 
 
 def test_the_map_draws_at_most_its_bound_and_says_so(small_city):
-    from core.models.airspace.geozones import read_geozones
-    from dashboard._risk_style import geozone_legend_html
-    from dashboard.map_view import geozone_features
+    from skyrisk.models.airspace.geozones import read_geozones
+    from skyrisk.dashboard._risk_style import geozone_legend_html
+    from skyrisk.dashboard.map_view import geozone_features
 
     zones = read_geozones(_file(_zone(small_city), _zone(small_city, "TEST-2", "REQ_AUTHORISATION", 30.0,
                                                         (150.0, 0.0))))
@@ -312,10 +312,10 @@ def test_the_map_draws_at_most_its_bound_and_says_so(small_city):
 
 
 def test_the_risk_csv_carries_the_zones_while_they_are_loaded():
-    from dashboard.exports import risk_table_csv
+    from skyrisk.dashboard.exports import risk_table_csv
     import pandas as pd
 
-    from dashboard.exports import RISK_TABLE_COLUMNS
+    from skyrisk.dashboard.exports import RISK_TABLE_COLUMNS
 
     table = pd.DataFrame({c: [0, 1] if c == "segment" else [False, True] if c == "over_threshold" else [0.5, 1.5]
                           for c in RISK_TABLE_COLUMNS})

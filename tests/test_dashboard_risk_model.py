@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from traitlets import TraitError
 
-from core.assessment import assess
-from core.scenarios import default_scenario
-from dashboard.controls import ControlsView
-from dashboard.state import ZONES_PRESETS, AppState
+from skyrisk.assessment import assess
+from skyrisk.scenarios import default_scenario
+from skyrisk.dashboard.controls import ControlsView
+from skyrisk.dashboard.state import ZONES_PRESETS, AppState
 
 TIMEOUT = 120  # seconds to wait for a background computation
 

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-import core.models.impact as ds
-from core.models import VEHICLES, Vehicle
+import skyrisk.models.impact as ds
+from skyrisk.models import VEHICLES, Vehicle
 
 G = ds.STANDARD_GRAVITY
 RHO = ds.AIR_DENSITY
@@ -142,7 +142,7 @@ def test_ballistic_limits():
     assert ds.ballistic_fall_time(h, vt) == pytest.approx(math.sqrt(2 * h / G) * (1 + x / 6), rel=1e-13)
     assert ds.ballistic_impact_speed(h, vt) == pytest.approx(math.sqrt(2 * G * h) * (1 - x / 2), rel=1e-13)
     # large H: terminal speed, t ≈ H / v_T + (v_T/g)·ln 2, no overflow
-    # (at the highest valid altitude, core.ranges; g·H/v_T² ≈ 78,000)
+    # (at the highest valid altitude, skyrisk.ranges; g·H/v_T² ≈ 78,000)
     vt = 0.5
     t = ds.ballistic_fall_time(2e3, vt)
     assert math.isfinite(t)

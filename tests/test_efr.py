@@ -2,7 +2,7 @@
 
 import pytest
 
-from core.exposure import DEFAULT_MTBF_HOURS, expected_fatality_rate, exposed_per_crash
+from skyrisk.exposure import DEFAULT_MTBF_HOURS, expected_fatality_rate, exposed_per_crash
 
 
 def test_eq1_by_hand():

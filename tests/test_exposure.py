@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-import core.exposure.path as exposure
-from core.population import PopulationGrid
+import skyrisk.exposure.path as exposure
+from skyrisk.population import PopulationGrid
 
 from . import oracles
 from .conftest import random_grid, random_path, random_r

@@ -1,4 +1,4 @@
-"""The time weights of core.assessment.exposure_time against slow, obvious oracles.
+"""The time weights of skyrisk.assessment.exposure_time against slow, obvious oracles.
 
 * :func:`time_profiles`: ω's integral over any sub-interval of a segment is that sub-chord's share
   of the geodesic length, summed over 2,000 tiny geodesics (pyproj) — not only over the thirds
@@ -15,8 +15,8 @@ import pytest
 import shapely
 from shapely.geometry import Polygon, box
 
-from core.assessment.exposure_time import SegmentArea, axis_moments, time_profiles
-from core.crs import geod, transformer
+from skyrisk.assessment.exposure_time import SegmentArea, axis_moments, time_profiles
+from skyrisk.crs import geod, transformer
 
 
 def _geodesic_share(a, b, t0, t1, epsg, n=2000):

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from core.exposure import buffer_bound, path_weight
-from core.population import PopulationGrid
-from core.routing import (
+from skyrisk.exposure import buffer_bound, path_weight
+from skyrisk.population import PopulationGrid
+from skyrisk.routing import (
     build_graph,
     dense_areas,
     exact_frontier,
@@ -18,7 +18,7 @@ from core.routing import (
     smooth_route,
     winding_numbers,
 )
-from core.scenarios import paper_instance
+from skyrisk.scenarios import paper_instance
 
 
 def test_winding_numbers_by_hand():

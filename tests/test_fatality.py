@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from core.models import DALAMAGKIDIS_2008, FATALITY_MODELS, fatality_probability
+from skyrisk.models import DALAMAGKIDIS_2008, FATALITY_MODELS, fatality_probability
 
 ALPHA, BETA = 1e6, 100.0
 
@@ -38,7 +38,7 @@ def test_fifty_percent_at_alpha_only_in_the_cited_form():
 
 
 def test_paper_drone_at_50m():
-    # E = 597.0 J from core.models.impact for Table III's drone at 50 m (tests/test_descent.py)
+    # E = 597.0 J from skyrisk.models.impact for Table III's drone at 50 m (tests/test_descent.py)
     assert fatality_probability(597.0136, 0.5) == pytest.approx(0.02385, abs=1e-5)
 
 

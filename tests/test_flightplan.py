@@ -10,7 +10,7 @@ import numpy as np
 import pyproj
 import pytest
 
-from core.flightplan import DEFAULT_MAX_BYTES, SCHEMA, FlightPlan, MetricPlan, Segment, Waypoint
+from skyrisk.flightplan import DEFAULT_MAX_BYTES, SCHEMA, FlightPlan, MetricPlan, Segment, Waypoint
 
 GEOD = pyproj.Geod(ellps="WGS84")
 A = 6378137.0  # WGS 84 semi-major axis [m]: on the equator a geodesic of Δλ rad is A·Δλ long

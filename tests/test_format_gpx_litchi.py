@@ -12,8 +12,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from core.flightplan.formats import PlanFileError, ReadOptions, WriteOptions, gpx, litchi, read_plan, write_plan
-from core.flightplan.plan import FlightPlan, Waypoint
+from skyrisk.flightplan.formats import PlanFileError, ReadOptions, WriteOptions, gpx, litchi, read_plan, write_plan
+from skyrisk.flightplan.plan import FlightPlan, Waypoint
 
 GPX_HEAD = '<?xml version="1.0"?>\n<gpx version="1.1" creator="test" xmlns="http://www.topografix.com/GPX/1/1">\n'
 

@@ -1,4 +1,4 @@
-"""KML / KMZ and DJI WPML flight plans: core.flightplan.formats.kml and .wpml.
+"""KML / KMZ and DJI WPML flight plans: skyrisk.flightplan.formats.kml and .wpml.
 
 Round trips (positions within 1e-7 deg, heights 1 cm, speeds 1 mm/s; these writers are exact), the
 rules of each module docstring (which path is flown, altitudeMode / executeHeightMode, speeds,
@@ -25,7 +25,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from core.flightplan.formats import (
+from skyrisk.flightplan.formats import (
     PlanFileError,
     ReadOptions,
     WriteOptions,
@@ -35,7 +35,7 @@ from core.flightplan.formats import (
     read_plan_bytes,
     write_plan,
 )
-from core.flightplan.plan import FlightPlan, Waypoint
+from skyrisk.flightplan.plan import FlightPlan, Waypoint
 
 KML_NS = "http://www.opengis.net/kml/2.2"
 GX_NS = "http://www.google.com/kml/ext/2.2"
@@ -393,7 +393,7 @@ def test_kml_refuses_entities_malformed_xml_and_other_roots():
 
 def test_kml_refuses_more_points_than_max_points_before_building_them():
     # the third point is bad: refused for the count first, so no point was built
-    from core.flightplan.geojson import KeywordError
+    from skyrisk.flightplan.geojson import KeywordError
 
     with pytest.raises(KeywordError, match=r"has 3 points, more than the bound of 2.*max_points="):
         read_kml(kml_doc(line_placemark("1,2,10 1.01,2,10 181,2,10")), ReadOptions(speed=5.0, max_points=2))
@@ -431,7 +431,7 @@ def test_kmz_holding_wpmz_is_refused_with_advice():
 
 
 def test_kmz_member_bigger_than_the_bound_is_refused_before_inflating(monkeypatch):
-    from core.flightplan import formats
+    from skyrisk.flightplan import formats
 
     data = zipped({"doc.kml": kml_doc(line_placemark("1,2,10 1.01,2,10")) + b" " * 5000})
     monkeypatch.setattr(formats, "MAX_PLAN_BYTES", 4096)

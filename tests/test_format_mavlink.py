@@ -1,5 +1,5 @@
 """QGroundControl .plan and MAVLink waypoint text (QGC WPL 110): every rule of
-core.flightplan.formats.mission, qgc and wpl, the real files, round trips, and cross-checks against
+skyrisk.flightplan.formats.mission, qgc and wpl, the real files, round trips, and cross-checks against
 pymavlink's own loader (WPL) and a plain json reading (QGC)."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from core.flightplan.formats import (
+from skyrisk.flightplan.formats import (
     PlanFileError,
     ReadOptions,
     Terrain,
@@ -22,7 +22,7 @@ from core.flightplan.formats import (
     read_plan,
     read_plan_bytes,
 )
-from core.flightplan.plan import FlightPlan, Waypoint
+from skyrisk.flightplan.plan import FlightPlan, Waypoint
 
 HOME = (8.545594, 47.397742)  # lon, lat of QGC's simple square
 
@@ -316,7 +316,7 @@ def test_do_jump_for_ever_and_to_nowhere_are_refused():
 
 
 def test_points_are_bounded_while_flying(monkeypatch):
-    from core.flightplan.geojson import KeywordError
+    from skyrisk.flightplan.geojson import KeywordError
 
     with pytest.raises(KeywordError, match=r"m\.plan has more than 4 points \(at item 2.*max_points="):
         read_qgc(jump_mission(), unroll_jumps=True, max_points=4)
@@ -419,7 +419,7 @@ def test_geofence_and_rally_points():
     (k1, poly), (k2, circle) = pf.geofence
     assert k1 == "inclusion" and poly.contains(Point(8.55, 47.40))
     assert k2 == "exclusion" and len(circle.exterior.coords) == 129
-    from core.crs import geod
+    from skyrisk.crs import geod
 
     lon, lat = np.array(circle.exterior.coords).T
     _, _, dist = geod().inv(np.full(lon.size, 8.55), np.full(lon.size, 47.40), lon, lat)

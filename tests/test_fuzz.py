@@ -1,13 +1,13 @@
 """Fuzzing the readers: whatever a file holds, only the project's documented errors escape.
 
 Every reader of user files is fed documents that hypothesis chooses: the path reader
-(:func:`core.flightplan.geojson.read_linestring`, then :func:`core.flightplan.geojson.to_grid_crs`), the flight-plan
-reader (:meth:`core.flightplan.plan.FlightPlan.read`, and ``from_geojson`` on uploaded bytes) and every
-grid loader of :mod:`core.population.io` (GeoTIFF, vector grid, SSB CSV, class image, ``from_array``,
+(:func:`skyrisk.flightplan.geojson.read_linestring`, then :func:`skyrisk.flightplan.geojson.to_grid_crs`), the flight-plan
+reader (:meth:`skyrisk.flightplan.plan.FlightPlan.read`, and ``from_geojson`` on uploaded bytes) and every
+grid loader of :mod:`skyrisk.population.io` (GeoTIFF, vector grid, SSB CSV, class image, ``from_array``,
 and ``load``'s dispatch on each kind of file). The documents are near-valid files with members of
 the wrong kind, extreme numbers (integers beyond the float range, 1e308, subnormals, NaN
 tokens), deep nesting, broken text and bytes. A reader may accept a document or raise
-:class:`ValueError` (its documented subclass :class:`core.population.io._common.GridFileError` included);
+:class:`ValueError` (its documented subclass :class:`skyrisk.population.io._common.GridFileError` included);
 anything else — TypeError, KeyError, IndexError, OverflowError, RecursionError,
 ZeroDivisionError, MemoryError, a GDAL, PROJ or Pillow exception — fails the test.
 
@@ -35,8 +35,8 @@ import pytest
 from hypothesis import HealthCheck, given, note, settings
 from hypothesis import strategies as st
 
-from core.flightplan import FlightPlan, read_linestring, to_grid_crs
-from core.population import (
+from skyrisk.flightplan import FlightPlan, read_linestring, to_grid_crs
+from skyrisk.population import (
     PAPER_DENSITY_CLASSES,
     PopulationGrid,
     from_array,

@@ -1,4 +1,4 @@
-"""The path reader (core.flightplan.geojson): the broken files of issue 12, each one clear ValueError that
+"""The path reader (skyrisk.flightplan.geojson): the broken files of issue 12, each one clear ValueError that
 names the file and the member; and the CRS rule (a Web Mercator path is reprojected, so its length
 is the ground length)."""
 
@@ -11,8 +11,8 @@ import numpy as np
 import pyproj
 import pytest
 
-from core.cli import main
-from core.flightplan import LONLAT, crs_of_geojson, parse_json, read_linestring, to_grid_crs
+from skyrisk.cli import main
+from skyrisk.flightplan import LONLAT, crs_of_geojson, parse_json, read_linestring, to_grid_crs
 
 LINE = {"type": "LineString", "coordinates": [[18.0, 59.3], [18.01, 59.31]]}
 

@@ -11,10 +11,10 @@ import pytest
 import shapely
 from shapely.geometry import LineString, Point
 
-from core.cli import main
-from core.crs import transformer
-from core.flightplan import FlightPlan
-from core.scenarios import get_scenario
+from skyrisk.cli import main
+from skyrisk.crs import transformer
+from skyrisk.flightplan import FlightPlan
+from skyrisk.scenarios import get_scenario
 
 
 def run(capsys, *argv):

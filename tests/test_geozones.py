@@ -1,4 +1,4 @@
-"""U-space geozones (core.models.airspace.geozones): ED-269 and ED-318 in, the zones a plan meets out.
+"""U-space geozones (skyrisk.models.airspace.geozones): ED-269 and ED-318 in, the zones a plan meets out.
 
 Fixtures: the real ED-269 sample of InterUSS (``../shared/data/formats/interuss_ed269_sample.json``),
 and small files written here for each rule of the module docstring. The independent reader is the
@@ -20,9 +20,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point, box
 
-from core.crs import geod, transformer, utm_epsg_for
-from core.flightplan.plan import FlightPlan, Waypoint
-from core.models.airspace.geozones import (
+from skyrisk.crs import geod, transformer, utm_epsg_for
+from skyrisk.flightplan.plan import FlightPlan, Waypoint
+from skyrisk.models.airspace.geozones import (
     CEILING_SENTINEL,
     CIRCLE_VERTICES,
     WEEKDAYS,
@@ -778,8 +778,8 @@ def test_no_fly_polygons_select_by_restriction_height_time_and_bounds():
 
 
 def test_no_fly_polygons_rasterise_onto_a_grid():
-    from core.population import PopulationGrid
-    from core.routing import rasterise_no_fly
+    from skyrisk.population import PopulationGrid
+    from skyrisk.routing import rasterise_no_fly
 
     epsg = utm_epsg_for(7.0, 46.0)
     cx, cy = transformer("OGC:CRS84", f"EPSG:{epsg}").transform(7.0, 46.0)

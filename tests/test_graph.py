@@ -7,8 +7,8 @@ import pytest
 from shapely import affinity
 from shapely.geometry import Point, Polygon, box
 
-from core.population import PopulationGrid
-from core.routing import NO_FLY_MODES, build_graph, rasterise_no_fly
+from skyrisk.population import PopulationGrid
+from skyrisk.routing import NO_FLY_MODES, build_graph, rasterise_no_fly
 
 X0, Y0 = 500_000.0, 6_500_000.0
 D = 10.0
@@ -32,7 +32,7 @@ def _every_cell(grid, polygons):
 
 def _polygons():
     return [
-        Point(X0 + 123.4, Y0 - 87.6).buffer(41.3, quad_segs=32),  # as core.assessment.obstacles' circles
+        Point(X0 + 123.4, Y0 - 87.6).buffer(41.3, quad_segs=32),  # as skyrisk.assessment.obstacles' circles
         affinity.rotate(box(X0 + 200, Y0 - 260, X0 + 330, Y0 - 230), 27.0),
         box(X0 + 50.0, Y0 - 250.0, X0 + 90.0, Y0 - 200.0),  # edges on cell lines
         Polygon(  # a hole
@@ -91,7 +91,7 @@ def test_with_no_fly_equals_building_with_both(mode, weight):
 
 
 def test_merge_collinear_keeps_turns_and_reversals_only():
-    from core.geometry import merge_collinear
+    from skyrisk.geometry import merge_collinear
 
     xy = [(0, 0), (1, 1), (2, 2), (2, 3), (2, 5), (2, 4), (0, 4)]
     np.testing.assert_array_equal(merge_collinear(xy), [(0, 0), (2, 2), (2, 5), (2, 4), (0, 4)])
@@ -111,7 +111,7 @@ def test_merge_collinear_keeps_turns_and_reversals_only():
 @pytest.mark.parametrize("weight", ["buffer", "rectangle"])
 def test_each_offset_weighs_as_its_own_correlation(weight):
     # build_graph correlates one offset of each reversed pair and shifts it for the other.
-    from core.exposure import offset_edge_weights
+    from skyrisk.exposure import offset_edge_weights
 
     grid = _grid(3)
     graph = build_graph(grid, 11.0, 3 * D, weight=weight)
@@ -125,7 +125,7 @@ def test_each_offset_weighs_as_its_own_correlation(weight):
 def test_work_is_bounded_by_the_grid_before_anything_is_allocated():
     # r and σ at most the grid's larger side; a σ whose weights would not fit is refused with
     # the memory it would need (r = 1e6 m or σ = 1e5 m once allocated tens of GiB or hung).
-    from core.routing import MAX_GRAPH_BYTES, graph_bytes
+    from skyrisk.routing import MAX_GRAPH_BYTES, graph_bytes
 
     grid = PopulationGrid(np.ones((300, 200)), 0.0, 3000.0, 10.0, None)
     assert grid.extent_m == 3000.0 and grid.reach_m == 3000.0

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.crs import check_metric_crs, utm_epsg_for
-from core.population import PopulationGrid
-from core.scenarios import DENSITY_CLASSES, paper_instance, synthetic_city
+from skyrisk.crs import check_metric_crs, utm_epsg_for
+from skyrisk.population import PopulationGrid
+from skyrisk.scenarios import DENSITY_CLASSES, paper_instance, synthetic_city
 
 
 def make(people=None, **kw):

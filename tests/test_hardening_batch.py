@@ -1,6 +1,6 @@
 """skyrisk batch hardened (issue 22): no lost file, no mixed results, no unbounded work.
 
-* A result carries a marker (``core.batch.provenance``); a batch never writes over a file without
+* A result carries a marker (``skyrisk.batch.provenance``); a batch never writes over a file without
   one, and a resume whose inputs differ (grid, no-fly areas, parameters, a pair id's
   coordinates) is refused, saying what differs.
 * ``out`` is checked before any work: not an input, its folder exists and can be written.
@@ -8,7 +8,7 @@
 * ``--scheduler`` fails within 10 s, in one line, where no Dask scheduler answers.
 * A ``MemoryError`` in the command ends as a one-line ValueError with what it was doing.
 
-Most tests replace :func:`core.batch.window.solve_pair` by a counting stand-in (``fake``), so
+Most tests replace :func:`skyrisk.batch.window.solve_pair` by a counting stand-in (``fake``), so
 that what is tested — which pairs are computed, what is written and refused — runs in
 milliseconds; a few run the real solver on the synthetic city.
 """
@@ -30,11 +30,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import core.batch.run as batch_run
-from core import PopulationGrid, synthetic_city
-from core.batch import add_batch_parser, batch_command, grid_source, read_results, run_pairs
-from core.batch.provenance import MARKER_KEY, read_marker
-from core.batch.scheduler import connect_scheduler, probe_scheduler
+import skyrisk.batch.run as batch_run
+from skyrisk import PopulationGrid, synthetic_city
+from skyrisk.batch import add_batch_parser, batch_command, grid_source, read_results, run_pairs
+from skyrisk.batch.provenance import MARKER_KEY, read_marker
+from skyrisk.batch.scheduler import connect_scheduler, probe_scheduler
 
 # --- helpers ---------------------------------------------------------------------------------------
 
@@ -616,7 +616,7 @@ def test_a_memory_error_in_the_command_is_a_one_line_value_error(tmp_path, monke
     args = cli(["--grid", grid, "--r", 30, "--sigma", 20, "--pairs", pairs, "--out", tmp_path / "r.parquet"])
     with pytest.raises(ValueError, match=rf"^out of memory while reading --pairs '{pairs}' \(0.0 MiB\); free memory"):
         batch_command(args)
-    from core.cli import main
+    from skyrisk.cli import main
 
     monkeypatch.setattr(sys, "argv", ["skyrisk"])
     status = main(["batch", "--grid", str(grid), "--r", "30", "--sigma", "20", "--pairs", str(pairs),
@@ -625,8 +625,8 @@ def test_a_memory_error_in_the_command_is_a_one_line_value_error(tmp_path, monke
 
 
 def test_printed_pair_ids_have_their_control_characters_escaped():
-    import core.batch.cli as batch_cli
-    from core.validate import printable
+    import skyrisk.batch.cli as batch_cli
+    from skyrisk.validate import printable
 
     assert batch_cli.printable is printable  # the batch prints ids and errors through it
     assert printable("a\x1b[2Jb\nskyrisk: error: forged") == "a\\x1b[2Jb\\nskyrisk: error: forged"

@@ -18,10 +18,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import core.routing.exact as exact
-from core.population import PopulationGrid
-from core.routing import LabelBudgetExceeded, build_graph, exact_frontier, pareto_frontier
-from core.routing.exact import DEFAULT_MAX_LABELS, LABEL_BYTES, LabelMemoryError
+import skyrisk.routing.exact as exact
+from skyrisk.population import PopulationGrid
+from skyrisk.routing import LabelBudgetExceeded, build_graph, exact_frontier, pareto_frontier
+from skyrisk.routing.exact import DEFAULT_MAX_LABELS, LABEL_BYTES, LabelMemoryError
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -192,9 +192,9 @@ def test_under_an_address_space_limit_a_small_search_runs():
     code = textwrap.dedent("""
         import json, resource
         import numpy as np
-        from core.population import PopulationGrid
-        from core.routing import build_graph, exact_frontier
-        from core.routing.exact import LabelMemoryError
+        from skyrisk.population import PopulationGrid
+        from skyrisk.routing import build_graph, exact_frontier
+        from skyrisk.routing.exact import LabelMemoryError
         rng = np.random.default_rng(22)
         people = rng.gamma(0.5, 30.0, (24, 24)) * (rng.random((24, 24)) > 0.4)
         graph = build_graph(PopulationGrid(people, x0=0.0, y0=2400.0, cell_size=100.0, crs=None), 120.0, 200.0)
@@ -224,7 +224,7 @@ def test_under_an_address_space_limit_a_small_search_runs():
 
 def test_cli_max_labels_is_one_line_naming_the_option(capsys):
     """skyrisk pareto --method exact --max-labels N: the bound in the command's own words."""
-    from core.cli import main
+    from skyrisk.cli import main
 
     status = main(["pareto", "--scenario", "paper-instance", "--method", "exact", "--max-labels", "50"])
     err = capsys.readouterr().err

@@ -28,11 +28,11 @@ from PIL import Image
 from rasterio.transform import Affine
 from shapely.geometry import box
 
-from core import cli
-from core.batch.sources import GeoTiffSource, grid_source
-from core.population import from_array, load, load_class_image, load_geotiff, load_ssb_csv, load_vector_grid
-from core.population.io import MAX_WARP_CELLS, GridSizeError, RasterBandError
-from core.ranges import PHYSICAL_RANGES
+from skyrisk import cli
+from skyrisk.batch.sources import GeoTiffSource, grid_source
+from skyrisk.population import from_array, load, load_class_image, load_geotiff, load_ssb_csv, load_vector_grid
+from skyrisk.population.io import MAX_WARP_CELLS, GridSizeError, RasterBandError
+from skyrisk.ranges import PHYSICAL_RANGES
 
 X0, Y0, D = 565_000.0, 6_496_000.0, 100.0  # SWEREF99 TM, Norrköping
 BOUND = PHYSICAL_RANGES["persons_per_area"].high  # [persons/m²]

@@ -14,9 +14,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from core.cli import _MAX_EXTENT_DEFAULT_M, _MAX_POINTS_DEFAULT, _MAX_VERTICES_DEFAULT, _OPTION_OF_KEYWORD, main
-from core.flightplan.geojson import DEFAULT_MAX_PATH_VERTICES, KeywordError, read_linestring
-from core.flightplan.plan import (
+from skyrisk.cli import _MAX_EXTENT_DEFAULT_M, _MAX_POINTS_DEFAULT, _MAX_VERTICES_DEFAULT, _OPTION_OF_KEYWORD, main
+from skyrisk.flightplan.geojson import DEFAULT_MAX_PATH_VERTICES, KeywordError, read_linestring
+from skyrisk.flightplan.plan import (
     DEFAULT_MAX_EXTENT_M,
     DEFAULT_MAX_POINTS,
     MAX_DURATION_S,
@@ -26,7 +26,7 @@ from core.flightplan.plan import (
     FlightPlan,
     Waypoint,
 )
-from core.validate import printable
+from skyrisk.validate import printable
 
 from .conftest import random_grid, random_path
 from .oracles import buffer_cell_areas_shapely
@@ -58,7 +58,7 @@ def east(metres: float, lon: float = LON, lat: float = LAT) -> list[float]:
 @pytest.fixture(scope="module")
 def city():
     """The default scenario and lon/lat of three points across its grid."""
-    from core.scenarios import default_scenario
+    from skyrisk.scenarios import default_scenario
 
     sc = default_scenario()
     tr = pyproj.Transformer.from_crs(sc.grid.crs, 4326, always_xy=True)
@@ -307,7 +307,7 @@ def test_exposure_bounds_the_path_s_vertices(tmp_path, capsys):
 
 @pytest.mark.parametrize("seed", range(12))
 def test_the_buffer_bound_holds_at_the_smallest_accepted_r(seed):
-    from core.exposure.path import buffer_bound, minimum_r, union_exposure
+    from skyrisk.exposure.path import buffer_bound, minimum_r, union_exposure
 
     rng = np.random.default_rng(22_000 + seed)
     grid = random_grid(rng, max_cells=8)
@@ -380,12 +380,12 @@ def test_an_error_quoting_a_file_is_one_escaped_line(city, tmp_path, capsys):
 
 
 def test_memory_error_is_one_line(monkeypatch, capsys):
-    import core.cli
+    import skyrisk.cli
 
     def exhausted(args):
         raise MemoryError("Unable to allocate 115. GiB for an array with shape (15412263000,) and data type int64")
 
-    monkeypatch.setattr(core.cli, "_cmd_vehicles", exhausted)
+    monkeypatch.setattr(skyrisk.cli, "_cmd_vehicles", exhausted)
     status, out, err = run(capsys, "vehicles")
     assert status == 1 and out == "" and err.count("\n") == 1
     assert err.startswith("skyrisk vehicles: error: out of memory (Unable to allocate 115. GiB")
@@ -395,7 +395,7 @@ def test_memory_error_is_one_line(monkeypatch, capsys):
 
 
 def test_every_remedy_option_exists_in_the_command_that_raises_it():
-    from core.cli import _parser
+    from skyrisk.cli import _parser
 
     sub = next(a for a in _parser()._actions if a.dest == "command")
     flags = {name: {s for a in p._actions for s in a.option_strings} for name, p in sub.choices.items()}
@@ -421,18 +421,18 @@ def test_to_metric_names_its_epsg_argument_not_a_crs_in_words():
 
 
 def test_the_cli_drops_a_remedy_naming_a_keyword_it_has_no_option_for(monkeypatch, capsys):
-    import core.cli
+    import skyrisk.cli
 
     def refused(args):
         raise KeywordError("the plan is off scale", "epsg", "pass {option}32637")
 
-    monkeypatch.setattr(core.cli, "_cmd_vehicles", refused)
+    monkeypatch.setattr(skyrisk.cli, "_cmd_vehicles", refused)
     status, out, err = run(capsys, "vehicles")
     assert status == 2 and err == "skyrisk vehicles: error: the plan is off scale\n"
 
 
 def test_a_path_file_too_big_for_max_vertices_is_refused_unparsed(tmp_path, monkeypatch):
-    import core.flightplan.geojson as geojson
+    import skyrisk.flightplan.geojson as geojson
 
     line = {"type": "LineString", "coordinates": [[16.0, 58.0], [16.001, 58.0]]}
     path = tmp_path / "padded.geojson"

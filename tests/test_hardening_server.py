@@ -8,7 +8,7 @@
   minute" (HTTP 503, ``Retry-After``) and no kernel.
 
 The server is ``make app`` itself (tests.browser_support.MakeAppServer) with its defaults but
-MAX_KERNELS = 2 and a short FILL_DELAY; the unit tests drive dashboard.serve's kernel manager
+MAX_KERNELS = 2 and a short FILL_DELAY; the unit tests drive skyrisk.dashboard.serve's kernel manager
 with stand-in kernels.
 """
 
@@ -33,7 +33,7 @@ TIMEOUT = 180  # s: a hang guard for one page (a cold kernel runs the notebook)
 
 
 def _manager(**traits):
-    from dashboard.serve import SkyriskKernelManager
+    from skyrisk.dashboard.serve import SkyriskKernelManager
 
     return SkyriskKernelManager(**traits)
 
@@ -120,7 +120,7 @@ def test_a_connection_is_remembered_until_the_kernel_goes():
 def test_a_visitor_kernel_beyond_the_cap_is_refused_by_start_kernel_too():
     import asyncio
 
-    from dashboard.serve import ServerFull
+    from skyrisk.dashboard.serve import ServerFull
 
     km = _manager(max_kernels=1)
     km._kernels = {"a": _kernel(1)}
@@ -137,7 +137,7 @@ def test_a_visitor_kernel_beyond_the_cap_is_refused_by_start_kernel_too():
 
 
 def test_the_full_page_says_so_and_retries():
-    from dashboard.serve import FULL_PAGE, RETRY_AFTER
+    from skyrisk.dashboard.serve import FULL_PAGE, RETRY_AFTER
 
     page = FULL_PAGE.format(kernels=8, retry=RETRY_AFTER)
     assert "The server is full, try again in a minute" in page

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-import core.scenarios.helsinki as helsinki
-from core.models import ZONE_CLASSES
+import skyrisk.scenarios.helsinki as helsinki
+from skyrisk.models import ZONE_CLASSES
 
 HSY_FILE = "helsinki_hsy_250m_2020.gpkg"
 
@@ -19,14 +19,14 @@ def parts(request):
 
 
 def test_scenario_builds_offline_without_shared_data(monkeypatch):
-    import core.population.io.dispatch
-    import core.population.io.vector
+    import skyrisk.population.io.dispatch
+    import skyrisk.population.io.vector
 
     def refuse(*args, **kwargs):
         raise AssertionError("the Helsinki scenario must not read a population file")
 
-    monkeypatch.setattr(core.population.io.vector, "load_vector_grid", refuse)
-    monkeypatch.setattr(core.population.io.dispatch, "load", refuse)
+    monkeypatch.setattr(skyrisk.population.io.vector, "load_vector_grid", refuse)
+    monkeypatch.setattr(skyrisk.population.io.dispatch, "load", refuse)
     s = helsinki.helsinki_scenario()
     assert s.name == "helsinki"
     assert s.grid.crs == helsinki.CRS and s.grid.cell_size == helsinki.CELL_SIZE

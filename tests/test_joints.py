@@ -1,8 +1,8 @@
 """Ground risk areas that meet at a vertex count each point of the ground once per pass (issue 21).
 
 The oracle is shapely's flat-capped, mitre-joined buffer of the polyline: the union of the mitred
-quadrilaterals of :func:`core.models.ground_risk.ground_risk_quadrilateral` must be it, with no
-overlap between them; and :func:`core.assessment.risk.assess` must count the people under it,
+quadrilaterals of :func:`skyrisk.models.ground_risk.ground_risk_quadrilateral` must be it, with no
+overlap between them; and :func:`skyrisk.assessment.risk.assess` must count the people under it,
 cell by cell (shapely intersection areas), where the paper's rectangles (``joints="su2022"``)
 count the inner corner of a turn twice.
 """
@@ -14,12 +14,12 @@ import pytest
 import shapely
 from shapely.geometry import LineString, Polygon
 
-from core.assessment.layers import Layers
-from core.assessment.model import RiskModel
-from core.assessment.risk import assess
-from core.flightplan.plan import FlightPlan
-from core.models.ground_risk import ground_risk_parameters, ground_risk_quadrilateral, mitre_joints
-from core.population.grid import PopulationGrid
+from skyrisk.assessment.layers import Layers
+from skyrisk.assessment.model import RiskModel
+from skyrisk.assessment.risk import assess
+from skyrisk.flightplan.plan import FlightPlan
+from skyrisk.models.ground_risk import ground_risk_parameters, ground_risk_quadrilateral, mitre_joints
+from skyrisk.population.grid import PopulationGrid
 
 EPSG = 3006
 X0, Y0 = 500000.0, 6500000.0

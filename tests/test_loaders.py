@@ -1,4 +1,4 @@
-"""Tests of core.population.io (and the batched rasteriser it uses from core.geometry.convex).
+"""Tests of skyrisk.population.io (and the batched rasteriser it uses from skyrisk.geometry.convex).
 
 Small files are written into tmp_path by each test; the real grids in ../shared/data are read
 by the tests marked ``shared_data`` and skipped when that folder is absent.
@@ -18,8 +18,8 @@ from PIL import Image
 from rasterio.transform import Affine
 from shapely.geometry import Polygon, box
 
-from core.geometry import rasterise_convex_polygons
-from core.population import (
+from skyrisk.geometry import rasterise_convex_polygons
+from skyrisk.population import (
     PAPER_DENSITY_CLASSES,
     PAPER_PERSONS_PER_WEIGHT,
     PAPER_PIXEL_SIZE,
@@ -495,7 +495,7 @@ def test_web_mercator_geotiff_is_warped_onto_utm(tmp_path, caplog):
     merc = pyproj.Transformer.from_crs(4326, 3857, always_xy=True)
     x0, y0 = merc.transform(18.0, 59.3)
     path = write_tif(tmp_path / "m.tif", counts, from_origin(x0, y0, 200.0, 200.0), "EPSG:3857")
-    with caplog.at_level("WARNING", logger="core.population"):
+    with caplog.at_level("WARNING", logger="skyrisk.population"):
         grid = load_geotiff(path)
     assert grid.crs == 32634 and "Web Mercator" in caplog.text
     assert grid.total == pytest.approx(counts.sum(), rel=1e-12)
@@ -516,7 +516,7 @@ def test_off_scale_projected_geotiff_is_warped(tmp_path, people_3x4, caplog):
     merc = pyproj.Transformer.from_crs(4326, 3395, always_xy=True)
     x0, y0 = merc.transform(18.0, 59.3)
     path = write_tif(tmp_path / "w.tif", people_3x4, from_origin(x0, y0, 200.0, 200.0), "EPSG:3395")
-    with caplog.at_level("WARNING", logger="core.population"):
+    with caplog.at_level("WARNING", logger="skyrisk.population"):
         grid = load_geotiff(path)
     assert grid.crs == 32634 and "is not true to scale where w.tif lies" in caplog.text
     assert grid.total == pytest.approx(31.0, rel=1e-12)

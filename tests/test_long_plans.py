@@ -1,10 +1,10 @@
-"""Long plans (issue 23): :func:`core.assessment.risk.assess` on every segment at once gives the
+"""Long plans (issue 23): :func:`skyrisk.assessment.risk.assess` on every segment at once gives the
 numbers of the one-segment-at-a-time code it replaced.
 
 The oracle below is that code (``core/assessment/risk.py`` before the batched path): each
-segment's ground risk area built on its own (:func:`core.models.ground_risk.ground_risk_quadrilateral`,
-:func:`core.models.ground_risk.clip_half_plane`), then the four public per-segment models of
-:mod:`core.assessment.components` (``people_rate``, ``road_vehicle_rate``, ``airport_rate``,
+segment's ground risk area built on its own (:func:`skyrisk.models.ground_risk.ground_risk_quadrilateral`,
+:func:`skyrisk.models.ground_risk.clip_half_plane`), then the four public per-segment models of
+:mod:`skyrisk.assessment.components` (``people_rate``, ``road_vehicle_rate``, ``airport_rate``,
 ``tfr_rate``, which still overlay one area with shapely). Every per-segment column of the table
 must agree to 1e-12 relative (plus 1e-300 absolute: zeros stay zeros), the geometry to 1e-12 of
 its coordinates, on the synthetic city and on Norrköping with every model option.
@@ -19,22 +19,22 @@ import pytest
 import shapely
 from shapely.geometry import Polygon
 
-from core.assessment import risk
-from core.assessment.components import airport_rate, people_rate, road_vehicle_rate, tfr_rate
-from core.assessment.exposure_time import SegmentArea, SegmentAreas, axis_moments, axis_moments_many
-from core.assessment.layers import Layers
-from core.assessment.model import RiskModel
-from core.assessment.risk import ASSESSMENT_COLUMNS, RISK_COLUMNS, assess
-from core.flightplan.plan import FlightPlan
-from core.geometry.convex import convex_cell_areas, convex_cell_areas_many, polygon_cell_window_areas
-from core.models.ground_risk import (
+from skyrisk.assessment import risk
+from skyrisk.assessment.components import airport_rate, people_rate, road_vehicle_rate, tfr_rate
+from skyrisk.assessment.exposure_time import SegmentArea, SegmentAreas, axis_moments, axis_moments_many
+from skyrisk.assessment.layers import Layers
+from skyrisk.assessment.model import RiskModel
+from skyrisk.assessment.risk import ASSESSMENT_COLUMNS, RISK_COLUMNS, assess
+from skyrisk.flightplan.plan import FlightPlan
+from skyrisk.geometry.convex import convex_cell_areas, convex_cell_areas_many, polygon_cell_window_areas
+from skyrisk.models.ground_risk import (
     drift_offset,
     ground_risk_corners,
     ground_risk_parameters,
     ground_risk_quadrilateral,
     mitre_joints,
 )
-from core.scenarios.registry import get_scenario
+from skyrisk.scenarios.registry import get_scenario
 
 RTOL = 1e-12
 """Largest relative difference of a per-segment number from the oracle's."""
@@ -338,7 +338,7 @@ def test_air_options_reach_the_batched_strike_model(city):
 @pytest.mark.parametrize("chunk", [None, 1, 150])
 def test_convex_cell_areas_many_is_convex_cell_areas_of_each(monkeypatch, chunk):
     """Also when the polygons are taken in chunks (of one polygon, or a few)."""
-    from core.geometry import convex
+    from skyrisk.geometry import convex
 
     if chunk is not None:
         monkeypatch.setattr(convex, "_CHUNK_CELLS", chunk)
@@ -431,7 +431,7 @@ def test_segment_areas_time_shares_are_segment_area_time_share():
 def test_own_zones_of_the_same_name_and_an_unknown_one(city):
     """Zones of two airports share names (their times add up, as one segment's did), and a zone
     whose name has no aircraft density is refused by name, even far from the plan."""
-    from core.models.airspace.zones import Zone
+    from skyrisk.models.airspace.zones import Zone
 
     plan = _mixed_plan(city, n=100, seed=9)
     x0, y0, x1, y1 = city.grid.bounds

@@ -27,7 +27,7 @@ def test_teaching_notebooks_state_their_goal_and_use_the_public_api(path):
     nb = nbformat.read(path, as_version=4)
     assert nb.cells[0].cell_type == "markdown" and "Learning goal" in nb.cells[0].source
     lines = [line for c in nb.cells if c.cell_type == "code" for line in c.source.splitlines()]
-    imported = [name.strip().split(" as ")[0] for line in lines if line.startswith("from core") for name in line.split(" import ", 1)[1].split(",")]
+    imported = [name.strip().split(" as ")[0] for line in lines if line.startswith("from skyrisk") for name in line.split(" import ", 1)[1].split(",")]
     assert imported and not [name for name in imported if name.startswith("_")]
 
 
@@ -40,6 +40,6 @@ def test_the_workshop_hides_its_solutions():
 def test_app_notebook_only_builds_the_app():
     nb = nbformat.read(next(p for p in NOTEBOOKS if p.name == "app.ipynb"), as_version=4)
     code = [c.source.strip() for c in nb.cells if c.cell_type == "code"]
-    assert code[0] == "from dashboard.app import Dashboard\n\nDashboard.demo()"
+    assert code[0] == "from skyrisk.dashboard.app import Dashboard\n\nDashboard.demo()"
     # then only the preheated kernel's wait for its page (a no-op outside Voila's pool)
-    assert len(code) == 2 and code[1].endswith("from dashboard.preheat import wait_for_visitor\n\nwait_for_visitor()")
+    assert len(code) == 2 and code[1].endswith("from skyrisk.dashboard.preheat import wait_for_visitor\n\nwait_for_visitor()")

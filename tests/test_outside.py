@@ -13,9 +13,9 @@ import pyproj
 import pytest
 from shapely.geometry import box
 
-from core.assessment import OUTSIDE_LIMIT, assess, assessment_totals
-from core.flightplan import FlightPlan
-from core.scenarios import default_scenario
+from skyrisk.assessment import OUTSIDE_LIMIT, assess, assessment_totals
+from skyrisk.flightplan import FlightPlan
+from skyrisk.scenarios import default_scenario
 
 from .test_cli import run
 

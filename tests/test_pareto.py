@@ -1,8 +1,8 @@
-"""The Pareto engine of core.routing.exact against the slow oracles of core.pareto_oracle.
+"""The Pareto engine of skyrisk.routing.exact against the slow oracles of skyrisk.pareto_oracle.
 
 * seeded random small instances: ``exact_frontier`` is the label-correcting oracle's frontier,
   ``lower_hull`` is its lower convex hull, every route's path and merged vertices reproduce its
-  length and people (graph arrays and the polyline geometry of core.exposure.path);
+  length and people (graph arrays and the polyline geometry of skyrisk.exposure.path);
 * the tolerance mode covers the oracle's frontier;
 * the paper's synthetic experiment; hand-checkable grids; bad input; progress and cancelling.
 
@@ -19,9 +19,9 @@ from collections import deque
 import numpy as np
 import pytest
 
-from core.exposure import buffer_bound, path_length, path_weight, union_exposure
-from core.population import PopulationGrid
-from core.routing import (
+from skyrisk.exposure import buffer_bound, path_length, path_weight, union_exposure
+from skyrisk.population import PopulationGrid
+from skyrisk.routing import (
     FRONTIER_METHODS,
     REL_TOL,
     Cancelled,
@@ -36,7 +36,7 @@ from core.routing import (
     shortest_route,
     suffix_costs,
 )
-from core.scenarios import paper_instance
+from skyrisk.scenarios import paper_instance
 
 from . import pareto_oracle as oracle
 from .pareto_oracle import frontier_label_correcting, lower_convex_hull, path_cost
@@ -112,7 +112,7 @@ def assert_frontier_shape(front: Frontier):
 
 
 def polyline_people(graph, grid, xy) -> float:
-    """A polyline's value of the graph's weight, by core.exposure.path's polyline geometry: the buffer
+    """A polyline's value of the graph's weight, by skyrisk.exposure.path's polyline geometry: the buffer
     bound (capsules minus interior discs, swept exactly) or the sum of no-cap rectangles."""
     if graph.weight == "buffer":
         return buffer_bound(grid, xy, graph.r)
@@ -121,7 +121,7 @@ def polyline_people(graph, grid, xy) -> float:
 
 def assert_valid_route(graph, route: Route, s: int, t: int):
     """The path runs s → t along graph edges at the reported cost, and the merged turning points
-    reproduce length and people through the polyline geometry of core.exposure.path."""
+    reproduce length and people through the polyline geometry of skyrisk.exposure.path."""
     assert isinstance(route, Route)
     path = list(route.path)
     assert path[0] == s and path[-1] == t, (path[0], path[-1], s, t)
@@ -157,7 +157,7 @@ def assert_valid_route(graph, route: Route, s: int, t: int):
     assert same(path_length(rel), route.length_m), (path_length(rel), route.length_m)
     weight = polyline_people(graph, local, rel)
     assert same(weight, route.people), (weight, route.people, xy.tolist())
-    # ... and in world coordinates [m] as returned, where core.exposure.path's clipping works on
+    # ... and in world coordinates [m] as returned, where skyrisk.exposure.path's clipping works on
     # coordinates up to 6.5e6 m: its rounding is then ~ε·|x|/δ relative (1.4e-9 for 1 m cells
     # at SWEREF99 northings), so the bound grows by that much.
     slack = 1e-9 + 8 * np.finfo(float).eps * float(np.abs(xy).max()) / g.cell_size
@@ -178,7 +178,7 @@ def random_instance(seed: int, tiny: bool = False, weight: str = "buffer"):
     the instances, start in the west third and goal in the east third (reachable from the
     start), both jittered inside their cells so that snapping is exercised.
 
-    ``weight`` is the graph's edge weight (core.routing.graph.WEIGHTS); the same seed gives the same grid,
+    ``weight`` is the graph's edge weight (skyrisk.routing.graph.WEIGHTS); the same seed gives the same grid,
     start and goal with either.
 
     Returns (graph, start, goal, s, t, oracle_frontier), cached.
@@ -507,11 +507,11 @@ def test_bad_warm_start(steps):
 def test_split_by_hull_edges_is_the_same_frontier(seed, monkeypatch):
     # One hull edge at a time on two threads, directly or (forced here on every edge with more
     # than 60 labels) warm-started: the same exact frontier and hull flags.
-    import core.routing.exact
+    import skyrisk.routing.exact
 
     graph, start, goal, s, t, want = random_instance(seed)
     if seed % 2:
-        monkeypatch.setattr(core.routing.exact, "SPLIT_DIRECT_LABELS", 60)
+        monkeypatch.setattr(skyrisk.routing.exact, "SPLIT_DIRECT_LABELS", 60)
     got = exact_frontier(graph, start, goal, split=True, workers=2)
     assert_same_points(got.points, [p[:2] for p in want])
     assert [r.on_hull for r in got.routes] == [r.on_hull for r in exact_frontier(graph, start, goal).routes]
@@ -522,17 +522,17 @@ def test_split_by_hull_edges_is_the_same_frontier(seed, monkeypatch):
 def test_split_halves_an_edge_too_large_even_warm_started(monkeypatch):
     # With a tiny label guard a warm-started edge still overflows and is halved at a route found
     # inside it: the result is the oracle's frontier, or a clear max_labels error.
-    import core.routing.exact
+    import skyrisk.routing.exact
 
-    monkeypatch.setattr(core.routing.exact, "SPLIT_DIRECT_LABELS", 20)
+    monkeypatch.setattr(skyrisk.routing.exact, "SPLIT_DIRECT_LABELS", 20)
     searched = []
-    real = core.routing.exact._label_search
+    real = skyrisk.routing.exact._label_search
 
     def spy(graph, s, t, hl, hw, tol, arrays, cap, progress, lo, hi, *rest):
         searched.append((tol[2], lo))
         return real(graph, s, t, hl, hw, tol, arrays, cap, progress, lo, hi, *rest)
 
-    monkeypatch.setattr(core.routing.exact, "_label_search", spy)
+    monkeypatch.setattr(skyrisk.routing.exact, "_label_search", spy)
     halved = 0
     for seed, weight in [(k, w) for k in range(N_RANDOM) for w in ("buffer", "rectangle")]:
         graph, start, goal, s, t, want = random_instance(seed, weight=weight)
@@ -1044,10 +1044,10 @@ def test_completions_keep_the_frontier_and_the_cover(seed, weight):
 def test_completions_join_the_bound_set_and_save_labels(monkeypatch):
     # Guard: on the seeded instances completions do enter the bound set (and are returned), its
     # rebuilds happen mid-search, and they prune: fewer labels in all than without them.
-    import core.routing.exact
+    import skyrisk.routing.exact
 
-    monkeypatch.setattr(core.routing.exact, "COMPLETION_CHUNK", 5)
-    monkeypatch.setattr(core.routing.exact, "COMPLETION_BUFFER", 64)
+    monkeypatch.setattr(skyrisk.routing.exact, "COMPLETION_CHUNK", 5)
+    monkeypatch.setattr(skyrisk.routing.exact, "COMPLETION_BUFFER", 64)
     with_, without, routes = 0, 0, 0
     for seed in range(N_RANDOM):
         graph, start, goal, s, t, want = random_instance(seed)
@@ -1062,7 +1062,7 @@ def test_completions_join_the_bound_set_and_save_labels(monkeypatch):
 def test_completion_paths_lose_their_loops():
     # A label's route followed by a suffix may cross itself; the loops are cut out. Oracle: the
     # result keeps both ends, repeats no vertex, and each of its steps is a step of the input.
-    from core.routing.exact import _without_loops
+    from skyrisk.routing.exact import _without_loops
 
     rng = np.random.default_rng(5)
     for _ in range(500):

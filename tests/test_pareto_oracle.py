@@ -1,4 +1,4 @@
-"""The small exact Pareto oracles of core.pareto_oracle: hand cases, brute force and each other.
+"""The small exact Pareto oracles of skyrisk.pareto_oracle: hand cases, brute force and each other.
 
 The oracles are what the fast Pareto engine is tested against, so here they are checked against
 hand-computed frontiers, against brute-force enumeration of every simple path on tiny graphs,
@@ -14,8 +14,8 @@ import math
 import numpy as np
 import pytest
 
-from core.population import PopulationGrid
-from core.routing import Graph, build_graph, primitive_offsets
+from skyrisk.population import PopulationGrid
+from skyrisk.routing import Graph, build_graph, primitive_offsets
 
 from .conftest import random_r
 from .pareto_oracle import (
@@ -300,7 +300,7 @@ def test_bad_vertex_ids_are_refused(oracle, bad):
 
 
 def test_not_a_graph_is_refused():
-    with pytest.raises(ValueError, match="graph must be a core.routing.graph.Graph"):
+    with pytest.raises(ValueError, match="graph must be a skyrisk.routing.graph.Graph"):
         frontier_label_correcting(np.zeros((3, 3)), 0, 1)
 
 

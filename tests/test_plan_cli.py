@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from core.cli import main
-from core.flightplan import FlightPlan
+from skyrisk.cli import main
+from skyrisk.flightplan import FlightPlan
 
 
 def run(capsys, *argv):
@@ -18,15 +18,15 @@ def run(capsys, *argv):
 
 
 def test_the_format_choices_are_the_formats():
-    from core.flightplan.formats import FORMATS
-    from core.flightplan.formats.cli import _FORMAT_CHOICES
+    from skyrisk.flightplan.formats import FORMATS
+    from skyrisk.flightplan.formats.cli import _FORMAT_CHOICES
 
     assert _FORMAT_CHOICES == tuple(FORMATS)
 
 
 @pytest.fixture
 def plan_file(tmp_path):
-    from core.scenarios import get_scenario
+    from skyrisk.scenarios import get_scenario
 
     sc = get_scenario("synthetic-city")
     x0, y0, x1, y1 = sc.grid.bounds
@@ -61,7 +61,7 @@ def test_plan_errors_are_one_line(tmp_path, capsys):
 
 
 def test_assess_with_a_grid_file_and_no_scenario(plan_file, tmp_path, capsys):
-    from core.assessment import Layers, assess
+    from skyrisk.assessment import Layers, assess
 
     path, plan, sc = plan_file
     import rasterio
@@ -87,8 +87,8 @@ def test_assess_with_a_grid_file_and_no_scenario(plan_file, tmp_path, capsys):
 
 
 def test_pareto_ends_in_lonlat_and_a_route_written_as_a_plan(tmp_path, capsys):
-    from core.crs import transformer
-    from core.scenarios import get_scenario
+    from skyrisk.crs import transformer
+    from skyrisk.scenarios import get_scenario
 
     sc = get_scenario("synthetic-city")
     to_lonlat = transformer(f"EPSG:{sc.grid.crs}", "OGC:CRS84")
@@ -113,7 +113,7 @@ def test_pareto_ends_in_lonlat_and_a_route_written_as_a_plan(tmp_path, capsys):
 
 
 def test_pareto_route_written_as_a_mission_takes_off_and_lands(tmp_path, capsys):
-    from core.flightplan.formats import read_plan
+    from skyrisk.flightplan.formats import read_plan
 
     for name in ("route.plan", "route.waypoints", "route.kml"):
         status, _, err = run(capsys, "pareto", "--scenario", "synthetic-city", "--plan-out", tmp_path / name)
@@ -149,8 +149,8 @@ def test_a_qgc_mission_assesses_as_the_same_plan_written_by_hand(tmp_path, capsy
     --geozones, gives the same per-segment numbers as the plan written by hand in skyrisk's GeoJSON
     (home on the ground, TAKEOFF straight up, the waypoints, LAND straight down; heights relative
     to home over flat ground; hoverSpeed for a multirotor)."""
-    from core.crs import transformer
-    from core.scenarios import get_scenario
+    from skyrisk.crs import transformer
+    from skyrisk.scenarios import get_scenario
 
     sc = get_scenario("synthetic-city")
     to_lonlat = transformer(f"EPSG:{sc.grid.crs}", "OGC:CRS84")
@@ -173,7 +173,7 @@ def test_a_qgc_mission_assesses_as_the_same_plan_written_by_hand(tmp_path, capsy
     qgc.write_text(json.dumps(mission))
     status, _, err = run(capsys, "plan", "convert", qgc, tmp_path / "converted.geojson")
     assert status == 0, err
-    from core.flightplan import Waypoint
+    from skyrisk.flightplan import Waypoint
 
     by_hand = FlightPlan.from_points([Waypoint(hlon, hlat, 0.0), Waypoint(hlon, hlat, 50.0),
                                       Waypoint(alon, alat, 50.0), Waypoint(blon, blat, 50.0),
@@ -209,13 +209,13 @@ def test_a_qgc_mission_assesses_as_the_same_plan_written_by_hand(tmp_path, capsy
 def test_review_fixes_for_missions_and_plan_out(tmp_path, capsys, shared_data):
     """--altitude is refused (not ignored) for MAVLink missions; plan convert gives a line taking off
     and landing when written as a mission; pareto refuses a --plan-out it cannot write before searching."""
-    from core.flightplan.formats import read_plan
+    from skyrisk.flightplan.formats import read_plan
 
     mission = shared_data / "formats" / "ardupilot_do_change_speed.waypoints"
     status, _, err = run(capsys, "plan", "show", mission, "--altitude", "99")
     assert status == 2 and "--altitude" in err and "does not apply to a WPL mission" in err
-    line = FlightPlan.from_points([__import__("core.flightplan", fromlist=["Waypoint"]).Waypoint(16.1, 58.6, 60.0),
-                                   __import__("core.flightplan", fromlist=["Waypoint"]).Waypoint(16.11, 58.6, 60.0)],
+    line = FlightPlan.from_points([__import__("skyrisk.flightplan", fromlist=["Waypoint"]).Waypoint(16.1, 58.6, 60.0),
+                                   __import__("skyrisk.flightplan", fromlist=["Waypoint"]).Waypoint(16.11, 58.6, 60.0)],
                                   [10.0])
     line.write(tmp_path / "line.geojson")
     status, _, err = run(capsys, "plan", "convert", tmp_path / "line.geojson", tmp_path / "line.plan")

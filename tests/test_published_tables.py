@@ -15,7 +15,7 @@ import re
 import numpy as np
 import pytest
 
-from core.assessment import (
+from skyrisk.assessment import (
     DENSITY_BANDS_PER_KM2,
     DIMENSION_LIMITS_M,
     IGRC_ROWS,
@@ -25,7 +25,7 @@ from core.assessment import (
     density_row,
     igrc,
 )
-from core.models import (
+from skyrisk.models import (
     ROAD_SHELTER_FACTOR,
     SU2022_CLASS_LABELS,
     SU2022_DENSITY_WEIGHTS,

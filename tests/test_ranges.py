@@ -8,8 +8,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from core.models import VEHICLES, descent, descent_from_parameters, get_vehicle, glide_from_parameters
-from core.ranges import PHYSICAL_RANGES, check_range
+from skyrisk.models import VEHICLES, descent, descent_from_parameters, get_vehicle, glide_from_parameters
+from skyrisk.ranges import PHYSICAL_RANGES, check_range
 
 
 @pytest.mark.parametrize("name", sorted(PHYSICAL_RANGES))

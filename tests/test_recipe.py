@@ -14,12 +14,12 @@ from rasterio.transform import from_origin
 def test_readme_recipe_for_any_other_place(tmp_path):
     import pyrosm
 
-    from core.assessment import assess
-    from core.flightplan import FlightPlan
-    from core.models import get_vehicle
-    from core.osm import roads_from_osm, zones_from_osm
-    from core.population import load
-    from core.scenarios import Scenario
+    from skyrisk.assessment import assess
+    from skyrisk.flightplan import FlightPlan
+    from skyrisk.models import get_vehicle
+    from skyrisk.osm import roads_from_osm, zones_from_osm
+    from skyrisk.population import load
+    from skyrisk.scenarios import Scenario
 
     # A population raster over central Helsinki (the extract pyrosm ships), in ETRS-TM35FIN.
     x0, y0 = pyproj.Transformer.from_crs(4326, 3067, always_xy=True).transform(24.935, 60.180)

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString
 
-from core.assessment import (
+from skyrisk.assessment import (
     COMPARISON_COLUMNS,
     Layers,
     ReplanResult,
@@ -27,9 +27,9 @@ from core.assessment import (
     replan_obstacles,
     replan_pareto,
 )
-from core.flightplan import FlightPlan
-from core.population import PopulationGrid
-from core.routing import Cancelled
+from skyrisk.flightplan import FlightPlan
+from skyrisk.population import PopulationGrid
+from skyrisk.routing import Cancelled
 
 EPSG = 32633
 X0, Y0 = 500_000.0, 6_501_000.0
@@ -156,21 +156,21 @@ def test_obstacles_track_avoids_every_circle(scenario, obstacles_result):
 def test_obstacles_build_g_sigma_once_and_add_the_circles_to_it(scenario, monkeypatch):
     """G_σ's people do not depend on the circles: one build per replanning, and per iteration
     one graph with that iteration's circles added; the same plan as building each from scratch."""
-    import core.assessment.obstacles
-    import core.routing.graph
+    import skyrisk.assessment.obstacles
+    import skyrisk.routing.graph
 
     grid, plan = scenario
     builds, added = [], []
-    real_build, real_add = core.assessment.obstacles.build_graph, core.routing.graph.Graph.with_no_fly
-    monkeypatch.setattr(core.assessment.obstacles, "build_graph", lambda *a, **k: builds.append(a) or real_build(*a, **k))
-    monkeypatch.setattr(core.routing.graph.Graph, "with_no_fly", lambda g, m: added.append(m) or real_add(g, m))
+    real_build, real_add = skyrisk.assessment.obstacles.build_graph, skyrisk.routing.graph.Graph.with_no_fly
+    monkeypatch.setattr(skyrisk.assessment.obstacles, "build_graph", lambda *a, **k: builds.append(a) or real_build(*a, **k))
+    monkeypatch.setattr(skyrisk.routing.graph.Graph, "with_no_fly", lambda g, m: added.append(m) or real_add(g, m))
     fast = replan_obstacles(plan, VEHICLE, THRESHOLD, grid, max_iterations=5, obstacle_scale=0.1)
     assert fast.converged and fast.iterations == 3
     assert len(builds) == 1
     assert len(added) == fast.iterations
     # The oracle: every graph built from scratch with all the circles as no-fly cells.
     monkeypatch.setattr(
-        core.routing.graph.Graph, "with_no_fly",
+        skyrisk.routing.graph.Graph, "with_no_fly",
         lambda g, m: real_build(g.grid, g.r, g.sigma, no_fly=m | g.no_fly, no_fly_mode=g.no_fly_mode),
     )
     slow = replan_obstacles(plan, VEHICLE, THRESHOLD, grid, max_iterations=5, obstacle_scale=0.1)
@@ -226,8 +226,8 @@ def test_detours_that_make_the_demo_city_worse_return_the_original_plan():
     # The dashboard's default city at the default threshold: detours through the dense districts
     # and across roads raise the largest segment risk (3.96e-7 → 7.8e-7 after 10 iterations), so
     # the best plan the obstacle method saw is the original one.
-    from core.assessment import DEFAULT_THRESHOLD_PER_FH
-    from core.scenarios import default_scenario
+    from skyrisk.assessment import DEFAULT_THRESHOLD_PER_FH
+    from skyrisk.scenarios import default_scenario
 
     city = default_scenario()
     plan = FlightPlan.from_vertices(np.array([city.start, city.goal]), city.grid.crs, 50.0, 6.5)
@@ -376,7 +376,7 @@ def test_budget_search_converges_under_the_threshold(scenario, budget_result):
     assert r.method == "pareto" and r.details["search"] == "budget"
     assert r.converged and r.iterations == 1 and r.reason.startswith("converged")
     assert _under(r) and r.totals["segments_over_threshold"] == 0
-    # Its own table is core.assessment.risk.assess of the plan it returns.
+    # Its own table is skyrisk.assessment.risk.assess of the plan it returns.
     again = assess(r.plan, VEHICLE, scenario[0], threshold=THRESHOLD)
     assert np.allclose(again["total_per_fh"].to_numpy(), r.table["total_per_fh"].to_numpy(), rtol=1e-12, atol=0)
     assert _same_point(r.plan.takeoff, plan.takeoff) and _same_point(r.plan.landing, plan.landing)
@@ -406,8 +406,8 @@ def test_budget_path_is_the_pruned_weighted_dijkstra():
     """_budget_path against networkx's Dijkstra on the same pruned graph (seeded small grid)."""
     import networkx as nx
 
-    from core.assessment.pareto_replan import _budget_path, _edge_rates
-    from core.routing import build_graph
+    from skyrisk.assessment.pareto_replan import _budget_path, _edge_rates
+    from skyrisk.routing import build_graph
 
     rng = np.random.default_rng(7)
     people = rng.gamma(0.6, 2e-10, size=(24, 30))
@@ -444,9 +444,9 @@ def test_budget_path_is_the_pruned_weighted_dijkstra():
 def test_vehicle_raster_bounds_the_assessed_vehicle_risk():
     """Summed over a segment's rectangle, the raster is the assessment's vehicle risk per flight
     for a drone flying against one-way traffic (the largest impact speed), and above it otherwise."""
-    from core.assessment import vehicle_raster
-    from core.exposure import edge_weights
-    from core.models import make_roads
+    from skyrisk.assessment import vehicle_raster
+    from skyrisk.exposure import edge_weights
+    from skyrisk.models import make_roads
 
     grid = _grid()
     y = Y0 - 505.0
@@ -489,9 +489,9 @@ def test_budget_bad_arguments_name_themselves(scenario, kwargs, match):
 @pytest.fixture(scope="module")
 def default_replan():
     """What pressing "replan" does on the default scenario, called as dashboard/state.py calls it."""
-    from core.assessment import DEFAULT_THRESHOLD_PER_FH
-    from core.models import get_vehicle
-    from core.scenarios import default_scenario
+    from skyrisk.assessment import DEFAULT_THRESHOLD_PER_FH
+    from skyrisk.models import get_vehicle
+    from skyrisk.scenarios import default_scenario
 
     sc = default_scenario()
     vehicle = get_vehicle(sc.vehicle)
@@ -505,7 +505,7 @@ def default_replan():
 
 
 def test_default_scenario_replan_converges_with_pareto(default_replan):
-    from core.assessment import DEFAULT_THRESHOLD_PER_FH
+    from skyrisk.assessment import DEFAULT_THRESHOLD_PER_FH
 
     sc, plan, kw, r = default_replan
     assert r.history[0]["segments_over_threshold"] >= 1  # the straight line is over
@@ -536,7 +536,7 @@ def test_default_scenario_replan_converges_with_pareto(default_replan):
 
 
 def test_prepare_in_background_then_replan_waits_for_it(scenario):
-    import core.assessment.pareto_replan as replan_module
+    import skyrisk.assessment.pareto_replan as replan_module
 
     grid, plan = scenario
     replan_module._RASTERS.clear()
@@ -551,7 +551,7 @@ def test_prepare_in_background_then_replan_waits_for_it(scenario):
 def test_one_entry_cache_makes_a_key_once_across_threads():
     import threading as th
 
-    from core.assessment.pareto_replan import _OneEntry
+    from skyrisk.assessment.pareto_replan import _OneEntry
 
     cache, calls, gate = _OneEntry(), [], th.Event()
 

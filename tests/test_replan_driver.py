@@ -16,7 +16,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from core.assessment import (
+from skyrisk.assessment import (
     DEFAULT_THRESHOLD_PER_FH,
     REPLAN_METHODS,
     Layers,
@@ -25,13 +25,13 @@ from core.assessment import (
     replan_obstacles,
     replan_pareto,
 )
-from core.assessment.obstacles import ObstacleStrategy
-from core.assessment.pareto_replan import ParetoStrategy
-from core.assessment.replan_driver import REPLAN_STRATEGIES, replan, strategy_of
-from core.assessment.replan_loop import DEFAULT_PATIENCE, excess_per_flight, iterations_without_progress
-from core.assessment.replanning import ReplanConditions, over_segments, split_assess_options
-from core.flightplan import FlightPlan
-from core.population import PopulationGrid
+from skyrisk.assessment.obstacles import ObstacleStrategy
+from skyrisk.assessment.pareto_replan import ParetoStrategy
+from skyrisk.assessment.replan_driver import REPLAN_STRATEGIES, replan, strategy_of
+from skyrisk.assessment.replan_loop import DEFAULT_PATIENCE, excess_per_flight, iterations_without_progress
+from skyrisk.assessment.replanning import ReplanConditions, over_segments, split_assess_options
+from skyrisk.flightplan import FlightPlan
+from skyrisk.population import PopulationGrid
 
 EPSG = 32633
 X0, Y0 = 500_000.0, 6_501_000.0
@@ -59,8 +59,8 @@ def _points(plan):
 @pytest.fixture(scope="module")
 def demo():
     """The dashboard's demo: start → goal straight, 50 m, cruise speed, obstacles (/tmp/kc/rp.py)."""
-    from core.models import get_vehicle
-    from core.scenarios import default_scenario
+    from skyrisk.models import get_vehicle
+    from skyrisk.scenarios import default_scenario
 
     sc = default_scenario()
     speed = get_vehicle(sc.vehicle).cruise_speed
@@ -116,7 +116,7 @@ def test_split_assess_options():
     model, total, outside = split_assess_options({"occupancy": 2.0, "regional_total": 10.0, "allow_outside": True})
     assert model == RiskModel(occupancy=2.0) and total == 10.0 and outside is True
     assert split_assess_options(None) == (RiskModel(), None, False)
-    with pytest.raises(ValueError, match="assess_options must be a dict .* or a core.assessment.model.RiskModel"):
+    with pytest.raises(ValueError, match="assess_options must be a dict .* or a skyrisk.assessment.model.RiskModel"):
         split_assess_options([("occupancy", 2.0)])
     with pytest.raises(ValueError, match=r"assess_options must not repeat .*\['epsg'\]"):
         split_assess_options({"epsg": 3006})
@@ -152,11 +152,11 @@ def test_bad_strategy_options_name_themselves(make, match):
 
 def test_the_driver_refuses_what_is_not_a_model_or_conditions():
     grid, plan = _grid(), _plan()
-    with pytest.raises(ValueError, match="model must be a core.assessment.model.RiskModel"):
+    with pytest.raises(ValueError, match="model must be a skyrisk.assessment.model.RiskModel"):
         replan(plan, VEHICLE, grid, model={"occupancy": 2.0})
     with pytest.raises(ValueError, match="conditions must be a ReplanConditions"):
         replan(plan, VEHICLE, grid, conditions={"wind_speed": 1.0})
-    with pytest.raises(ValueError, match="grid must be a core.population.grid.PopulationGrid"):
+    with pytest.raises(ValueError, match="grid must be a skyrisk.population.grid.PopulationGrid"):
         replan(plan, VEHICLE, Layers(zones=None))
 
 

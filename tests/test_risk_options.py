@@ -1,4 +1,4 @@
-"""The risk model's options have one home (core.assessment.options): the functions that take them
+"""The risk model's options have one home (skyrisk.assessment.options): the functions that take them
 as keywords default to the same values, and the replanners check them once, early."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ import inspect
 
 import pytest
 
-from core.assessment import (
+from skyrisk.assessment import (
     ASSESS_ONLY_OPTIONS,
     MODEL_OPTIONS,
     RASTER_OPTIONS,
@@ -17,9 +17,9 @@ from core.assessment import (
     risk_raster,
     vehicle_raster,
 )
-from core.assessment.model import RiskModel
-from core.assessment.replanning import impact_parameters
-from core.models import get_vehicle, ground_risk_parameters
+from skyrisk.assessment.model import RiskModel
+from skyrisk.assessment.replanning import impact_parameters
+from skyrisk.models import get_vehicle, ground_risk_parameters
 
 
 @pytest.mark.parametrize("function, names", [
@@ -34,7 +34,7 @@ def test_keyword_defaults_are_the_model_options(function, names):
 
 
 def test_assess_takes_every_option_in_its_model_and_the_old_keywords_with_a_warning():
-    from core.assessment.risk import _LAYER_KEYWORDS, _MODEL_KEYWORDS
+    from skyrisk.assessment.risk import _LAYER_KEYWORDS, _MODEL_KEYWORDS
 
     params = inspect.signature(assess).parameters
     assert params["model"].default is None and "allow_outside" in params
@@ -45,7 +45,7 @@ def test_assess_takes_every_option_in_its_model_and_the_old_keywords_with_a_warn
 def test_risk_raster_takes_its_options_from_the_model_and_the_old_keywords_with_a_warning():
     import numpy as np
 
-    from core.population import PopulationGrid
+    from skyrisk.population import PopulationGrid
 
     grid = PopulationGrid(np.full((20, 20), 3.0), 500000.0, 6500000.0, 25.0, 3006)
     new = risk_raster(grid, "delivery_drone", 50.0, model=RiskModel(shelter_factor=0.3, half_width=40.0))

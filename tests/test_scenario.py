@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from shapely.geometry import Point, box
 
-import core.scenarios.city as built
-import core.scenarios.registry as sc
-import core.scenarios.scb as scb
-from core.scenarios import SCENARIOS, Scenario, default_scenario, get_scenario, scenarios_table, synthetic_city_layers
+import skyrisk.scenarios.city as built
+import skyrisk.scenarios.registry as sc
+import skyrisk.scenarios.scb as scb
+from skyrisk.scenarios import SCENARIOS, Scenario, default_scenario, get_scenario, scenarios_table, synthetic_city_layers
 
 BUILT_BY_CODE = ("synthetic-city", "paper-instance")
 
@@ -88,7 +88,7 @@ def test_city_builds_deterministically():
     assert a.tfrs == b.tfrs
     c = built.synthetic_city_scenario(1)  # another seed: other districts, still a valid city
     assert not np.array_equal(c.grid.people, a.grid.people)
-    from core.models import validate_zones
+    from skyrisk.models import validate_zones
 
     validate_zones(c.zones)
     assert c.zones.union_all().symmetric_difference(_grid_box(c.grid)).area < 1e-3
@@ -101,7 +101,7 @@ def test_layers_agree_with_the_population(city):
 
 
 def test_city_zones_tile_the_grid_and_agree_with_the_population(city):
-    from core.models import ZONE_CLASSES, validate_zones
+    from skyrisk.models import ZONE_CLASSES, validate_zones
 
     zones = validate_zones(city.zones)  # valid classes, polygons, no overlaps
     assert set(zones.zone_class) <= set(ZONE_CLASSES)
@@ -129,7 +129,7 @@ def test_city_zones_tile_the_grid_and_agree_with_the_population(city):
 
 
 def test_city_roads_validate(city):
-    from core.models import ROAD_CLASSES, validate_roads
+    from skyrisk.models import ROAD_CLASSES, validate_roads
 
     roads = validate_roads(city.roads)
     assert roads.crs.to_epsg() == 3006
@@ -156,7 +156,7 @@ def test_city_roads_validate(city):
 
 
 def test_city_airport_at_the_edge_and_tfr_inside(city):
-    from core.models import AirportZones, TemporaryFlightRestriction
+    from skyrisk.models import AirportZones, TemporaryFlightRestriction
 
     (airport,) = city.airports
     assert isinstance(airport, AirportZones) and airport.epsg == 3006 and airport.runways == ("09/27",)
@@ -175,8 +175,8 @@ def test_city_airport_at_the_edge_and_tfr_inside(city):
 
 
 def test_assess_across_the_city(city):
-    from core.assessment import assess, assessment_totals
-    from core.flightplan import FlightPlan
+    from skyrisk.assessment import assess, assessment_totals
+    from skyrisk.flightplan import FlightPlan
 
     plan = FlightPlan.from_vertices(np.array([city.start, city.goal]), 3006, 50.0, 10.0)
     table = assess(plan, city.vehicle, **city.assess_layers())
@@ -208,14 +208,14 @@ def test_norrkoping_from_shared_data(shared_data):
     for name in ("runway_restricted", "altitude_60m", "altitude_150m"):
         assert essp[name].polygon.within(frame), name
     assert essp["warning"].polygon.intersects(frame)
-    # The paper's start and goal, from its map registered on this grid (core.population.registration).
+    # The paper's start and goal, from its map registered on this grid (skyrisk.population.registration).
     assert s.start == pytest.approx((567_300.76, 6_496_202.29), abs=0.01)
     assert s.goal == pytest.approx((571_087.02, 6_493_332.06), abs=0.01)
     assert s.grid.contains(*s.start) and s.grid.contains(*s.goal)
 
 
 def test_paper_map_registers_on_the_scb_grid(shared_data):
-    from core.population import (
+    from skyrisk.population import (
         PAPER_DENSITY_CLASSES,
         PAPER_NORRKOPING_ORIGIN,
         PAPER_PERSONS_PER_WEIGHT,
@@ -231,7 +231,7 @@ def test_paper_map_registers_on_the_scb_grid(shared_data):
     reg = register_translation(image, scb)
     assert (reg.x0, reg.y0) == PAPER_NORRKOPING_ORIGIN
     assert reg.correlation > 0.8  # measured 0.83; a wrong shift gives < 0.75 (see the neighbours)
-    from core.population import PopulationGrid
+    from skyrisk.population import PopulationGrid
 
     # Without its 40 westmost pixel columns, the map's corner moves 40 pixels (611 m) east.
     cropped = register_translation(PopulationGrid(image.people[:, 40:], 0.0, image.y0, PAPER_PIXEL_SIZE, None), scb)
@@ -239,7 +239,7 @@ def test_paper_map_registers_on_the_scb_grid(shared_data):
 
 
 def test_registration_finds_a_known_shift():
-    from core.population import PopulationGrid, register_translation
+    from skyrisk.population import PopulationGrid, register_translation
 
     rng = np.random.default_rng(1)
     fixed = PopulationGrid(rng.gamma(0.3, 50.0, (60, 80)) * (rng.random((60, 80)) > 0.4), 1_000.0, 9_000.0, 100.0, 3006)
@@ -282,7 +282,7 @@ def test_helsinki_is_registered_and_takes_no_grid_path():
 
 
 def test_airport_restricted_zones_are_no_fly_for_the_routes(shared_data):
-    from core.routing import build_graph, lower_hull
+    from skyrisk.routing import build_graph, lower_hull
 
     sc = get_scenario("norrkoping")
     no_fly = sc.no_fly()

@@ -9,7 +9,7 @@ import pytest
 import shapely
 from shapely.geometry import box
 
-from core.assessment import (
+from skyrisk.assessment import (
     DENSITY_BANDS_PER_KM2,
     DIMENSION_LIMITS_M,
     IGRC_ROWS,
@@ -24,8 +24,8 @@ from core.assessment import (
     igrc_column,
     segment_igrc,
 )
-from core.flightplan import FlightPlan
-from core.population import PopulationGrid
+from skyrisk.flightplan import FlightPlan
+from skyrisk.population import PopulationGrid
 
 # --- the table as entered -------------------------------------------------------------------------
 

@@ -1,8 +1,8 @@
-"""The additive air reading (core.models.airspace.strike) and the per-equation components.
+"""The additive air reading (skyrisk.models.airspace.strike) and the per-equation components.
 
 Hand computations from the stated formulas (module docstrings), independent of the code paths:
 ``λ·Σ ρ_z·A_exp·t_z·P·n`` for the strike model, the exposed area of Dalamagkidis et al.'s form in
-the aircraft's frame, and, through :func:`core.assessment.risk.assess`, the air and TFR
+the aircraft's frame, and, through :func:`skyrisk.assessment.risk.assess`, the air and TFR
 components of a small plan in a local scene against shapely areas.
 """
 
@@ -14,15 +14,15 @@ import numpy as np
 import pytest
 from shapely.geometry import Polygon
 
-import core.models.airspace as airspace
-from core.assessment.components import AIR_MODELS, airport_rate
-from core.assessment.layers import Layers
-from core.assessment.model import RiskModel
-from core.assessment.risk import assess
-from core.flightplan.plan import FlightPlan
-from core.models.fatality import fatality_probability
-from core.models.ground_risk import ground_risk_parameters
-from core.models.vehicles import get_vehicle
+import skyrisk.models.airspace as airspace
+from skyrisk.assessment.components import AIR_MODELS, airport_rate
+from skyrisk.assessment.layers import Layers
+from skyrisk.assessment.model import RiskModel
+from skyrisk.assessment.risk import assess
+from skyrisk.flightplan.plan import FlightPlan
+from skyrisk.models.fatality import fatality_probability
+from skyrisk.models.ground_risk import ground_risk_parameters
+from skyrisk.models.vehicles import get_vehicle
 
 EPSG = 3006
 X0, Y0 = 500000.0, 6500000.0  # on SWEREF 99 TM's central meridian: the scale hardly drifts
@@ -115,7 +115,7 @@ def test_air_model_is_checked_and_options_are_the_models():
 def test_airport_rate_is_zero_without_zones():
     v = get_vehicle("delivery_drone")
     p = ground_risk_parameters(v, 60.0)
-    from core.assessment.exposure_time import SegmentArea
+    from skyrisk.assessment.exposure_time import SegmentArea
 
     area = SegmentArea(Polygon([(0, 0), (1, 0), (1, 1), (0, 1)]), np.zeros((4, 2)), 1.0, np.zeros(2),
                        np.array([1.0, 0.0]), 1.0, np.array([1.0, 0.0, 0.0]))
@@ -126,7 +126,7 @@ def test_airport_rate_is_zero_without_zones():
 
 
 def test_risk_model_is_frozen_checked_and_reads_well():
-    from core.assessment.model import RiskModel
+    from skyrisk.assessment.model import RiskModel
 
     assert repr(RiskModel()) == "RiskModel()"
     assert repr(RiskModel(occupancy=2, air_model="su2022")) == "RiskModel(occupancy=2.0, air_model='su2022')"
@@ -151,8 +151,8 @@ def test_risk_model_is_frozen_checked_and_reads_well():
 
 
 def test_old_keywords_warn_and_give_the_same_table():
-    from core.assessment.layers import Layers
-    from core.assessment.model import RiskModel
+    from skyrisk.assessment.layers import Layers
+    from skyrisk.assessment.model import RiskModel
 
     airports = airspace.runway_zones((X0 + 1000.0, Y0), (X0 + 3000.0, Y0), 45.0, epsg=EPSG)
     plan = _local_plan([[0.0, 80.0], [4000.0, 60.0]])
@@ -171,7 +171,7 @@ def test_old_keywords_warn_and_give_the_same_table():
 
 
 def test_a_scenario_is_assessed_with_every_layer():
-    from core.scenarios.registry import get_scenario
+    from skyrisk.scenarios.registry import get_scenario
 
     s = get_scenario("synthetic-city")
     x0, y0, x1, y1 = s.grid.bounds

@@ -1,4 +1,4 @@
-"""Types at the public boundary (core.validate) and the CRS rule for computation (core.population.grid).
+"""Types at the public boundary (skyrisk.validate) and the CRS rule for computation (skyrisk.population.grid).
 
 Issue 12, section 4: ``cell_size=True``, ``r="120"``, complex arrays were accepted silently; a grid
 in EPSG:3857 was computed in as if its metres were ground metres.
@@ -13,10 +13,10 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from core.crs import MAX_SCALE_ERROR, check_crs_scale, check_metric_crs
-from core.exposure import path_exposure
-from core.population import PopulationGrid
-from core.validate import (
+from skyrisk.crs import MAX_SCALE_ERROR, check_crs_scale, check_metric_crs
+from skyrisk.exposure import path_exposure
+from skyrisk.population import PopulationGrid
+from skyrisk.validate import (
     choice,
     finite_scalar,
     integer_scalar,

@@ -6,8 +6,8 @@ import dataclasses
 
 import pytest
 
-import core.models.vehicles as vh
-from core.models import CRASH_RATES, VEHICLES, Vehicle, crash_rate, get_vehicle, register_vehicle
+import skyrisk.models.vehicles as vh
+from skyrisk.models import CRASH_RATES, VEHICLES, Vehicle, crash_rate, get_vehicle, register_vehicle
 
 
 @pytest.fixture(autouse=True)

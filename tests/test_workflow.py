@@ -1,4 +1,4 @@
-"""core.routing.workflow: what ``skyrisk pareto`` and the dashboard do with a frontier once it is found.
+"""skyrisk.routing.workflow: what ``skyrisk pareto`` and the dashboard do with a frontier once it is found.
 
 Hand-made frontiers (lengths and people a person can check), a uniform grid whose union exposure
 is a closed form, and one small random grid on which the exact splice around a hull route must
@@ -13,9 +13,9 @@ import threading
 import numpy as np
 import pytest
 
-from core.population import PopulationGrid
-from core.routing import Cancelled, Frontier, Route, build_graph, exact_frontier, lower_hull
-from core.routing.workflow import (
+from skyrisk.population import PopulationGrid
+from skyrisk.routing import Cancelled, Frontier, Route, build_graph, exact_frontier, lower_hull
+from skyrisk.routing.workflow import (
     REFINED,
     ROUTE_ROW_KEYS,
     frontier_certificate,

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString, MultiPolygon, Point, Polygon, box
 
-from core.crs import metric_epsg
-from core.models import (
+from skyrisk.crs import metric_epsg
+from skyrisk.models import (
     CAR_DIMENSIONS,
     DEFAULT_FLOWS,
     DEFAULT_SPEED_LIMITS_KMH,
@@ -66,7 +66,7 @@ from core.models import (
     zone_people_from_grid,
     zone_preset,
 )
-from core.osm import (
+from skyrisk.osm import (
     osm_road_class,
     osm_zone_class,
     parse_maxspeed,
@@ -74,7 +74,7 @@ from core.osm import (
     roads_from_osm,
     zones_from_osm,
 )
-from core.population import PopulationGrid
+from skyrisk.population import PopulationGrid
 
 EPSG = 32633  # WGS 84 / UTM 33N
 X0, Y0 = 500_000.0, 6_500_000.0
@@ -96,7 +96,7 @@ def test_eight_classes_with_a_weight_and_a_shelter_each():
 
 
 def test_the_papers_preset_tables_i_and_ii():
-    """Su, Xu and Inalhan (DASC 2022) Tables I–II as entered in core.models.zone_presets (the CSV check is in
+    """Su, Xu and Inalhan (DASC 2022) Tables I–II as entered in skyrisk.models.zone_presets (the CSV check is in
     tests/test_published_tables.py)."""
     p = zone_preset("su2022")
     assert p is SU2022_PRESET and zone_preset() is SU2022_PRESET and DEFAULT_ZONE_PRESET == "su2022"
@@ -107,7 +107,7 @@ def test_the_papers_preset_tables_i_and_ii():
     assert SU2022_GROUND_VEHICLE_SHELTER == ROAD_SHELTER_FACTOR == 0.5
     # Table II as published, read with the cited fatality form (larger c, more shelter): a
     # business district is sheltered less than a high street, so its fatality is higher.
-    from core.models import fatality_probability
+    from skyrisk.models import fatality_probability
 
     cbd = fatality_probability(597.0, shelter_factor("central_business_district"))
     street = fatality_probability(597.0, shelter_factor("high_street_and_promenades"))
@@ -192,7 +192,7 @@ def test_both_readings_conserve_the_total_in_both_presets(seed, reading):
 
 
 def test_synthetic_city_in_the_papers_classes():
-    from core.scenarios import get_scenario
+    from skyrisk.scenarios import get_scenario
 
     city = get_scenario("synthetic-city")
     paper = city.zones_for("su2022")
@@ -200,7 +200,7 @@ def test_synthetic_city_in_the_papers_classes():
     assert preset_of_zones(paper) is SU2022_PRESET and paper.geom_equals(city.zones).all()
     assert set(paper["zone_class"]) == {"central_business_district", "victorian_terraces", "suburban_landscapes",
                                         "countryside_sceneries", "none"}
-    # the documented readings of Table I on it (core.models.dasymetric.dasymetric_densities)
+    # the documented readings of Table I on it (skyrisk.models.dasymetric.dasymetric_densities)
     rel = dasymetric_densities(paper, city.grid.total)
     share = dasymetric_densities(paper, city.grid.total, reading="population_share")
     assert rel["central_business_district"] * 1e6 == pytest.approx(11_187, abs=1)
@@ -350,7 +350,7 @@ def test_zone_people_from_grid_exact_overlay():
 
 
 def test_shared_zone_helpers_by_hand():
-    """The helpers that core.assessment.risk and core.scenarios.helsinki use, on cases a person can check."""
+    """The helpers that skyrisk.assessment.risk and skyrisk.scenarios.helsinki use, on cases a person can check."""
     grid = PopulationGrid(np.ones((3, 4)), X0, Y0, 10.0, EPSG)
     rows, cols, areas = cell_overlaps(box(X0 + 5, Y0 - 25, X0 + 20, Y0 - 10), grid)  # edges on cell lines at 10, 20
     assert sorted(zip(rows.tolist(), cols.tolist(), areas.tolist())) == [(1, 0, 50.0), (1, 1, 100.0), (2, 0, 25.0),
@@ -651,7 +651,7 @@ def test_ground_risk_area_moves_downwind():
 
 
 def test_ground_risk_area_half_width_is_the_threat_distance():
-    from core.models import descent
+    from skyrisk.models import descent
 
     d = descent("delivery_drone", 50.0)
     p = ground_risk_parameters("delivery_drone", 50.0)
@@ -689,7 +689,7 @@ def test_exposed_area_and_c_linear_by_hand():
 
 
 def test_scenario_preset_zones_must_match_its_zones():
-    from core.scenarios import Scenario, get_scenario
+    from skyrisk.scenarios import Scenario, get_scenario
 
     city = get_scenario("synthetic-city")
     args = ("x", "x", city.grid, city.start, city.goal, 100.0, 65.0)

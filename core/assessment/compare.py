@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.assessment.obstacles import replan_obstacles
-from core.assessment.pareto_replan import replan_pareto
-from core.flightplan.plan import FlightPlan
-from core.population.grid import PopulationGrid
+from skyrisk.assessment.obstacles import replan_obstacles
+from skyrisk.assessment.pareto_replan import replan_pareto
+from skyrisk.flightplan.plan import FlightPlan
+from skyrisk.population.grid import PopulationGrid
 
 __all__ = ["COMPARISON_COLUMNS", "compare_replanning"]
 

@@ -1,8 +1,8 @@
 """The risk of one segment, one third party at a time: the per-equation models of [1].
 
-Each function takes a segment's ground risk area (:class:`core.assessment.exposure_time.SegmentArea`,
+Each function takes a segment's ground risk area (:class:`skyrisk.assessment.exposure_time.SegmentArea`,
 which knows how long the segment threatens each part of it) and the vehicle's failure parameters
-(:class:`core.models.ground_risk.GroundRiskParameters`), and returns the rate
+(:class:`skyrisk.models.ground_risk.GroundRiskParameters`), and returns the rate
 [expected fatalities per flight hour of the segment]; times the segment's duration [h] it is
 the segment's expected fatalities per flight, and that is additive over any partition of the
 path (the time weights spread the segment's time over its area, each square metre counted once).
@@ -11,8 +11,8 @@ path (the time weights spread the segment's time over its area, each square metr
 * :func:`road_vehicle_rate` — occupants of road vehicles, the same with the car's exposed area
   and the energy relative to the car, per direction of travel ([1] Eq. 27–28, 3);
 * :func:`airport_rate` — manned aircraft near airports ([1] Eq. 29–31), by the ``air_model``:
-  ``"skyrisk"`` (:func:`core.models.airspace.strike.air_strike_risk`, additive) or ``"su2022"``
-  (:func:`core.models.airspace.collision.air_risk`, the paper's per-segment reading);
+  ``"skyrisk"`` (:func:`skyrisk.models.airspace.strike.air_strike_risk`, additive) or ``"su2022"``
+  (:func:`skyrisk.models.airspace.collision.air_risk`, the paper's per-segment reading);
 * :func:`tfr_rate` — aircraft in temporary flight restrictions ([1] Eq. 32), likewise.
 
 References
@@ -28,14 +28,14 @@ import inspect
 
 import numpy as np
 
-from core.models.fatality import fatality_probability
-from core.models.roads import ROAD_SHELTER_FACTOR, relative_impact_speed, road_pieces
+from skyrisk.models.fatality import fatality_probability
+from skyrisk.models.roads import ROAD_SHELTER_FACTOR, relative_impact_speed, road_pieces
 
 __all__ = ["AIR_MODELS", "people_rate", "road_vehicle_rate", "airport_rate", "tfr_rate"]
 
 AIR_MODELS = ("skyrisk", "su2022")
 """Readings of [1] Eq. 29–32: ``"skyrisk"`` (default), a crashing drone striking an aircraft
-under its ground risk area, additive over the path (:mod:`core.models.airspace.strike`);
+under its ground risk area, additive over the path (:mod:`skyrisk.models.airspace.strike`);
 ``"su2022"``, every aircraft in the segment's area per flight hour, as [1] states it, whose per
 flight value falls as 1/k when a segment is cut into k pieces (kept to reproduce the paper)."""
 
@@ -49,13 +49,13 @@ def people_rate(area, people, pieces_corners, p, fatality_model: str) -> tuple[f
     Parameters
     ----------
     area : SegmentArea
-    people : core.assessment.people.PeopleSource
+    people : skyrisk.assessment.people.PeopleSource
     pieces_corners : ndarray, shape (4, 2)
         The area's corners relative to the population grid's origin [m].
     p : GroundRiskParameters
         λ (``crash_rate_per_fh``), A_exp (``person_exposed_area_m2``), E (``impact_energy_j``).
     fatality_model : str
-        :data:`core.models.fatality.FATALITY_MODELS`.
+        :data:`skyrisk.models.fatality.FATALITY_MODELS`.
 
     Returns
     -------
@@ -75,13 +75,13 @@ def road_vehicle_rate(area, roads, p, heading_deg: float, fatality_model: str, o
     ([1] Eq. 27–28 and 3).
 
     ``λ · (A_exp,car / A_GRA) · occupancy · Σ_pieces Σ_directions vehicles·share·ω̄ · P(E_rel, 0.5)``,
-    E_rel from the impact speed relative to the car (:func:`core.models.roads.relative_impact_speed`).
+    E_rel from the impact speed relative to the car (:func:`skyrisk.models.roads.relative_impact_speed`).
 
     Parameters
     ----------
     area : SegmentArea
     roads : geopandas.GeoDataFrame
-        :func:`core.models.roads.make_roads`, in the area's CRS.
+        :func:`skyrisk.models.roads.make_roads`, in the area's CRS.
     p : GroundRiskParameters
     heading_deg : float
         The drone's heading [deg, clockwise from north].
@@ -144,7 +144,7 @@ def airport_rate(area, altitude: float, zones, vehicle, p, drone_speed: float, a
     area : SegmentArea
     altitude : float
         The segment's altitude [m above ground].
-    zones : sequence of core.models.airspace.zones.Zone
+    zones : sequence of skyrisk.models.airspace.zones.Zone
         Every airport's zones, in priority order.
     vehicle : Vehicle
     p : GroundRiskParameters
@@ -154,16 +154,16 @@ def airport_rate(area, altitude: float, zones, vehicle, p, drone_speed: float, a
     air_model : str, default "skyrisk"
         :data:`AIR_MODELS`.
     options : dict, optional
-        Keywords of :func:`core.models.airspace.strike.air_strike_risk` (skyrisk) or
-        :func:`core.models.airspace.collision.air_risk` (su2022), e.g. ``aircraft_density``.
+        Keywords of :func:`skyrisk.models.airspace.strike.air_strike_risk` (skyrisk) or
+        :func:`skyrisk.models.airspace.collision.air_risk` (su2022), e.g. ``aircraft_density``.
 
     Returns
     -------
     float
         [expected fatalities per flight hour of the segment].
     """
-    from core.models.airspace.collision import air_risk, zone_pieces
-    from core.models.airspace.strike import air_strike_risk
+    from skyrisk.models.airspace.collision import air_risk, zone_pieces
+    from skyrisk.models.airspace.strike import air_strike_risk
 
     if not zones:
         return 0.0
@@ -185,7 +185,7 @@ def tfr_rate(area, altitude: float, tfrs, vehicle, p, drone_speed: float, air_mo
     """Risk to aircraft in temporary flight restrictions while flying a segment ([1] Eq. 32).
 
     The TFRs' risks add up. Skyrisk's reading: each TFR is a zone of density ``1/(π·r_TFR²)``
-    (:func:`core.models.airspace.strike.tfr_density`) at the emergency aircraft's speed; the
+    (:func:`skyrisk.models.airspace.strike.tfr_density`) at the emergency aircraft's speed; the
     circle drawn with ``quad_segs`` (option, default 256) segments per quarter.
 
     Parameters
@@ -194,17 +194,17 @@ def tfr_rate(area, altitude: float, tfrs, vehicle, p, drone_speed: float, air_mo
         As :func:`airport_rate`.
     tfrs : sequence of TemporaryFlightRestriction
     options : dict, optional
-        Keywords of :func:`core.models.airspace.strike.air_strike_risk` (skyrisk; besides the
+        Keywords of :func:`skyrisk.models.airspace.strike.air_strike_risk` (skyrisk; besides the
         density and speed, which are the TFR's) and ``quad_segs``, or of
-        :func:`core.models.airspace.tfr.tfr_risk` (su2022), e.g. ``c_linear``.
+        :func:`skyrisk.models.airspace.tfr.tfr_risk` (su2022), e.g. ``c_linear``.
 
     Returns
     -------
     float
         [expected fatalities per flight hour of the segment].
     """
-    from core.models.airspace.strike import air_strike_risk, tfr_density
-    from core.models.airspace.tfr import tfr_risk
+    from skyrisk.models.airspace.strike import air_strike_risk, tfr_density
+    from skyrisk.models.airspace.tfr import tfr_risk
 
     if air_model == "su2022":
         opts = _checked_options(tfr_risk, options, "tfr_options", exclude=("drone_speed", "duration_s"))
@@ -229,7 +229,7 @@ def tfr_rate(area, altitude: float, tfrs, vehicle, p, drone_speed: float, air_mo
     return rate
 
 
-# --- many segments at once (the batched path of core.assessment.risk.assess) -----------------
+# --- many segments at once (the batched path of skyrisk.assessment.risk.assess) -----------------
 #
 # Each function below gives, for every segment of a batch, the number its one-segment sibling
 # above gives (equal up to the order of the sums): the same shapely operations on arrays, and the
@@ -239,7 +239,7 @@ __all__ += ["SegmentParameters", "people_rates", "road_vehicle_rates", "airport_
 
 
 class SegmentParameters:
-    """Arrays of :class:`core.models.ground_risk.GroundRiskParameters`' attributes, one per segment
+    """Arrays of :class:`skyrisk.models.ground_risk.GroundRiskParameters`' attributes, one per segment
     of a batch, and the drone's planned speed [m/s] and heading [deg] on each."""
 
     _FIELDS = ("impact_energy_j", "vertical_speed_m_s", "horizontal_speed_m_s", "person_exposed_area_m2",
@@ -258,8 +258,8 @@ def people_rates(areas, people, corners_local, counts, p: SegmentParameters, fat
 
     Parameters
     ----------
-    areas : core.assessment.exposure_time.SegmentAreas
-    people : core.assessment.people.PeopleSource
+    areas : skyrisk.assessment.exposure_time.SegmentAreas
+    people : skyrisk.assessment.people.PeopleSource
     corners_local : ndarray, shape (m, n, 2)
         Each area's corners relative to the grid's origin [m], area k's the first ``counts[k]``.
     counts : ndarray of int, shape (m,)
@@ -283,7 +283,7 @@ def people_rates(areas, people, corners_local, counts, p: SegmentParameters, fat
 
 
 def _road_pieces_many(roads, polygons):
-    """:func:`core.models.roads.road_pieces` of many polygons: (polygon of each piece, its row of
+    """:func:`skyrisk.models.roads.road_pieces` of many polygons: (polygon of each piece, its row of
     ``roads``, the overlap geometries, their areas [m²], the expected vehicles on them)."""
     import shapely
 
@@ -344,7 +344,7 @@ _EMPTY = _empty()
 
 
 class _StrikeFactors:
-    """``λ/3600 · A_exp · P · n`` of :func:`core.models.airspace.strike.air_strike_risk` per distinct
+    """``λ/3600 · A_exp · P · n`` of :func:`skyrisk.models.airspace.strike.air_strike_risk` per distinct
     (descent speed, drone speed), found (and checked) on first use."""
 
     def __init__(self, vehicle, options):
@@ -352,7 +352,7 @@ class _StrikeFactors:
         self.options = {k: v for k, v in options.items() if k != "aircraft_density"}
 
     def __call__(self, vz, vd, rows):
-        from core.models.airspace.strike import strike_constants
+        from skyrisk.models.airspace.strike import strike_constants
 
         out = np.empty(len(rows))
         for j, key in enumerate(zip(vz[rows].tolist(), vd[rows].tolist())):
@@ -372,8 +372,8 @@ def airport_rates(areas, altitude, zones, vehicle, p: SegmentParameters, air_mod
     """
     import shapely
 
-    from core.models.airspace.collision import air_risk, aircraft_densities
-    from core.models.airspace.strike import air_strike_risk, strike_risk_per_flight
+    from skyrisk.models.airspace.collision import air_risk, aircraft_densities
+    from skyrisk.models.airspace.strike import air_strike_risk, strike_risk_per_flight
 
     m = len(areas)
     out = np.zeros(m)
@@ -386,7 +386,7 @@ def airport_rates(areas, altitude, zones, vehicle, p: SegmentParameters, air_mod
                                     drone_speed=float(p.drone_speed[k]), **opts).risk_per_flight_hour)
         return out
     opts = _checked_options(air_strike_risk, options, "air_options", exclude=("drone_speed",))
-    # core.models.airspace.collision.zone_pieces on every segment at once: each zone takes its
+    # skyrisk.models.airspace.collision.zone_pieces on every segment at once: each zone takes its
     # part of what the zones before it left, while anything is left.
     remaining = areas.polygon.copy()
     alive = ~shapely.is_empty(remaining)
@@ -435,8 +435,8 @@ def tfr_rates(areas, altitude, tfrs, vehicle, p: SegmentParameters, air_model: s
     """:func:`tfr_rate` of every segment of a batch [expected fatalities per flight hour]."""
     import shapely
 
-    from core.models.airspace.strike import air_strike_risk, tfr_density
-    from core.models.airspace.tfr import tfr_risk
+    from skyrisk.models.airspace.strike import air_strike_risk, tfr_density
+    from skyrisk.models.airspace.tfr import tfr_risk
 
     m = len(areas)
     out = np.zeros(m)

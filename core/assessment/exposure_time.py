@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.crs import geod, transformer
+from skyrisk.crs import geod, transformer
 
 __all__ = ["time_profiles", "axis_moments", "SegmentArea"]
 
@@ -185,7 +185,7 @@ class SegmentArea:
         return c0 + t * (c1 + t * c2)
 
 
-# --- many segments at once (the batched path of core.assessment.risk.assess) -----------------
+# --- many segments at once (the batched path of skyrisk.assessment.risk.assess) -----------------
 
 __all__ += ["axis_moments_many", "SegmentAreas"]
 

@@ -1,7 +1,7 @@
 """What an assessment reads of a place: the population, zones, roads, airports and TFRs.
 
-:class:`Layers` is the part of a :class:`core.scenarios.base.Scenario` that
-:func:`core.assessment.risk.assess` uses, as one bundle. :meth:`Layers.of` takes a scenario
+:class:`Layers` is the part of a :class:`skyrisk.scenarios.base.Scenario` that
+:func:`skyrisk.assessment.risk.assess` uses, as one bundle. :meth:`Layers.of` takes a scenario
 (anything with ``assess_layers``), a bare population grid or a ``Layers``; build a ``Layers``
 yourself for data that is not a scenario, such as zones without a grid and a regional total.
 """
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from core.population.grid import PopulationGrid
+from skyrisk.population.grid import PopulationGrid
 
 __all__ = ["Layers"]
 
@@ -24,10 +24,10 @@ class Layers:
     grid : PopulationGrid, optional
         People per cell; when given, the pedestrians come from it.
     zones : geopandas.GeoDataFrame, optional
-        Functional zones (:func:`core.models.zones.make_zones`): shelter factors, and the
+        Functional zones (:func:`skyrisk.models.zones.make_zones`): shelter factors, and the
         population when there is no grid (their ``density`` column, or ``regional_total``).
     roads : geopandas.GeoDataFrame, optional
-        Road pieces (:func:`core.models.roads.make_roads`).
+        Road pieces (:func:`skyrisk.models.roads.make_roads`).
     airports : AirportZones, Zone or sequence of them, optional
     tfrs : TemporaryFlightRestriction or sequence of them, optional
     regional_total : float, optional
@@ -60,8 +60,8 @@ class Layers:
         if hasattr(source, "assess_layers"):
             return cls(**source.assess_layers(zones_preset))
         raise ValueError(
-            "scenario must be a core.scenarios.base.Scenario, a core.population.grid.PopulationGrid or "
-            f"core.assessment.layers.Layers, got {type(source).__name__}"
+            "scenario must be a skyrisk.scenarios.base.Scenario, a skyrisk.population.grid.PopulationGrid or "
+            f"skyrisk.assessment.layers.Layers, got {type(source).__name__}"
         )
 
     def as_dict(self) -> dict:

@@ -1,8 +1,8 @@
 """The risk model's options as one frozen, validated object: :class:`RiskModel`.
 
-Every option of :data:`core.assessment.options.MODEL_OPTIONS`, checked once when the model is
+Every option of :data:`skyrisk.assessment.options.MODEL_OPTIONS`, checked once when the model is
 made, with a repr that shows what differs from the defaults, and :meth:`RiskModel.paper` for
-Su, Xu and Inalhan's readings [1]. :func:`core.assessment.risk.assess` takes it as ``model=``
+Su, Xu and Inalhan's readings [1]. :func:`skyrisk.assessment.risk.assess` takes it as ``model=``
 instead of a keyword per option, and the replanners hand it on unchanged, so the raster they route on
 and the assessment they judge by use one model.
 
@@ -17,7 +17,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, fields, replace
 
-from core.assessment.options import MODEL_OPTIONS, RASTER_OPTIONS, model_options
+from skyrisk.assessment.options import MODEL_OPTIONS, RASTER_OPTIONS, model_options
 
 __all__ = ["RiskModel"]
 
@@ -64,21 +64,21 @@ class RiskModel:
     occupancy : float, default 1
         Persons per road vehicle, ≥ 0.
     fatality_model : str, default "dalamagkidis"
-        :data:`core.models.fatality.FATALITY_MODELS`.
+        :data:`skyrisk.models.fatality.FATALITY_MODELS`.
     zones_preset : str or ZonePreset, optional
         The zone classes' Tables I–II (``"su2022"``, ``"skyrisk"``, a user's preset); None: the
         zones' own.
     weight_reading : str, default "relative_density"
-        :data:`core.models.zone_presets.WEIGHT_READINGS`.
+        :data:`skyrisk.models.zone_presets.WEIGHT_READINGS`.
     critical_area_model : str, default "dalamagkidis"
-        :data:`core.models.ground_risk.CRITICAL_AREA_MODELS`.
+        :data:`skyrisk.models.ground_risk.CRITICAL_AREA_MODELS`.
     descent_model : str, default "su2022"
-        :data:`core.models.impact.DESCENT_MODELS`.
+        :data:`skyrisk.models.impact.DESCENT_MODELS`.
     air_model : str, default "skyrisk"
-        :data:`core.assessment.components.AIR_MODELS` (``"skyrisk"``: additive; ``"su2022"``: the
+        :data:`skyrisk.assessment.components.AIR_MODELS` (``"skyrisk"``: additive; ``"su2022"``: the
         paper's per-segment reading).
     joints : str, default "mitre"
-        How consecutive segments' ground risk areas meet: :data:`core.models.ground_risk.JOINTS`
+        How consecutive segments' ground risk areas meet: :data:`skyrisk.models.ground_risk.JOINTS`
         (``"mitre"``: along the bisector of each turn, each point counted once per pass;
         ``"su2022"``: each segment's own rectangle, [1] Fig. 3).
     air_options, tfr_options : mapping, optional
@@ -120,7 +120,7 @@ class RiskModel:
         for k in ("density_weights", "shelter_factors", "air_options", "tfr_options"):
             object.__setattr__(self, k, _frozen(k, getattr(self, k)))
         if self.zones_preset is not None and not isinstance(self.zones_preset, str):
-            from core.models.zone_presets import zone_preset
+            from skyrisk.models.zone_presets import zone_preset
 
             zone_preset(self.zones_preset)  # a ZonePreset, or a ValueError naming zones_preset
 
@@ -130,7 +130,7 @@ class RiskModel:
         rotorcraft descent (Eq. 11–16), their per-segment air risk (``air_model="su2022"``,
         Eq. 29–32) and one rectangle per segment (``joints="su2022"``, Fig. 3). Eq. 3 stays the
         Dalamagkidis form the paper cites (``"su2022_printed"`` is the form as printed, see
-        :mod:`core.models.fatality`)."""
+        :mod:`skyrisk.models.fatality`)."""
         return cls(**{"zones_preset": "su2022", "descent_model": "su2022", "air_model": "su2022", "joints": "su2022",
                       **overrides})
 
@@ -159,11 +159,11 @@ class RiskModel:
         return replace(self, **changes)
 
     def options(self) -> dict:
-        """Every option of :data:`core.assessment.options.MODEL_OPTIONS` by name (plain dicts)."""
+        """Every option of :data:`skyrisk.assessment.options.MODEL_OPTIONS` by name (plain dicts)."""
         return {k: (dict(v) if isinstance(v, Mapping) else v) for k in MODEL_OPTIONS for v in [getattr(self, k)]}
 
     def raster_options(self) -> dict:
-        """The options :func:`core.assessment.risk.risk_raster` takes (:data:`RASTER_OPTIONS`)."""
+        """The options :func:`skyrisk.assessment.risk.risk_raster` takes (:data:`RASTER_OPTIONS`)."""
         opts = self.options()
         return {k: opts[k] for k in RASTER_OPTIONS}
 

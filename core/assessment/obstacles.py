@@ -1,4 +1,4 @@
-"""Obstacle replanning (Su et al. 2022, Section III-D, as this project reads it): each run of segments over the threshold becomes a circular obstacle, and the plan is routed around it on G_σ. The method and its choices are described in :mod:`core.assessment.replanning`; :class:`ObstacleStrategy` is its step for the loop of :mod:`core.assessment.replan_loop`, :func:`replan_obstacles` the public call.
+"""Obstacle replanning (Su et al. 2022, Section III-D, as this project reads it): each run of segments over the threshold becomes a circular obstacle, and the plan is routed around it on G_σ. The method and its choices are described in :mod:`skyrisk.assessment.replanning`; :class:`ObstacleStrategy` is its step for the loop of :mod:`skyrisk.assessment.replan_loop`, :func:`replan_obstacles` the public call.
 """
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from core.assessment.replan_loop import DEFAULT_PATIENCE, Step, drive
-from core.assessment.replanning import (
+from skyrisk.assessment.replan_loop import DEFAULT_PATIENCE, Step, drive
+from skyrisk.assessment.replanning import (
     DEFAULT_MAX_ITERATIONS,
     ReplanResult,
     ReplanSetting,
@@ -24,11 +24,11 @@ from core.assessment.replanning import (
     shortest_path_between,
     true_runs,
 )
-from core.flightplan.plan import FlightPlan
-from core.population.grid import PopulationGrid
-from core.routing.frontier import NoRouteError
-from core.routing.graph import NO_FLY_MODES, build_graph, rasterise_no_fly
-from core.validate import choice, positive_scalar
+from skyrisk.flightplan.plan import FlightPlan
+from skyrisk.population.grid import PopulationGrid
+from skyrisk.routing.frontier import NoRouteError
+from skyrisk.routing.graph import NO_FLY_MODES, build_graph, rasterise_no_fly
+from skyrisk.validate import choice, positive_scalar
 
 __all__ = ["replan_obstacles", "ObstacleStrategy"]
 
@@ -61,11 +61,11 @@ class ObstacleStrategy:
     max_obstacle_diameter : float, optional
         Upper bound on D [m], > 0 (besides the breakpoints' clearance).
     no_fly_mode : {"touch", "cross"}, default "touch"
-        How a circle removes edges of G_σ (:data:`core.routing.graph.NO_FLY_MODES`).
+        How a circle removes edges of G_σ (:data:`skyrisk.routing.graph.NO_FLY_MODES`).
     patience : int or None, default 2
         Replans in a row that lower neither the largest segment risk nor the risk over the
         threshold below their lowest so far before it stops
-        (:data:`core.assessment.replan_loop.DEFAULT_PATIENCE`), ≥ 1; None: up to ``max_iterations``.
+        (:data:`skyrisk.assessment.replan_loop.DEFAULT_PATIENCE`), ≥ 1; None: up to ``max_iterations``.
     """
 
     max_iterations: int = DEFAULT_MAX_ITERATIONS
@@ -263,10 +263,10 @@ def replan_obstacles(
     between the run's breakpoints on G_σ, rebuild, re-assess, repeat (the module docstring
     gives each step and the obstacle diameter's form). It stops when every segment is under the
     threshold, after ``max_iterations`` replans, when
-    :data:`core.assessment.replan_loop.DEFAULT_PATIENCE` (2) replans in a row lowered neither the
+    :data:`skyrisk.assessment.replan_loop.DEFAULT_PATIENCE` (2) replans in a row lowered neither the
     largest segment risk nor the risk over the threshold, or when no run can be replanned; a
     replanning that does not converge returns its best plan and says which segments stay over.
-    The same as :func:`core.assessment.replan_driver.replan` with ``method="obstacles"``
+    The same as :func:`skyrisk.assessment.replan_driver.replan` with ``method="obstacles"``
     (which takes a :class:`ObstacleStrategy` for other ``patience``).
 
     Parameters
@@ -277,12 +277,12 @@ def replan_obstacles(
         The vehicle flying it.
     threshold : float or None
         Acceptable risk of a segment [expected fatalities per flight hour], > 0; ``None`` is
-        :data:`core.assessment.risk.DEFAULT_THRESHOLD_PER_FH` (1e-7). A segment is under it when its
+        :data:`skyrisk.assessment.risk.DEFAULT_THRESHOLD_PER_FH` (1e-7). A segment is under it when its
         ``total_per_fh`` ≤ it.
     grid : PopulationGrid
         People per cell: the assessment's population and the lattice the routes follow.
     zones, roads, airports, tfrs
-        As for :func:`core.assessment.risk.assess`.
+        As for :func:`skyrisk.assessment.risk.assess`.
     wind_speed : float, default 0
         v_w [m/s], ≥ 0.
     wind_from : float, default 0
@@ -304,13 +304,13 @@ def replan_obstacles(
     max_obstacle_diameter : float, optional
         Upper bound on D [m], > 0 (besides the breakpoints' clearance).
     no_fly_mode : {"touch", "cross"}, default "touch"
-        How a circle removes edges of G_σ (:data:`core.routing.graph.NO_FLY_MODES`): "touch" keeps the
+        How a circle removes edges of G_σ (:data:`skyrisk.routing.graph.NO_FLY_MODES`): "touch" keeps the
         whole width-2r ground risk strip out of it, "cross" only the track.
     smooth : bool, default True
-        Straighten each detour with :func:`core.routing.smoothing.smooth_route`.
+        Straighten each detour with :func:`skyrisk.routing.smoothing.smooth_route`.
     assess_options : dict or RiskModel, optional
-        The risk model: a :class:`core.assessment.model.RiskModel`, or a dict of keywords for
-        :func:`core.assessment.risk.assess` (its options, e.g. ``shelter_factor``, ``half_width``,
+        The risk model: a :class:`skyrisk.assessment.model.RiskModel`, or a dict of keywords for
+        :func:`skyrisk.assessment.risk.assess` (its options, e.g. ``shelter_factor``, ``half_width``,
         ``fatality_model``, and ``regional_total``, ``allow_outside``).
     progress : callable, optional
         ``progress(fraction, message) -> bool``; returning True cancels.
@@ -326,8 +326,8 @@ def replan_obstacles(
     Raises
     ------
     ValueError
-        On a bad argument (the message names it), or as :func:`core.assessment.risk.assess`.
-    core.routing.frontier.Cancelled
+        On a bad argument (the message names it), or as :func:`skyrisk.assessment.risk.assess`.
+    skyrisk.routing.frontier.Cancelled
         When ``progress`` returns True.
 
     Notes

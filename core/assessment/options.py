@@ -1,9 +1,9 @@
 """The risk model's options in one place: their names, defaults and checks.
 
-:class:`core.assessment.model.RiskModel` holds these options as one object (its fields default to
-:data:`MODEL_OPTIONS`; a test holds them to it), which :func:`core.assessment.risk.assess` and
-:func:`core.assessment.raster.risk_raster` take as ``model=`` (their old keywords still work for one
-release) and :func:`core.assessment.pareto_replan.vehicle_raster` as keywords. The replanners take
+:class:`skyrisk.assessment.model.RiskModel` holds these options as one object (its fields default to
+:data:`MODEL_OPTIONS`; a test holds them to it), which :func:`skyrisk.assessment.risk.assess` and
+:func:`skyrisk.assessment.raster.risk_raster` take as ``model=`` (their old keywords still work for one
+release) and :func:`skyrisk.assessment.pareto_replan.vehicle_raster` as keywords. The replanners take
 a model or a dict, ``assess_options``, check it once, and hand each function its share
 (:data:`RASTER_OPTIONS`, :data:`VEHICLE_RASTER_OPTIONS`), so the raster they route on and the
 assessment they judge by use the same model.
@@ -14,13 +14,13 @@ from __future__ import annotations
 from collections.abc import Mapping
 from types import MappingProxyType
 
-from core.assessment.components import AIR_MODELS
-from core.models.fatality import FATALITY_MODELS
-from core.models.ground_risk import CRITICAL_AREA_MODELS, JOINTS
-from core.models.impact import DESCENT_MODELS
-from core.models.roads import DEFAULT_OCCUPANCY
-from core.models.zone_presets import DEFAULT_SHELTER_FACTOR, WEIGHT_READINGS, check_shelter
-from core.validate import choice, nonnegative_scalar, positive_scalar
+from skyrisk.assessment.components import AIR_MODELS
+from skyrisk.models.fatality import FATALITY_MODELS
+from skyrisk.models.ground_risk import CRITICAL_AREA_MODELS, JOINTS
+from skyrisk.models.impact import DESCENT_MODELS
+from skyrisk.models.roads import DEFAULT_OCCUPANCY
+from skyrisk.models.zone_presets import DEFAULT_SHELTER_FACTOR, WEIGHT_READINGS, check_shelter
+from skyrisk.validate import choice, nonnegative_scalar, positive_scalar
 
 __all__ = [
     "DEFAULT_THRESHOLD_PER_FH", "MODEL_OPTIONS", "RASTER_OPTIONS", "VEHICLE_RASTER_OPTIONS", "ASSESS_ONLY_OPTIONS",
@@ -54,18 +54,18 @@ MODEL_OPTIONS = MappingProxyType({
 outside any zone, the zone preset and user tables over it (``density_weights``,
 ``shelter_factors``), the reading of the weights, the occupants per road vehicle
 (``occupancy`` [persons]), the fatality, critical-area and descent models, and the reading of the
-air risk (``air_model``, :data:`core.assessment.components.AIR_MODELS`) and how consecutive ground
-risk areas meet (``joints``, :data:`core.models.ground_risk.JOINTS`)."""
+air risk (``air_model``, :data:`skyrisk.assessment.components.AIR_MODELS`) and how consecutive ground
+risk areas meet (``joints``, :data:`skyrisk.models.ground_risk.JOINTS`)."""
 
 RASTER_OPTIONS = ("half_width", "shelter_factor", "density_weights", "shelter_factors", "fatality_model",
                   "zones_preset", "weight_reading", "critical_area_model", "descent_model")
-"""The options :func:`core.assessment.risk.risk_raster` takes."""
+"""The options :func:`skyrisk.assessment.risk.risk_raster` takes."""
 
 VEHICLE_RASTER_OPTIONS = ("half_width", "occupancy", "fatality_model", "critical_area_model", "descent_model")
-"""The options :func:`core.assessment.pareto_replan.vehicle_raster` takes."""
+"""The options :func:`skyrisk.assessment.pareto_replan.vehicle_raster` takes."""
 
 ASSESS_ONLY_OPTIONS = ("regional_total", "air_options", "tfr_options", "allow_outside")
-"""Keywords of :func:`core.assessment.risk.assess` that are not model options (checked by it)."""
+"""Keywords of :func:`skyrisk.assessment.risk.assess` that are not model options (checked by it)."""
 
 _CHOICES = {"fatality_model": FATALITY_MODELS, "weight_reading": WEIGHT_READINGS,
             "critical_area_model": CRITICAL_AREA_MODELS, "descent_model": DESCENT_MODELS, "air_model": AIR_MODELS,
@@ -89,7 +89,7 @@ def model_options(options: Mapping | None = None, name: str = "assess_options", 
     dict
         Every key of :data:`MODEL_OPTIONS` (checked; ``shelter_factor`` and ``occupancy`` as
         floats), then the ``extra`` keys given. The zone preset and the user tables are checked
-        against the zones by :func:`core.assessment.risk.assess`, which has them.
+        against the zones by :func:`skyrisk.assessment.risk.assess`, which has them.
 
     Raises
     ------

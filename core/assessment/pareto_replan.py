@@ -1,4 +1,4 @@
-"""Replanning by Pareto routes on the risk raster: the route between the breakpoints that keeps every edge's rate of risk under a budget, or the shortest hull route whose segments all pass. The method is described in :mod:`core.assessment.replanning`.
+"""Replanning by Pareto routes on the risk raster: the route between the breakpoints that keeps every edge's rate of risk under a budget, or the shortest hull route whose segments all pass. The method is described in :mod:`skyrisk.assessment.replanning`.
 """
 
 from __future__ import annotations
@@ -11,12 +11,12 @@ from typing import ClassVar
 
 import numpy as np
 
-from core.assessment.layers import Layers
-from core.assessment.model import RiskModel
-from core.assessment.options import VEHICLE_RASTER_OPTIONS, model_options
-from core.assessment.raster import risk_raster, shift_raster
-from core.assessment.replan_loop import Step, drive
-from core.assessment.replanning import (
+from skyrisk.assessment.layers import Layers
+from skyrisk.assessment.model import RiskModel
+from skyrisk.assessment.options import VEHICLE_RASTER_OPTIONS, model_options
+from skyrisk.assessment.raster import risk_raster, shift_raster
+from skyrisk.assessment.replan_loop import Step, drive
+from skyrisk.assessment.replanning import (
     ReplanResult,
     ReplanSetting,
     flight_inputs,
@@ -29,18 +29,18 @@ from core.assessment.replanning import (
     split_assess_options,
     true_runs,
 )
-from core.flightplan.plan import FlightPlan, Waypoint
-from core.models.dasymetric import cell_overlaps
-from core.models.fatality import fatality_probability
-from core.models.ground_risk import drift_offset, ground_risk_parameters
-from core.models.roads import DEFAULT_OCCUPANCY, ROAD_SHELTER_FACTOR
-from core.models.vehicles import as_vehicle
-from core.population.grid import PopulationGrid
-from core.routing.astar import astar_search, snap_endpoints, trace_path
-from core.routing.frontier import NoRouteError
-from core.routing.graph import build_graph, rasterise_no_fly
-from core.routing.hull import lower_hull
-from core.validate import choice, finite_scalar, positive_scalar
+from skyrisk.flightplan.plan import FlightPlan, Waypoint
+from skyrisk.models.dasymetric import cell_overlaps
+from skyrisk.models.fatality import fatality_probability
+from skyrisk.models.ground_risk import drift_offset, ground_risk_parameters
+from skyrisk.models.roads import DEFAULT_OCCUPANCY, ROAD_SHELTER_FACTOR
+from skyrisk.models.vehicles import as_vehicle
+from skyrisk.population.grid import PopulationGrid
+from skyrisk.routing.astar import astar_search, snap_endpoints, trace_path
+from skyrisk.routing.frontier import NoRouteError
+from skyrisk.routing.graph import build_graph, rasterise_no_fly
+from skyrisk.routing.hull import lower_hull
+from skyrisk.validate import choice, finite_scalar, positive_scalar
 
 __all__ = ["replan_pareto", "PARETO_SEARCHES", "vehicle_raster", "prepare_pareto", "ParetoStrategy"]
 
@@ -82,15 +82,15 @@ def vehicle_raster(
     critical_area_model: str = "dalamagkidis",
     descent_model: str = "su2022",
 ) -> np.ndarray:
-    """Risk to road vehicles' occupants per cell, additive like :func:`core.assessment.risk.risk_raster`.
+    """Risk to road vehicles' occupants per cell, additive like :func:`skyrisk.assessment.risk.risk_raster`.
 
     Cell c holds ``(λ/3600) · A_car · occupancy / (2·L_threat·v) · Σ_pieces vehicles · P_fatality``
-    over the road pieces (:func:`core.models.roads.road_overlaps`' vehicles on each piece's area inside
+    over the road pieces (:func:`skyrisk.models.roads.road_overlaps`' vehicles on each piece's area inside
     the cell; with wind, the cell's square moved one drift downwind), P_fatality at the largest
     impact speed on the piece (the drone flying against the traffic, ``v_rel = √(v_z² + (v_h +
-    v_car)²)``): an upper bound of :func:`core.assessment.risk.assess`'s ``ground_vehicles_per_flight``
+    v_car)²)``): an upper bound of :func:`skyrisk.assessment.risk.assess`'s ``ground_vehicles_per_flight``
     of a segment whose width-2·L_threat rectangle covers the cell, which takes the segment's
-    heading. Summed with :func:`core.assessment.risk.risk_raster` it is the ground risk the budget
+    heading. Summed with :func:`skyrisk.assessment.risk.risk_raster` it is the ground risk the budget
     search of :func:`replan_pareto` routes on. Zero without roads.
 
     Returns
@@ -99,7 +99,7 @@ def vehicle_raster(
         [expected fatalities per flight], ≥ 0.
     """
     if not isinstance(grid, PopulationGrid):
-        raise ValueError(f"grid must be a core.population.grid.PopulationGrid, got {type(grid).__name__}")
+        raise ValueError(f"grid must be a skyrisk.population.grid.PopulationGrid, got {type(grid).__name__}")
     v = as_vehicle(vehicle)
     out = np.zeros(grid.shape)
     if roads is None or len(roads) == 0:
@@ -296,7 +296,7 @@ def prepare_pareto(
         return thread
     v = as_vehicle(vehicle)
     if not isinstance(grid, PopulationGrid):
-        raise ValueError(f"grid must be a core.population.grid.PopulationGrid, got {type(grid).__name__}")
+        raise ValueError(f"grid must be a skyrisk.population.grid.PopulationGrid, got {type(grid).__name__}")
     choice("search", search, PARETO_SEARCHES)
     risk_model = split_assess_options(assess_options)[0]
     h, vg, sg = flight_inputs(v, grid, altitude, speed, sigma)
@@ -411,14 +411,14 @@ def replan_pareto(
         re-assessment only.
     epsg, altitude, speed, sigma, smooth, assess_options, progress
         As for :func:`replan_obstacles` (``assess_options`` a dict or a
-        :class:`core.assessment.model.RiskModel`); the raster is computed at ``altitude`` and ``speed``
+        :class:`skyrisk.assessment.model.RiskModel`); the raster is computed at ``altitude`` and ``speed``
         (the detour's), and with the ``assess_options`` it shares with
-        :func:`core.assessment.risk.risk_raster` (:data:`core.assessment.options.RASTER_OPTIONS`)
-        and :func:`vehicle_raster` (:data:`~core.assessment.options.VEHICLE_RASTER_OPTIONS`).
+        :func:`skyrisk.assessment.risk.risk_raster` (:data:`skyrisk.assessment.options.RASTER_OPTIONS`)
+        and :func:`vehicle_raster` (:data:`~skyrisk.assessment.options.VEHICLE_RASTER_OPTIONS`).
     max_candidates : int, optional
         Most hull routes re-assessed per run, ≥ 1; default all.
     workers : int, optional
-        Threads for :func:`core.routing.hull.lower_hull`.
+        Threads for :func:`skyrisk.routing.hull.lower_hull`.
     search : {"budget", "hull"}, default "budget"
         :data:`PARETO_SEARCHES`: the budget search (one Dijkstra search per try, about a second
         on the default scenario once the raster is cached) or the whole hull
@@ -443,8 +443,8 @@ def replan_pareto(
     Raises
     ------
     ValueError
-        On a bad argument (the message names it), or as :func:`core.assessment.risk.assess`.
-    core.routing.frontier.Cancelled
+        On a bad argument (the message names it), or as :func:`skyrisk.assessment.risk.assess`.
+    skyrisk.routing.frontier.Cancelled
         When ``progress`` returns True.
     """
     strategy = ParetoStrategy(search, max_candidates, workers, budget_fractions, risk_weights)
@@ -467,7 +467,7 @@ class ParetoStrategy:
     max_candidates : int, optional
         Most hull routes re-assessed per run, ≥ 1; default all.
     workers : int, optional
-        Threads for :func:`core.routing.hull.lower_hull`.
+        Threads for :func:`skyrisk.routing.hull.lower_hull`.
     budget_fractions : sequence of float, optional
         Decreasing shares of the threshold in (0, 1]; default :data:`BUDGET_FRACTIONS`.
     risk_weights : sequence of float, optional
@@ -696,7 +696,7 @@ def _merge_step(s: ReplanSetting, plan: FlightPlan, a: int, b: int, xy: np.ndarr
     straight segment whose re-assessed rate is under the threshold (a longer segment averages
     its hot spot with what surrounds it). Candidates are assessed together in one plan; the
     ranges chosen do not overlap. None when no over segment can be merged away."""
-    from core.assessment.risk import OUTSIDE_LIMIT
+    from skyrisk.assessment.risk import OUTSIDE_LIMIT
 
     over = np.flatnonzero(table["over_threshold"].to_numpy(dtype=bool))
     n = len(xy)

@@ -3,7 +3,7 @@
 :class:`PeopleSource` is set up once for a plan (or a raster) from a population grid and/or
 functional zones, and then gives, for any ground risk area, the people in each of its pieces
 (cell ∩ zone) with the shelter factor of the piece, and the same people weighted by how long
-the segment threatens them (:class:`core.assessment.exposure_time.SegmentArea`).
+the segment threatens them (:class:`skyrisk.assessment.exposure_time.SegmentArea`).
 
 References
 ----------
@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.geometry.convex import convex_cell_areas, convex_cell_areas_many, polygon_cell_window_areas
-from core.models.dasymetric import zone_densities
-from core.models.zone_presets import ZONE_CLASS_COLUMN, resolved_shelter_factors
+from skyrisk.geometry.convex import convex_cell_areas, convex_cell_areas_many, polygon_cell_window_areas
+from skyrisk.models.dasymetric import zone_densities
+from skyrisk.models.zone_presets import ZONE_CLASS_COLUMN, resolved_shelter_factors
 
 __all__ = ["PeopleSource", "PeoplePieces", "ManyPeoplePieces"]
 
@@ -69,7 +69,7 @@ class PeopleSource:
         Functional zones, validated, in the assessment's CRS.
     regional_total, density_weights, preset, reading
         The zones' dasymetric densities when there is no grid
-        (:func:`core.models.dasymetric.zone_densities`).
+        (:func:`skyrisk.models.dasymetric.zone_densities`).
     shelter_factors : mapping or None
         User shelter factors over the preset's.
     shelter_default : float
@@ -109,7 +109,7 @@ class PeopleSource:
         ----------
         corners_local : ndarray, shape (4, 2)
             The area's corners relative to the grid's origin (x0, y0) [m].
-        area : core.assessment.exposure_time.SegmentArea
+        area : skyrisk.assessment.exposure_time.SegmentArea
             The area (its polygon in the assessment's CRS, and its time weights).
         """
         if self.source == "grid":
@@ -128,7 +128,7 @@ class PeopleSource:
             Each area's corners relative to the grid's origin [m], area k's the first
             ``counts[k]``.
         counts : ndarray of int, shape (m,)
-        areas : core.assessment.exposure_time.SegmentAreas
+        areas : skyrisk.assessment.exposure_time.SegmentAreas
             The same m areas.
         """
         if self.source == "grid":
@@ -264,7 +264,7 @@ def zone_cell_areas(zone, area_polygon, boxes, cell_areas):
     """Area [m²] of ``zone ∩ area_polygon`` in each cell, or None when they share no area.
 
     ``boxes`` are the cells the (convex) area polygon overlaps and ``cell_areas`` the area of
-    the polygon in each (:func:`core.geometry.convex.convex_cell_areas`). A cell the zone covers
+    the polygon in each (:func:`skyrisk.geometry.convex.convex_cell_areas`). A cell the zone covers
     holds exactly the polygon's part of the cell; only the cells the zone's boundary crosses
     need a polygon intersection. ``zone`` should be prepared (``shapely.prepare``).
     """

@@ -1,7 +1,7 @@
 """The ground risk raster: the people's risk per cell, additive over a route, for the Pareto engine.
 
 :func:`risk_raster` turns a population grid into a grid of expected fatalities per flight that
-:func:`core.exposure.path.edge_weights` sums along a route exactly as :func:`core.assessment.risk.assess`
+:func:`skyrisk.exposure.path.edge_weights` sums along a route exactly as :func:`skyrisk.assessment.risk.assess`
 sums its segments' ground risk to people (see its docstring for where the two differ);
 :func:`shift_raster` moves a raster one wind drift downwind by exact area weights.
 
@@ -18,17 +18,17 @@ import warnings
 
 import numpy as np
 
-from core.assessment.model import RiskModel
-from core.assessment.options import RASTER_OPTIONS
-from core.crs import metric_epsg
-from core.models.dasymetric import cell_overlaps, dasymetric_densities
-from core.models.fatality import fatality_probability
-from core.models.ground_risk import drift_offset, ground_risk_parameters
-from core.models.vehicles import as_vehicle
-from core.models.zone_presets import ZONE_CLASS_COLUMN, resolved_shelter_factors, zone_preset
-from core.models.zones import validate_zones
-from core.population.grid import PopulationGrid
-from core.validate import finite_scalar, nonnegative_scalar, positive_scalar
+from skyrisk.assessment.model import RiskModel
+from skyrisk.assessment.options import RASTER_OPTIONS
+from skyrisk.crs import metric_epsg
+from skyrisk.models.dasymetric import cell_overlaps, dasymetric_densities
+from skyrisk.models.fatality import fatality_probability
+from skyrisk.models.ground_risk import drift_offset, ground_risk_parameters
+from skyrisk.models.vehicles import as_vehicle
+from skyrisk.models.zone_presets import ZONE_CLASS_COLUMN, resolved_shelter_factors, zone_preset
+from skyrisk.models.zones import validate_zones
+from skyrisk.population.grid import PopulationGrid
+from skyrisk.validate import finite_scalar, nonnegative_scalar, positive_scalar
 
 __all__ = ["risk_raster", "shift_raster"]
 
@@ -92,10 +92,10 @@ def risk_raster(
     flight time T = L/v, whatever the segment's length.
 
     Hence, for a route flown at constant speed v and altitude, with ``r = L_threat`` (see
-    :func:`core.models.ground_risk.ground_risk_parameters`):
+    :func:`skyrisk.models.ground_risk.ground_risk_parameters`):
 
-    * ``core.exposure.path.edge_weights(grid.with_people(w), route, r)`` are the segments'
-      ``ground_people_per_flight`` of :func:`core.assessment.risk.assess`, when each segment's duration is
+    * ``skyrisk.exposure.path.edge_weights(grid.with_people(w), route, r)`` are the segments'
+      ``ground_people_per_flight`` of :func:`skyrisk.assessment.risk.assess`, when each segment's duration is
       L/v with L its length in the grid's CRS (exact up to rounding with no wind and no zones
       or cell-aligned zones; see below), and their sum the route's expected fatalities per
       flight — the additive weight the Pareto engine minimises;
@@ -105,10 +105,10 @@ def risk_raster(
       so no raster sums to it; this one sums to the per-flight risk, whose minimisation is the
       per-flight-hour minimisation at a given length.)
 
-    When does it differ from :func:`core.assessment.risk.assess`? With wind, the moved people are spread over the
+    When does it differ from :func:`skyrisk.assessment.risk.assess`? With wind, the moved people are spread over the
     whole cell again (area weights), so a rectangle edge inside a cell sees them smoothed over
     one cell; zones that cut cells give each cell the mean of its zones' fatality
-    probabilities, while :func:`core.assessment.risk.assess` splits every piece exactly; a plan's durations that are
+    probabilities, while :func:`skyrisk.assessment.risk.assess` splits every piece exactly; a plan's durations that are
     not L/v in the grid's CRS (UTM's scale factor 0.9996–1.001, climbs, timed plans) scale a
     segment by L/(v·T); climbs change the altitude and so the energy.
 
@@ -128,10 +128,10 @@ def risk_raster(
         ``regional_total``, the people).
     speed : float, optional
         Ground speed along the route v [m/s], > 0; default the vehicle's cruise speed (also
-        the speed at the failure of a rotorcraft, as in :func:`core.assessment.risk.assess`).
+        the speed at the failure of a rotorcraft, as in :func:`skyrisk.assessment.risk.assess`).
     model : RiskModel, optional
-        The risk model (:class:`core.assessment.model.RiskModel`; default ``RiskModel()``): the
-        options of :data:`core.assessment.options.RASTER_OPTIONS` are used (half width, shelter
+        The risk model (:class:`skyrisk.assessment.model.RiskModel`; default ``RiskModel()``): the
+        options of :data:`skyrisk.assessment.options.RASTER_OPTIONS` are used (half width, shelter
         of people outside every zone, zone preset and user tables, weight reading, fatality,
         critical-area and descent models).
     regional_total : float, optional
@@ -148,7 +148,7 @@ def risk_raster(
         the Pareto engine can use as it is.
     """
     if not isinstance(grid, PopulationGrid):
-        raise ValueError(f"grid must be a core.population.grid.PopulationGrid, got {type(grid).__name__}")
+        raise ValueError(f"grid must be a skyrisk.population.grid.PopulationGrid, got {type(grid).__name__}")
     model = _raster_model(model, deprecated)
     v = as_vehicle(vehicle)
     h = v.altitude if altitude is None else positive_scalar("altitude", altitude, "m")
@@ -180,7 +180,7 @@ def _raster_model(model, deprecated: dict) -> RiskModel:
     if model is None:
         return RiskModel()
     if not isinstance(model, RiskModel):
-        raise ValueError(f"model must be a core.assessment.model.RiskModel, got {type(model).__name__}")
+        raise ValueError(f"model must be a skyrisk.assessment.model.RiskModel, got {type(model).__name__}")
     return model
 
 

@@ -1,30 +1,30 @@
 """One call for every replanning method: :func:`replan` over the strategies of :data:`REPLAN_STRATEGIES`.
 
-A method is a strategy with one job (:mod:`core.assessment.replan_loop` says what one is):
-``"obstacles"`` (:class:`core.assessment.obstacles.ObstacleStrategy`) puts circles on the runs
+A method is a strategy with one job (:mod:`skyrisk.assessment.replan_loop` says what one is):
+``"obstacles"`` (:class:`skyrisk.assessment.obstacles.ObstacleStrategy`) puts circles on the runs
 over the threshold and routes around them; ``"pareto"``
-(:class:`core.assessment.pareto_replan.ParetoStrategy`) searches the risk raster within a budget
+(:class:`skyrisk.assessment.pareto_replan.ParetoStrategy`) searches the risk raster within a budget
 and repairs what is left. :func:`replan` checks the arguments once and hands the strategy to the
-loop that all methods share (:func:`core.assessment.replan_loop.drive`).
-:func:`core.assessment.obstacles.replan_obstacles` and
-:func:`core.assessment.pareto_replan.replan_pareto` are the same calls with keywords.
+loop that all methods share (:func:`skyrisk.assessment.replan_loop.drive`).
+:func:`skyrisk.assessment.obstacles.replan_obstacles` and
+:func:`skyrisk.assessment.pareto_replan.replan_pareto` are the same calls with keywords.
 """
 
 from __future__ import annotations
 
-from core.assessment.layers import Layers
-from core.assessment.model import RiskModel
-from core.assessment.obstacles import ObstacleStrategy
-from core.assessment.pareto_replan import ParetoStrategy
-from core.assessment.replan_loop import drive
-from core.assessment.replan_result import ReplanResult
-from core.assessment.replanning import ReplanConditions, ReplanSetting
-from core.flightplan.plan import FlightPlan
+from skyrisk.assessment.layers import Layers
+from skyrisk.assessment.model import RiskModel
+from skyrisk.assessment.obstacles import ObstacleStrategy
+from skyrisk.assessment.pareto_replan import ParetoStrategy
+from skyrisk.assessment.replan_loop import drive
+from skyrisk.assessment.replan_result import ReplanResult
+from skyrisk.assessment.replanning import ReplanConditions, ReplanSetting
+from skyrisk.flightplan.plan import FlightPlan
 
 __all__ = ["replan", "REPLAN_STRATEGIES", "strategy_of"]
 
 REPLAN_STRATEGIES = {"obstacles": ObstacleStrategy, "pareto": ParetoStrategy}
-"""The strategy of each name of :data:`core.assessment.replan_result.REPLAN_METHODS` (its class;
+"""The strategy of each name of :data:`skyrisk.assessment.replan_result.REPLAN_METHODS` (its class;
 called without arguments it is the method's defaults)."""
 
 
@@ -67,7 +67,7 @@ def replan(
     plan : FlightPlan
     vehicle : Vehicle or str
     scenario : Scenario, PopulationGrid or Layers
-        Where it flies (:meth:`core.assessment.layers.Layers.of`); it needs a population grid,
+        Where it flies (:meth:`skyrisk.assessment.layers.Layers.of`); it needs a population grid,
         the lattice the routes follow.
     method : str or strategy, default "obstacles"
         A name of :data:`REPLAN_STRATEGIES`, or a strategy with other options
@@ -77,7 +77,7 @@ def replan(
         ``RiskModel()``.
     threshold : float, optional
         Acceptable risk of a segment [expected fatalities per flight hour], > 0; default
-        :data:`core.assessment.options.DEFAULT_THRESHOLD_PER_FH`.
+        :data:`skyrisk.assessment.options.DEFAULT_THRESHOLD_PER_FH`.
     conditions : ReplanConditions, optional
         Wind, the detours' altitude and speed, σ, the CRS of a local grid, smoothing,
         ``allow_outside``; default ``ReplanConditions()``.
@@ -90,15 +90,15 @@ def replan(
 
     Raises
     ------
-    ValueError, core.routing.frontier.Cancelled
-        As :func:`core.assessment.obstacles.replan_obstacles`: a bad argument (named in the
+    ValueError, skyrisk.routing.frontier.Cancelled
+        As :func:`skyrisk.assessment.obstacles.replan_obstacles`: a bad argument (named in the
         message, here also ``method``, ``model`` and ``conditions``), an assessment's refusal, or
         ``progress`` returning True.
     """
     strategy = strategy_of(method)
     model = RiskModel() if model is None else model
     if not isinstance(model, RiskModel):
-        raise ValueError(f"model must be a core.assessment.model.RiskModel, got {type(model).__name__}")
+        raise ValueError(f"model must be a skyrisk.assessment.model.RiskModel, got {type(model).__name__}")
     layers = Layers.of(scenario, model.zones_preset)
     conditions = ReplanConditions() if conditions is None else conditions
     return drive(ReplanSetting.check(plan, vehicle, layers, model, threshold, conditions, progress), strategy, plan)

@@ -5,14 +5,14 @@ threshold (:func:`excess_per_flight`) below their lowest so far
 (:func:`iterations_without_progress`), or when the strategy can do no more. A replanning that
 does not converge returns, for a strategy that ``keeps_best``, the plan of its lowest largest
 segment risk, and its reason says why it stopped, what is left over and which segments stay
-over (:func:`core.assessment.replanning.over_segments`).
+over (:func:`skyrisk.assessment.replanning.over_segments`).
 
 A *strategy* is an object with one job, a new plan from the last one (the methods are
-:class:`core.assessment.obstacles.ObstacleStrategy` and
-:class:`core.assessment.pareto_replan.ParetoStrategy`, by name in
-:data:`core.assessment.replan_driver.REPLAN_STRATEGIES`). It has
+:class:`skyrisk.assessment.obstacles.ObstacleStrategy` and
+:class:`skyrisk.assessment.pareto_replan.ParetoStrategy`, by name in
+:data:`skyrisk.assessment.replan_driver.REPLAN_STRATEGIES`). It has
 
-* ``name`` (one of :data:`core.assessment.replan_result.REPLAN_METHODS`), ``label`` (the
+* ``name`` (one of :data:`skyrisk.assessment.replan_result.REPLAN_METHODS`), ``label`` (the
   prefix of its progress messages), ``max_iterations`` (int ≥ 1), ``patience`` (int ≥ 1 or
   None: steps without progress before it stops), ``keeps_best`` (whether a
   replanning that does not converge returns its best iteration rather than its last) and
@@ -23,7 +23,7 @@ A *strategy* is an object with one job, a new plan from the last one (the method
 * ``converged_text(state, iterations)``, ``details(setting, state)`` (a dict; ``state`` is None
   when no step was taken) and ``obstacles(state)`` (a tuple of polygons).
 
-:func:`drive` owns the rest: the history of :func:`core.assessment.replanning.replan_summary`,
+:func:`drive` owns the rest: the history of :func:`skyrisk.assessment.replanning.replan_summary`,
 progress and cancelling, the stopping rules, the best plan, and the reason in words.
 """
 
@@ -34,11 +34,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.assessment.replan_result import ReplanResult
-from core.assessment.replanning import ReplanSetting, over_segments, replan_summary, report_or_cancel, still_over
-from core.flightplan.plan import FlightPlan
+from skyrisk.assessment.replan_result import ReplanResult
+from skyrisk.assessment.replanning import ReplanSetting, over_segments, replan_summary, report_or_cancel, still_over
+from skyrisk.flightplan.plan import FlightPlan
 
-__all__ = ["DEFAULT_PATIENCE"]  # the engine of core.assessment.replan_driver.replan and the public replanners
+__all__ = ["DEFAULT_PATIENCE"]  # the engine of skyrisk.assessment.replan_driver.replan and the public replanners
 
 DEFAULT_PATIENCE = 2
 """Steps of the obstacle method in a row that lower neither the largest segment risk nor the risk

@@ -1,9 +1,9 @@
 """What a replanning returns: :class:`ReplanResult`, and the replanning methods' names.
 
-The replanners themselves (:func:`core.assessment.obstacles.replan_obstacles`,
-:func:`core.assessment.pareto_replan.replan_pareto`, both :func:`core.assessment.replan_driver.replan`
-by name) and their shared steps are in :mod:`core.assessment.replanning` and
-:mod:`core.assessment.replan_loop`; this module needs no numerical library, so that a result
+The replanners themselves (:func:`skyrisk.assessment.obstacles.replan_obstacles`,
+:func:`skyrisk.assessment.pareto_replan.replan_pareto`, both :func:`skyrisk.assessment.replan_driver.replan`
+by name) and their shared steps are in :mod:`skyrisk.assessment.replanning` and
+:mod:`skyrisk.assessment.replan_loop`; this module needs no numerical library, so that a result
 computed in another process (the dashboard's compute worker) can be read where none is loaded.
 """
 
@@ -11,19 +11,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from core.flightplan.plan import FlightPlan
+from skyrisk.flightplan.plan import FlightPlan
 
 __all__ = ["REPLAN_METHODS", "DEFAULT_MAX_ITERATIONS", "ReplanResult"]
 
 
 REPLAN_METHODS = ("obstacles", "pareto")
 """Names of the replanning methods: :func:`replan_obstacles` and :func:`replan_pareto` (the keys of
-:data:`core.assessment.replan_driver.REPLAN_STRATEGIES`)."""
+:data:`skyrisk.assessment.replan_driver.REPLAN_STRATEGIES`)."""
 
 
 DEFAULT_MAX_ITERATIONS = 10
 """Replans :func:`replan_obstacles` tries at most by default (it stops sooner when two in a row
-bring no progress: :data:`core.assessment.replan_loop.DEFAULT_PATIENCE`)."""
+bring no progress: :data:`skyrisk.assessment.replan_loop.DEFAULT_PATIENCE`)."""
 
 
 @dataclass(frozen=True)
@@ -40,9 +40,9 @@ class ReplanResult:
         segment risk (``details["returned_iteration"]``; 0 is the input plan), since detours can
         make a plan worse.
     table : geopandas.GeoDataFrame
-        :func:`core.assessment.risk.assess` of ``plan``.
+        :func:`skyrisk.assessment.risk.assess` of ``plan``.
     totals : dict
-        :func:`core.assessment.risk.assessment_totals` of ``table``, plus ``max_segment_per_fh``, the
+        :func:`skyrisk.assessment.risk.assessment_totals` of ``table``, plus ``max_segment_per_fh``, the
         largest segment ``total_per_fh`` [expected fatalities per flight hour].
     iterations : int
         Replans done: for the obstacle method the iterations of assess → obstacles → route, for
@@ -62,7 +62,7 @@ class ReplanResult:
         ``totals`` of the plan before the first replan and after each one (``iteration``
         0, 1, …), each with ``max_segment_per_fh`` and ``excess_per_flight`` (the risk above
         the threshold's share of the segments over it, [expected fatalities per flight],
-        :func:`core.assessment.replan_loop.excess_per_flight`).
+        :func:`skyrisk.assessment.replan_loop.excess_per_flight`).
     obstacles : tuple of shapely.geometry.Polygon
         The circles placed (obstacle method; empty for the Pareto method), in the grid's CRS.
     details : dict

@@ -1,6 +1,6 @@
 """Replanning a flight plan around its high-risk segments ([1] Section III-D), two ways.
 
-[1] Section III-D optimises a flight plan whose assessment (:func:`core.assessment.risk.assess`) finds
+[1] Section III-D optimises a flight plan whose assessment (:func:`skyrisk.assessment.risk.assess`) finds
 segments above the acceptable risk: the risky stretch is turned into an obstacle and a path
 planner routes around it, and the new plan is assessed again. The paper's print was not
 available to this project; the steps below are this project's reading, each choice stated.
@@ -8,7 +8,7 @@ available to this project; the steps below are this project's reading, each choi
 **Obstacle replanning** (:func:`replan_obstacles`, the method of [1] III-D as read here).
 
 1. Assess the plan. A *run* is a maximal stretch of consecutive segments whose
-   ``total_per_fh`` exceeds the threshold T (``over_threshold`` of :func:`core.assessment.risk.assess`;
+   ``total_per_fh`` exceeds the threshold T (``over_threshold`` of :func:`skyrisk.assessment.risk.assess`;
    a segment *at* T is acceptable).
 2. **Breakpoints.** The run's segments k0…k1 join the plan's vertices k0…k1+1; the breakpoints
    are the waypoints just before and after the run, vertices k0 and k1+1. Everything outside
@@ -35,25 +35,25 @@ available to this project; the steps below are this project's reading, each choi
    a breakpoint snaps up to δ/√2) by more than r and can start the detour; and
    ``max_obstacle_diameter`` when given. When D_cap < D_min the breakpoints are moved out one vertex at a time on each
    side (the run widened) until it is not, or the plan's ends are reached.
-4. **Planner.** The project's graph G_σ (:func:`core.routing.graph.build_graph`) on the plan's grid,
+4. **Planner.** The project's graph G_σ (:func:`skyrisk.routing.graph.build_graph`) on the plan's grid,
    with every circle placed so far as a no-fly polygon (``no_fly_mode="touch"`` by default:
    no edge whose width-2r rectangle overlaps a circle's cell, so the ground risk area itself
    keeps out), r = L_threat + wind drift of the vehicle at the detour's altitude and speed
-   (:func:`core.models.ground_risk.ground_risk_parameters`: how far from the track it can land). The
+   (:func:`skyrisk.models.ground_risk.ground_risk_parameters`: how far from the track it can land). The
    route between the breakpoints is the shortest one in length, ties broken by fewer people
-   (one Dijkstra search, the A* kernel of :mod:`core.routing.exact` with zero heuristics), snapped
+   (one Dijkstra search, the A* kernel of :mod:`skyrisk.routing.exact` with zero heuristics), snapped
    to cell centres and then given the exact breakpoints as its ends, and (``smooth=True``)
-   straightened by :func:`core.routing.smoothing.smooth_route` (any-angle shortcuts that add neither
+   straightened by :func:`skyrisk.routing.smoothing.smooth_route` (any-angle shortcuts that add neither
    length nor people and touch no circle). If no route exists the run's new circle is halved
    (up to three times) before the run is given up.
 5. **Rebuild and repeat.** The new plan keeps the original's points outside the runs (the same
-   :class:`core.flightplan.plan.Waypoint` objects' positions and altitudes, times dropped) and their
+   :class:`skyrisk.flightplan.plan.Waypoint` objects' positions and altitudes, times dropped) and their
    segments' speeds; the detour's new vertices are inverse-projected from the grid's CRS
-   (:meth:`core.flightplan.plan.FlightPlan.from_vertices`) at the detour altitude (default the
+   (:meth:`skyrisk.flightplan.plan.FlightPlan.from_vertices`) at the detour altitude (default the
    vehicle's) and flown at the detour speed (default the vehicle's cruise speed). The plan is
    re-assessed; circles accumulate over the iterations. It stops when every segment is under
    T (``converged``), after ``max_iterations`` replans, after ``patience`` replans in a row
-   (default 2, :data:`core.assessment.replan_loop.DEFAULT_PATIENCE`) that lowered neither the
+   (default 2, :data:`skyrisk.assessment.replan_loop.DEFAULT_PATIENCE`) that lowered neither the
    largest segment risk nor the risk over T (Σ over the segments over T of their risk per
    flight beyond T's share) below their lowest so far, or when no run can be replanned; the
    result says which (:attr:`ReplanResult.reason`), and when it did not converge it returns the
@@ -61,15 +61,15 @@ available to this project; the steps below are this project's reading, each choi
 
 **Pareto replanning** (:func:`replan_pareto`). Between the same breakpoints (runs are not
 widened), routes on the risk raster: ``grid.with_people(risk_raster(...))``
-(:func:`core.assessment.risk.risk_raster`), whose cells sum along a route's width-2r rectangles to the
+(:func:`skyrisk.assessment.risk.risk_raster`), whose cells sum along a route's width-2r rectangles to the
 expected fatalities per flight among people on the ground, with r = the vehicle's threat
-distance L_threat (:mod:`core.models.impact`; the raster puts the wind drift into the cells). The
+distance L_threat (:mod:`skyrisk.models.impact`; the raster puts the wind drift into the cells). The
 grid's outermost ring of cells is no-fly (touch mode): outside the grid the raster counts
-nobody, so a route hugging the edge would look free and :func:`core.assessment.risk.assess` would refuse
+nobody, so a route hugging the edge would look free and :func:`skyrisk.assessment.risk.assess` would refuse
 it (more than 5 % of its ground risk area outside the data). Two searches (``search``):
 
 * ``"budget"`` (default; one search per try, interactive). The raster is people
-  (:func:`core.assessment.risk.risk_raster`) + road vehicles (:func:`vehicle_raster`, an upper bound of
+  (:func:`skyrisk.assessment.risk.risk_raster`) + road vehicles (:func:`vehicle_raster`, an upper bound of
   the assessment's vehicle risk: the drone flying against the traffic); TFRs at the detour
   altitude are no-fly. An edge's *rate* is its people weight per flight hour, ``w·3600·v/L``;
   edges whose rate exceeds a share f of the threshold T are left out (``budget_fractions``,
@@ -80,7 +80,7 @@ it (more than 5 % of its ground risk area outside the data). Two searches (``sea
   mean along each segment, so what matters is that no stretch is much above T, which the
   pruning ensures for people (spread out), while road crossings (narrow, high rate) are priced
   by μ and averaged by the segments that cross them. The route is smoothed (as above, on the
-  same raster) and re-assessed with :func:`core.assessment.risk.assess`; while segments are over T it
+  same raster) and re-assessed with :func:`skyrisk.assessment.risk.assess`; while segments are over T it
   is repaired, at most :data:`_REPAIR_ROUNDS` rounds each followed by a re-assessment: the
   few vertices around a segment over T are replaced by one straight segment whose
   re-assessed risk is under T (candidates assessed together in one plan). A segment is never
@@ -94,7 +94,7 @@ it (more than 5 % of its ground risk area outside the data). Two searches (``sea
   so pressing replan again with the same inputs skips them; :func:`prepare_pareto` fills the
   cache ahead of the first call.
 * ``"hull"`` (the method as first written; minutes on a city). The lower convex hull of
-  (length, risk per flight) routes on the people raster (:func:`core.routing.hull.lower_hull`) is
+  (length, risk per flight) routes on the people raster (:func:`skyrisk.routing.hull.lower_hull`) is
   walked in increasing length; each route (smoothed as above on the risk raster) is re-assessed
   and the first whose segments are all under T is taken: the shortest feasible hull route. If
   none is, the hull route of least re-assessed risk per flight is taken and the result says so.
@@ -107,11 +107,11 @@ original): length, total risk per flight and per flight hour, the largest segmen
 whether every segment is under the threshold — "which is shorter for the same risk".
 
 Both methods work in the grid's CRS: the plan is projected with
-:meth:`core.flightplan.plan.FlightPlan.to_metric` ``(epsg=grid.crs)``; a grid in a local frame
+:meth:`skyrisk.flightplan.plan.FlightPlan.to_metric` ``(epsg=grid.crs)``; a grid in a local frame
 (``crs=None``) needs ``epsg``, the CRS its coordinates are in. The replanned plan is untimed
 (durations are length / speed). Progress goes to an optional callback ``progress(fraction,
 message) -> bool`` (``fraction`` in [0, 1] or ``None``); returning True cancels
-(:class:`core.routing.frontier.Cancelled`).
+(:class:`skyrisk.routing.frontier.Cancelled`).
 
 References
 ----------
@@ -119,11 +119,11 @@ References
    optimization method considering air and ground risk of UAM", DASC 2022, Section III-D.
 
 This module holds what both methods share (the checked setting and conditions, the plan
-surgery, the words of the reason); the loop they share is :mod:`core.assessment.replan_loop`,
-the methods' steps (strategies) are in :mod:`core.assessment.obstacles` and
-:mod:`core.assessment.pareto_replan`, one call over them by name is
-:func:`core.assessment.replan_driver.replan`, and their comparison is
-:mod:`core.assessment.compare`.
+surgery, the words of the reason); the loop they share is :mod:`skyrisk.assessment.replan_loop`,
+the methods' steps (strategies) are in :mod:`skyrisk.assessment.obstacles` and
+:mod:`skyrisk.assessment.pareto_replan`, one call over them by name is
+:func:`skyrisk.assessment.replan_driver.replan`, and their comparison is
+:mod:`skyrisk.assessment.compare`.
 """
 
 from __future__ import annotations
@@ -132,23 +132,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.assessment.layers import Layers
-from core.assessment.model import RiskModel
-from core.assessment.options import ASSESS_ONLY_OPTIONS, model_options
-from core.assessment.replan_result import DEFAULT_MAX_ITERATIONS, REPLAN_METHODS, ReplanResult  # noqa: F401
-from core.assessment.risk import DEFAULT_THRESHOLD_PER_FH, assess, assessment_totals
-from core.crs import check_metric_crs
-from core.flightplan.plan import FlightPlan, Waypoint
-from core.geometry.convex import merge_collinear
-from core.models.ground_risk import ground_risk_parameters
-from core.models.vehicles import Vehicle, as_vehicle
-from core.population.grid import PopulationGrid
-from core.routing.astar import shortest_route
-from core.routing.frontier import Cancelled, NoRouteError
-from core.routing.smoothing import smooth_route
-from core.validate import finite_scalar, positive_scalar
+from skyrisk.assessment.layers import Layers
+from skyrisk.assessment.model import RiskModel
+from skyrisk.assessment.options import ASSESS_ONLY_OPTIONS, model_options
+from skyrisk.assessment.replan_result import DEFAULT_MAX_ITERATIONS, REPLAN_METHODS, ReplanResult  # noqa: F401
+from skyrisk.assessment.risk import DEFAULT_THRESHOLD_PER_FH, assess, assessment_totals
+from skyrisk.crs import check_metric_crs
+from skyrisk.flightplan.plan import FlightPlan, Waypoint
+from skyrisk.geometry.convex import merge_collinear
+from skyrisk.models.ground_risk import ground_risk_parameters
+from skyrisk.models.vehicles import Vehicle, as_vehicle
+from skyrisk.population.grid import PopulationGrid
+from skyrisk.routing.astar import shortest_route
+from skyrisk.routing.frontier import Cancelled, NoRouteError
+from skyrisk.routing.smoothing import smooth_route
+from skyrisk.validate import finite_scalar, positive_scalar
 
-__all__ = ["ReplanConditions"]  # and the replanners' shared helpers; their result: core.assessment.replan_result
+__all__ = ["ReplanConditions"]  # and the replanners' shared helpers; their result: skyrisk.assessment.replan_result
 
 
 def integer_at_least(name: str, value, minimum: int) -> int:
@@ -176,7 +176,7 @@ def flight_inputs(v: Vehicle, grid: PopulationGrid, altitude, speed, sigma) -> t
 
 def impact_parameters(v: Vehicle, altitude: float, wind_speed: float, speed: float, model: dict):
     """The ground-risk parameters (threat distance, drift) the assessment will use for ``v``, with
-    the risk model's options ``model`` (:func:`core.assessment.options.model_options`)."""
+    the risk model's options ``model`` (:func:`skyrisk.assessment.options.model_options`)."""
     return ground_risk_parameters(v, altitude, wind_speed, speed, half_width=model["half_width"],
                                   critical_area_model=model["critical_area_model"],
                                   descent_model=model["descent_model"])
@@ -202,9 +202,9 @@ class ReplanConditions:
         The CRS of a grid in a local frame (``grid.crs is None``); otherwise the grid's CRS
         (passing another one is an error).
     smooth : bool, default True
-        Straighten each detour with :func:`core.routing.smoothing.smooth_route`.
+        Straighten each detour with :func:`skyrisk.routing.smoothing.smooth_route`.
     allow_outside : bool, default False
-        As for :func:`core.assessment.risk.assess`.
+        As for :func:`skyrisk.assessment.risk.assess`.
     """
 
     wind_speed: float = 0.0
@@ -241,7 +241,7 @@ _OWN_ARGUMENTS = frozenset({"plan", "vehicle", "grid", "zones", "roads", "airpor
 
 
 def split_assess_options(options) -> tuple[RiskModel, float | None, bool]:
-    """The replanners' ``assess_options`` (a dict of :func:`core.assessment.risk.assess`'s keywords,
+    """The replanners' ``assess_options`` (a dict of :func:`skyrisk.assessment.risk.assess`'s keywords,
     or a :class:`RiskModel`) as (the model, ``regional_total``, ``allow_outside``).
 
     Raises
@@ -256,8 +256,8 @@ def split_assess_options(options) -> tuple[RiskModel, float | None, bool]:
         return options, None, False
     if not isinstance(options, dict):
         raise ValueError(
-            "assess_options must be a dict of keywords for core.assessment.risk.assess or a "
-            f"core.assessment.model.RiskModel, got {options!r}"
+            "assess_options must be a dict of keywords for skyrisk.assessment.risk.assess or a "
+            f"skyrisk.assessment.model.RiskModel, got {options!r}"
         )
     clash = _OWN_ARGUMENTS & set(options)
     if clash:
@@ -272,7 +272,7 @@ def grid_epsg(grid, epsg) -> int:
     """The replanning's CRS: the grid's (``epsg`` must agree), or ``epsg`` for a grid in a local frame."""
     if not isinstance(grid, PopulationGrid):
         raise ValueError(
-            "grid must be a core.population.grid.PopulationGrid: the replanning routes on its cells, got "
+            "grid must be a skyrisk.population.grid.PopulationGrid: the replanning routes on its cells, got "
             f"{type(grid).__name__}"
         )
     if grid.crs is not None:
@@ -297,9 +297,9 @@ class ReplanSetting:
         """Check the arguments of a replanning and assess ``plan`` once (the replanning starts from
         that table, ``table0``, and it checks what is left: the layers and the model against them)."""
         if not isinstance(plan, FlightPlan):
-            raise ValueError(f"plan must be a core.flightplan.plan.FlightPlan, got {type(plan).__name__}")
+            raise ValueError(f"plan must be a skyrisk.flightplan.plan.FlightPlan, got {type(plan).__name__}")
         if not isinstance(model, RiskModel):
-            raise ValueError(f"model must be a core.assessment.model.RiskModel, got {type(model).__name__}")
+            raise ValueError(f"model must be a skyrisk.assessment.model.RiskModel, got {type(model).__name__}")
         if not isinstance(conditions, ReplanConditions):
             raise ValueError(f"conditions must be a ReplanConditions, got {type(conditions).__name__}")
         s = cls()
@@ -324,7 +324,7 @@ class ReplanSetting:
         return s
 
     def assess(self, plan, allow_outside: bool | None = None, model: RiskModel | None = None):
-        """:func:`core.assessment.risk.assess` of ``plan`` in this setting (``model``: another model)."""
+        """:func:`skyrisk.assessment.risk.assess` of ``plan`` in this setting (``model``: another model)."""
         allow = self.conditions.allow_outside if allow_outside is None else allow_outside
         return assess(plan, self.vehicle, self.layers, model=model or self.risk_model, wind_speed=self.wind_speed,
                       wind_from=self.wind_from, threshold=self.limit, epsg=self.epsg, allow_outside=allow)
@@ -460,7 +460,7 @@ _COMPONENT_WORDS = {
     "air_aircraft": "manned aircraft",
     "air_tfr": "TFRs",
 }
-"""The risk components of :data:`core.assessment.risk.RISK_COMPONENTS` but the total, in words."""
+"""The risk components of :data:`skyrisk.assessment.risk.RISK_COMPONENTS` but the total, in words."""
 
 
 def still_over(table, limit: float, first: dict) -> str:

@@ -10,56 +10,56 @@ How each factor is computed here (the paper's print was not available; the readi
 project's, stated in the modules cited):
 
 * **P_crash** = λ, the crashes per flight hour of the vehicle's crash-rate class
-  (:attr:`core.models.vehicles.Vehicle.crash_rate`, [1] III-C-1).
-* **The ground risk area** of a segment (:mod:`core.models.ground_risk`, [1] Fig. 3): the rectangle
+  (:attr:`skyrisk.models.vehicles.Vehicle.crash_rate`, [1] III-C-1).
+* **The ground risk area** of a segment (:mod:`skyrisk.models.ground_risk`, [1] Fig. 3): the rectangle
   with the segment as midline and width 2·L_threat, moved downwind by the wind drift. With
   ``joints="mitre"`` (default) each straight leg (however many collinear segments it is cut into)
   has its ends cut along the bisector of each turn it shares with a leg of the same L_threat and
-  drift (:func:`core.models.ground_risk.mitre_joints`), and its pieces share that area at their
+  drift (:func:`skyrisk.models.ground_risk.mitre_joints`), and its pieces share that area at their
   perpendiculars: consecutive areas tile the strip, each point of the ground counts once per pass,
   and a cut near a turn changes nothing (``joints="su2022"``: one rectangle per segment). The segment's time is spread over its area by the time weights of
-  :mod:`core.assessment.exposure_time` (the drone's time per map metre). L_threat,
-  the drift and the impact energy E come from :mod:`core.models.impact` at the segment's altitude,
+  :mod:`skyrisk.assessment.exposure_time` (the drone's time per map metre). L_threat,
+  the drift and the impact energy E come from :mod:`skyrisk.models.impact` at the segment's altitude,
   taken as the higher of its two ends (conservative), and, for a rotorcraft, the horizontal
   part of the segment's planned speed (``speed · cos(pitch)``) as the speed at the failure.
-* **P_impact, people** ([1] Eq. 26, :func:`core.models.dasymetric.impact_probability`):
+* **P_impact, people** ([1] Eq. 26, :func:`skyrisk.models.dasymetric.impact_probability`):
   ``C_linear · Σ_pieces ρ · A`` over the pieces of the ground risk area, with
-  ``C_linear = A_exp / A_GRA`` (:func:`core.models.ground_risk.c_linear`): the vehicle lands
+  ``C_linear = A_exp / A_GRA`` (:func:`skyrisk.models.ground_risk.c_linear`): the vehicle lands
   uniformly over the area and strikes the people in its exposed area A_exp. The people come
 
   - from the population grid when one is given: each cell's people spread uniformly over it,
     the area-weighted overlay of the exact cell ∩ area pieces
-    (:func:`core.geometry.convex.convex_cell_areas`); zones, when also given, only set the shelter
+    (:func:`skyrisk.geometry.convex.convex_cell_areas`); zones, when also given, only set the shelter
     factor of the part of each piece inside them (people outside every zone get
     ``shelter_factor``);
   - otherwise from the zones: their ``density`` column, or the dasymetric densities of
-    :func:`core.models.dasymetric.dasymetric_densities` from ``regional_total``.
+    :func:`skyrisk.models.dasymetric.dasymetric_densities` from ``regional_total``.
 
 * **P_impact, vehicles**: ``C_car · Σ_pieces vehicles`` with ``C_car = A_exp,car / A_GRA``,
-  the vehicles on the roads inside the area (:func:`core.models.roads.road_overlaps`: density ×
+  the vehicles on the roads inside the area (:func:`skyrisk.models.roads.road_overlaps`: density ×
   overlap area), ``occupancy`` persons each.
-* **P_fatality** (:func:`core.models.fatality.fatality_probability`, [1] Eq. 3): with the impact
+* **P_fatality** (:func:`skyrisk.models.fatality.fatality_probability`, [1] Eq. 3): with the impact
   energy E and each zone's shelter factor from the zone preset (``zones_preset``: the paper's
-  Table II for ``"su2022"``, :data:`core.models.zone_presets.SU2022_SHELTER_FACTORS`, used as published, where
+  Table II for ``"su2022"``, :data:`skyrisk.models.zone_presets.SU2022_SHELTER_FACTORS`, used as published, where
   a larger factor is more shelter, so a business district is sheltered less than a high street;
-  this project's :data:`core.models.zone_presets.SKYRISK_SHELTER_FACTORS` for ``"skyrisk"``); for
+  this project's :data:`skyrisk.models.zone_presets.SKYRISK_SHELTER_FACTORS` for ``"skyrisk"``); for
   vehicles with the energy relative to the car, per direction of travel ([1] Eq. 27–28,
-  :func:`core.models.roads.relative_impact_speed`), shelter 0.5 ([1] Table II, "Ground vehicles").
+  :func:`skyrisk.models.roads.relative_impact_speed`), shelter 0.5 ([1] Table II, "Ground vehicles").
 * **Models** chosen by name: ``critical_area_model`` (the exposed area A_exp of a person,
-  :data:`core.models.ground_risk.CRITICAL_AREA_MODELS`: this project's formula by default, or the JARUS
+  :data:`skyrisk.models.ground_risk.CRITICAL_AREA_MODELS`: this project's formula by default, or the JARUS
   model of SORA Annex F by casex), ``descent_model`` (a rotorcraft's fall,
-  :data:`core.models.impact.DESCENT_MODELS`: [1] Eq. 11–16 by default, or casex's with drag on the
+  :data:`skyrisk.models.impact.DESCENT_MODELS`: [1] Eq. 11–16 by default, or casex's with drag on the
   whole velocity), ``fatality_model`` and, for dasymetric densities, ``weight_reading``
-  (:data:`core.models.zone_presets.WEIGHT_READINGS`). The table's ``attrs`` name the ones used.
-* **Air risk** ([1] Eq. 29–32, ``air_model``): by default :func:`core.models.airspace.strike.air_strike_risk`,
+  (:data:`skyrisk.models.zone_presets.WEIGHT_READINGS`). The table's ``attrs`` name the ones used.
+* **Air risk** ([1] Eq. 29–32, ``air_model``): by default :func:`skyrisk.models.airspace.strike.air_strike_risk`,
   a crashing drone striking the aircraft under its ground risk area, for the time the area spends
   over each zone (additive over any partition of the plan); ``"su2022"``:
-  :func:`core.models.airspace.collision.air_risk` and :func:`core.models.airspace.tfr.tfr_risk`, the
+  :func:`skyrisk.models.airspace.collision.air_risk` and :func:`skyrisk.models.airspace.tfr.tfr_risk`, the
   paper's per-segment reading (documented there), whose per-flight value falls as 1/k when a
-  segment is cut into k. :mod:`core.assessment.components` holds the four per-equation models.
+  segment is cut into k. :mod:`skyrisk.assessment.components` holds the four per-equation models.
 * **All segments at once.** :func:`assess` computes every airborne segment of a plan together
-  (the ``*_rates`` functions of :mod:`core.assessment.components`: shapely's operations on arrays
-  of areas, the cell overlay of :func:`core.geometry.convex.convex_cell_areas_many`, the strike
+  (the ``*_rates`` functions of :mod:`skyrisk.assessment.components`: shapely's operations on arrays
+  of areas, the cell overlay of :func:`skyrisk.geometry.convex.convex_cell_areas_many`, the strike
   model's constants once per speed pair), about 45 µs a segment on a city with every layer
   (``benchmarks/long_plans.py``); its numbers are those of the one-segment models
   (``people_rate`` …) to rounding, which ``tests/test_long_plans.py`` checks to 1e-12.
@@ -90,36 +90,36 @@ import warnings
 import numpy as np
 from shapely.geometry import Polygon
 
-from core.assessment.components import (
+from skyrisk.assessment.components import (
     SegmentParameters,
     airport_rates,
     people_rates,
     road_vehicle_rates,
     tfr_rates,
 )
-from core.assessment.exposure_time import SegmentAreas, time_profiles
-from core.assessment.layers import Layers
-from core.assessment.model import RiskModel
-from core.assessment.options import DEFAULT_THRESHOLD_PER_FH, MODEL_OPTIONS, model_options
-from core.assessment.people import PeopleSource
-from core.assessment.raster import risk_raster, shift_raster  # noqa: F401  (their home until 0.2)
-from core.crs import check_metric_crs, metric_epsg
-from core.flightplan.plan import FlightPlan
-from core.models.dasymetric import dasymetric_densities
-from core.models.ground_risk import (
+from skyrisk.assessment.exposure_time import SegmentAreas, time_profiles
+from skyrisk.assessment.layers import Layers
+from skyrisk.assessment.model import RiskModel
+from skyrisk.assessment.options import DEFAULT_THRESHOLD_PER_FH, MODEL_OPTIONS, model_options
+from skyrisk.assessment.people import PeopleSource
+from skyrisk.assessment.raster import risk_raster, shift_raster  # noqa: F401  (their home until 0.2)
+from skyrisk.crs import check_metric_crs, metric_epsg
+from skyrisk.flightplan.plan import FlightPlan
+from skyrisk.models.dasymetric import dasymetric_densities
+from skyrisk.models.ground_risk import (
     downwind_unit,
     ground_risk_parameters,
     mitre_joints,
 )
-from core.models.roads import reproject_roads, validate_roads
-from core.models.vehicles import as_vehicle
-from core.models.zone_presets import (
+from skyrisk.models.roads import reproject_roads, validate_roads
+from skyrisk.models.vehicles import as_vehicle
+from skyrisk.models.zone_presets import (
     resolved_shelter_factors,
     zone_preset,
 )
-from core.models.zones import validate_zones
-from core.population.grid import PopulationGrid
-from core.validate import finite_scalar, nonnegative_scalar, positive_scalar
+from skyrisk.models.zones import validate_zones
+from skyrisk.population.grid import PopulationGrid
+from skyrisk.validate import finite_scalar, nonnegative_scalar, positive_scalar
 
 __all__ = [
     "RISK_COMPONENTS",
@@ -263,12 +263,12 @@ def assess(
     vehicle : Vehicle or str
         The vehicle flying it (crash rate, descent, mass, size).
     scenario : Scenario, PopulationGrid or Layers, optional
-        Where it flies: a :class:`core.scenarios.base.Scenario` (its grid, zones in the classes of
+        Where it flies: a :class:`skyrisk.scenarios.base.Scenario` (its grid, zones in the classes of
         ``model.zones_preset``, roads, airports and TFRs), a bare population grid, or a
-        :class:`core.assessment.layers.Layers` (e.g. zones and a regional total without a grid).
+        :class:`skyrisk.assessment.layers.Layers` (e.g. zones and a regional total without a grid).
         Without any, every ground and air risk is 0.
     model : RiskModel, optional
-        The risk model's readings and coefficients (:class:`core.assessment.model.RiskModel`;
+        The risk model's readings and coefficients (:class:`skyrisk.assessment.model.RiskModel`;
         default ``RiskModel()``; ``RiskModel.paper()`` for [1]'s readings).
     wind_speed : float, default 0
         v_w [m/s], ≥ 0.
@@ -282,7 +282,7 @@ def assess(
         Metric CRS of the assessment: default the grid's, else the zones', else the roads',
         else the plan's UTM zone. Zones and roads in another CRS are reprojected, those with
         no CRS are taken to be in it; a grid cannot be reprojected. Parts of a ground risk
-        area outside the grid hold nobody, as in :mod:`core.exposure.path`.
+        area outside the grid hold nobody, as in :mod:`skyrisk.exposure.path`.
     allow_outside : bool, default False
         Assess a plan even when more than :data:`OUTSIDE_LIMIT` of its ground risk area lies
         outside the population data (the grid's extent, else the zones' bounding box), where
@@ -343,7 +343,7 @@ def _inputs(scenario, model, deprecated: dict) -> tuple[Layers, RiskModel]:
     if model is None:
         model = RiskModel.from_options(old_model, name="assess")
     elif not isinstance(model, RiskModel):
-        raise ValueError(f"model must be a core.assessment.model.RiskModel, got {type(model).__name__}")
+        raise ValueError(f"model must be a skyrisk.assessment.model.RiskModel, got {type(model).__name__}")
     if old_layers:
         grid = old_layers.pop("grid", scenario)
         return Layers(grid=grid, **old_layers), model
@@ -353,7 +353,7 @@ def _inputs(scenario, model, deprecated: dict) -> tuple[Layers, RiskModel]:
 def _setup(plan, vehicle, layers: Layers, conditions: dict, risk_model: RiskModel) -> _Setup:
     """Check every argument of :func:`assess` once and bring the layers into one CRS."""
     if not isinstance(plan, FlightPlan):
-        raise ValueError(f"plan must be a core.flightplan.plan.FlightPlan, got {type(plan).__name__}")
+        raise ValueError(f"plan must be a skyrisk.flightplan.plan.FlightPlan, got {type(plan).__name__}")
     if not isinstance(conditions["allow_outside"], (bool, np.bool_)):
         raise ValueError(f"allow_outside must be True or False, got {conditions['allow_outside']!r}")
     segments = plan.segments()
@@ -370,7 +370,7 @@ def _setup(plan, vehicle, layers: Layers, conditions: dict, risk_model: RiskMode
     model = risk_model.options()
     grid = layers.grid
     if grid is not None and not isinstance(grid, PopulationGrid):
-        raise ValueError(f"grid must be a core.population.grid.PopulationGrid or None, got {type(grid).__name__}")
+        raise ValueError(f"grid must be a skyrisk.population.grid.PopulationGrid or None, got {type(grid).__name__}")
     s.wind_speed = nonnegative_scalar("wind_speed", conditions["wind_speed"], "m/s")
     s.wind_from = finite_scalar("wind_from", conditions["wind_from"])
     s.threshold = _threshold(conditions["threshold"])
@@ -430,7 +430,7 @@ def _layers_in_crs(s: _Setup, zones, roads):
 
 def _air_layers(airports, tfrs, code):
     """Every airport's zones in priority order, and the TFRs, checked to be in EPSG:``code``."""
-    from core.models.airspace.tfr import TemporaryFlightRestriction
+    from skyrisk.models.airspace.tfr import TemporaryFlightRestriction
 
     zones = []
     for k, item in enumerate(_as_list(airports)):
@@ -501,7 +501,7 @@ def _straight_runs(s: _Setup) -> list[tuple[int, int]]:
 
 
 def _quadrilaterals(a, b, r, drift, wind_from, before, after) -> np.ndarray:
-    """:func:`core.models.ground_risk.ground_risk_quadrilateral` of many segments a→b (each of
+    """:func:`skyrisk.models.ground_risk.ground_risk_quadrilateral` of many segments a→b (each of
     positive length), mitred at the start where ``before`` (the previous vertex, NaN where not)
     and at the end where ``after`` is finite: shape (m, 4, 2)."""
     ux, uy = downwind_unit(wind_from)
@@ -542,7 +542,7 @@ def _quadrilaterals(a, b, r, drift, wind_from, before, after) -> np.ndarray:
 def _area_corners_of_runs(s: _Setup) -> dict:
     """Segment index → its ground risk area's corners (relative to the origin), for every airborne
     segment of positive length: each straight run's area, mitred at its turns when ``joints="mitre"``
-    (:func:`core.models.ground_risk.mitre_joints` on the runs, so that cutting a leg near a turn
+    (:func:`skyrisk.models.ground_risk.mitre_joints` on the runs, so that cutting a leg near a turn
     changes nothing), shared among the run's pieces by cut lines whose slant goes linearly from the
     run's start cut to its end cut: each piece a convex quadrilateral of exactly 2·r·L_k, the
     pieces tiling the run's area (a perpendicular cut near a mitre would hand a short piece the
@@ -588,7 +588,7 @@ def _run_pieces(quad, a, b, r: float, shift, vertices, k0: int) -> dict:
     its ``vertices``: the cut through the axis at distance s along it meets the left edge at
     ``s + r·t(s)`` and the right one at ``s − r·t(s)``, t linear between the run's end cuts (their
     slants t0, t1, from the mitres). Cuts never cross inside the strip (r·|t1 − t0| ≤ L, as
-    :func:`core.models.ground_risk.mitre_joints` keeps each mitre within half the leg), and a
+    :func:`skyrisk.models.ground_risk.mitre_joints` keeps each mitre within half the leg), and a
     piece's area is 2·r·(s_b − s_a) whatever the slants."""
     length = math.hypot(*(b - a))
     u = (b - a) / length
@@ -789,7 +789,7 @@ def assessment_totals(table) -> dict:
     """
     missing = [c for c in ASSESSMENT_COLUMNS if c not in getattr(table, "columns", ())]
     if missing:
-        raise ValueError(f"table must be the result of core.assessment.risk.assess; it lacks the columns {missing}")
+        raise ValueError(f"table must be the result of skyrisk.assessment.risk.assess; it lacks the columns {missing}")
     duration = math.fsum(float(x) for x in table["duration_s"])
     hours = duration / 3600.0
     out = {

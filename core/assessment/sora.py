@@ -32,13 +32,13 @@ How this module reads it:
   ``not_applicable="raise"`` to get a ValueError instead. A dimension above 40 m or a speed
   above 200 m/s is beyond every column: that always raises, whatever the density.
 * **Segments** (:func:`segment_igrc`). The iGRC footprint of a segment is taken to be its
-  ground risk area (:mod:`core.models.ground_risk`: the width-2·L_threat rectangle, moved by the
+  ground risk area (:mod:`skyrisk.models.ground_risk`: the width-2·L_threat rectangle, moved by the
   wind drift; SORA's footprint is the operational volume plus the ground risk buffer, of which
   this is the project's analogue). Its maximum population density is the largest density
   ``people / δ²`` (converted to people/km²) among the grid cells the area overlaps with a
   positive area (cells it only touches along an edge or at a corner do not count). Parts of
   the area outside the grid count nobody, as everywhere in the project; the fraction outside is
-  reported. A segment on the ground (both ends at altitude 0: :func:`core.assessment.risk.assess` gives
+  reported. A segment on the ground (both ends at altitude 0: :func:`skyrisk.assessment.risk.assess` gives
   it an empty area) has no footprint: density NaN and iGRC :data:`NO_GROUND_RISK_AREA` (0).
   SORA also allows averaging the density over a footprint-sized window; the per-cell maximum
   is the conservative choice, and it depends on the grid's cell size.
@@ -59,9 +59,9 @@ import math
 
 import numpy as np
 
-from core.models.vehicles import as_vehicle
-from core.population.grid import PopulationGrid
-from core.validate import choice, positive_scalar
+from skyrisk.models.vehicles import as_vehicle
+from skyrisk.population.grid import PopulationGrid
+from skyrisk.validate import choice, positive_scalar
 
 __all__ = [
     "NOT_APPLICABLE",
@@ -325,7 +325,7 @@ def _table_epsg(table) -> int | None:
 def _max_density(polygon, grid: PopulationGrid) -> tuple[float, float]:
     """Largest density [people/km²] of the cells a convex polygon overlaps, and the fraction of
     its area outside the grid."""
-    from core.geometry.convex import convex_cell_areas
+    from skyrisk.geometry.convex import convex_cell_areas
 
     if polygon is None or polygon.is_empty or polygon.area <= 0:
         return math.nan, math.nan
@@ -359,7 +359,7 @@ def segment_igrc(
     Parameters
     ----------
     table_or_plan : geopandas.GeoDataFrame or FlightPlan
-        The table of :func:`core.assessment.risk.assess` (its ``geometry`` are the ground risk areas), or
+        The table of :func:`skyrisk.assessment.risk.assess` (its ``geometry`` are the ground risk areas), or
         a plan, which is assessed here with ``grid``, ``wind_speed``, ``wind_from``, ``epsg``
         and ``half_width``.
     grid : PopulationGrid
@@ -377,7 +377,7 @@ def segment_igrc(
     controlled : bool or array_like of bool, default False
         Controlled ground area, for all segments or per segment.
     wind_speed, wind_from, epsg, half_width
-        For assessing a plan (as :func:`core.assessment.risk.assess`); unused with a table.
+        For assessing a plan (as :func:`skyrisk.assessment.risk.assess`); unused with a table.
     not_applicable : {"sentinel", "raise"}, default "sentinel"
         As :func:`igrc`.
 
@@ -439,12 +439,12 @@ def _igrc_input(table_or_plan, grid, v, conditions: dict):
     table given, checked to be an assessment in the grid's CRS."""
     import geopandas as gpd
 
-    from core.assessment.model import RiskModel
-    from core.assessment.risk import ASSESSMENT_COLUMNS, assess
-    from core.flightplan.plan import FlightPlan
+    from skyrisk.assessment.model import RiskModel
+    from skyrisk.assessment.risk import ASSESSMENT_COLUMNS, assess
+    from skyrisk.flightplan.plan import FlightPlan
 
     if not isinstance(grid, PopulationGrid):
-        raise ValueError(f"grid must be a core.population.grid.PopulationGrid, got {type(grid).__name__}")
+        raise ValueError(f"grid must be a skyrisk.population.grid.PopulationGrid, got {type(grid).__name__}")
     if isinstance(table_or_plan, FlightPlan):
         # Every segment reports its own share outside the grid (``outside_fraction``), so a
         # plan reaching beyond the data is assessed and says so rather than being refused.
@@ -455,8 +455,8 @@ def _igrc_input(table_or_plan, grid, v, conditions: dict):
     missing = [c for c in ("segment", "speed_m_s") if c not in getattr(table, "columns", ())]
     if missing or not isinstance(table, gpd.GeoDataFrame):
         raise ValueError(
-            "table_or_plan must be a core.flightplan.plan.FlightPlan or the GeoDataFrame of "
-            f"core.assessment.risk.assess (columns {list(ASSESSMENT_COLUMNS[:3])}…, geometry the ground risk "
+            "table_or_plan must be a skyrisk.flightplan.plan.FlightPlan or the GeoDataFrame of "
+            f"skyrisk.assessment.risk.assess (columns {list(ASSESSMENT_COLUMNS[:3])}…, geometry the ground risk "
             f"areas); got {type(table).__name__}" + (f" lacking {missing}" if missing else "")
         )
     code = _table_epsg(table)

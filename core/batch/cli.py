@@ -1,10 +1,10 @@
-"""``skyrisk batch``: the command-line face of :func:`core.batch.run_pairs`.
+"""``skyrisk batch``: the command-line face of :func:`skyrisk.batch.run_pairs`.
 
-``core.cli`` adds the sub-command with :func:`add_batch_parser`; :func:`batch_command` runs it.
-Bad input raises ``ValueError`` (``core.cli.main`` prints it as one line, status 2): also an
+``skyrisk.cli`` adds the sub-command with :func:`add_batch_parser`; :func:`batch_command` runs it.
+Bad input raises ``ValueError`` (``skyrisk.cli.main`` prints it as one line, status 2): also an
 ``--out`` that is an input, cannot be written, was not written by ``skyrisk batch`` or holds
-results of other inputs (:func:`core.batch.run.check_output`, before any work), a ``--scheduler``
-where no Dask scheduler answers (:func:`core.batch.scheduler.connect_scheduler`, within 10 s),
+results of other inputs (:func:`skyrisk.batch.run.check_output`, before any work), a ``--scheduler``
+where no Dask scheduler answers (:func:`skyrisk.batch.scheduler.connect_scheduler`, within 10 s),
 and a ``MemoryError`` (with what was being done and its size). Ctrl-C
 cancels the cluster's tasks, closes the cluster, and lets ``KeyboardInterrupt`` through
 (``main`` prints ``skyrisk batch: interrupted``, status 130).
@@ -18,13 +18,13 @@ import sys
 import time
 import warnings
 
-from core.validate import printable
+from skyrisk.validate import printable
 
 __all__ = ["add_batch_parser", "batch_command", "geozone_no_fly"]
 
 
 def add_batch_parser(subparsers) -> None:
-    """Add the ``batch`` sub-command to ``subparsers`` (of ``core.cli``'s parser)."""
+    """Add the ``batch`` sub-command to ``subparsers`` (of ``skyrisk.cli``'s parser)."""
     from .defaults import DEFAULT_CHUNK_SIZE, DEFAULT_MAX_WINDOW_CELLS
 
     p = subparsers.add_parser("batch", help="Pareto routes of many start-goal pairs, on a Dask cluster")
@@ -70,7 +70,7 @@ def add_batch_parser(subparsers) -> None:
 
 def _source_and_defaults(args):
     """The grid source, r, σ and no-fly polygons from --grid / --scenario (as ``skyrisk pareto``)."""
-    from core import SCENARIOS, get_scenario
+    from skyrisk import SCENARIOS, get_scenario
 
     from .sources import InMemorySource, grid_source
 
@@ -238,7 +238,7 @@ def geozone_no_fly(args, epsg, bounds) -> list:
         if args.avoid:
             raise ValueError("--avoid applies with --geozones FILE")
         return []
-    from core.models.airspace.geozones import avoided_restrictions, no_fly_polygons, read_geozones
+    from skyrisk.models.airspace.geozones import avoided_restrictions, no_fly_polygons, read_geozones
 
     if epsg is None:
         raise ValueError("--geozones: the grid has no CRS (a local frame), so lon/lat zones cannot be placed on it")
@@ -251,7 +251,7 @@ def geozone_no_fly(args, epsg, bounds) -> list:
 
 def _grid_source(args):
     """The windowed source of --grid (with --column and --band), a band refusal naming --band."""
-    from core.population.io import RasterBandError
+    from skyrisk.population.io import RasterBandError
 
     from .sources import grid_source
 

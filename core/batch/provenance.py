@@ -6,7 +6,7 @@ GeoParquet file's schema metadata (beside GeoParquet's own ``geo``), in a GeoPac
 metadata. It says what the results were computed from:
 
 * ``grid``: the grid's SHA-256 (of the file's bytes and sidecars with its reading options, or of
-  a grid in memory's people array; :meth:`core.batch.GridSource.fingerprint`), its lattice and
+  a grid in memory's people array; :meth:`skyrisk.batch.GridSource.fingerprint`), its lattice and
   a description;
 * ``parameters``: r, σ, method, weight, max_detour and the SHA-256 of the no-fly polygons (WKB);
 * ``limits``: max_window_cells and max_labels (they decide whether a pair completes, not its
@@ -55,7 +55,7 @@ def _no_fly_digest(polygons) -> str:
 
 
 def run_marker(source, params) -> dict:
-    """The marker of a run of ``params`` (:class:`core.batch.PairParameters`) on ``source``."""
+    """The marker of a run of ``params`` (:class:`skyrisk.batch.PairParameters`) on ``source``."""
     return {
         "kind": MARKER_KIND,
         "version": MARKER_VERSION,

@@ -1,6 +1,6 @@
 """Many start–goal pairs at once: :func:`run_pairs`, on a Dask cluster or in this process.
 
-Each pair is one task (:func:`core.batch.window.solve_pair`) that reads only its window of the
+Each pair is one task (:func:`skyrisk.batch.window.solve_pair`) that reads only its window of the
 grid and returns routes certified equal to the whole grid's. Pairs with the same coordinates
 (start and goal, to the bit) are one task, whose result every one of their ids gets (each id its
 own rows, equal but for ``pair_id``). Results are written chunk by chunk
@@ -17,7 +17,7 @@ While a run is under way, finished chunks sit in the folder ``RESULTS.parts`` (G
 at the end they are merged into the files above (written whole under a temporary name, then
 renamed) and the folder is removed. :func:`read_results` reads either.
 
-Every file written carries a marker (:mod:`core.batch.provenance`: the grid's SHA-256, the
+Every file written carries a marker (:mod:`skyrisk.batch.provenance`: the grid's SHA-256, the
 parameters, the no-fly areas). :func:`check_output` runs before any work: ``out`` (its summary,
 its chunk folder) must be no input file, its folder must exist and be writable, any file already
 there must carry the marker (a batch never writes over a file it did not write), and a resume
@@ -37,8 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
-from core import DEFAULT_MAX_LABELS, WEIGHTS, Cancelled
-from core.routing.frontier import FRONTIER_METHODS
+from skyrisk import DEFAULT_MAX_LABELS, WEIGHTS, Cancelled
+from skyrisk.routing.frontier import FRONTIER_METHODS
 
 from .defaults import DEFAULT_CHUNK_SIZE, DEFAULT_MAX_WINDOW_CELLS
 from .provenance import gpkg_layer_metadata, marker_differences, read_marker, run_marker, write_parquet
@@ -51,8 +51,8 @@ __all__ = ["BATCH_METHODS", "ROUTE_COLUMNS", "SUMMARY_COLUMNS", "run_pairs", "re
            "DEFAULT_MAX_WINDOW_CELLS"]
 
 BATCH_METHODS = FRONTIER_METHODS
-"""Frontier methods of a batch: the lower convex hull (:func:`core.lower_hull`) or the exact
-frontier (:func:`core.exact_frontier`)."""
+"""Frontier methods of a batch: the lower convex hull (:func:`skyrisk.lower_hull`) or the exact
+frontier (:func:`skyrisk.exact_frontier`)."""
 
 ROUTE_COLUMNS = ("pair_id", "rank", "length_m", "people", "people_union", "efr_per_flight_hour", "family",
                  "geometry")
@@ -468,7 +468,7 @@ def check_output(out, source, pairs, items, marker: dict, names: dict | None = N
     items : list of dict
         The pairs as :func:`read_pairs` read them (good and bad rows).
     marker : dict
-        This run's marker (:func:`core.batch.provenance.run_marker`).
+        This run's marker (:func:`skyrisk.batch.provenance.run_marker`).
     names : dict, optional
         How messages name ``out``, ``grid``, ``pairs`` and the parameters (default
         :data:`LIBRARY_NAMES`).
@@ -649,8 +649,8 @@ def run_pairs(grid_source, pairs, r: float, sigma: float, *, method: str = "hull
 
     Parameters
     ----------
-    grid_source : core.PopulationGrid, str, path-like or GridSource
-        The population grid, or a file read window by window (:func:`core.batch.grid_source`:
+    grid_source : skyrisk.PopulationGrid, str, path-like or GridSource
+        The population grid, or a file read window by window (:func:`skyrisk.batch.grid_source`:
         GeoTIFF, vector grid, SSB CSV; other files are read whole once per worker).
     pairs : str, path-like or pandas.DataFrame
         ``id, start_x, start_y, goal_x, goal_y`` in the grid's CRS [m], or ``id, start_lon,
@@ -660,12 +660,12 @@ def run_pairs(grid_source, pairs, r: float, sigma: float, *, method: str = "hull
     sigma : float
         Neighbourhood radius σ of G_σ [m], ≥ the cell size.
     method : {"hull", "exact"}
-        The lower convex hull (:func:`core.lower_hull`) or the exact frontier
-        (:func:`core.exact_frontier`).
+        The lower convex hull (:func:`skyrisk.lower_hull`) or the exact frontier
+        (:func:`skyrisk.exact_frontier`).
     weight : {"buffer", "rectangle"}
-        The edge weight (:func:`core.build_graph`).
+        The edge weight (:func:`skyrisk.build_graph`).
     no_fly : sequence of shapely polygons, optional
-        No-fly areas in the grid's CRS (a scenario's :meth:`core.Scenario.no_fly`).
+        No-fly areas in the grid's CRS (a scenario's :meth:`skyrisk.Scenario.no_fly`).
     max_detour : float or None, default None
         None: each pair's whole hull (or frontier), the same as on the whole grid. A number D ≥ 1:
         only its routes of length ≤ D × the straight distance between the snapped start and goal
@@ -673,7 +673,7 @@ def run_pairs(grid_source, pairs, r: float, sigma: float, *, method: str = "hull
     max_window_cells : int
         Largest population window a pair may read [cells] (:data:`DEFAULT_MAX_WINDOW_CELLS`).
     max_labels : int or None
-        Label budget of the exact search (:func:`core.exact_frontier`); a pair over it fails.
+        Label budget of the exact search (:func:`skyrisk.exact_frontier`); a pair over it fails.
     out : str or path-like, optional
         ``.parquet`` or ``.gpkg`` to write the results to, chunk by chunk; a run with the same
         ``out`` and inputs resumes (pairs already in it are skipped, failed ones too). Checked
@@ -685,7 +685,7 @@ def run_pairs(grid_source, pairs, r: float, sigma: float, *, method: str = "hull
         Pairs per chunk written to ``out``.
     progress : callable, optional
         ``progress(fraction, message) -> bool`` after each pair ("12 done, 1 failed, 187 left,
-        about 3 min left"); returning True cancels (:class:`core.Cancelled`, after the finished
+        about 3 min left"); returning True cancels (:class:`skyrisk.Cancelled`, after the finished
         pairs are written).
     column : str, optional
         Count column of a vector grid file.
@@ -707,13 +707,13 @@ def run_pairs(grid_source, pairs, r: float, sigma: float, *, method: str = "hull
         written by a batch, holding results of another grid, other parameters or no-fly areas,
         or of pair ids whose coordinates moved). Bad rows and failing pairs do not raise: each
         gets its error in the summary.
-    core.Cancelled
+    skyrisk.Cancelled
         When ``progress`` asks to stop.
 
     Notes
     -----
     What each pair's routes are, exactly, and why they do not depend on the window: see
-    :mod:`core.batch.window`. A task's cost is that of :func:`core.build_graph` and the search
+    :mod:`skyrisk.batch.window`. A task's cost is that of :func:`skyrisk.build_graph` and the search
     on its window, so a pair costs about what ``skyrisk pareto`` costs on a crop of its size,
     not on the whole grid. Pairs with the same coordinates are computed once: their ids share
     the result (summary times included), so 10,000 copies of a pair cost one pair.

@@ -2,19 +2,19 @@
 
 A batch task reads only the cells its pair needs. A :class:`GridSource` knows the whole grid's
 lattice (:class:`Lattice`: origin, cell size, shape, CRS) without holding its people, and reads
-any window of whole cells as a :class:`core.PopulationGrid` on that lattice, so a window's
+any window of whole cells as a :class:`skyrisk.PopulationGrid` on that lattice, so a window's
 cells are exactly the whole grid's cells there:
 
 ==========================  ====================================================================
 :class:`InMemorySource`     a PopulationGrid already in memory (a scenario's): a slice of it
 :class:`GeoTiffSource`      a north-up GeoTIFF with square pixels in a projected metric CRS:
-                            rasterio windowed reads, nodata → 0 (as :func:`core.load_geotiff`)
+                            rasterio windowed reads, nodata → 0 (as :func:`skyrisk.load_geotiff`)
 :class:`VectorGridSource`   GeoJSON / GeoPackage / shapefile cells: the lattice is found once by
-                            :func:`core.load` (in the calling process), windows by bbox queries
+                            :func:`skyrisk.load` (in the calling process), windows by bbox queries
 :class:`SsbCsvSource`       Statistics Norway ``rute_100m sum`` text: streamed line by line, only
                             the window's cells kept (the file is never held)
 :class:`WholeFileSource`    anything else (lon/lat rasters that need warping, class images): the
-                            file is loaded whole once per process by :func:`core.load`, then sliced
+                            file is loaded whole once per process by :func:`skyrisk.load`, then sliced
 ==========================  ====================================================================
 
 :func:`grid_source` picks one. Sources are small and picklable, so a Dask client can send one
@@ -33,11 +33,11 @@ from pathlib import Path
 
 import numpy as np
 
-from core import PopulationGrid
-from core.population.io._common import check_persons_per_area
-from core.population.io.geotiff import pixel_persons
-from core.population.io.ssb_csv import SSB_COUNT, SSB_HEADER, SSB_ID
-from core.ranges import PHYSICAL_RANGES
+from skyrisk import PopulationGrid
+from skyrisk.population.io._common import check_persons_per_area
+from skyrisk.population.io.geotiff import pixel_persons
+from skyrisk.population.io.ssb_csv import SSB_COUNT, SSB_HEADER, SSB_ID
+from skyrisk.ranges import PHYSICAL_RANGES
 
 __all__ = [
     "Lattice",
@@ -163,13 +163,13 @@ class GridSource(abc.ABC):
 
 
 class InMemorySource(GridSource):
-    """A :class:`core.PopulationGrid` held in memory; windows are slices of it."""
+    """A :class:`skyrisk.PopulationGrid` held in memory; windows are slices of it."""
 
     kind = "grid in memory"
 
     def __init__(self, grid: PopulationGrid):
         if not isinstance(grid, PopulationGrid):
-            raise ValueError(f"grid must be a core.PopulationGrid, got {type(grid).__name__}")
+            raise ValueError(f"grid must be a skyrisk.PopulationGrid, got {type(grid).__name__}")
         self.grid = grid
         self.lattice = Lattice.of(grid)
 
@@ -215,7 +215,7 @@ _PROCESS_CACHE: dict = {}
 
 
 class WholeFileSource(GridSource):
-    """A file :func:`core.load` reads whole, once per process; windows are slices of it.
+    """A file :func:`skyrisk.load` reads whole, once per process; windows are slices of it.
 
     For files whose cells cannot be read window by window on the whole grid's lattice: rasters
     that have to be warped (lon/lat, Web Mercator, non-square pixels), class images.
@@ -229,7 +229,7 @@ class WholeFileSource(GridSource):
         self.lattice = Lattice.of(self._load())
 
     def _load(self) -> PopulationGrid:
-        from core import load
+        from skyrisk import load
 
         key = (self.path, tuple(sorted(self.options.items())), os.path.getmtime(self.path))
         grid = _PROCESS_CACHE.get(key)
@@ -253,7 +253,7 @@ class WholeFileSource(GridSource):
 class GeoTiffSource(GridSource):
     """A north-up GeoTIFF of persons per pixel with square pixels in a projected metric CRS that
     has an EPSG code, read by rasterio window by window: the same grid as
-    :func:`core.load_geotiff` (its own pixels; nodata, also a NaN nodata, counts 0 persons; a
+    :func:`skyrisk.load_geotiff` (its own pixels; nodata, also a NaN nodata, counts 0 persons; a
     south-up raster is flipped), without ever reading the whole raster.
 
     Use :func:`grid_source`, which falls back to :class:`WholeFileSource` for rasters this
@@ -265,7 +265,7 @@ class GeoTiffSource(GridSource):
     def __init__(self, path, band: int | None = None):
         import rasterio
 
-        from core.population.io.geotiff import raster_band
+        from skyrisk.population.io.geotiff import raster_band
 
         self.path = str(path)
         with rasterio.open(self.path) as src:  # band, pixel type, units, scale and offset as load_geotiff
@@ -325,7 +325,7 @@ class _NotWindowable(ValueError):
 class VectorGridSource(GridSource):
     """Square cells in a vector file (GeoJSON, GeoPackage, shapefile) with a count column.
 
-    The lattice (CRS, cell size, origin, extent) is the one :func:`core.load_vector_grid` finds;
+    The lattice (CRS, cell size, origin, extent) is the one :func:`skyrisk.load_vector_grid` finds;
     finding it needs every cell, so it is done once, here, in the calling process (vector
     population grids are municipal: Norrköping has 8,325 cells). A window is read by a bbox
     query (GDAL's spatial filter), each feature going to the lattice cell that holds its centroid.
@@ -339,7 +339,7 @@ class VectorGridSource(GridSource):
     def __init__(self, path, column: str, layer=None):
         import pyogrio
 
-        from core import load
+        from skyrisk import load
 
         self.path = str(path)
         self.column = column
@@ -403,7 +403,7 @@ _SSB_CHUNK = 1 << 16  # lines parsed at a time
 class SsbCsvSource(GridSource):
     """A Statistics Norway ``rute_<δ>m sum`` file (EPSG:25833), streamed: never held whole.
 
-    The lattice is that of :func:`core.load_ssb_csv` (west edge the smallest corner x, north
+    The lattice is that of :func:`skyrisk.load_ssb_csv` (west edge the smallest corner x, north
     edge the largest corner y + δ), found by one pass over the file that also checks every line
     as the loader does (an id of 1–15 ASCII digits, a plain decimal count ≥ 0, corners on the δ
     lattice; the line is named). A window is read by another pass that keeps only its cells,
@@ -501,12 +501,12 @@ def grid_source(grid, column: str | None = None, **options) -> GridSource:
 
     Parameters
     ----------
-    grid : core.PopulationGrid, GridSource, str or path-like
-        A grid, a source (returned as it is), or a file :func:`core.load` reads.
+    grid : skyrisk.PopulationGrid, GridSource, str or path-like
+        A grid, a source (returned as it is), or a file :func:`skyrisk.load` reads.
     column : str, optional
         Count column of a vector grid.
     **options
-        Further options of :func:`core.load` (``band=``, ``layer=``, ...).
+        Further options of :func:`skyrisk.load` (``band=``, ``layer=``, ...).
 
     Returns
     -------
@@ -525,7 +525,7 @@ def grid_source(grid, column: str | None = None, **options) -> GridSource:
     if isinstance(grid, PopulationGrid):
         return InMemorySource(grid)
     if not isinstance(grid, (str, os.PathLike)):
-        raise ValueError(f"grid must be a core.PopulationGrid, a GridSource or a file path, got {type(grid).__name__}")
+        raise ValueError(f"grid must be a skyrisk.PopulationGrid, a GridSource or a file path, got {type(grid).__name__}")
     path = Path(grid)
     if not path.is_file():
         raise ValueError(f"grid {str(path)!r} does not exist or is not a file")

@@ -31,7 +31,7 @@ exceeds the length asked for.
 routes shorter than L_out (a route dominating one of them is no longer, so it lies in W too).
 
 **What a pair returns.** With ``max_detour=None`` (the default): the whole grid's entire hull
-(or exact frontier), as :func:`core.lower_hull` on the whole grid gives it. With
+(or exact frontier), as :func:`skyrisk.lower_hull` on the whole grid gives it. With
 ``max_detour`` = D: the whole grid's hull (or exact frontier) routes of length ≤ D·|s − t|, all
 of them and nothing else. The first window is the bounding box of the ellipse
 of routes of length D·|s − t| (1.5·|s − t| without D), widened to at least max(3r, 2σ) around
@@ -49,7 +49,7 @@ than on the whole grid, since its vertices are numbered differently; such a rout
 few tenths of a person under it on the synthetic city), though each is exact for the route
 returned.
 
-Families (``core.route_families``) are named within the pair's population window (its dense
+Families (``skyrisk.route_families``) are named within the pair's population window (its dense
 areas), so they compare routes of one pair, not across pairs.
 """
 
@@ -63,8 +63,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from core import build_graph, exact_frontier, expected_fatality_rate, lower_hull, route_families, union_exposure
-from core.routing import people_distances
+from skyrisk import build_graph, exact_frontier, expected_fatality_rate, lower_hull, route_families, union_exposure
+from skyrisk.routing import people_distances
 
 __all__ = ["PairParameters", "solve_pair", "certified_prefix", "outside_length", "vertex_window"]
 
@@ -75,7 +75,7 @@ within it of a route counts as touching it, and the window is widened."""
 
 @dataclass(frozen=True)
 class PairParameters:
-    """What every pair of a batch is solved with (see :func:`core.batch.run_pairs`)."""
+    """What every pair of a batch is solved with (see :func:`skyrisk.batch.run_pairs`)."""
 
     r: float
     sigma: float
@@ -276,7 +276,7 @@ def solve_pair(source, pair: dict, params: PairParameters) -> dict:
 
     Parameters
     ----------
-    source : core.batch.sources.GridSource
+    source : skyrisk.batch.sources.GridSource
     pair : dict
         ``pair_id`` (str), ``start_x``, ``start_y``, ``goal_x``, ``goal_y`` in the grid's CRS [m].
     params : PairParameters

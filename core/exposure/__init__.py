@@ -2,15 +2,15 @@
 rectangle) by correlation, and the expected fatality rate.
 """
 
-from core._exports import attach
+from skyrisk._exports import attach
 
 __getattr__, __dir__, __all__ = attach(__name__, {
-    "core.exposure.correlate": ("Correlator", "DIRECT_TAPS", "direct_correlation",),
-    "core.exposure.efr": (
+    "skyrisk.exposure.correlate": ("Correlator", "DIRECT_TAPS", "direct_correlation",),
+    "skyrisk.exposure.efr": (
         "DEFAULT_FATALITY_PROBABILITY", "DEFAULT_MTBF_HOURS", "exposed_per_crash", "expected_fatality_rate",
     ),
-    "core.exposure.weights": ("WEIGHTS", "DEFAULT_WEIGHT",),
-    "core.exposure.path": (
+    "skyrisk.exposure.weights": ("WEIGHTS", "DEFAULT_WEIGHT",),
+    "skyrisk.exposure.path": (
         "PathExposure", "segment_lengths", "path_length", "edge_weights", "path_weight",
         "buffer_edge_weights", "buffer_bound", "union_exposure", "path_exposure", "offset_kernel",
         "offset_edge_weights", "offset_correlation", "kernel_reach", "disc_kernel", "vertex_disc_people",

@@ -1,7 +1,7 @@
 """Correlations of a population raster with small area-fraction kernels, by FFT.
 
 Every edge weight of one lattice offset is ``out[i, j] = Σ_k frac_k · people[i + rows_k, j + cols_k]``
-(cells off the raster count zero; :func:`core.exposure.path.offset_kernel`). Summed directly that is
+(cells off the raster count zero; :func:`skyrisk.exposure.path.offset_kernel`). Summed directly that is
 ``cells × taps`` products per offset — the buffer kernel of r = 120 m on 13 m cells has about
 400 taps, so a 250 × 250 grid costs 25 M products per offset. :class:`Correlator` transforms the
 raster once (zero-padded so that the circular correlation never wraps data onto data) and then

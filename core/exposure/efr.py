@@ -7,7 +7,7 @@ With a probability of fatality P for a person hit and a mean time between failur
 expected number of fatalities per flight hour is ``EFR = N_exp·P / MTBF`` (Eq. 2).
 
 Defaults: ``P = 1`` (every person hit dies: the upper bound the paper's comparison needs, and
-the value to refine with :mod:`core.models.fatality` once an impact energy is known), and
+the value to refine with :mod:`skyrisk.models.fatality` once an impact energy is known), and
 ``MTBF = 1000 h``, the reciprocal of the crash rate 1e-3 per flight hour of small personal
 vehicles in Su, Xu and Inalhan (2022), Section III-C-1.
 
@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.validate import finite_scalar, positive_scalar
+from skyrisk.validate import finite_scalar, positive_scalar
 
 __all__ = ["DEFAULT_FATALITY_PROBABILITY", "DEFAULT_MTBF_HOURS", "exposed_per_crash", "expected_fatality_rate"]
 

@@ -30,8 +30,8 @@ relative to the cell lattice, so the weights of all edges of one offset are one 
 the population raster with a fixed area-fraction kernel (:func:`offset_kernel`,
 :func:`offset_edge_weights`); the discs at the vertices are one more (:func:`vertex_disc_people`).
 
-All areas are exact up to floating-point rounding (see :mod:`core.geometry.convex` and
-:mod:`core.geometry.buffer_area`). That rounding is absolute, about ε·X per boundary point with X
+All areas are exact up to floating-point rounding (see :mod:`skyrisk.geometry.convex` and
+:mod:`skyrisk.geometry.buffer_area`). That rounding is absolute, about ε·X per boundary point with X
 the coordinates' size relative to the grid's corner, so relative to a strip of width 2r it is
 about ε·X/r (measured: at most 0.03·ε·X/r on seeded random paths). The buffer functions
 (:func:`buffer_edge_weights`, :func:`buffer_bound`, :func:`union_exposure`,
@@ -48,14 +48,14 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-import core.exposure.efr as _efr
-from core.exposure.correlate import Correlator
-from core.exposure.weights import WEIGHTS
-from core.geometry import rectangle
-from core.geometry.buffer_area import buffer_cell_areas
-from core.geometry.convex import clip_convex_to_cells, convex_cell_areas
-from core.population.grid import PopulationGrid
-from core.validate import choice, positive_scalar, vertices_array
+import skyrisk.exposure.efr as _efr
+from skyrisk.exposure.correlate import Correlator
+from skyrisk.exposure.weights import WEIGHTS
+from skyrisk.geometry import rectangle
+from skyrisk.geometry.buffer_area import buffer_cell_areas
+from skyrisk.geometry.convex import clip_convex_to_cells, convex_cell_areas
+from skyrisk.population.grid import PopulationGrid
+from skyrisk.validate import choice, positive_scalar, vertices_array
 
 __all__ = [
     "PathExposure",
@@ -83,12 +83,12 @@ coordinates [-] (see :func:`minimum_r`). The rounding measured at r is at most 0
 relative (ε = 2.2e-16); at r = 1e-7·X that is 7e-11, 15 times below the 1e-9 to which the
 buffer bound is kept above the union exposure."""
 
-# The segment rectangle's one formula (core.geometry.rectangle), compiled and inlined here.
+# The segment rectangle's one formula (skyrisk.geometry.rectangle), compiled and inlined here.
 rectangle_xy = numba.njit(cache=True, inline="always")(rectangle.rectangle_xy)
 
 def _grid_arg(grid) -> PopulationGrid:
     if not isinstance(grid, PopulationGrid):
-        raise ValueError(f"grid must be a core.population.grid.PopulationGrid, got {type(grid).__name__}")
+        raise ValueError(f"grid must be a skyrisk.population.grid.PopulationGrid, got {type(grid).__name__}")
     return grid
 
 
@@ -345,7 +345,7 @@ def path_exposure(
     r : float
         Impact half-width [m], from :func:`minimum_r` to the grid's reach.
     fatality_probability, mtbf_hours : float
-        P [-] and MTBF [h] of :func:`core.exposure.efr.expected_fatality_rate`.
+        P [-] and MTBF [h] of :func:`skyrisk.exposure.efr.expected_fatality_rate`.
 
     Returns
     -------
@@ -473,7 +473,7 @@ def disc_kernel(r: float, cell_size: float):
 
 def offset_correlation(correlator: Correlator, di: int, dj: int, rows, cols, frac) -> np.ndarray:
     """The weights of the edges of offset (di, dj) from their kernel (``rows, cols, frac`` of
-    :func:`offset_kernel`) and a :class:`core.exposure.correlate.Correlator` of the grid's people: NaN
+    :func:`offset_kernel`) and a :class:`skyrisk.exposure.correlate.Correlator` of the grid's people: NaN
     where an edge's end cell lies off the grid."""
     out = correlator(rows, cols, frac)
     nrows, ncols = out.shape
@@ -513,7 +513,7 @@ def offset_edge_weights(grid: PopulationGrid, di: int, dj: int, r: float, weight
     Notes
     -----
     One correlation of the population raster with :func:`offset_kernel`, by FFT
-    (:class:`core.exposure.correlate.Correlator`). Equal, up to rounding, to
+    (:class:`skyrisk.exposure.correlate.Correlator`). Equal, up to rounding, to
     :func:`edge_weights` (or :func:`buffer_edge_weights`) of each edge.
     """
     grid = _grid_arg(grid)
@@ -524,7 +524,7 @@ def offset_edge_weights(grid: PopulationGrid, di: int, dj: int, r: float, weight
 def vertex_disc_people(grid: PopulationGrid, r: float, correlator: Correlator | None = None) -> np.ndarray:
     """People in the disc of radius r around every cell centre, as a raster [persons].
 
-    One correlation with :func:`disc_kernel` (``correlator``: a :class:`core.exposure.correlate.Correlator`
+    One correlation with :func:`disc_kernel` (``correlator``: a :class:`skyrisk.exposure.correlate.Correlator`
     of the grid's people reaching the disc, to reuse); parts of a disc outside the grid count zero.
     The buffer bound of a G_σ route from s to t is its summed buffer edge weights plus
     ``½·(disc[s] + disc[t])``.

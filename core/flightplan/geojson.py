@@ -13,7 +13,7 @@ wrong kind (``"features": null``, a string geometry); positions that are not ``[
 "EPSG:<code>"}}`` (or a CRS84 name), or names a code that is not a horizontal CRS of the EPSG
 database. :func:`parse_json` is the strict parser the flight-plan reader shares, and
 :func:`plan_feature` the document half of that reader (source, size limit, CRS, the one
-LineString); :meth:`core.flightplan.plan.FlightPlan.from_geojson` builds the plan from it.
+LineString); :meth:`skyrisk.flightplan.plan.FlightPlan.from_geojson` builds the plan from it.
 """
 
 from __future__ import annotations
@@ -26,8 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from core.crs import transformer
-from core.validate import vertices_array
+from skyrisk.crs import transformer
+from skyrisk.validate import vertices_array
 
 __all__ = [
     "read_linestring", "plan_feature", "crs_of_geojson", "to_grid_crs", "parse_json", "json_kind", "LONLAT",
@@ -427,7 +427,7 @@ def _max_bytes(value) -> int:
 def plan_feature(source, max_bytes: int) -> tuple[list, dict, str]:
     """The coordinates and properties of the one LineString of a flight-plan GeoJSON, and how to
     name the source in messages: the reading half of
-    :meth:`core.flightplan.plan.FlightPlan.from_geojson`, whose parameters ``source`` and
+    :meth:`skyrisk.flightplan.plan.FlightPlan.from_geojson`, whose parameters ``source`` and
     ``max_bytes`` these are (it also lists what is refused). The positions must be lon/lat."""
     limit = _max_bytes(max_bytes)
     if isinstance(source, dict):

@@ -22,7 +22,7 @@ Conventions
 * Every speed a plan implies lies in :data:`SPEED_RANGE`, 0.01 ≤ v ≤ 200 m/s: its cruise
   speeds, and for a timed plan each segment's ``length3d / duration``. Below 1 cm/s a segment
   is a hover in all but name (write a hover as a zero-length segment with a duration); above
-  200 m/s it is no drone (:data:`core.ranges.PHYSICAL_RANGES`).
+  200 m/s it is no drone (:data:`skyrisk.ranges.PHYSICAL_RANGES`).
 * Times must not decrease along the plan. Two consecutive points may carry the same time only
   when the segment between them has zero length (the same longitude, latitude and altitude).
   A segment of zero horizontal length with increasing times is a vertical climb or descent, or
@@ -80,10 +80,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from core.crs import check_crs_scale, check_metric_crs, geod, transformer, utm_epsg_for
-from core.flightplan.geojson import KeywordError, plan_feature, short_repr
-from core.ranges import PHYSICAL_RANGES, PhysicalRange, check_range
-from core.validate import vertices_array
+from skyrisk.crs import check_crs_scale, check_metric_crs, geod, transformer, utm_epsg_for
+from skyrisk.flightplan.geojson import KeywordError, plan_feature, short_repr
+from skyrisk.ranges import PHYSICAL_RANGES, PhysicalRange, check_range
+from skyrisk.validate import vertices_array
 
 __all__ = [
     "SCHEMA",
@@ -114,7 +114,7 @@ about 4.6 s, ``benchmarks/long_plans.py``); raise it with ``max_points`` (``--ma
 DEFAULT_MAX_EXTENT_M = 1_000_000.0
 """Farthest a point of a flight plan read by default may lie from its take-off [m] (1,000 km).
 A plan is computed in one projected CRS, which keeps the 1 % scale of
-:data:`core.crs.MAX_SCALE_ERROR` only within some 900 km of a transverse Mercator's central
+:data:`skyrisk.crs.MAX_SCALE_ERROR` only within some 900 km of a transverse Mercator's central
 meridian; a plan to the antipode once asked numpy for 115 GiB. Raise it with ``max_extent_m``
 (``--max-extent``)."""
 
@@ -122,7 +122,7 @@ MAX_TIME_S = 1e10
 """Largest magnitude of a plan's time [s]: 10¹⁰ s after the Unix epoch is the year 2286."""
 
 MAX_DURATION_S = 7 * 86_400.0
-"""Longest plan [s]: 7 days. No battery or fuel drone of :data:`core.models.vehicles.VEHICLES`
+"""Longest plan [s]: 7 days. No battery or fuel drone of :data:`skyrisk.models.vehicles.VEHICLES`
 stays up for a day; the bound keeps every duration, and so every per-flight figure, finite."""
 
 MIN_SPEED_M_S = 0.01
@@ -642,7 +642,7 @@ class FlightPlan:
         ----------
         epsg : int, optional
             EPSG code of a projected metric CRS. Default: the WGS 84 UTM zone of the take-off
-            point (:func:`core.crs.utm_epsg_for`).
+            point (:func:`skyrisk.crs.utm_epsg_for`).
 
         Returns
         -------
@@ -654,7 +654,7 @@ class FlightPlan:
         ------
         ValueError
             If ``epsg`` is not a projected metric CRS, is Web Mercator, or is off scale by more
-            than :data:`core.crs.MAX_SCALE_ERROR` at a point of the plan; or it is omitted and
+            than :data:`skyrisk.crs.MAX_SCALE_ERROR` at a point of the plan; or it is omitted and
             the take-off point lies outside the UTM zones (latitude beyond [-80, 84] deg).
         """
         if epsg is None:
@@ -679,7 +679,7 @@ class FlightPlan:
             try:
                 check_crs_scale(code, xy[:, 0], xy[:, 1], "the flight plan")
             except ValueError as exc:
-                # core.crs suggests a CRS in words ("use the local UTM zone, EPSG:32633"): worded
+                # skyrisk.crs suggests a CRS in words ("use the local UTM zone, EPSG:32633"): worded
                 # here as the argument that takes it.
                 m = _CRS_HINT.search(str(exc))
                 if m is None:
@@ -805,7 +805,7 @@ class FlightPlan:
             no single LineString, declares a CRS other than lon/lat, has positions that are not
             ``[lon, lat]`` or ``[lon, lat, alt]`` numbers or lie out of range, has 2-D positions
             and no ``default_altitude``, is plain and has no ``default_speed``, has malformed
-            skyrisk properties, or as :class:`FlightPlan`. :class:`core.flightplan.geojson.KeywordError`
+            skyrisk properties, or as :class:`FlightPlan`. :class:`skyrisk.flightplan.geojson.KeywordError`
             (a ValueError naming the keyword that lifts it) if every height of a plain
             LineString is 0 and no ``altitude`` is given, if it has more than ``max_points`` points, or if a point lies
             farther than ``max_extent_m`` from the take-off.

@@ -1,12 +1,12 @@
 """Plane geometry on the grid: convex clipping against cells, exact areas of round-capped buffers."""
 
-from core._exports import attach
+from skyrisk._exports import attach
 
 __getattr__, __dir__, __all__ = attach(__name__, {
-    "core.geometry.buffer_area": ("buffer_cell_areas",),
-    "core.geometry.convex": (
+    "skyrisk.geometry.buffer_area": ("buffer_cell_areas",),
+    "skyrisk.geometry.convex": (
         "convex_cell_areas", "rasterise_convex_polygons", "merge_collinear", "convex_cell_areas_many",
         "polygon_cell_window_areas",
     ),
-    "core.geometry.rectangle": ("rectangle_corners", "rectangle_polygon",),
+    "skyrisk.geometry.rectangle": ("rectangle_corners", "rectangle_polygon",),
 })

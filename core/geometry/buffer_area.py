@@ -61,7 +61,7 @@ boundary point; the tests (tests/test_buffer_area.py) find every cell within 1e-
 the buffer's area when smaller) of the exact oracle, and the same areas with and without
 dropping candidates on long self-overlapping tracks. The error is absolute: relative to a strip
 of half-width r it is about ε·|x − x0|/r (measured: at most 0.03 of that), so the exposure
-functions of :mod:`core.exposure.path` take r ≥ 1e-7·|x − x0| (``minimum_r``), where the buffer
+functions of :mod:`skyrisk.exposure.path` take r ≥ 1e-7·|x − x0| (``minimum_r``), where the buffer
 bound stays above the union to within 1e-9 of it.
 
 Cost: near-linear in the number m of segments: O(m) capsule–bucket incidences and pruning
@@ -83,7 +83,7 @@ import operator
 import numba
 import numpy as np
 
-from core.validate import finite_scalar, positive_scalar, vertices_array
+from skyrisk.validate import finite_scalar, positive_scalar, vertices_array
 
 __all__ = ["buffer_cell_areas"]
 
@@ -1640,7 +1640,7 @@ def buffer_cell_areas(vertices, r: float, x0: float, y0: float, cell_size: float
     r : float
         Half-width of the buffer [m], > 0.
     x0, y0 : float
-        Top-left corner of the lattice [m]; row 0 is north (see :mod:`core.population.grid`).
+        Top-left corner of the lattice [m]; row 0 is north (see :mod:`skyrisk.population.grid`).
     cell_size : float
         Cell side δ [m], > 0.
     shape : (int, int)

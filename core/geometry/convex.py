@@ -145,7 +145,7 @@ def convex_cell_areas(polygon, x0: float, y0: float, cell_size: float, shape):
     polygon : array_like, shape (n, 2)
         Vertices of a convex polygon in order (either orientation, not closed) [m].
     x0, y0 : float
-        Top-left corner of the lattice [m]; row 0 is north (see :mod:`core.population.grid`).
+        Top-left corner of the lattice [m]; row 0 is north (see :mod:`skyrisk.population.grid`).
     cell_size : float
         Cell side δ [m].
     shape : (int, int)
@@ -247,7 +247,7 @@ def rasterise_convex_polygons(polygons, values, x0: float, y0: float, cell_size:
         Quantity carried by each polygon (e.g. persons) [any unit]; finite. Polygons with value 0
         are skipped and need not be convex.
     x0, y0 : float
-        Top-left corner of the lattice [m]; row 0 is north (see :mod:`core.population.grid`).
+        Top-left corner of the lattice [m]; row 0 is north (see :mod:`skyrisk.population.grid`).
     cell_size : float
         Cell side δ [m], > 0.
     shape : (int, int)
@@ -272,7 +272,7 @@ def rasterise_convex_polygons(polygons, values, x0: float, y0: float, cell_size:
     O(Σ_k cells touched by polygon k · n). Each polygon is clipped by :func:`clip_convex_to_cells`
     exactly as in :func:`convex_cell_areas`.
     """
-    from core.validate import finite_scalar, positive_scalar
+    from skyrisk.validate import finite_scalar, positive_scalar
 
     poly = np.ascontiguousarray(polygons, dtype=np.float64)
     if poly.ndim != 3 or poly.shape[2] != 2 or not 3 <= poly.shape[1] <= _MAX_VERTICES:
@@ -346,7 +346,7 @@ def merge_collinear(xy) -> np.ndarray:
     return np.vstack([xy[:1], xy[1:-1][turn], xy[-1:]])
 
 
-# --- many polygons, each cell reported (the batched path of core.assessment.people) -------------
+# --- many polygons, each cell reported (the batched path of skyrisk.assessment.people) -------------
 
 __all__ += ["convex_cell_areas_many"]
 

@@ -2,7 +2,7 @@
 
 It is the paper's impact strip of an edge (Sedov et al., the "rectangle" edge weight), the
 ground-risk area of a flight-plan segment before drift (Su et al. 2022, Fig. 3; drift and hover
-in :func:`core.models.ground_risk.ground_risk_corners`), and an airport zone's segment footprint.
+in :func:`skyrisk.models.ground_risk.ground_risk_corners`), and an airport zone's segment footprint.
 Every module builds it from here.
 """
 
@@ -19,7 +19,7 @@ def rectangle_xy(ax, ay, bx, by, r, out_x, out_y):
     """Corners (counter-clockwise) of the width-2r rectangle with midline a→b, no end caps.
 
     Returns False for a zero-length segment, whose rectangle is empty. Plain Python, so that
-    this module loads no compiled kernel: :mod:`core.exposure.path` compiles it with numba
+    this module loads no compiled kernel: :mod:`skyrisk.exposure.path` compiles it with numba
     (inlined) for its kernels, and :func:`rectangle_corners` calls it as it is.
     """
     dx = bx - ax

@@ -8,17 +8,17 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from core.crs import metric_epsg
-from core.models.zone_presets import (
+from skyrisk.crs import metric_epsg
+from skyrisk.models.zone_presets import (
     DENSITY_COLUMN,
     WEIGHT_READINGS,
     ZONE_CLASS_COLUMN,
     resolved_density_weights,
     zone_preset,
 )
-from core.models.zones import validate_zones
-from core.population.grid import PopulationGrid
-from core.validate import choice, finite_scalar
+from skyrisk.models.zones import validate_zones
+from skyrisk.population.grid import PopulationGrid
+from skyrisk.validate import choice, finite_scalar
 
 __all__ = [
     "dasymetric_densities",
@@ -52,7 +52,7 @@ def dasymetric_densities(
     T is the regional total and A_j the total area of the zones of class j.
 
     On the synthetic city (scenario ``synthetic-city``: 50,041 persons on 10.56 km², its zones
-    in the ``"su2022"`` classes, 5 of the 9 present; :meth:`core.scenarios.base.Scenario.zones_for`),
+    in the ``"su2022"`` classes, 5 of the 9 present; :meth:`skyrisk.scenarios.base.Scenario.zones_for`),
     against the densities its grid really holds [persons/km²]:
 
     ==========================  ======  =================  =================
@@ -154,8 +154,8 @@ def cell_overlaps(geom, grid: PopulationGrid):
     ----------
     geom : shapely.Polygon or shapely.MultiPolygon
         The region, in the grid's CRS [m].
-    grid : core.population.grid.PopulationGrid
-        The grid (row 0 north; cell (i, j) as in :mod:`core.population.grid`).
+    grid : skyrisk.population.grid.PopulationGrid
+        The grid (row 0 north; cell (i, j) as in :mod:`skyrisk.population.grid`).
 
     Returns
     -------
@@ -200,7 +200,7 @@ def _grid_epsg_check(zones, grid: PopulationGrid):
 def zone_people_from_grid(zones, grid: PopulationGrid, preset=None) -> np.ndarray:
     """People of each zone from a population grid, by exact area-weighted overlay [persons].
 
-    A cell's people are spread uniformly over its square (:mod:`core.population.grid`), so zone z holds
+    A cell's people are spread uniformly over its square (:mod:`skyrisk.population.grid`), so zone z holds
     ``Σ_c people_c · area(cell_c ∩ z) / δ²``. Zones in another CRS than the grid's are
     reprojected first; zones with no CRS are taken to be in the grid's.
 
@@ -217,7 +217,7 @@ def zone_people_from_grid(zones, grid: PopulationGrid, preset=None) -> np.ndarra
         [persons]; parts of zones outside the grid hold nobody.
     """
     if not isinstance(grid, PopulationGrid):
-        raise ValueError(f"grid must be a core.population.grid.PopulationGrid, got {type(grid).__name__}")
+        raise ValueError(f"grid must be a skyrisk.population.grid.PopulationGrid, got {type(grid).__name__}")
     frame = _grid_epsg_check(validate_zones(zones, check_overlaps=False, preset=preset), grid)
     d2 = grid.cell_size**2
     out = np.empty(len(frame))
@@ -245,7 +245,7 @@ def zone_overlaps(zones, polygon):
     zones : geopandas.GeoDataFrame
         In the polygon's CRS.
     polygon : shapely Polygon
-        E.g. a segment's ground risk area (:func:`core.models.ground_risk.ground_risk_area`) [m].
+        E.g. a segment's ground risk area (:func:`skyrisk.models.ground_risk.ground_risk_area`) [m].
 
     Returns
     -------
@@ -279,7 +279,7 @@ def impact_probability(density, area, c_linear):
     The expected number of people struck by one crash in the part A_affected of a ground risk
     area lying in a zone of density ρ; it is a probability while it is small. The reading of
     C_linear (the exposed area of the impact over the whole ground risk area) is in
-    :func:`core.models.ground_risk.c_linear`.
+    :func:`skyrisk.models.ground_risk.c_linear`.
 
     Parameters
     ----------

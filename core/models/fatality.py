@@ -4,7 +4,7 @@ Su, Xu and Inalhan [1] Eq. 3 takes the model of Dalamagkidis et al. [2]:
 
     P(E, c) = 1 / (1 + sqrt(α/β) · (β/E)^(1/(4c)))                         ("dalamagkidis")
 
-with the impact kinetic energy E [J] (from :mod:`core.models.impact`), the shelter factor
+with the impact kinetic energy E [J] (from :mod:`skyrisk.models.impact`), the shelter factor
 c ∈ (0, 1] and the coefficients of :data:`DALAMAGKIDIS_2008`: α = 1e6 J, the impact energy
 that kills with probability 50 % when c = 0.5, and β = 100 J, the energy above which an
 unsheltered person is killed (the curve tends to a step at β as c → 0).
@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.validate import choice, positive_scalar
+from skyrisk.validate import choice, positive_scalar
 
 __all__ = ["DALAMAGKIDIS_2008", "FATALITY_MODELS", "fatality_probability"]
 

@@ -1,13 +1,13 @@
 """The ground risk area of a flight segment ([1] Fig. 3) and the exposed area behind C_linear.
 
 **Ground risk area** ([1] Fig. 3). A vehicle that fails anywhere along a straight segment lands
-within its threat distance L_threat of the failure point (:mod:`core.models.impact`: v_cruise·t_fall
+within its threat distance L_threat of the failure point (:mod:`skyrisk.models.impact`: v_cruise·t_fall
 for a ballistic fall, H·K for a glide), pushed downwind by the wind drift. The ground risk
 area of the segment is the rectangle whose midline is the segment (its length, no end caps)
 and whose width is 2·L_threat, translated by the drift vector: the drift distance along the
 direction the wind blows *to*. With no wind it is exactly the width-2r rectangle of
-:func:`core.exposure.path.edge_weights` with r = L_threat, which is what lets the risk raster of
-:func:`core.assessment.risk.risk_raster` stand in for the population in the Pareto engine.
+:func:`skyrisk.exposure.path.edge_weights` with r = L_threat, which is what lets the risk raster of
+:func:`skyrisk.assessment.risk.risk_raster` stand in for the population in the Pareto engine.
 
 Wind conventions: a speed v_w [m/s] ≥ 0 and the direction the wind blows FROM [deg,
 clockwise from north], the meteorological convention (a wind from 0° — a northerly — blows
@@ -43,7 +43,7 @@ excluded), r_v half the vehicle's characteristic dimension, and the target dimen
 :data:`PERSON_DIMENSIONS` for people and :data:`CAR_DIMENSIONS` for cars (both assumed).
 
 **Critical-area models** (:data:`CRITICAL_AREA_MODELS`, the ``critical_area_model`` of
-:func:`ground_risk_parameters`, :func:`core.assessment.risk.assess` and :func:`core.assessment.risk.risk_raster`).
+:func:`ground_risk_parameters`, :func:`skyrisk.assessment.risk.assess` and :func:`skyrisk.assessment.risk.risk_raster`).
 The exposed area of a person can come instead from the JARUS model of SORA Annex F [3],
 Appendix B, as the PyPI package casex [4] implements it (:func:`jarus_critical_area`): the same
 glide strip 2·(r_p + w/2)·h_p / tan γ, with w the characteristic dimension, plus a half disc of
@@ -77,10 +77,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-import core.models.impact as _descent
-from core.geometry.rectangle import rectangle_corners
-from core.models.vehicles import as_vehicle
-from core.validate import choice, finite_scalar, positive_scalar
+import skyrisk.models.impact as _descent
+from skyrisk.geometry.rectangle import rectangle_corners
+from skyrisk.models.vehicles import as_vehicle
+from skyrisk.validate import choice, finite_scalar, positive_scalar
 
 __all__ = [
     "PERSON_DIMENSIONS",
@@ -418,7 +418,7 @@ def jarus_critical_area(
     nominal parameters are the defaults (:class:`casex.AnnexFParms`): μ = 0.65, the
     coefficient of restitution of the impact angle (0.8 at 10°, 0.6 at 90°, linear), and the
     lethal energy 290 J (casex doubles it for w ≤ 1 m). casex is run with this project's g
-    (:func:`core.models.impact.casex_constants`). casex 1.2.3 computes the glide with the angle given,
+    (:func:`skyrisk.models.impact.casex_constants`). casex 1.2.3 computes the glide with the angle given,
     also below the 35° its documentation names for w ≤ 1 m.
 
     Parameters
@@ -534,7 +534,7 @@ class GroundRiskParameters:
     critical_area_model : str
         The model of ``person_exposed_area_m2`` (:data:`CRITICAL_AREA_MODELS`).
     descent_model : str
-        The descent model (:data:`core.models.impact.DESCENT_MODELS`; a fixed-wing's glide is
+        The descent model (:data:`skyrisk.models.impact.DESCENT_MODELS`; a fixed-wing's glide is
         ``"su2022"``).
     """
 
@@ -594,12 +594,12 @@ def ground_risk_parameters(
         ``{"radius", "height"}`` [m] of the targets; default :data:`PERSON_DIMENSIONS`,
         :data:`CAR_DIMENSIONS`.
     air_density, gravity : float
-        As for :func:`core.models.impact.descent`.
+        As for :func:`skyrisk.models.impact.descent`.
     critical_area_model : str, default "dalamagkidis"
         The person's exposed area: one of :data:`CRITICAL_AREA_MODELS` (see the module
         docstring); the car's is always :func:`exposed_area`.
     descent_model : str, default "su2022"
-        A rotorcraft's descent: one of :data:`core.models.impact.DESCENT_MODELS` (``"casex"``: drag on
+        A rotorcraft's descent: one of :data:`skyrisk.models.impact.DESCENT_MODELS` (``"casex"``: drag on
         the whole velocity; rotorcraft only).
 
     Returns
@@ -710,7 +710,7 @@ def ground_risk_area(
     half_width : float, optional
         Override of L_threat [m], > 0.
     descent_model : str, default "su2022"
-        One of :data:`core.models.impact.DESCENT_MODELS`.
+        One of :data:`skyrisk.models.impact.DESCENT_MODELS`.
 
     Returns
     -------

@@ -1,6 +1,6 @@
 """Descent after a loss of lift or thrust: fall time, impact speed and energy, threat distance.
 
-Two models of Su, Xu and Inalhan [1], chosen by :attr:`core.models.vehicles.Vehicle.kind`:
+Two models of Su, Xu and Inalhan [1], chosen by :attr:`skyrisk.models.vehicles.Vehicle.kind`:
 
 * **Ballistic fall of a rotorcraft** ([1], Eq. 11–16). A vehicle loses lift at altitude H
   while cruising at v_cruise. Vertically it falls from rest under gravity and quadratic drag,
@@ -22,7 +22,7 @@ energy: Table III's drone at 50 m lands 19.9 m on with 587 J instead of 21.4 m a
 fall time of a vertical fall from rest is the same closed form in both (``tests/test_casex.py``
 checks them against each other). The wind drift is [1] Eq. 16 on the model's fall time in both.
 
-:func:`impact_radius` turns a descent into the impact half-width r of :mod:`core.exposure.efr` and the
+:func:`impact_radius` turns a descent into the impact half-width r of :mod:`skyrisk.exposure.efr` and the
 Pareto engine, by the descent (threat distance + drift) or by the EASA 1:1 rule (r = H).
 
 The individual closed forms are derived here (the paper's print was not available): each
@@ -53,9 +53,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.models.vehicles import Vehicle, as_vehicle
-from core.ranges import check_range
-from core.validate import choice
+from skyrisk.models.vehicles import Vehicle, as_vehicle
+from skyrisk.ranges import check_range
+from skyrisk.validate import choice
 
 __all__ = [
     "AIR_DENSITY",
@@ -113,7 +113,7 @@ IMPACT_RADIUS_RULES = ("descent", "easa_1to1")
 
 def _values(name: str, value, unit: str = "", *, allow_zero: bool = False):
     """``value`` as a float (0-d input) or float64 array, finite and > 0 (≥ 0 if allowed), and
-    in its physical range when it has one (:data:`core.ranges.PHYSICAL_RANGES`)."""
+    in its physical range when it has one (:data:`skyrisk.ranges.PHYSICAL_RANGES`)."""
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
@@ -796,7 +796,7 @@ def descent(
     Parameters
     ----------
     vehicle : Vehicle or str
-        A :class:`core.models.vehicles.Vehicle` or the name of one in :data:`core.models.vehicles.VEHICLES`.
+        A :class:`skyrisk.models.vehicles.Vehicle` or the name of one in :data:`skyrisk.models.vehicles.VEHICLES`.
     altitude : float or array_like, optional
         H [m], > 0; ``None`` means the vehicle's default altitude.
     wind_speed : float or array_like, default 0

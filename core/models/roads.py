@@ -51,8 +51,8 @@ import math
 
 import numpy as np
 
-from core.crs import metric_epsg
-from core.validate import finite_scalar
+from skyrisk.crs import metric_epsg
+from skyrisk.validate import finite_scalar
 
 __all__ = [
     "ROAD_CLASSES",
@@ -165,7 +165,7 @@ LANE_WIDTH = 3.5
 
 ROAD_SHELTER_FACTOR = 0.5
 """Shelter factor of the occupants of a road vehicle [-]: [1] Table II, "Ground vehicles" = 0.5
-(:data:`core.models.zone_presets.SU2022_GROUND_VEHICLE_SHELTER`), the same under every zone preset."""
+(:data:`skyrisk.models.zone_presets.SU2022_GROUND_VEHICLE_SHELTER`), the same under every zone preset."""
 
 
 DEFAULT_OCCUPANCY = 1.0
@@ -442,10 +442,10 @@ def validate_roads(roads):
     import geopandas as gpd
 
     if not isinstance(roads, gpd.GeoDataFrame):
-        raise ValueError(f"roads must be a geopandas.GeoDataFrame (core.models.roads.make_roads), got {type(roads).__name__}")
+        raise ValueError(f"roads must be a geopandas.GeoDataFrame (skyrisk.models.roads.make_roads), got {type(roads).__name__}")
     missing = [c for c in ROAD_COLUMNS if c not in roads.columns]
     if missing:
-        raise ValueError(f"roads must have the columns {list(ROAD_COLUMNS)} (build them with core.models.roads.make_roads); missing {missing}")
+        raise ValueError(f"roads must have the columns {list(ROAD_COLUMNS)} (build them with skyrisk.models.roads.make_roads); missing {missing}")
     metric_epsg(roads.crs, "roads.crs")
     for k, cls in enumerate(roads["road_class"]):
         _check_class(f"roads.road_class[{k}]", cls)
@@ -495,7 +495,7 @@ def reproject_roads(roads, epsg: int):
     if "centreline" not in roads.columns:
         raise ValueError(
             f"roads are in another CRS than EPSG:{epsg} and have no 'centreline' column to rebuild "
-            f"them from; build them with core.models.roads.make_roads(..., crs={epsg})"
+            f"them from; build them with skyrisk.models.roads.make_roads(..., crs={epsg})"
         )
     centres = gpd.GeoSeries(roads["centreline"].values, crs=roads.crs).to_crs(epsg=epsg)
     return make_roads(

@@ -1,7 +1,7 @@
 """A catalogue of vehicles as data: mass, speeds, areas and coefficients for the descent models.
 
-A :class:`Vehicle` holds what :mod:`core.models.impact` needs to fly a loss-of-lift descent
-(ballistic fall for a rotorcraft, steady glide for a fixed-wing), what :mod:`core.models.fatality`
+A :class:`Vehicle` holds what :mod:`skyrisk.models.impact` needs to fly a loss-of-lift descent
+(ballistic fall for a rotorcraft, steady glide for a fixed-wing), what :mod:`skyrisk.models.fatality`
 needs through the impact energy, and the crash-rate class of Su, Xu and Inalhan [1],
 Section III-C-1, that sets the expected number of crashes per flight hour.
 
@@ -17,7 +17,7 @@ Areas follow Table III of [1]:
 Physically a falling body meets the vertical airflow with its plan area and a horizontal wind
 with its frontal area, so these roles look swapped; they are kept as the paper's equations are
 described to this project (for Table III's drone, 0.02 m² falling gives a terminal speed of
-49.9 m/s, 0.15 m² would give 18.2 m/s). :func:`core.models.impact.descent_from_parameters` takes
+49.9 m/s, 0.15 m² would give 18.2 m/s). :func:`skyrisk.models.impact.descent_from_parameters` takes
 the two areas explicitly for whoever wants the other reading.
 
 Every value not from Table III of [1] is an assumption of this project, documented on the
@@ -36,8 +36,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from core.ranges import check_range
-from core.validate import choice, positive_scalar
+from skyrisk.ranges import check_range
+from skyrisk.validate import choice, positive_scalar
 
 __all__ = [
     "VEHICLE_KINDS",
@@ -114,7 +114,7 @@ class Vehicle:
     ValueError
         On an empty name, an unknown kind or crash-rate class, a mass, speed, altitude, area,
         coefficient or dimension that is not finite and > 0 or lies outside its physical range
-        (:data:`core.ranges.PHYSICAL_RANGES`), a fixed-wing without lift
+        (:data:`skyrisk.ranges.PHYSICAL_RANGES`), a fixed-wing without lift
         coefficient or wing area, or a rotorcraft given one of the fixed-wing fields.
     """
 

@@ -1,6 +1,6 @@
 """Zone presets: the classes of functional zones with their population-density weights and shelter factors (Su, Xu and Inalhan 2022, Tables I and II, as published; and this project's own land-use classes), and the lookups that resolve a class's weight or shelter factor with a user's overrides.
 
-See :mod:`core.models.zones` for what a preset is used for, Table II's direction, and where the classes come from.
+See :mod:`skyrisk.models.zones` for what a preset is used for, Table II's direction, and where the classes come from.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
-from core.validate import finite_scalar
+from skyrisk.validate import finite_scalar
 
 __all__ = [
     "DEFAULT_SHELTER_FACTOR",
@@ -117,7 +117,7 @@ SU2022_SHELTER_FACTORS: dict[str, float] = {
 """Shelter factor c of each class [-], in (0, 1]: [1] Table II, as published.
 
 Source: Su, Xu and Inalhan (DASC 2022), Table II. **Direction:** in the fatality form of
-Dalamagkidis et al. [2] that [1] cites (:func:`core.models.fatality.fatality_probability`), a larger c
+Dalamagkidis et al. [2] that [1] cites (:func:`skyrisk.models.fatality.fatality_probability`), a larger c
 means more shelter, so read as published the table shelters a Central Business District
 (0.25) *less* than a High Street and Promenades (0.8) and ``none`` most (1): for the delivery
 drone of [1] Table III at 50 m (597 J) the probability of fatality is 0.056 in a CBD and 0.017
@@ -128,7 +128,7 @@ way round can pass their own ``shelter_factors``."""
 SU2022_GROUND_VEHICLE_SHELTER = 0.5
 """Shelter factor of the occupants of ground vehicles [-]: [1] Table II, "Ground vehicles"
 (the value [1] also uses for the occupants of aircraft in an air collision).
-:data:`core.models.roads.ROAD_SHELTER_FACTOR` is this value."""
+:data:`skyrisk.models.roads.ROAD_SHELTER_FACTOR` is this value."""
 
 
 SKYRISK_ZONE_CLASSES = (
@@ -259,7 +259,7 @@ class ZonePreset:
         Population density weight w_k [-] of every class, finite ≥ 0, not all 0 (read by
         :func:`dasymetric_densities`).
     shelter_factors : mapping of str to float
-        Shelter factor c_k [-] of every class, in (0, 1] (:func:`core.models.fatality.fatality_probability`:
+        Shelter factor c_k [-] of every class, in (0, 1] (:func:`skyrisk.models.fatality.fatality_probability`:
         larger is more shelter).
     labels : mapping of str to str, optional
         Printed name of each class; default the identifiers.
@@ -323,7 +323,7 @@ SKYRISK_PRESET = ZonePreset(
     SKYRISK_DENSITY_WEIGHTS,
     SKYRISK_SHELTER_FACTORS,
     None,
-    "skyrisk's own assumptions on Dalamagkidis et al.'s shelter scale (see core.models.zone_presets.SKYRISK_DENSITY_WEIGHTS)",
+    "skyrisk's own assumptions on Dalamagkidis et al.'s shelter scale (see skyrisk.models.zone_presets.SKYRISK_DENSITY_WEIGHTS)",
 )
 """This project's preset (:data:`SKYRISK_DENSITY_WEIGHTS`, :data:`SKYRISK_SHELTER_FACTORS`)."""
 
@@ -353,8 +353,8 @@ project's own mapping (MODUM maps exist for England only).
 Housing land of unknown form is suburban (the commonest MODUM housing type); commercial land is
 the business district; industrial, school and hospital grounds are large buildings in their
 own grounds, suburban in form; green land is countryside; water holds nobody (``none``);
-transport land is railway buzz. :func:`core.models.zones.reclassify_zones` prefers the finer
-:data:`core.models.zone_tags.SU2022_OSM_ZONE_TAGS` where a zone's ``osm_tag`` is known."""
+transport land is railway buzz. :func:`skyrisk.models.zones.reclassify_zones` prefers the finer
+:data:`skyrisk.models.zone_tags.SU2022_OSM_ZONE_TAGS` where a zone's ``osm_tag`` is known."""
 
 
 def zone_preset(preset=None, zones=None) -> ZonePreset:
@@ -380,7 +380,7 @@ def zone_preset(preset=None, zones=None) -> ZonePreset:
         return preset_of_zones(zones) if zones is not None else ZONE_PRESETS[DEFAULT_ZONE_PRESET]
     if not isinstance(preset, str) or preset not in ZONE_PRESETS:
         raise ValueError(
-            f"zones_preset must be one of {', '.join(map(repr, ZONE_PRESETS))} or a core.models.zone_presets.ZonePreset; "
+            f"zones_preset must be one of {', '.join(map(repr, ZONE_PRESETS))} or a skyrisk.models.zone_presets.ZonePreset; "
             f"got {preset!r}"
         )
     return ZONE_PRESETS[preset]
@@ -419,7 +419,7 @@ def classes_preset(name: str, values, preset=None) -> ZonePreset:
             other = _preset_holding(value)
             hint = (
                 f" (a class of the {other.name!r} preset: zones of two presets cannot be mixed; "
-                "see core.models.zones.reclassify_zones)" if other is not None else ""
+                "see skyrisk.models.zones.reclassify_zones)" if other is not None else ""
             )
             raise ValueError(
                 f"{name}[{k}] must be one of the {first.name!r} preset's classes like {name}[0] "

@@ -1,4 +1,4 @@
-"""OpenStreetMap tags mapped to the zone classes of each preset (this project's own mappings; :mod:`core.osm` applies them).
+"""OpenStreetMap tags mapped to the zone classes of each preset (this project's own mappings; :mod:`skyrisk.osm` applies them).
 """
 
 from __future__ import annotations

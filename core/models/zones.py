@@ -2,7 +2,7 @@
 
 Su, Xu and Inalhan [1] divide the ground under a flight into functional zones; each class has a
 population-density weight ([1] Table I) and a shelter factor ([1] Table II) that enters the
-fatality model of :mod:`core.models.fatality`. A **zone preset** (:class:`ZonePreset`) bundles a set of
+fatality model of :mod:`skyrisk.models.fatality`. A **zone preset** (:class:`ZonePreset`) bundles a set of
 classes with those two tables. Three ways to choose one:
 
 * ``"su2022"`` (:data:`SU2022_PRESET`, the default, :data:`DEFAULT_ZONE_PRESET`): the paper's
@@ -18,26 +18,26 @@ classes with those two tables. Three ways to choose one:
   preset, user tables that override some classes (``weights`` / ``shelter_factors``).
 
 **Table II's direction.** Under the fatality form of Dalamagkidis et al. [2] that [1] cites
-(:func:`core.models.fatality.fatality_probability`), a larger shelter factor c means *more* shelter
+(:func:`skyrisk.models.fatality.fatality_probability`), a larger shelter factor c means *more* shelter
 (a lower probability of fatality above β). Read that way, Table II as published shelters a
 Central Business District (c = 0.25) *less* than a High Street (0.8), and ``None`` most (1).
 This project implements the table as published and does not invert it; see
 :data:`SU2022_SHELTER_FACTORS`.
 
 **Where the classes come from.** MODUM class maps exist for England only. Elsewhere a class is
-assigned from OpenStreetMap land use, amenities and buildings by :data:`core.models.zone_tags.SU2022_OSM_ZONE_TAGS`
+assigned from OpenStreetMap land use, amenities and buildings by :data:`skyrisk.models.zone_tags.SU2022_OSM_ZONE_TAGS`
 (this project's own mapping, documented there) or from this project's classes by
-:data:`core.models.zone_presets.SKYRISK_TO_SU2022` (:func:`reclassify_zones`).
+:data:`skyrisk.models.zone_presets.SKYRISK_TO_SU2022` (:func:`reclassify_zones`).
 
 What the zone modules do (this one holds the zones themselves):
 
-* **presets** (:mod:`core.models.zone_presets`: :class:`ZonePreset`, the tables, the lookups)
-  and **OpenStreetMap tags** per preset (:mod:`core.models.zone_tags`);
+* **presets** (:mod:`skyrisk.models.zone_presets`: :class:`ZonePreset`, the tables, the lookups)
+  and **OpenStreetMap tags** per preset (:mod:`skyrisk.models.zone_tags`);
 * **zones** (:func:`make_zones`, :func:`validate_zones`): a :class:`geopandas.GeoDataFrame`
   of Polygon / MultiPolygon geometries in a projected metric CRS with a ``zone_class`` column
   (classes of one preset) and optionally a ``density`` column [persons/m²]. Zones must not
   overlap (each square metre belongs to one class); :func:`resolve_overlaps` makes them so.
-* **multi-class dasymetric population** (:func:`core.models.dasymetric.dasymetric_densities`): the paper gives no
+* **multi-class dasymetric population** (:func:`skyrisk.models.dasymetric.dasymetric_densities`): the paper gives no
   formula beyond "the average density of the study area and each part's weight give each part's
   density". Two readings conserve a regional total T [persons] (:data:`WEIGHT_READINGS`):
 
@@ -50,15 +50,15 @@ What the zone modules do (this one holds the zones themselves):
       ``w_k · T / A_k``; the shares of absent classes go to the present ones in proportion).
 
   A_j is the total area of the zones of class j [m²]; both give Σ_zones ρ·A = T exactly.
-  With a :class:`core.population.grid.PopulationGrid`, :func:`core.models.dasymetric.zone_people_from_grid` gives each zone its
+  With a :class:`skyrisk.population.grid.PopulationGrid`, :func:`skyrisk.models.dasymetric.zone_people_from_grid` gives each zone its
   people directly by the exact area-weighted overlay of the zone on the cells.
-* **impact probability** (:func:`core.models.dasymetric.impact_probability`): ``P_impact = C_linear · ρ · A_affected``
+* **impact probability** (:func:`skyrisk.models.dasymetric.impact_probability`): ``P_impact = C_linear · ρ · A_affected``
   ([1] Eq. 26) for the part A_affected of a ground risk area inside a zone of density ρ; the
-  reading of C_linear is in :mod:`core.models.ground_risk` (:func:`core.models.ground_risk.c_linear`).
-* **OpenStreetMap** (:func:`core.osm.osm_zone_class`, :func:`core.osm.zones_from_osm`): the ``amenity``,
+  reading of C_linear is in :mod:`skyrisk.models.ground_risk` (:func:`skyrisk.models.ground_risk.c_linear`).
+* **OpenStreetMap** (:func:`skyrisk.osm.osm_zone_class`, :func:`skyrisk.osm.zones_from_osm`): the ``amenity``,
   ``building``, ``leisure``, ``landuse``, ``natural``, … tags of polygons (as the columns of a
   GeoDataFrame read by pyrosm or osmnx) mapped to the classes of a preset by
-  :data:`core.models.zone_tags.OSM_ZONE_TAGS_BY_PRESET`.
+  :data:`skyrisk.models.zone_tags.OSM_ZONE_TAGS_BY_PRESET`.
 
 References
 ----------
@@ -79,8 +79,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.crs import metric_epsg
-from core.models.zone_presets import (
+from skyrisk.crs import metric_epsg
+from skyrisk.models.zone_presets import (
     DENSITY_COLUMN,
     SKYRISK_TO_SU2022,
     SU2022_PRESET,
@@ -90,8 +90,8 @@ from core.models.zone_presets import (
     preset_of_zones,
     zone_preset,
 )
-from core.models.zone_tags import SU2022_OSM_ZONE_TAGS
-from core.validate import finite_scalar
+from skyrisk.models.zone_tags import SU2022_OSM_ZONE_TAGS
+from skyrisk.validate import finite_scalar
 
 __all__ = ["make_zones", "polygonal_part", "reclassify_zones", "resolve_overlaps", "validate_zones"]
 
@@ -250,7 +250,7 @@ def validate_zones(zones, check_overlaps: bool = True, preset=None):
                 raise ValueError(
                     f"zones must not overlap: zones {int(left[q])} ({out[ZONE_CLASS_COLUMN][left[q]]}) and "
                     f"{int(right[q])} ({out[ZONE_CLASS_COLUMN][right[q]]}) share {float(areas[q]):.6g} m² "
-                    f"({int(bad.sum())} overlapping pairs); pass them through core.models.zones.resolve_overlaps"
+                    f"({int(bad.sum())} overlapping pairs); pass them through skyrisk.models.zones.resolve_overlaps"
                 )
     return out
 
@@ -304,8 +304,8 @@ def reclassify_zones(zones, preset="su2022"):
 
     Only ``"skyrisk"`` → ``"su2022"`` is defined (this project's own mapping; MODUM class maps
     exist for England only): a zone with an ``osm_tag`` column value (``key=value``, as
-    :func:`core.osm.zones_from_osm` records) takes that tag's class in :data:`core.models.zone_tags.SU2022_OSM_ZONE_TAGS`; any
-    other zone takes :data:`core.models.zone_presets.SKYRISK_TO_SU2022` of its class. Zones already in ``preset`` are
+    :func:`skyrisk.osm.zones_from_osm` records) takes that tag's class in :data:`skyrisk.models.zone_tags.SU2022_OSM_ZONE_TAGS`; any
+    other zone takes :data:`skyrisk.models.zone_presets.SKYRISK_TO_SU2022` of its class. Zones already in ``preset`` are
     returned as they are (a clean copy).
 
     Parameters
@@ -334,7 +334,7 @@ def reclassify_zones(zones, preset="su2022"):
     if (source.name, target.name) != ("skyrisk", "su2022") or target is not SU2022_PRESET:
         raise ValueError(
             f"zones_preset: zones of the {source.name!r} preset cannot be reclassified to {target.name!r}; "
-            "only 'skyrisk' → 'su2022' has a mapping (core.models.zone_presets.SKYRISK_TO_SU2022); class the zones yourself"
+            "only 'skyrisk' → 'su2022' has a mapping (skyrisk.models.zone_presets.SKYRISK_TO_SU2022); class the zones yourself"
         )
     tags = frame["osm_tag"] if "osm_tag" in frame.columns else [None] * len(frame)
     classes = []

@@ -9,13 +9,13 @@ Conventions (shared with every other module, see DESIGN.md):
 * Graph vertices are cell centres ``(x0 + (j + ½)·δ, y0 − (i + ½)·δ)``.
 
 CRS rule: computation takes one CRS metre for one metre on the ground, so a grid's CRS must be
-projected in metres and true to scale within :data:`core.crs.MAX_SCALE_ERROR` (1 %) wherever the
-grid lies; Web Mercator (EPSG:3857) is refused anywhere (:func:`core.crs.check_metric_crs`,
-:func:`core.crs.check_crs_scale`). Files in such CRSs are not refused by the readers but reprojected
+projected in metres and true to scale within :data:`skyrisk.crs.MAX_SCALE_ERROR` (1 %) wherever the
+grid lies; Web Mercator (EPSG:3857) is refused anywhere (:func:`skyrisk.crs.check_metric_crs`,
+:func:`skyrisk.crs.check_crs_scale`). Files in such CRSs are not refused by the readers but reprojected
 onto the local UTM zone, as lon/lat files are, with a logged warning.
 
-Readers for files live in :mod:`core.population.io`; seeded synthetic grids in
-:mod:`core.scenarios.synthetic`.
+Readers for files live in :mod:`skyrisk.population.io`; seeded synthetic grids in
+:mod:`skyrisk.scenarios.synthetic`.
 """
 
 from __future__ import annotations
@@ -26,8 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.crs import check_crs_scale, check_metric_crs
-from core.validate import finite_scalar, positive_scalar, real_array
+from skyrisk.crs import check_crs_scale, check_metric_crs
+from skyrisk.validate import finite_scalar, positive_scalar, real_array
 
 __all__ = ["PopulationGrid"]
 

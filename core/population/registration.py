@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.population.grid import PopulationGrid
+from skyrisk.population.grid import PopulationGrid
 
 __all__ = ["Registration", "register_translation", "PAPER_NORRKOPING_ORIGIN", "PAPER_START_PIXEL",
            "PAPER_GOAL_PIXEL", "paper_pixel_to_sweref"]
@@ -79,7 +79,7 @@ def register_translation(moving: PopulationGrid, fixed: PopulationGrid) -> Regis
 
 def paper_pixel_to_sweref(pixel, origin=PAPER_NORRKOPING_ORIGIN) -> tuple[float, float]:
     """Centre of a pixel (x, y) of the paper's Norrköping map in SWEREF99 TM [m]."""
-    from core.population.io.class_image import PAPER_PIXEL_SIZE
+    from skyrisk.population.io.class_image import PAPER_PIXEL_SIZE
 
     px, py = pixel
     return origin[0] + (px + 0.5) * PAPER_PIXEL_SIZE, origin[1] - (py + 0.5) * PAPER_PIXEL_SIZE

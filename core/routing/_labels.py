@@ -6,7 +6,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from core.routing._heap import heap_pop, heap_push
+from skyrisk.routing._heap import heap_pop, heap_push
 
 __all__ = []
 

@@ -10,9 +10,9 @@ from concurrent.futures import ThreadPoolExecutor
 import numba
 import numpy as np
 
-from core.routing._heap import pop_indexed, sift_up
-from core.routing.frontier import NoRouteError, Route, make_route
-from core.routing.graph import Graph
+from skyrisk.routing._heap import pop_indexed, sift_up
+from skyrisk.routing.frontier import NoRouteError, Route, make_route
+from skyrisk.routing.graph import Graph
 
 __all__ = ["shortest_route", "suffix_costs", "people_distances"]
 

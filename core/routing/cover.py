@@ -19,7 +19,7 @@ is the smallest ε at which the hull line alone certifies I_J, and ``w_J − H(s
 is the most that any route of length in I_J (returned or not) can have fewer people than q_J.
 
 **Searched parts.** Where the hull line is too weak, a tolerance search between two adjacent hull
-routes (:func:`core.routing.exact.exact_frontier` with ``length_range`` and the tolerances: bi-objective
+routes (:func:`skyrisk.routing.exact.exact_frontier` with ``length_range`` and the tolerances: bi-objective
 A* with the hull's routes and weighted-sum cuts as bounds, apex–route merging as in A*pex, i.e. the
 two-phase method's second phase with ε-dominance) proves the cover on that hull edge. By default
 the search's bound set grows with its labels' completions (every expanded label followed by the
@@ -51,25 +51,25 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 
 import numpy as np
 
-from core.routing.cover_certificate import (
+from skyrisk.routing.cover_certificate import (
     COVER_LENGTH_TOLERANCE,
     COVER_RELATIVE_TOLERANCE,
     certificate,
     cover_tolerances,
     hull_edge_gaps,
 )
-from core.routing.exact import (
+from skyrisk.routing.exact import (
     DEFAULT_MAX_LABELS,
     exact_frontier,
 )
-from core.routing.frontier import (
+from skyrisk.routing.frontier import (
     Cancelled,
     Frontier,
     LabelBudgetExceeded,
     merged_frontier,
 )
-from core.routing.graph import Graph
-from core.routing.hull import lower_hull
+from skyrisk.routing.graph import Graph
+from skyrisk.routing.hull import lower_hull
 
 __all__ = ["certified_cover"]
 
@@ -99,13 +99,13 @@ def certified_cover(graph: Graph, start, goal, relative_tolerance: float = COVER
     relative_tolerance, length_tolerance : float
         ε and ε_l [-] ≥ 0 (default 0.5 % and 0.1 %).
     hull : Frontier, optional
-        The :func:`core.routing.hull.lower_hull` of the same graph, start and goal, to reuse.
+        The :func:`skyrisk.routing.hull.lower_hull` of the same graph, start and goal, to reuse.
     progress : callable, optional
-        ``progress(fraction, message) -> bool``; True cancels (:class:`core.routing.frontier.Cancelled`).
+        ``progress(fraction, message) -> bool``; True cancels (:class:`skyrisk.routing.frontier.Cancelled`).
     workers : int, optional
         Hull edges searched side by side (default: the CPUs).
     max_labels : int or None
-        The label guard of :func:`core.routing.exact.exact_frontier`, shared by the parallel searches.
+        The label guard of :func:`skyrisk.routing.exact.exact_frontier`, shared by the parallel searches.
         A hull edge whose search exceeds it is left uncertified (its routes say "open"), not
         an error.
     completions : bool, default True

@@ -3,7 +3,7 @@
 :func:`certificate` judges routes (length, people) against the frontier's lower convex hull and
 the length ranges a tolerance search has proved; :class:`Certificate` holds the per-route gaps
 and the overall figures. The derivation (gap_J = w_J / H(min(sup I_J, l_max)) − 1, and what a
-searched hull edge adds) is in :mod:`core.routing.cover`, which builds certified covers with it.
+searched hull edge adds) is in :mod:`skyrisk.routing.cover`, which builds certified covers with it.
 This module needs numpy only, so that a frontier's certificate can be read (and pickled across
 processes) without the search's compiled kernels.
 """
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.routing.frontier import REL_TOL
+from skyrisk.routing.frontier import REL_TOL
 
 __all__ = [
     "COVER_RELATIVE_TOLERANCE",
@@ -134,7 +134,7 @@ def certificate(points, hull_points, relative_tolerance: float = COVER_RELATIVE_
         (length [m], people [persons]) of the routes, sorted by length with people strictly
         decreasing (a :attr:`Frontier.points`); the hull's routes among them.
     hull_points : array_like, shape (h, 2)
-        The lower hull's (length, people), sorted by length (:func:`core.routing.hull.lower_hull`).
+        The lower hull's (length, people), sorted by length (:func:`skyrisk.routing.hull.lower_hull`).
     relative_tolerance, length_tolerance : float
         ε and ε_l [-] ≥ 0.
     searched : iterable of (float, float)

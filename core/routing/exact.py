@@ -15,10 +15,10 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 import numba
 import numpy as np
 
-from core.routing._heap import grown_array, heap_push
-from core.routing._labels import STATUS_DONE, STATUS_GROW, boa_search
-from core.routing.astar import astar_search, goal_heuristics, route_costs, snap_endpoints, suffix_costs, worker_count
-from core.routing.frontier import (
+from skyrisk.routing._heap import grown_array, heap_push
+from skyrisk.routing._labels import STATUS_DONE, STATUS_GROW, boa_search
+from skyrisk.routing.astar import astar_search, goal_heuristics, route_costs, snap_endpoints, suffix_costs, worker_count
+from skyrisk.routing.frontier import (
     FRONTIER_METHODS,
     REL_TOL,
     Frontier,
@@ -29,9 +29,9 @@ from core.routing.frontier import (
     same_value,
     searched_costs,
 )
-from core.routing.graph import Graph
-from core.routing.hull import hull_cone_points, hull_flags, lower_hull
-from core.validate import integer_scalar
+from skyrisk.routing.graph import Graph
+from skyrisk.routing.hull import hull_cone_points, hull_flags, lower_hull
+from skyrisk.validate import integer_scalar
 
 try:
     import resource

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.population.grid import PopulationGrid
+from skyrisk.population.grid import PopulationGrid
 
 __all__ = ["DenseArea", "Family", "dense_areas", "winding_numbers", "route_families"]
 

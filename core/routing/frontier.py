@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:  # the graph module loads the compiled kernels; a frontier's reader needs none
-    from core.routing.graph import Graph
+    from skyrisk.routing.graph import Graph
 
 __all__ = [
     "REL_TOL",
@@ -65,7 +65,7 @@ class Route:
     on_hull : bool
         Whether the point is a vertex of the frontier's lower convex hull.
     family : str or None
-        Topological family, when assigned (see :mod:`core.routing.families`).
+        Topological family, when assigned (see :mod:`skyrisk.routing.families`).
     """
 
     length_m: float
@@ -97,7 +97,7 @@ class Frontier:
 
 def make_route(graph: Graph, path: list[int], length: float, people: float, on_hull: bool) -> Route:
     """A Route from a search's (length, summed edge weights, path): ``people`` gains the end term."""
-    from core.geometry.convex import merge_collinear
+    from skyrisk.geometry.convex import merge_collinear
 
     xy = merge_collinear(graph.vertex_xy(path))
     return Route(float(length), float(people) + graph.end_people(path[0], path[-1]), xy, tuple(path), on_hull)

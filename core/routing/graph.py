@@ -1,14 +1,14 @@
 """The graph G_σ of Sedov, Polishchuk and Bulusu: cell centres linked within distance σ.
 
-Vertices are the cell centres of a :class:`~core.population.grid.PopulationGrid`; vertex ``(i, j)`` has the
+Vertices are the cell centres of a :class:`~skyrisk.population.grid.PopulationGrid`; vertex ``(i, j)`` has the
 id ``i·ncols + j``. Every pair of centres within distance σ (inclusive) is an edge with its
-Euclidean length and its weight (:func:`core.exposure.path.offset_edge_weights`), one of
-:data:`core.exposure.path.WEIGHTS`:
+Euclidean length and its weight (:func:`skyrisk.exposure.path.offset_edge_weights`), one of
+:data:`skyrisk.exposure.path.WEIGHTS`:
 
 * ``"buffer"`` (default): ``c(u, v) = people(capsule(u, v)) − ½·(people(disc(u)) +
   people(disc(v)))``. With the constant ``½·(disc(s) + disc(t))`` (:meth:`Graph.end_people`),
   a route's summed weight is its buffer bound: never below the people under its round-capped
-  buffer, equal to them on a straight route (see :mod:`core.exposure.path`);
+  buffer, equal to them on a straight route (see :mod:`skyrisk.exposure.path`);
 * ``"rectangle"``: the people inside the width-2r no-cap rectangle having the edge as its
   midline (Sedov et al.'s w_ij), which undercounts at turns; kept to reproduce the paper.
 
@@ -38,11 +38,11 @@ from dataclasses import dataclass, replace
 import numba
 import numpy as np
 
-from core.exposure.correlate import Correlator
-from core.exposure.path import disc_kernel, kernel_reach, offset_correlation, offset_kernel
-from core.exposure.weights import DEFAULT_WEIGHT, WEIGHTS
-from core.population.grid import PopulationGrid
-from core.validate import choice, finite_scalar
+from skyrisk.exposure.correlate import Correlator
+from skyrisk.exposure.path import disc_kernel, kernel_reach, offset_correlation, offset_kernel
+from skyrisk.exposure.weights import DEFAULT_WEIGHT, WEIGHTS
+from skyrisk.population.grid import PopulationGrid
+from skyrisk.validate import choice, finite_scalar
 
 __all__ = [
     "Graph",
@@ -409,13 +409,13 @@ def build_graph(
     Notes
     -----
     Cost: one correlation per pair of reversed offsets, plus one for the vertices' discs with
-    the buffer weight, each two small real FFTs of the padded grid (:class:`core.exposure.correlate.Correlator`;
+    the buffer weight, each two small real FFTs of the padded grid (:class:`skyrisk.exposure.correlate.Correlator`;
     kernels of few taps are summed directly), so about O(K · cells · log cells) whatever r.
     ``r`` and ``sigma`` are at most the grid's larger side, and a G_σ estimated above
     :data:`MAX_GRAPH_BYTES` (:func:`graph_bytes`) is refused before anything is allocated.
     """
     if not isinstance(grid, PopulationGrid):
-        raise ValueError(f"grid must be a core.population.grid.PopulationGrid, got {type(grid).__name__}")
+        raise ValueError(f"grid must be a skyrisk.population.grid.PopulationGrid, got {type(grid).__name__}")
     r = grid.within_reach("r", r)
     sigma = grid.within_reach("sigma", sigma)
     if sigma < grid.cell_size:

@@ -9,9 +9,9 @@ from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
 import numpy as np
 
-from core.routing.astar import astar_search, goal_heuristics, route_costs, snap_endpoints, trace_path, worker_count
-from core.routing.frontier import REL_TOL, Frontier, make_route, report_progress, same_value
-from core.routing.graph import Graph
+from skyrisk.routing.astar import astar_search, goal_heuristics, route_costs, snap_endpoints, trace_path, worker_count
+from skyrisk.routing.frontier import REL_TOL, Frontier, make_route, report_progress, same_value
+from skyrisk.routing.graph import Graph
 
 __all__ = ["lower_hull"]
 
@@ -104,7 +104,7 @@ def lower_hull(graph: Graph, start, goal, progress=None, workers: int | None = N
     Parameters
     ----------
     graph : Graph
-        G_σ for one impact half-width (:func:`core.routing.graph.build_graph`).
+        G_σ for one impact half-width (:func:`skyrisk.routing.graph.build_graph`).
     start, goal : (float, float)
         Points in the grid's CRS [m], snapped to the nearest vertex (the snap distances are in
         the result).

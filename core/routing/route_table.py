@@ -4,7 +4,7 @@
 * :func:`frontier_certificate`: what the frontier proves about the routes it leaves out;
 * :func:`route_index`, :func:`refine_range`, :func:`hull_neighbours`: a route found again after a
   refinement, and the hull range "exact around the selected route" refines
-  (:func:`core.routing.workflow.refine_around`).
+  (:func:`skyrisk.routing.workflow.refine_around`).
 
 This module needs numpy only (the union exposure's kernels load when a table with r is asked
 for), so that the dashboard's kernel can show a frontier computed elsewhere.
@@ -17,9 +17,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from core.exposure.efr import expected_fatality_rate
-from core.routing.cover_certificate import certificate
-from core.routing.frontier import Cancelled, Frontier
+from skyrisk.exposure.efr import expected_fatality_rate
+from skyrisk.routing.cover_certificate import certificate
+from skyrisk.routing.frontier import Cancelled, Frontier
 
 __all__ = [
     "REFINED",
@@ -44,15 +44,15 @@ def route_rows(grid, frontier: Frontier, r: float | None = None, cancel=None, kn
 
     Parameters
     ----------
-    grid : core.population.grid.PopulationGrid
+    grid : skyrisk.population.grid.PopulationGrid
     frontier : Frontier
     r : float, optional
         Impact half-width [m]. With it each row carries the route's union exposure (the people
-        under its buffer, each once: :func:`core.exposure.path.union_exposure`) [persons] and its
-        EFR [fatalities per flight hour] (:func:`core.exposure.efr.expected_fatality_rate` of that
+        under its buffer, each once: :func:`skyrisk.exposure.path.union_exposure`) [persons] and its
+        EFR [fatalities per flight hour] (:func:`skyrisk.exposure.efr.expected_fatality_rate` of that
         union exposure over the route's length); without it both are None.
     cancel : threading.Event, optional
-        Checked before each route; once set, :class:`core.routing.frontier.Cancelled` is raised.
+        Checked before each route; once set, :class:`skyrisk.routing.frontier.Cancelled` is raised.
     known : dict, optional
         Maps a route's vertex path (``Route.path``) to a row computed before for the same grid
         and r (a refined frontier keeps most of its routes): such a route takes that row's union
@@ -88,7 +88,7 @@ def route_rows(grid, frontier: Frontier, r: float | None = None, cancel=None, kn
             old = done[route.path]
             row.update(people_union=old["people_union"], efr_per_flight_hour=old["efr_per_flight_hour"])
         elif r is not None:
-            from core.exposure.path import union_exposure
+            from skyrisk.exposure.path import union_exposure
 
             union = float(union_exposure(grid, route.vertices, r))
             row.update(people_union=union, efr_per_flight_hour=float(expected_fatality_rate(union, r, route.length_m)))
@@ -105,9 +105,9 @@ def frontier_certificate(frontier: Frontier | None):
 
     Returns
     -------
-    core.routing.cover.Certificate or None
+    skyrisk.routing.cover.Certificate or None
         A cover's own certificate; for any other inexact frontier, its routes judged against its
-        hull routes by the hull line (:func:`core.routing.cover.certificate` at the cover's
+        hull routes by the hull line (:func:`skyrisk.routing.cover.certificate` at the cover's
         default tolerances); None for an exact frontier (it leaves none out), an empty one or None.
     """
     if frontier is None or not frontier.routes or frontier.method == "exact":

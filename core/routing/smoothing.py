@@ -4,7 +4,7 @@ A G_σ route may only turn between the lattice's directions, so it zig-zags wher
 segment would do. :func:`smooth_route` walks the route and, from each kept vertex, jumps to the
 farthest later vertex whose straight shortcut has an edge weight no greater than the sum of the
 edge weights it replaces and touches no no-fly cell. The weight is the one the route was planned
-with (:data:`core.exposure.path.WEIGHTS`): the buffer weight (capsule minus half of each end disc),
+with (:data:`skyrisk.exposure.path.WEIGHTS`): the buffer weight (capsule minus half of each end disc),
 whose sum plus the ends' half discs is the route's buffer bound, or the paper's no-cap rectangle.
 Both are sums of per-segment terms, so a shortcut's change of the route's weight is its own
 weight minus the weights of the segments it replaces. Length cannot grow (triangle inequality)
@@ -18,12 +18,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.exposure.path import WEIGHTS, buffer_bound, buffer_edge_weights, edge_weights
-from core.geometry.buffer_area import buffer_cell_areas
-from core.geometry.convex import convex_cell_areas
-from core.geometry.rectangle import rectangle_corners
-from core.population.grid import PopulationGrid
-from core.validate import choice, positive_scalar, vertices_array
+from skyrisk.exposure.path import WEIGHTS, buffer_bound, buffer_edge_weights, edge_weights
+from skyrisk.geometry.buffer_area import buffer_cell_areas
+from skyrisk.geometry.convex import convex_cell_areas
+from skyrisk.geometry.rectangle import rectangle_corners
+from skyrisk.population.grid import PopulationGrid
+from skyrisk.validate import choice, positive_scalar, vertices_array
 
 __all__ = ["SmoothedRoute", "smooth_route"]
 
@@ -68,7 +68,7 @@ def smooth_route(grid: PopulationGrid, vertices, r: float, no_fly=None, window: 
     window : int, default 24
         Shortcuts skip at most this many vertices.
     weight : {"buffer", "rectangle"}, default "buffer"
-        The weight the route was planned with (:attr:`core.routing.graph.Graph.weight`); smoothing never
+        The weight the route was planned with (:attr:`skyrisk.routing.graph.Graph.weight`); smoothing never
         increases it.
 
     Returns

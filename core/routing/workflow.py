@@ -1,13 +1,13 @@
 """The route workflow that ``skyrisk pareto`` and the dashboard share, after the search itself.
 
-A frontier from :func:`core.routing.hull.lower_hull`, :func:`core.routing.exact.exact_frontier` or
-:func:`core.routing.cover.certified_cover` becomes what both show:
+A frontier from :func:`skyrisk.routing.hull.lower_hull`, :func:`skyrisk.routing.exact.exact_frontier` or
+:func:`skyrisk.routing.cover.certified_cover` becomes what both show:
 
-* :func:`with_families`: every route named by its family (:func:`core.routing.families.route_families`);
-* the route table and the certificate (:func:`core.routing.route_table.route_rows`,
-  :func:`core.routing.route_table.frontier_certificate`; imported here too, their home before);
+* :func:`with_families`: every route named by its family (:func:`skyrisk.routing.families.route_families`);
+* the route table and the certificate (:func:`skyrisk.routing.route_table.route_rows`,
+  :func:`skyrisk.routing.route_table.frontier_certificate`; imported here too, their home before);
 * :func:`refine_around`: a hull whose part between one route's hull neighbours is replaced by the
-  exact frontier there (:func:`core.routing.route_table.hull_neighbours`, :func:`exact_part`,
+  exact frontier there (:func:`skyrisk.routing.route_table.hull_neighbours`, :func:`exact_part`,
   :func:`splice_frontier`), so that a large instance, whose whole exact frontier is out of reach,
   is exact where one looks.
 """
@@ -16,10 +16,10 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from core.routing.exact import exact_frontier
-from core.routing.families import route_families
-from core.routing.frontier import Frontier, LabelBudgetExceeded
-from core.routing.route_table import (  # noqa: F401  (their home before; ``skyrisk pareto`` imports them from here)
+from skyrisk.routing.exact import exact_frontier
+from skyrisk.routing.families import route_families
+from skyrisk.routing.frontier import Frontier, LabelBudgetExceeded
+from skyrisk.routing.route_table import (  # noqa: F401  (their home before; ``skyrisk pareto`` imports them from here)
     REFINED,
     ROUTE_ROW_KEYS,
     frontier_certificate,
@@ -33,11 +33,11 @@ __all__ = ["with_families", "exact_part", "splice_frontier", "refine_around"]
 
 
 def with_families(grid, frontier: Frontier) -> Frontier:
-    """``frontier`` with every route's ``family`` set (:func:`core.routing.families.route_families`).
+    """``frontier`` with every route's ``family`` set (:func:`skyrisk.routing.families.route_families`).
 
     Parameters
     ----------
-    grid : core.population.grid.PopulationGrid
+    grid : skyrisk.population.grid.PopulationGrid
         The grid the routes run over (its dense areas name the families).
     frontier : Frontier
 
@@ -55,7 +55,7 @@ def exact_part(graph, start, goal, length_range: tuple[float, float], hull: Fron
     """The exact frontier of routes with length in ``length_range`` [m]: directly, or warm-started
     when that is too large.
 
-    A direct :func:`core.routing.exact.exact_frontier` search gets a sixth of ``max_labels``; when it
+    A direct :func:`skyrisk.routing.exact.exact_frontier` search gets a sixth of ``max_labels``; when it
     needs more, one search warm-started by passes at the length tolerances ``warm_start`` gets all
     of them (on the default city's heaviest hull edges that keeps every pass within the budget and
     takes a third of the time; on light edges the direct search is as quick).
@@ -93,7 +93,7 @@ def refine_around(graph, frontier: Frontier, k: int, max_labels: int, warm_start
 
     Parameters
     ----------
-    graph : core.routing.graph.Graph
+    graph : skyrisk.routing.graph.Graph
         The G_σ ``frontier`` was computed on.
     frontier : Frontier
         A hull (or a hull refined before), not exact.

@@ -3,8 +3,8 @@
 A :class:`Scenario` bundles a population grid with a default start and goal, impact
 half-width, σ and vehicle, so the command line and the dashboard open on something sensible,
 and, where the scenario has them, the functional zones, roads, airport zones and temporary
-flight restrictions (TFRs) that :func:`core.assessment.risk.assess` takes, all in the grid's CRS.
-The embedded scenarios are listed in :mod:`core.scenarios.registry`.
+flight restrictions (TFRs) that :func:`skyrisk.assessment.risk.assess` takes, all in the grid's CRS.
+The embedded scenarios are listed in :mod:`skyrisk.scenarios.registry`.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from core.population.grid import PopulationGrid
+from skyrisk.population.grid import PopulationGrid
 
 __all__ = ["Scenario", "PROJECT_ROOT"]
 
@@ -36,23 +36,23 @@ class Scenario:
     sigma : float
         Default neighbourhood radius of G_σ [m].
     vehicle : str
-        Default vehicle name (see :mod:`core.models.vehicles`).
+        Default vehicle name (see :mod:`skyrisk.models.vehicles`).
     zones : geopandas.GeoDataFrame or None
-        Functional zones (:func:`core.models.zones.make_zones`) in the grid's CRS, for ``assess(zones=)``,
+        Functional zones (:func:`skyrisk.models.zones.make_zones`) in the grid's CRS, for ``assess(zones=)``,
         in the classes of one preset (the built-in scenarios: ``"skyrisk"``);
         :meth:`zones_for` gives them in another preset's.
     roads : geopandas.GeoDataFrame or None
-        Road pieces (:func:`core.models.roads.make_roads`) in the grid's CRS, for ``assess(roads=)``.
-    airports : tuple of core.models.airspace.zones.AirportZones
+        Road pieces (:func:`skyrisk.models.roads.make_roads`) in the grid's CRS, for ``assess(roads=)``.
+    airports : tuple of skyrisk.models.airspace.zones.AirportZones
         Airport zones in the grid's CRS, for ``assess(airports=)``; empty when none.
-    tfrs : tuple of core.models.airspace.tfr.TemporaryFlightRestriction
+    tfrs : tuple of skyrisk.models.airspace.tfr.TemporaryFlightRestriction
         TFRs in the grid's CRS, for ``assess(tfrs=)``; empty when none.
     source : str or None
         Where the grid came from: a file path, or None for a grid built by code.
     preset_zones : mapping of str to geopandas.GeoDataFrame, optional
         The same zones in the classes of other built-in presets, when the scenario classes them
         itself (preset name → zones); :meth:`zones_for` derives any other by
-        :func:`core.models.zones.reclassify_zones`.
+        :func:`skyrisk.models.zones.reclassify_zones`.
     """
 
     name: str
@@ -76,7 +76,7 @@ class Scenario:
         object.__setattr__(self, "preset_zones", dict(self.preset_zones or {}))
         object.__setattr__(self, "_zones_cache", {})
         if self.preset_zones:
-            from core.models.zone_presets import ZONE_PRESETS, preset_of_zones
+            from skyrisk.models.zone_presets import ZONE_PRESETS, preset_of_zones
 
             for name, frame in self.preset_zones.items():
                 if name not in ZONE_PRESETS:
@@ -94,15 +94,15 @@ class Scenario:
 
         Parameters
         ----------
-        preset : str or core.models.zone_presets.ZonePreset, optional
-            A name of :data:`core.models.zone_presets.ZONE_PRESETS` or a user's preset; default
-            :data:`core.models.zone_presets.DEFAULT_ZONE_PRESET` (``"su2022"``, the paper's classes).
+        preset : str or skyrisk.models.zone_presets.ZonePreset, optional
+            A name of :data:`skyrisk.models.zone_presets.ZONE_PRESETS` or a user's preset; default
+            :data:`skyrisk.models.zone_presets.DEFAULT_ZONE_PRESET` (``"su2022"``, the paper's classes).
 
         Returns
         -------
         geopandas.GeoDataFrame or None
             :attr:`zones` when they are in that preset already; else :attr:`preset_zones`'
-            entry for it, or :attr:`zones` reclassified by :func:`core.models.zones.reclassify_zones`
+            entry for it, or :attr:`zones` reclassified by :func:`skyrisk.models.zones.reclassify_zones`
             (same geometries; computed once). Treat it as read-only.
 
         Raises
@@ -111,8 +111,8 @@ class Scenario:
             On an unknown preset, or one the zones cannot be reclassified into (a user's preset
             whose classes the zones do not use).
         """
-        from core.models.zone_presets import ZONE_PRESETS, preset_of_zones, zone_preset
-        from core.models.zones import reclassify_zones
+        from skyrisk.models.zone_presets import ZONE_PRESETS, preset_of_zones, zone_preset
+        from skyrisk.models.zones import reclassify_zones
 
         target = zone_preset(preset)
         if self.zones is None:
@@ -121,7 +121,7 @@ class Scenario:
         if builtin and target.name in self.preset_zones:
             return self.preset_zones[target.name]
         if not builtin:
-            from core.models.zones import validate_zones
+            from skyrisk.models.zones import validate_zones
 
             validate_zones(self.zones, check_overlaps=False, preset=target)
             return self.zones
@@ -132,14 +132,14 @@ class Scenario:
         return self._zones_cache[target.name]
 
     def assess_layers(self, zones_preset=None) -> dict:
-        """Keywords for :func:`core.assessment.risk.assess`: ``grid``, ``zones``, ``roads``, ``airports``, ``tfrs``.
+        """Keywords for :func:`skyrisk.assessment.risk.assess`: ``grid``, ``zones``, ``roads``, ``airports``, ``tfrs``.
 
         Parameters
         ----------
-        zones_preset : str or core.models.zone_presets.ZonePreset, optional
+        zones_preset : str or skyrisk.models.zone_presets.ZonePreset, optional
             The preset the zones are given in (:meth:`zones_for`); default
-            :data:`core.models.zone_presets.DEFAULT_ZONE_PRESET` (``"su2022"``, the paper's Tables I–II).
-            :func:`core.assessment.risk.assess` tells a built-in preset from the zones' classes; pass a
+            :data:`skyrisk.models.zone_presets.DEFAULT_ZONE_PRESET` (``"su2022"``, the paper's Tables I–II).
+            :func:`skyrisk.assessment.risk.assess` tells a built-in preset from the zones' classes; pass a
             user's preset to it as ``zones_preset`` too.
         """
         return {
@@ -151,6 +151,6 @@ class Scenario:
         }
 
     def no_fly(self) -> list:
-        """No-fly polygons for G_σ (:func:`core.routing.graph.build_graph`): the airports' runway
+        """No-fly polygons for G_σ (:func:`skyrisk.routing.graph.build_graph`): the airports' runway
         restricted zones, in the grid's CRS. Empty when the scenario has none."""
         return [a["runway_restricted"].polygon for a in self.airports if "runway_restricted" in a.names]

@@ -1,8 +1,8 @@
-"""The scenarios built by code from the seeded grids of :mod:`core.scenarios.synthetic`.
+"""The scenarios built by code from the seeded grids of :mod:`skyrisk.scenarios.synthetic`.
 
-* ``synthetic-city`` — :func:`core.scenarios.synthetic.synthetic_city` (seed 0, 250×250 cells of
+* ``synthetic-city`` — :func:`skyrisk.scenarios.synthetic.synthetic_city` (seed 0, 250×250 cells of
   13 m, SWEREF99 TM) with zones, roads, an airport and a TFR generated from the same seed, so
-  they agree with the population (:func:`core.scenarios.synthetic.synthetic_city_layers`; see
+  they agree with the population (:func:`skyrisk.scenarios.synthetic.synthetic_city_layers`; see
   :func:`synthetic_city_scenario` for the choices). Built in well under a second, cached.
 * ``paper-instance`` — Sedov et al.'s 50×50 test grid (local frame; no zones, roads, airports).
 """
@@ -14,10 +14,10 @@ import math
 
 import numpy as np
 
-from core.crs import transformer
-from core.population.grid import PopulationGrid
-from core.scenarios.base import Scenario
-from core.scenarios.synthetic import CityLayers
+from skyrisk.crs import transformer
+from skyrisk.population.grid import PopulationGrid
+from skyrisk.scenarios.base import Scenario
+from skyrisk.scenarios.synthetic import CityLayers
 
 __all__ = ["synthetic_city_scenario", "paper_instance_scenario", "SYNTHETIC_RUNWAY_LENGTH_M",
            "SYNTHETIC_RUNWAY_WIDTH_M"]
@@ -69,7 +69,7 @@ def _zones_from_layers(layers: CityLayers, grid: PopulationGrid):
     from affine import Affine
     from shapely.geometry import shape as to_shape
 
-    from core.models.zones import make_zones
+    from skyrisk.models.zones import make_zones
 
     nd = len(layers.seeds)
     label = layers.district.astype(np.int32).copy()
@@ -105,11 +105,11 @@ def _su2022_city_zones(zones, layers: CityLayers):
     This project's own mapping, by the district's class and density level: the centre
     (``commercial``) → Central Business District; ``residential`` districts of 12,000 and 6,000
     residents/km² → Victorian Terraces, of 3,000 and 1,000 → Suburban Landscapes; the other
-    classes by :data:`core.models.zone_presets.SKYRISK_TO_SU2022` (education, medical and industrial →
+    classes by :data:`skyrisk.models.zone_presets.SKYRISK_TO_SU2022` (education, medical and industrial →
     Suburban Landscapes, green and parks → Countryside Sceneries, water → ``none``).
     """
-    from core.models.zone_presets import SKYRISK_TO_SU2022
-    from core.models.zones import validate_zones
+    from skyrisk.models.zone_presets import SKYRISK_TO_SU2022
+    from skyrisk.models.zones import validate_zones
 
     classes = []
     for cls, k in zip(zones["zone_class"], zones["district"]):
@@ -128,13 +128,13 @@ def _city_roads(layers: CityLayers, grid: PopulationGrid):
     * two ``primary`` arterials (50 km/h), north–south and east–west through the centre;
     * ``secondary`` streets (40 km/h) parallel to them, 800 m either side of the centre;
     * a ``trunk`` ring road (70 km/h) of radius 1,100 m around the centre;
-    * all two-way, with the default flows and widths of :mod:`core.models.roads`, clipped to the grid
+    * all two-way, with the default flows and widths of :mod:`skyrisk.models.roads`, clipped to the grid
       and cut where they would cross the lake (the river is bridged).
     """
     import shapely
     from shapely.geometry import LineString, Point, box
 
-    from core.models.roads import make_roads
+    from skyrisk.models.roads import make_roads
 
     xmin, ymin, xmax, ymax = grid.bounds
     nrows, ncols = grid.shape
@@ -178,8 +178,8 @@ def _city_airport(grid: PopulationGrid):
     restricted zone lies just outside the grid (nobody lives on the runway) while its approach
     (altitude) zones and warning circles reach over the city. The thresholds are given in
     lon/lat (as OurAirports would) converted from these metric positions."""
-    from core.models.airspace.runways import Runway
-    from core.models.airspace.zones import AirportZones, runway_zones
+    from skyrisk.models.airspace.runways import Runway
+    from skyrisk.models.airspace.zones import AirportZones, runway_zones
 
     xmin, ymin, xmax, _ = grid.bounds
     y = ymin - 100.0
@@ -197,7 +197,7 @@ def _city_airport(grid: PopulationGrid):
 def _city_tfr(zones, grid: PopulationGrid):
     """A TFR of radius 300 m from the ground to 150 m around the hospital (the ``medical``
     zone's representative point): a helicopter ambulance in an emergency (an example)."""
-    from core.models.airspace.tfr import TemporaryFlightRestriction
+    from skyrisk.models.airspace.tfr import TemporaryFlightRestriction
 
     medical = zones[zones["zone_class"] == "medical"]
     where = (medical if len(medical) else zones).geometry.iloc[0].representative_point()
@@ -207,7 +207,7 @@ def _city_tfr(zones, grid: PopulationGrid):
 @functools.lru_cache(maxsize=4)
 def synthetic_city_scenario(seed: int = 0) -> Scenario:
     """The synthetic city of ``seed`` with its zones, roads, airport and TFR (cached)."""
-    from core.scenarios.synthetic import synthetic_city, synthetic_city_layers
+    from skyrisk.scenarios.synthetic import synthetic_city, synthetic_city_layers
 
     grid = synthetic_city(seed=seed)
     layers = synthetic_city_layers(seed, grid.shape)
@@ -237,7 +237,7 @@ def synthetic_city_scenario(seed: int = 0) -> Scenario:
 
 @functools.lru_cache(maxsize=1)
 def paper_instance_scenario() -> Scenario:
-    from core.scenarios.synthetic import paper_instance
+    from skyrisk.scenarios.synthetic import paper_instance
 
     grid = paper_instance()
     xmin, ymin, xmax, ymax = grid.bounds

@@ -10,25 +10,25 @@ What :func:`helsinki_parts` builds, all in ETRS89 / GK25FIN (EPSG:3879), clipped
 :data:`EXTRACT_BBOX`:
 
 * **zones** — land use, natural, leisure, amenity (POI polygons) and the use of buildings that
-  say it, classed by :func:`core.osm.zones_from_osm` into this project's ``"skyrisk"`` classes
+  say it, classed by :func:`skyrisk.osm.zones_from_osm` into this project's ``"skyrisk"`` classes
   (overlaps resolved, smallest wins), with the ``osm_tag`` that decided each class, so that
-  :meth:`core.scenarios.base.Scenario.zones_for` gives the same polygons in the paper's ``"su2022"``
-  classes (:data:`core.models.zone_tags.SU2022_OSM_ZONE_TAGS`). The people are spread by this project's
+  :meth:`skyrisk.scenarios.base.Scenario.zones_for` gives the same polygons in the paper's ``"su2022"``
+  classes (:data:`skyrisk.models.zone_tags.SU2022_OSM_ZONE_TAGS`). The people are spread by this project's
   class weights, not by the paper's Table I: against the HSY grid's residents (15 cells fully
   inside the bbox, land-use method) Table I's weights correlate less (Pearson r = 0.277 as relative
   densities, 0.235 as population shares) than this project's (0.357; 0.630 as population
   shares), Table I putting most people in business districts where few reside;
 * **roads** — the driving network with its ``maxspeed`` tags (30 and 40 km/h here), by
-  :func:`core.osm.roads_from_osm`;
+  :func:`skyrisk.osm.roads_from_osm`;
 * **buildings** — footprints with ``levels`` (``building:levels``, else ``height`` / 3 m, else
   :data:`DEFAULT_LEVELS`) and whether they count as housing (``residential``);
-* **grid** — a :class:`core.population.grid.PopulationGrid` of :data:`CELL_SIZE` m cells aligned on the HSY
+* **grid** — a :class:`skyrisk.population.grid.PopulationGrid` of :data:`CELL_SIZE` m cells aligned on the HSY
   250 m lattice, holding exactly :data:`REGIONAL_TOTAL` persons spread by one of two dasymetric
   methods (:data:`DASYMETRIC_METHODS`):
 
   ``"landuse"``
       The regional total T is shared over the zones by the class weights
-      (:func:`core.models.dasymetric.dasymetric_densities`, :data:`core.models.zone_presets.SKYRISK_DENSITY_WEIGHTS`):
+      (:func:`skyrisk.models.dasymetric.dasymetric_densities`, :data:`skyrisk.models.zone_presets.SKYRISK_DENSITY_WEIGHTS`):
       ρ_k = w_k·T / Σ_j w_j·A_j. Ground outside every zone (streets, untagged yards) holds nobody.
   ``"floor_area"`` (the default: it fits the HSY grid better, see :func:`validate_against_hsy`)
       Residential floor area carries the people. A building is housing when its ``building`` tag
@@ -89,7 +89,7 @@ CELL_SIZE = 50.0
 """Side of the population cells [m]: 5 × 5 of them make one HSY 250 m cell."""
 
 HSY_LATTICE_ORIGIN = (25494750.0, 6673749.0)
-"""A corner of the HSY 250 m lattice in EPSG:3879 [m] (as :func:`core.population.io.vector.load_vector_grid`
+"""A corner of the HSY 250 m lattice in EPSG:3879 [m] (as :func:`skyrisk.population.io.vector.load_vector_grid`
 fits it to the 2020 file: x on multiples of 250 m, y ≡ 249 mod 250 m). The 50 m grid is placed on
 this lattice, so that HSY cells are unions of its cells."""
 
@@ -98,7 +98,7 @@ REGIONAL_TOTAL = 4853.03
 250 m grid (Helsinki Region Environmental Services HSY, CC BY 4.0; ``helsinki_hsy_250m_2020.gpkg``,
 column ``population``) by **area weighting**: Σ_c population_c · area(c ∩ B) / area(c) over the
 HSY cells c, with B = :data:`EXTRACT_BBOX` as a polygon in EPSG:3879 and the cells as
-:func:`core.population.io.vector.load_vector_grid` reads them (250 m squares in EPSG:3879); rounded to 0.01.
+:func:`skyrisk.population.io.vector.load_vector_grid` reads them (250 m squares in EPSG:3879); rounded to 0.01.
 :func:`hsy_total_in_bbox` recomputes it (4853.027 with the bbox above).
 
 Caveat: the HSY sample ends at 60.1766 N, so the northern 380 m of the extract (21 % of its area:
@@ -116,7 +116,7 @@ STOREY_HEIGHT = 3.0
 
 FLOOR_WEIGHT = 1.0
 """Weight of a square metre of residential floor relative to a square metre of ground of class
-``residential`` (weight 1 in :data:`core.models.zone_presets.SKYRISK_DENSITY_WEIGHTS`) [-]: an assumption."""
+``residential`` (weight 1 in :data:`skyrisk.models.zone_presets.SKYRISK_DENSITY_WEIGHTS`) [-]: an assumption."""
 
 RESIDENTIAL_BUILDING_TAGS = frozenset(
     {"apartments", "residential", "house", "detached", "semidetached_house", "terrace", "dormitory"}
@@ -206,7 +206,7 @@ def _read_osm(path: str):
 def _clip_polygons(frame):
     import shapely
 
-    from core.models.zones import polygonal_part
+    from skyrisk.models.zones import polygonal_part
 
     box = bbox_polygon()
     geoms = [polygonal_part(shapely.intersection(shapely.make_valid(g), box)) for g in frame.geometry.values]
@@ -219,15 +219,15 @@ def _parts_cached(path: str, method: str):
     import geopandas as gpd
     import shapely
 
-    from core.models.dasymetric import dasymetric_densities
-    from core.models.zones import make_zones, validate_zones
-    from core.osm import roads_from_osm, zones_from_osm
-    from core.population.grid import PopulationGrid
+    from skyrisk.models.dasymetric import dasymetric_densities
+    from skyrisk.models.zones import make_zones, validate_zones
+    from skyrisk.osm import roads_from_osm, zones_from_osm
+    from skyrisk.population.grid import PopulationGrid
 
     features, bld, network = _read_osm(path)
     # This project's land-use classes carry the population (their weights are the ones validated
     # against HSY); the paper's classes come from the same polygons by their osm_tag
-    # (core.models.zones.reclassify_zones, Scenario.zones_for).
+    # (skyrisk.models.zones.reclassify_zones, Scenario.zones_for).
     zones = _clip_polygons(zones_from_osm(features, crs=CRS, preset="skyrisk"))
     zones = validate_zones(zones)
     roads = roads_from_osm(network, crs=CRS)
@@ -253,7 +253,7 @@ def _parts_cached(path: str, method: str):
         pieces = list(zones.geometry.values)
         dens = [rho[k] for k in zones["zone_class"]]
     elif method == "floor_area":
-        from core.models.zone_presets import resolved_density_weights
+        from skyrisk.models.zone_presets import resolved_density_weights
 
         w = resolved_density_weights(None, "skyrisk")
         housing = buildings[buildings["residential"]]
@@ -303,7 +303,7 @@ def _zone_density_from(method, zones, buildings, dens, total):
 
 def _rasterise(pieces, densities, template) -> np.ndarray:
     """Σ density × area(piece ∩ cell) on the cells of ``template`` (exact overlay)."""
-    from core.models.dasymetric import cell_overlaps
+    from skyrisk.models.dasymetric import cell_overlaps
 
     out = np.zeros(template.shape)
     for geom, rho in zip(pieces, densities):
@@ -328,9 +328,9 @@ def helsinki_parts(method: str = "floor_area", path=None) -> dict:
     Returns
     -------
     dict
-        ``grid`` (:class:`core.population.grid.PopulationGrid`, 50 m, exactly :data:`REGIONAL_TOTAL`
-        persons), ``zones`` (:func:`core.models.zones.make_zones`, with a ``density`` column
-        [persons/m²] consistent with the grid), ``roads`` (:func:`core.osm.roads_from_osm`),
+        ``grid`` (:class:`skyrisk.population.grid.PopulationGrid`, 50 m, exactly :data:`REGIONAL_TOTAL`
+        persons), ``zones`` (:func:`skyrisk.models.zones.make_zones`, with a ``density`` column
+        [persons/m²] consistent with the grid), ``roads`` (:func:`skyrisk.osm.roads_from_osm`),
         ``buildings`` (GeoDataFrame: ``building``, ``levels``, ``residential``, ``floor_area``
         [m²]), ``method`` and ``source`` (the file). The dict is new on each call; its frames
         are shared with a cache, so copy them before editing.
@@ -346,9 +346,9 @@ def helsinki_scenario(method: str = "floor_area", path=None):
 
     Start and goal lie 100 m inside the south-west and north-east corners of the bbox (a 1.5 km
     diagonal across Kamppi and Kluuvi); r = 50 m (one cell) and σ = 4 cells = 200 m, fitting the
-    ~1 × 1.7 km area. Only the fields :class:`core.scenarios.base.Scenario` has are passed.
+    ~1 × 1.7 km area. Only the fields :class:`skyrisk.scenarios.base.Scenario` has are passed.
     """
-    from core.scenarios.base import Scenario
+    from skyrisk.scenarios.base import Scenario
 
     parts = helsinki_parts(method, path)
     grid = parts["grid"]
@@ -380,7 +380,7 @@ def helsinki_scenario(method: str = "floor_area", path=None):
 
 
 def _load_hsy(hsy_path):
-    from core.population.io.vector import load_vector_grid
+    from skyrisk.population.io.vector import load_vector_grid
 
     hsy = load_vector_grid(os.fspath(hsy_path), "population")
     if hsy.crs != CRS or hsy.cell_size != 250.0:
@@ -390,7 +390,7 @@ def _load_hsy(hsy_path):
 
 def _cells_in_bbox(hsy):
     """(i, j, fraction of the cell inside the bbox) for every HSY cell touching it."""
-    from core.models.dasymetric import cell_overlaps
+    from skyrisk.models.dasymetric import cell_overlaps
 
     rows, cols, areas = cell_overlaps(bbox_polygon(), hsy)
     return rows, cols, areas / hsy.cell_size**2
@@ -407,7 +407,7 @@ def _regrid(grid, hsy, rows, cols) -> np.ndarray:
     """People of ``grid`` in HSY cells (rows, cols), by exact area overlay."""
     from shapely.geometry import box
 
-    from core.models.dasymetric import cell_overlaps
+    from skyrisk.models.dasymetric import cell_overlaps
 
     D = hsy.cell_size
     d2 = grid.cell_size**2

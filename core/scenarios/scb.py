@@ -3,7 +3,7 @@
 The grids (column ``B``) are read from a file the caller gives (``get_scenario(name,
 grid_path=...)``; default ``../shared/data/<name>_scb_100m.geojson`` beside the project when it
 exists). No data is shipped with the project. Norrköping also holds the zones of its airport
-ESSP (Kungsängen) from :func:`core.models.airspace.zones.airport_zones` (OurAirports' runways, bundled)
+ESSP (Kungsängen) from :func:`skyrisk.models.airspace.zones.airport_zones` (OurAirports' runways, bundled)
 and the published experiment's start and goal.
 """
 
@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from core.population.grid import PopulationGrid
-from core.scenarios.base import PROJECT_ROOT, Scenario
+from skyrisk.population.grid import PopulationGrid
+from skyrisk.scenarios.base import PROJECT_ROOT, Scenario
 
 __all__ = ["SCB_SCENARIOS", "SCB_ROUTE_HALF_LENGTH_M", "scb_scenario"]
 
@@ -66,23 +66,23 @@ def _route_through_densest(grid: PopulationGrid) -> tuple[tuple[float, float], t
 
 @functools.lru_cache(maxsize=8)
 def _scb_scenario_cached(name: str, path: str) -> Scenario:
-    from core.population.io.dispatch import load
+    from skyrisk.population.io.dispatch import load
 
     municipality, _, airport = SCB_SCENARIOS[name]
     grid = load(path, column="B")
     if name == "norrkoping":
         # The published experiment's pixels, placed by registering the paper's map on this grid.
-        from core.population.registration import PAPER_GOAL_PIXEL, PAPER_START_PIXEL, paper_pixel_to_sweref
+        from skyrisk.population.registration import PAPER_GOAL_PIXEL, PAPER_START_PIXEL, paper_pixel_to_sweref
 
         start, goal = paper_pixel_to_sweref(PAPER_START_PIXEL), paper_pixel_to_sweref(PAPER_GOAL_PIXEL)
-        route = "the paper's start and goal (its map registered on this grid, core.population.registration)"
+        route = "the paper's start and goal (its map registered on this grid, skyrisk.population.registration)"
     else:
         start, goal = _route_through_densest(grid)
         route = f"start and goal {SCB_ROUTE_HALF_LENGTH_M / 1000:g} km either side of the densest cell"
     airports = ()
     text = ""
     if airport is not None:
-        from core.models.airspace.zones import airport_zones
+        from skyrisk.models.airspace.zones import airport_zones
 
         airports = (airport_zones(airport, epsg=grid.crs),)
         text = f", with the zones of airport {airport} ({', '.join(airports[0].runways)})"

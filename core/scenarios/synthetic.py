@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.population.grid import PopulationGrid
+from skyrisk.population.grid import PopulationGrid
 
 __all__ = ["paper_instance", "synthetic_city", "synthetic_city_layers", "CityLayers", "DENSITY_CLASSES", "SYNTHETIC_CITY_ORIGIN", "SYNTHETIC_CITY_CRS"]
 

@@ -1,10 +1,10 @@
 """``.. skyrisk-api:: PACKAGE``: the names a package re-exports, each documented once where it is defined.
 
-skyrisk's packages re-export their public names lazily (``core/_exports.py``): ``core.routing`` lists
-``{"core.routing.hull": ("lower_hull",), ...}`` and loads a module on first use. Autodoc reads a
+skyrisk's packages re-export their public names lazily (``core/_exports.py``): ``skyrisk.routing`` lists
+``{"skyrisk.routing.hull": ("lower_hull",), ...}`` and loads a module on first use. Autodoc reads a
 constant's docstring from the source of the module that assigns it, so every name is documented under
-its defining module (``core.routing.hull.lower_hull``), on the page of the most specific package that
-re-exports it; the packages above it (``core``) list it in a table that links there.
+its defining module (``skyrisk.routing.hull.lower_hull``), on the page of the most specific package that
+re-exports it; the packages above it (``skyrisk``) list it in a table that links there.
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ from sphinx.util.docutils import SphinxDirective
 
 # The public packages, each with a page under docs/api/ (tests/test_docs.py checks the list against the pages).
 PACKAGES = (
-    "core", "core.population", "core.exposure", "core.routing", "core.models", "core.models.airspace",
-    "core.flightplan", "core.flightplan.formats", "core.assessment", "core.scenarios", "core.batch",
+    "skyrisk", "skyrisk.population", "skyrisk.exposure", "skyrisk.routing", "skyrisk.models", "skyrisk.models.airspace",
+    "skyrisk.flightplan", "skyrisk.flightplan.formats", "skyrisk.assessment", "skyrisk.scenarios", "skyrisk.batch",
 )
 
 

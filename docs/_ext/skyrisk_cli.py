@@ -1,5 +1,5 @@
 """``.. skyrisk-cli:: SUBCOMMAND [SUBSUBCOMMAND]``: a ``skyrisk`` sub-command's usage and options, read from
-the parser the command itself uses (``core.cli._parser()``), so the page cannot drift from the command.
+the parser the command itself uses (``skyrisk.cli._parser()``), so the page cannot drift from the command.
 ``.. skyrisk-cli-index::`` lists every sub-command with a link to its page (``cli/<name>``, a missing page
 is an unresolved reference: a warning, so an error under ``-W``).
 """
@@ -16,7 +16,7 @@ from sphinx.util.docutils import SphinxDirective
 
 def parser():
     os.environ.setdefault("COLUMNS", "100")  # argparse wraps usage to the terminal's width
-    from core.cli import _parser
+    from skyrisk.cli import _parser
 
     return _parser()
 

@@ -2,16 +2,16 @@
 
 | name | module | files | read | write |
 |---|---|---|---|---|
-| ``qgc`` | :mod:`~core.flightplan.formats.qgc` | QGroundControl ``.plan`` (JSON, ``fileType: "Plan"``) | ✔ | ✔ |
-| ``wpl`` | :mod:`~core.flightplan.formats.wpl` | MAVLink waypoint text ``QGC WPL 110`` (``.waypoints``, ``.txt``) | ✔ | ✔ |
-| ``kml`` / ``kmz`` | :mod:`~core.flightplan.formats.kml` | KML / KMZ ``LineString`` (Google Earth, DJI) | ✔ | ✔ |
-| ``gpx`` | :mod:`~core.flightplan.formats.gpx` | GPX 1.1 ``rte`` and ``trk`` | ✔ | ✔ |
-| ``litchi`` | :mod:`~core.flightplan.formats.litchi` | Litchi mission CSV | ✔ | ✔ |
-| ``wpml`` | :mod:`~core.flightplan.formats.wpml` | DJI WPML ``.kmz`` (``wpmz/template.kml`` + ``wpmz/waylines.wpml``) | ✔ | ✔ |
-| ``geojson`` | :mod:`~core.flightplan.formats.geojson_plan` | skyrisk's flight-plan GeoJSON and plain LineStrings | ✔ | ✔ |
+| ``qgc`` | :mod:`~skyrisk.flightplan.formats.qgc` | QGroundControl ``.plan`` (JSON, ``fileType: "Plan"``) | ✔ | ✔ |
+| ``wpl`` | :mod:`~skyrisk.flightplan.formats.wpl` | MAVLink waypoint text ``QGC WPL 110`` (``.waypoints``, ``.txt``) | ✔ | ✔ |
+| ``kml`` / ``kmz`` | :mod:`~skyrisk.flightplan.formats.kml` | KML / KMZ ``LineString`` (Google Earth, DJI) | ✔ | ✔ |
+| ``gpx`` | :mod:`~skyrisk.flightplan.formats.gpx` | GPX 1.1 ``rte`` and ``trk`` | ✔ | ✔ |
+| ``litchi`` | :mod:`~skyrisk.flightplan.formats.litchi` | Litchi mission CSV | ✔ | ✔ |
+| ``wpml`` | :mod:`~skyrisk.flightplan.formats.wpml` | DJI WPML ``.kmz`` (``wpmz/template.kml`` + ``wpmz/waylines.wpml``) | ✔ | ✔ |
+| ``geojson`` | :mod:`~skyrisk.flightplan.formats.geojson_plan` | skyrisk's flight-plan GeoJSON and plain LineStrings | ✔ | ✔ |
 
 :func:`read_plan` reads any of them into a :class:`PlanFile` (the plan, its warnings and how its
-heights were read); :func:`write_plan` writes a :class:`core.flightplan.plan.FlightPlan` in any of
+heights were read); :func:`write_plan` writes a :class:`skyrisk.flightplan.plan.FlightPlan` in any of
 them. By default the format follows the file's extension (:func:`format_of`); a ``.kmz`` that holds
 ``wpmz/`` is read as WPML. Each module has ``read(data: bytes, where: str, options: ReadOptions) ->
 PlanFile`` and ``write(plan, options: WriteOptions, fmt: str) -> bytes``, and states in its docstring which
@@ -25,7 +25,7 @@ import io
 import zipfile
 from pathlib import Path
 
-from core.flightplan.formats._common import (
+from skyrisk.flightplan.formats._common import (
     HEIGHT_CONVERSIONS,
     HEIGHT_REFERENCES,
     PlanFile,
@@ -58,14 +58,14 @@ __all__ = [
 ]
 
 FORMATS = {
-    "qgc": "core.flightplan.formats.qgc",
-    "wpl": "core.flightplan.formats.wpl",
-    "kml": "core.flightplan.formats.kml",
-    "kmz": "core.flightplan.formats.kml",
-    "gpx": "core.flightplan.formats.gpx",
-    "litchi": "core.flightplan.formats.litchi",
-    "wpml": "core.flightplan.formats.wpml",
-    "geojson": "core.flightplan.formats.geojson_plan",
+    "qgc": "skyrisk.flightplan.formats.qgc",
+    "wpl": "skyrisk.flightplan.formats.wpl",
+    "kml": "skyrisk.flightplan.formats.kml",
+    "kmz": "skyrisk.flightplan.formats.kml",
+    "gpx": "skyrisk.flightplan.formats.gpx",
+    "litchi": "skyrisk.flightplan.formats.litchi",
+    "wpml": "skyrisk.flightplan.formats.wpml",
+    "geojson": "skyrisk.flightplan.formats.geojson_plan",
 }
 """Format name → the module that reads and writes it."""
 
@@ -135,7 +135,7 @@ def read_plan_bytes(data: bytes, fmt: str, where: str = "the plan", options: Rea
 
 def _check_bounds(plan, options: ReadOptions, where: str) -> None:
     """The plan's points and extent within ``options``' bounds (a KeywordError naming the keyword)."""
-    from core.flightplan.geojson import KeywordError
+    from skyrisk.flightplan.geojson import KeywordError
 
     n = plan.n_segments + 1
     if n > options.max_points:
@@ -187,11 +187,11 @@ MISSION_FORMATS = ("qgc", "wpl")
 def flyable(plan, fmt: str):
     """``plan`` as ``fmt``'s tools fly it: for an autopilot mission (:data:`MISSION_FORMATS`) a route
     flown at one height (a Pareto route) gains a vertical climb from the ground at its start and a
-    descent at its end (:func:`core.flightplan.formats.mission.grounded`); other formats as it is."""
+    descent at its end (:func:`skyrisk.flightplan.formats.mission.grounded`); other formats as it is."""
     fmt = _format_name(fmt, "fmt")
     if fmt not in MISSION_FORMATS:
         return plan
-    from core.flightplan.formats.mission import grounded
+    from skyrisk.flightplan.formats.mission import grounded
 
     return grounded(plan)
 

@@ -1,6 +1,6 @@
 """What every flight-plan format shares: the result of a reader, its options, and heights.
 
-A reader turns a file's bytes into a :class:`PlanFile`: the :class:`core.flightplan.plan.FlightPlan`
+A reader turns a file's bytes into a :class:`PlanFile`: the :class:`skyrisk.flightplan.plan.FlightPlan`
 (WGS 84 lon/lat, heights **above ground**, one speed per segment, optional times) and what a user
 must know about how it was read — the warnings (every item skipped, with its index and why; every
 assumption made), the reference the file's heights were given in and how they were converted,
@@ -24,8 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from core.flightplan.plan import DEFAULT_MAX_EXTENT_M, DEFAULT_MAX_POINTS
-from core.validate import finite_scalar, positive_scalar
+from skyrisk.flightplan.plan import DEFAULT_MAX_EXTENT_M, DEFAULT_MAX_POINTS
+from skyrisk.validate import finite_scalar, positive_scalar
 
 __all__ = [
     "HEIGHT_REFERENCES",
@@ -75,9 +75,9 @@ class ReadOptions:
         Expand DO_JUMP loops (QGC, WPL) instead of refusing them.
     name, vehicle : str, optional
         The plan's name and vehicle when the file has none.
-    max_points : int, default :data:`core.flightplan.plan.DEFAULT_MAX_POINTS`
+    max_points : int, default :data:`skyrisk.flightplan.plan.DEFAULT_MAX_POINTS`
         Most points a plan may have (a recorded track of a day has tens of thousands: raise it).
-    max_extent_m : float, default :data:`core.flightplan.plan.DEFAULT_MAX_EXTENT_M`
+    max_extent_m : float, default :data:`skyrisk.flightplan.plan.DEFAULT_MAX_EXTENT_M`
         Farthest a point may lie from the take-off [m].
     select : str, optional
         Which of several routes or tracks to read (GPX: ``"rte 0"``, ``"trk 1"`` or its name).
@@ -156,7 +156,7 @@ class PlanFile:
     plan : FlightPlan
         Heights above ground, lon/lat, one speed per segment.
     format : str
-        The format's name (:data:`core.flightplan.formats.FORMATS`).
+        The format's name (:data:`skyrisk.flightplan.formats.FORMATS`).
     warnings : tuple of str
         Every item skipped (its index and why) and every assumption made, one line each.
     height_reference : str

@@ -1,6 +1,6 @@
 """What the KML and WPML readers share: safe XML and zip reading, KML names, numbers from text.
 
-Private to :mod:`core.flightplan.formats` (used by its ``kml`` and ``wpml`` modules).
+Private to :mod:`skyrisk.flightplan.formats` (used by its ``kml`` and ``wpml`` modules).
 """
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ import math
 import xml.etree.ElementTree as ET
 import zipfile
 
-from core.flightplan.formats._common import PlanFileError, ReadOptions
-from core.flightplan.geojson import short_repr
+from skyrisk.flightplan.formats._common import PlanFileError, ReadOptions
+from skyrisk.flightplan.geojson import short_repr
 
 __all__ = [
     "KML_NAMESPACE",
@@ -35,7 +35,7 @@ _ENTITY = tuple("<!ENTITY".encode(codec) for codec in ("utf-8", "utf-16-le", "ut
 
 
 def _max_bytes() -> int:
-    from core.flightplan.formats import MAX_PLAN_BYTES
+    from skyrisk.flightplan.formats import MAX_PLAN_BYTES
 
     return MAX_PLAN_BYTES
 
@@ -111,7 +111,7 @@ def check_count(n: int, options: ReadOptions, where: str) -> None:
     """Refuse more points than ``max_points`` before building them (read_plan_bytes checks again after)."""
     bound = options.max_points
     if n > bound:
-        from core.flightplan.geojson import KeywordError
+        from skyrisk.flightplan.geojson import KeywordError
 
         raise KeywordError(f"{where} has {n:,} points, more than the bound of {bound:,} (an assessment takes about "
                            "0.05 ms per segment)", "max_points", "pass {option}N to raise the bound")

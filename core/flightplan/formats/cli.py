@@ -5,8 +5,8 @@ command that takes ``--plan`` shares.
                                 [--speed M_S] [--altitude M] [--unroll-jumps] [--vehicle NAME]
     skyrisk plan show IN [--from FMT] [...] [--json]
 
-FMT is one of :data:`core.flightplan.formats.FORMATS`; by default it follows the extension
-(:func:`core.flightplan.formats.format_of`).
+FMT is one of :data:`skyrisk.flightplan.formats.FORMATS`; by default it follows the extension
+(:func:`skyrisk.flightplan.formats.format_of`).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import sys
 __all__ = ["add_plan_parser", "add_read_arguments", "read_options", "read_for_command"]
 
 _FORMAT_CHOICES = ("qgc", "wpl", "kml", "kmz", "gpx", "litchi", "wpml", "geojson")
-""":data:`core.flightplan.formats.FORMATS`, written out so that the parser imports no reader
+""":data:`skyrisk.flightplan.formats.FORMATS`, written out so that the parser imports no reader
 (tests/test_plan_cli.py checks that they agree)."""
 
 
@@ -47,9 +47,9 @@ def add_read_arguments(p, *, skip=()) -> None:
 
 
 def read_options(args, vehicle):
-    """The :class:`core.flightplan.formats.ReadOptions` of a command's arguments, for ``vehicle``."""
-    from core.flightplan.formats import ReadOptions
-    from core.flightplan.plan import DEFAULT_MAX_EXTENT_M, DEFAULT_MAX_POINTS
+    """The :class:`skyrisk.flightplan.formats.ReadOptions` of a command's arguments, for ``vehicle``."""
+    from skyrisk.flightplan.formats import ReadOptions
+    from skyrisk.flightplan.plan import DEFAULT_MAX_EXTENT_M, DEFAULT_MAX_POINTS
 
     max_points = getattr(args, "max_points", None)
     max_extent = getattr(args, "max_extent", None)
@@ -65,10 +65,10 @@ def read_options(args, vehicle):
 
 
 def read_for_command(path, args, vehicle, echo: bool = True, options=None):
-    """The :class:`core.flightplan.formats.PlanFile` of ``path`` with the command's read options
+    """The :class:`skyrisk.flightplan.formats.PlanFile` of ``path`` with the command's read options
     (``options``: already made, e.g. to reuse its terrain); with ``echo`` its warnings go to stderr."""
-    from core.flightplan.formats import read_plan
-    from core.validate import printable
+    from skyrisk.flightplan.formats import read_plan
+    from skyrisk.validate import printable
 
     result = read_plan(path, getattr(args, "from_format", None), options or read_options(args, vehicle))
     for warning in result.warnings if echo else ():
@@ -97,14 +97,14 @@ def add_plan_parser(subparsers) -> None:
 
 
 def _vehicle(args):
-    from core.models.vehicles import get_vehicle
+    from skyrisk.models.vehicles import get_vehicle
 
     return get_vehicle(args.vehicle or "delivery_drone")
 
 
 def _cmd_convert(args) -> int:
-    from core.flightplan.formats import WriteOptions, flyable, format_of, write_plan
-    from core.validate import printable
+    from skyrisk.flightplan.formats import WriteOptions, flyable, format_of, write_plan
+    from skyrisk.validate import printable
 
     read = read_options(args, _vehicle(args))  # its DEM, read once, serves the writer too
     result = read_for_command(args.input, args, _vehicle(args), options=read)
@@ -120,7 +120,7 @@ def _cmd_convert(args) -> int:
 
 
 def _cmd_show(args) -> int:
-    from core.validate import printable
+    from skyrisk.validate import printable
 
     result = read_for_command(args.input, args, _vehicle(args), echo=False)
     plan = result.plan

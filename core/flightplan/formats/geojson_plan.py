@@ -1,8 +1,8 @@
-"""skyrisk's own flight-plan GeoJSON (and plain LineStrings) as a format of :mod:`core.flightplan.formats`.
+"""skyrisk's own flight-plan GeoJSON (and plain LineStrings) as a format of :mod:`skyrisk.flightplan.formats`.
 
-Reading is :meth:`core.flightplan.plan.FlightPlan.from_geojson` (its rules: a skyrisk Feature
+Reading is :meth:`skyrisk.flightplan.plan.FlightPlan.from_geojson` (its rules: a skyrisk Feature
 carries heights above ground, speeds and times; a plain LineString takes ``default_altitude`` or
-``altitude`` and the cruise speed); writing is :meth:`~core.flightplan.plan.FlightPlan.to_geojson`,
+``altitude`` and the cruise speed); writing is :meth:`~skyrisk.flightplan.plan.FlightPlan.to_geojson`,
 exact on round trip.
 """
 
@@ -10,15 +10,15 @@ from __future__ import annotations
 
 import json
 
-from core.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions
+from skyrisk.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions
 
 __all__ = []
 
 
 def read(data: bytes, where: str, options: ReadOptions) -> PlanFile:
     """The plan of a GeoJSON file's bytes (see the module docstring)."""
-    from core.flightplan.geojson import KeywordError
-    from core.flightplan.plan import FlightPlan
+    from skyrisk.flightplan.geojson import KeywordError
+    from skyrisk.flightplan.plan import FlightPlan
 
     try:
         plan = FlightPlan.from_geojson(data, default_altitude=options.default_altitude,

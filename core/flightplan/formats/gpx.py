@@ -1,4 +1,4 @@
-"""GPX 1.1 (``rte`` planned routes, ``trk`` recorded tracks) as a format of :mod:`core.flightplan.formats`.
+"""GPX 1.1 (``rte`` planned routes, ``trk`` recorded tracks) as a format of :mod:`skyrisk.flightplan.formats`.
 
 Parsing is gpxpy's (:func:`gpxpy.parse`, on lxml); the tests cross-check it against GDAL's GPX driver
 (pyogrio). The semantics a user relies on:
@@ -17,7 +17,7 @@ warning; a repeated position with a later time is a hover and is kept.
 
 **Heights.** GPX 1.1's ``ele`` is the height above mean sea level [m] (the schema says "elevation";
 receivers and planners write it above the geoid, so skyrisk reads it as AMSL). AMSL heights become
-heights above ground through :func:`~core.flightplan.formats._common.heights_above_ground`: with
+heights above ground through :func:`~skyrisk.flightplan.formats._common.heights_above_ground`: with
 ``terrain=`` (``--terrain DEM``) through the DEM, else with ``home_elevation=`` (``--home-elevation
 M``) under the stated assumption of flat ground at that elevation; with neither the reader refuses,
 naming both and ``altitude=``. ``altitude=`` (``--altitude M``) flies every point at that height
@@ -31,7 +31,7 @@ without needing the terrain again); other tools ignore it.
 seconds [s] (times without a zone are UTC, as GPX 1.1 says; a warning notes them). Times must not
 decrease, and two consecutive points may share a time only when they are the same point (exact
 duplicates are dropped first); each moving segment's speed is its 3-D length over its duration and
-must lie in :data:`core.flightplan.plan.SPEED_RANGE` (a refusal names the two points). A hover (a
+must lie in :data:`skyrisk.flightplan.plan.SPEED_RANGE` (a refusal names the two points). A hover (a
 repeated position with a later time) takes the speed of the moving segment before it (else after
 it); a hover has no horizontal speed, so this number changes no risk. A track in which some points
 have a time and others not is refused. Routes are plans, not recordings: ``rtept`` times are not
@@ -50,7 +50,7 @@ neither the writer refuses, naming both (a GPX without ``ele`` would lose the he
 other tool). Numbers are written in plain decimal notation with Python's shortest round-trip
 digits, so positions, heights and speeds read back exactly and times to the microsecond.
 
-**Bounds.** The file's size is bounded by :data:`core.flightplan.formats.MAX_PLAN_BYTES`;
+**Bounds.** The file's size is bounded by :data:`skyrisk.flightplan.formats.MAX_PLAN_BYTES`;
 reading is linear in the number of points (a day's 1 Hz track of 86,400 points, 8.5 MB, reads in
 some 7 s, most of it gpxpy's parse), and the plan's points are bounded by ``max_points=``
 (``--max-points``, default 100,000) before the plan is built. Documents with a ``<!DOCTYPE`` are refused: GPX needs no DTD, and refusing it rules out
@@ -67,8 +67,8 @@ from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
 
-from core.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions, heights_above_ground
-from core.flightplan.geojson import KeywordError
+from skyrisk.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions, heights_above_ground
+from skyrisk.flightplan.geojson import KeywordError
 
 __all__ = ["NAMESPACE", "read", "write"]
 
@@ -283,8 +283,8 @@ def read(data: bytes, where: str, options: ReadOptions, *, select: str | None = 
         On a file that is not GPX, holds no route or track, holds several and ``select`` names
         none, or whose heights, times or speeds cannot be flown (the message names the item).
     """
-    from core.crs import geod
-    from core.flightplan.plan import SPEED_RANGE, FlightPlan, Waypoint
+    from skyrisk.crs import geod
+    from skyrisk.flightplan.plan import SPEED_RANGE, FlightPlan, Waypoint
 
     warnings: list[str] = []
     gpx = _parse(data, where)

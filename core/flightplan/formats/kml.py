@@ -1,9 +1,9 @@
-"""KML and KMZ (Google Earth, DJI, GIS tools) as formats ``kml`` and ``kmz`` of :mod:`core.flightplan.formats`.
+"""KML and KMZ (Google Earth, DJI, GIS tools) as formats ``kml`` and ``kmz`` of :mod:`skyrisk.flightplan.formats`.
 
 A KMZ is a zip archive holding the KML document: ``doc.kml``, else the first ``.kml`` entry of the
 archive, as Google Earth reads it. Both are read alike whichever name, ``kml`` or ``kmz``, is given:
 the bytes say which (a zip starts with ``PK``). A ``.kmz`` holding ``wpmz/`` is a DJI WPML mission
-(:mod:`core.flightplan.formats.wpml`) and is refused here with that advice.
+(:mod:`skyrisk.flightplan.formats.wpml`) and is refused here with that advice.
 
 Which items are flown
 ---------------------
@@ -15,7 +15,7 @@ their index (0-based, in document order, over all Placemarks) and name. A file w
 more than one (several Placemarks, or a MultiGeometry with several lines: joining them would fly
 legs the file does not hold), is refused with a message listing every path found, unless
 ``select=`` names the placemark to read (``"placemark N"``, its index, or its ``name``; where
-:class:`~core.flightplan.formats.ReadOptions` has ``select``) and that placemark holds one path.
+:class:`~skyrisk.flightplan.formats.ReadOptions` has ``select``) and that placemark holds one path.
 KML 2.2 (``http://www.opengis.net/kml/2.2``), the older Google namespaces
 ``http://earth.google.com/kml/2.0``/``2.1``/``2.2`` and namespace-less files are read; the gx
 extension is ``http://www.google.com/kml/ext/2.2``.
@@ -34,7 +34,7 @@ Heights (``altitudeMode``, child of the LineString or gx:Track; ``gx:altitudeMod
   to fly it (flown on the ground it would assess to zero risk), except in a file skyrisk wrote
   (it carries ``skyrisk:speeds``), which holds exactly the plan it was written from.
 * ``absolute``: metres above mean sea level, converted by
-  :func:`~core.flightplan.formats.heights_above_ground` (reference ``"amsl"``): through the
+  :func:`~skyrisk.flightplan.formats.heights_above_ground` (reference ``"amsl"``): through the
   ``terrain=`` DEM, else under flat ground at ``home_elevation=``, said in a warning; with neither
   the file is refused, naming both.
 * ``clampToGround`` (KML's default when the element is absent) and ``gx:clampToSeaFloor``: the line
@@ -48,12 +48,12 @@ Heights (``altitudeMode``, child of the LineString or gx:Track; ``gx:altitudeMod
 Speeds and times
 ----------------
 KML stores neither. Every segment flies ``speed=`` (``--speed``), else the vehicle's cruise speed
-(:meth:`~core.flightplan.formats.ReadOptions.cruise_speed`, which refuses naming ``speed=`` when
+(:meth:`~skyrisk.flightplan.formats.ReadOptions.cruise_speed`, which refuses naming ``speed=`` when
 neither is known). A ``gx:Track`` with one ``when`` per ``gx:coord`` is a timed plan: the times
 (ISO 8601, read with :meth:`datetime.datetime.fromisoformat`; a time without a zone is read as UTC,
 only differences matter) become the plan's times [s since the Unix epoch], and each moving segment
 flies the speed its times imply (3-D length / duration); a segment of zero length (a hover) flies
-:data:`~core.flightplan.plan.MIN_SPEED_M_S`, said in a warning. skyrisk's own extended data wins
+:data:`~skyrisk.flightplan.plan.MIN_SPEED_M_S`, said in a warning. skyrisk's own extended data wins
 over both: ``<Data name="skyrisk:speeds">`` (one speed per segment [m/s]), ``skyrisk:times`` (one
 time per point [s]) and ``skyrisk:vehicle`` in the Placemark's ``ExtendedData``; ``speed=`` is then
 not used, and a warning says so if it was given. The plan's name is the Placemark's ``name``, else
@@ -77,7 +77,7 @@ and gx:Track's paired ``when``/``gx:coord`` lists with messages that name the pl
 coordinate, and the tests then cross-check this reader against GDAL's KML driver (pyogrio) and the
 writer against fastkml's parser, two readers independent of this one. Entity declarations
 (``<!ENTITY``, the "billion laughs" expansion) are refused before parsing; expat fetches no external
-entity. A KMZ member larger than :data:`~core.flightplan.formats.MAX_PLAN_BYTES` uncompressed is
+entity. A KMZ member larger than :data:`~skyrisk.flightplan.formats.MAX_PLAN_BYTES` uncompressed is
 refused before it is inflated (a zip bomb).
 """
 
@@ -92,17 +92,17 @@ from datetime import UTC, datetime
 
 import numpy as np
 
-from core.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions, heights_above_ground
-from core.flightplan.formats._kmlxml import KML_NAMESPACE, KML_NAMESPACES
-from core.flightplan.formats._kmlxml import check_count as _check_count
-from core.flightplan.formats._kmlxml import float_text as _fmt
-from core.flightplan.formats._kmlxml import is_kml as _is_kml
-from core.flightplan.formats._kmlxml import number as _number
-from core.flightplan.formats._kmlxml import split_tag as _split
-from core.flightplan.formats._kmlxml import xml_root as _xml_root
-from core.flightplan.formats._kmlxml import zip_member as _zip_member
-from core.flightplan.formats._kmlxml import zip_names as _zip_names
-from core.flightplan.geojson import short_repr
+from skyrisk.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions, heights_above_ground
+from skyrisk.flightplan.formats._kmlxml import KML_NAMESPACE, KML_NAMESPACES
+from skyrisk.flightplan.formats._kmlxml import check_count as _check_count
+from skyrisk.flightplan.formats._kmlxml import float_text as _fmt
+from skyrisk.flightplan.formats._kmlxml import is_kml as _is_kml
+from skyrisk.flightplan.formats._kmlxml import number as _number
+from skyrisk.flightplan.formats._kmlxml import split_tag as _split
+from skyrisk.flightplan.formats._kmlxml import xml_root as _xml_root
+from skyrisk.flightplan.formats._kmlxml import zip_member as _zip_member
+from skyrisk.flightplan.formats._kmlxml import zip_names as _zip_names
+from skyrisk.flightplan.geojson import short_repr
 
 __all__ = ["ALTITUDE_MODES", "GX_NAMESPACE", "KML_NAMESPACES", "SKYRISK_DATA"]
 
@@ -241,7 +241,7 @@ def _label(where: str, index: int, name: str | None, path=None) -> str:
 
 def _implied_speeds(points) -> tuple[list[float], int]:
     """Each segment's 3-D length / duration; MIN_SPEED_M_S for a zero-length (hover) segment."""
-    from core.flightplan.plan import MIN_SPEED_M_S, SPEED_RANGE, FlightPlan, Waypoint
+    from skyrisk.flightplan.plan import MIN_SPEED_M_S, SPEED_RANGE, FlightPlan, Waypoint
 
     # The segments' geometry as FlightPlan computes it, so the speed is the one its check recomputes;
     # the fastest speed keeps this untimed copy within the plan's longest duration.
@@ -294,7 +294,7 @@ def read(data: bytes, where: str, options: ReadOptions) -> PlanFile:
         AMSL heights without ``terrain=`` or ``home_elevation=``, or a bad coordinate, time or speed
         (the message names the file, the placemark and the field).
     """
-    from core.flightplan.plan import Waypoint
+    from skyrisk.flightplan.plan import Waypoint
 
     doc, where = _document(data, where)
     root = _xml_root(doc, where)
@@ -396,14 +396,14 @@ def read(data: bytes, where: str, options: ReadOptions) -> PlanFile:
         speeds, hovers = _implied_speeds(points)
         speed_label = "the speeds its times imply"
         if hovers:
-            from core.flightplan.plan import MIN_SPEED_M_S
+            from skyrisk.flightplan.plan import MIN_SPEED_M_S
 
             warnings.append(f"{label}: {hovers} segment(s) of zero length (hovers) fly the least speed, "
                             f"{MIN_SPEED_M_S:g} m/s; their times give their durations")
     else:
         speeds = options.cruise_speed(where)
         speed_label = "speed="
-    from core.flightplan.plan import FlightPlan
+    from skyrisk.flightplan.plan import FlightPlan
 
     try:
         plan = FlightPlan.from_points(points, speeds, name=pm_name or options.name,

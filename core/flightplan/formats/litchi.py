@@ -1,4 +1,4 @@
-"""Litchi mission CSV (Litchi Mission Hub's export) as a format of :mod:`core.flightplan.formats`.
+"""Litchi mission CSV (Litchi Mission Hub's export) as a format of :mod:`skyrisk.flightplan.formats`.
 
 A header row names the columns; every further row is one waypoint. Columns are matched **by header
 name** (case and surrounding spaces do not matter), never by position, so files with the columns in
@@ -28,7 +28,7 @@ throughout (a warning says so).
 **Heights.** ``altitudemode`` 1 ("above ground") is the height above the ground under each waypoint
 and is read as is. ``altitudemode`` 0 is the height above the take-off; since the take-off is not in
 the file, skyrisk takes it under waypoint 1 and converts through
-:func:`~core.flightplan.formats._common.heights_above_ground` with reference ``"home"``: with
+:func:`~skyrisk.flightplan.formats._common.heights_above_ground` with reference ``"home"``: with
 ``terrain=`` (``--terrain DEM``) through the DEM (the take-off's ground from ``home_elevation=`` when
 given, else from the DEM under waypoint 1), else under the stated assumption of flat ground (a
 warning). A file mixing both modes converts each row by its own mode. ``altitude=`` (``--altitude
@@ -43,7 +43,7 @@ exactly. Litchi's limits are refused by name, never clipped: heights above 500 m
 its speeds (each moving segment's speed equals its 3-D length over its duration, to 1 mm/s, and it
 has no hover): Litchi stores no times, and the start time is then the only thing lost.
 
-**Bounds.** The file's size is bounded by :data:`core.flightplan.formats.MAX_PLAN_BYTES` and its
+**Bounds.** The file's size is bounded by :data:`skyrisk.flightplan.formats.MAX_PLAN_BYTES` and its
 waypoints by ``max_points=`` (``--max-points``, default 100,000) before any row is parsed; reading
 is one linear pass.
 """
@@ -56,8 +56,8 @@ import math
 
 import numpy as np
 
-from core.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions, heights_above_ground
-from core.flightplan.geojson import KeywordError
+from skyrisk.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions, heights_above_ground
+from skyrisk.flightplan.geojson import KeywordError
 
 __all__ = ["HEADER", "MAX_ALTITUDE_M", "MAX_SPEED_M_S", "read", "write"]
 
@@ -121,7 +121,7 @@ def read(data: bytes, where: str, options: ReadOptions) -> PlanFile:
         number, an unknown ``altitudemode``, a negative speed, or heights that cannot be converted
         (the message names the waypoint, its line and the column).
     """
-    from core.flightplan.plan import FlightPlan, Waypoint
+    from skyrisk.flightplan.plan import FlightPlan, Waypoint
 
     reader = csv.reader(io.StringIO(_rows_text(data, where), newline=""))
     lines = [(reader.line_num, r) for r in reader if any(f.strip() for f in r)]

@@ -3,8 +3,8 @@
 Both formats hold a MAVLink mission: a list of items, each a command (``MAV_CMD``), a frame
 (``MAV_FRAME``), four parameters and a position (latitude, longitude, altitude). This module flies
 such a list the way an autopilot does, into the points and segment speeds of a
-:class:`core.flightplan.plan.FlightPlan`, and turns a plan back into such a list. The two format
-modules (:mod:`~core.flightplan.formats.qgc`, :mod:`~core.flightplan.formats.wpl`) only parse and
+:class:`skyrisk.flightplan.plan.FlightPlan`, and turns a plan back into such a list. The two format
+modules (:mod:`~skyrisk.flightplan.formats.qgc`, :mod:`~skyrisk.flightplan.formats.wpl`) only parse and
 print; the rules below are theirs.
 
 Reading
@@ -33,7 +33,7 @@ Reading
   items with a position that the vehicle does not fly through (DO_SET_ROI 201, DO_SET_ROI_LOCATION
   195, NAV_ROI 80, camera and gimbal commands), and every other command without a position
   (camera triggers, delays, servo and relay commands, ...). One warning per command lists its items.
-* **Refused** (:class:`~core.flightplan.formats._common.PlanFileError` naming the file, the item, the
+* **Refused** (:class:`~skyrisk.flightplan.formats._common.PlanFileError` naming the file, the item, the
   command's pymavlink name and the field): a command that is no MAVLink command (pymavlink's
   ``ardupilotmega`` dialect, a superset of ``common``); any other NAV command (they move the
   vehicle in ways a list of points cannot say, e.g. NAV_CONTINUE_AND_CHANGE_ALT 30,
@@ -54,7 +54,7 @@ Reading
 * **Heights** by frame (:data:`FRAME_REFERENCE`): GLOBAL / GLOBAL_INT (0, 5) above mean sea level,
   GLOBAL_RELATIVE_ALT(_INT) (3, 6) relative to home, GLOBAL_TERRAIN_ALT(_INT) (10, 11) above
   ground. They become heights above ground through
-  :func:`~core.flightplan.formats._common.heights_above_ground`: with ``terrain=`` through the DEM
+  :func:`~skyrisk.flightplan.formats._common.heights_above_ground`: with ``terrain=`` through the DEM
   (heights relative to home from the DEM's elevation at home, unless ``home_elevation=`` is given);
   without one under the stated assumption of flat ground at the home elevation. The home
   elevation is ``home_elevation=`` when given (it overrides the file's, with a warning when the two
@@ -90,7 +90,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from core.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions, heights_above_ground
+from skyrisk.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions, heights_above_ground
 
 __all__ = [
     "FLOWN",
@@ -140,7 +140,7 @@ commands, image and video capture, panoramas (pymavlink names holding ROI, CAM, 
 IMAGE, VIDEO, PANORAMA or TRIGG) and the DO_LAND_START marker: skipped, "not flown through"."""
 
 FRAME_REFERENCE = {0: "amsl", 5: "amsl", 3: "home", 6: "home", 10: "above_ground", 11: "above_ground"}
-"""MAV_FRAME → what its altitude is measured from (:data:`~core.flightplan.formats._common.HEIGHT_REFERENCES`)."""
+"""MAV_FRAME → what its altitude is measured from (:data:`~skyrisk.flightplan.formats._common.HEIGHT_REFERENCES`)."""
 
 MULTIROTOR_TYPES = frozenset({2, 13, 14, 15})
 """MAV_TYPE values QGroundControl flies at ``hoverSpeed``: quadrotor, hexarotor, octorotor, tricopter."""
@@ -281,7 +281,7 @@ def _walk(items, where: str, unroll: bool):
         walked += 1
         if walked > MAX_UNROLLED_ITEMS:
             raise PlanFileError(f"{where}: the DO_JUMP loops unroll to more than {MAX_UNROLLED_ITEMS:,} items "
-                                "(core.flightplan.formats.mission.MAX_UNROLLED_ITEMS)")
+                                "(skyrisk.flightplan.formats.mission.MAX_UNROLLED_ITEMS)")
         if item.command != DO_JUMP:
             yield k
             k += 1
@@ -325,7 +325,7 @@ def fly_mission(items, *, home, home_elevation, where: str, fmt: str, options: R
     warnings : sequence of str
         The format's own warnings, first.
     geofence, rally_points
-        As :class:`~core.flightplan.formats._common.PlanFile`.
+        As :class:`~skyrisk.flightplan.formats._common.PlanFile`.
 
     Returns
     -------
@@ -336,7 +336,7 @@ def fly_mission(items, *, home, home_elevation, where: str, fmt: str, options: R
     PlanFileError
         As the module docstring says.
     """
-    from core.flightplan.plan import SPEED_RANGE, FlightPlan, Waypoint
+    from skyrisk.flightplan.plan import SPEED_RANGE, FlightPlan, Waypoint
 
     if options.altitude is not None:
         # A mission's items carry their heights (take-off and landing on the ground): one height for
@@ -374,7 +374,7 @@ def fly_mission(items, *, home, home_elevation, where: str, fmt: str, options: R
         item = items[k]
         c = item.command
         if len(flight.lon) > options.max_points:  # before the heights and the plan, not after
-            from core.flightplan.geojson import KeywordError
+            from skyrisk.flightplan.geojson import KeywordError
 
             raise KeywordError(f"{where} has more than {options.max_points:,} points (at {item.label}; an assessment "
                                "takes about 0.05 ms per segment)", "max_points", "pass {option}N to raise the bound")
@@ -546,7 +546,7 @@ def mav_type(vehicle_type, plan_vehicle) -> int:
     PlanFileError
         For a name that is neither (naming ``vehicle_type``).
     """
-    from core.models.vehicles import VEHICLES
+    from skyrisk.models.vehicles import VEHICLES
 
     name = vehicle_type if vehicle_type is not None else plan_vehicle
     if name is None:
@@ -596,7 +596,7 @@ def mission_items(plan, options: WriteOptions, fmt: str):
         As the module docstring says (timed plans, a take-off above ground, a first segment that is
         no vertical climb, a landing on the ground after a segment that is no vertical descent).
     """
-    from core.flightplan.plan import FlightPlan
+    from skyrisk.flightplan.plan import FlightPlan
 
     if not isinstance(plan, FlightPlan):
         raise ValueError(f"plan must be a FlightPlan, got {type(plan).__name__}")
@@ -607,18 +607,18 @@ def mission_items(plan, options: WriteOptions, fmt: str):
     p0, p1 = pts[0], pts[1]
     if p0.alt >= _GROUND_M:
         raise PlanFileError(f"{fmt}: the plan's take-off is {p0.alt:g} m above ground, but a MAVLink mission starts "
-                            "on the ground at home; start the plan on the ground (core.flightplan.formats.mission."
+                            "on the ground at home; start the plan on the ground (skyrisk.flightplan.formats.mission."
                             "grounded(plan) adds a vertical climb and descent)")
     if not _same_position(p0, p1) or p1.alt < _GROUND_M:
         raise PlanFileError(f"{fmt}: the plan's first segment (point 0 to point 1) is not a vertical climb, but a "
                             "mission's TAKEOFF climbs vertically above home; add a point above the take-off "
-                            "(core.flightplan.formats.mission.grounded(plan) does)")
+                            "(skyrisk.flightplan.formats.mission.grounded(plan) does)")
     n = len(pts)
     lands = pts[-1].alt < _GROUND_M
     if lands and (n < 3 or not _same_position(pts[-2], pts[-1])):
         raise PlanFileError(f"{fmt}: the plan ends on the ground after a segment (point {n - 2} to point {n - 1}) that "
                             "is not a vertical descent, but a mission's LAND descends vertically; add a point above "
-                            "the landing (core.flightplan.formats.mission.grounded(plan) does)")
+                            "the landing (skyrisk.flightplan.formats.mission.grounded(plan) does)")
     for k, p in enumerate(pts[2:], start=2):
         if near_null_island(p.lon, p.lat):  # the take-off's (0, 0) is home itself, and reads back so
             raise PlanFileError(f"{fmt}: point {k} lies at latitude 0, longitude 0, which a MAVLink mission reads as "
@@ -660,7 +660,7 @@ def grounded(plan):
     """``plan`` with a vertical climb from the ground before it and a vertical descent after it
     when it starts or ends in the air (e.g. a Pareto route flown at one altitude), so that a
     MAVLink mission can fly it; the new segments take the first and last segment's speed."""
-    from core.flightplan.plan import FlightPlan, Waypoint
+    from skyrisk.flightplan.plan import FlightPlan, Waypoint
 
     if plan.is_timed:
         raise PlanFileError("grounded: the plan is timed; a climb or descent added to it would have no time")

@@ -5,7 +5,7 @@ Reading
 * The file is a JSON object with ``fileType: "Plan"`` and a ``mission`` of ``version`` 2 whose
   ``plannedHomePosition`` is ``[lat, lon, alt AMSL]``: the plan starts there, on the ground, and
   its altitude is the home's elevation (for AMSL heights without a DEM). ``mission.items`` are
-  flown as :mod:`core.flightplan.formats.mission` says (which commands are points; TAKEOFF, LAND
+  flown as :mod:`skyrisk.flightplan.formats.mission` says (which commands are points; TAKEOFF, LAND
   and RETURN_TO_LAUNCH, which ends at home; what is skipped — listed in the warnings with its
   index — and what is refused; DO_JUMP, whose param1 is the ``doJumpId`` jumped to, with
   ``unroll_jumps=`` / ``--unroll-jumps``).
@@ -27,7 +27,7 @@ Reading
 * **Speeds.** Until a DO_CHANGE_SPEED the plan flies ``mission.hoverSpeed`` when
   ``mission.vehicleType`` is a multirotor (MAV_TYPE 2, 13, 14, 15) and ``mission.cruiseSpeed``
   otherwise; the file's speed beats ``speed=`` (which is read only when the file has neither).
-* **Heights** as :mod:`~core.flightplan.formats.mission` says: with ``terrain=`` through the DEM,
+* **Heights** as :mod:`~skyrisk.flightplan.formats.mission` says: with ``terrain=`` through the DEM,
   else flat ground at the home elevation (``plannedHomePosition[2]`` or ``home_elevation=``),
   stated in a warning and in ``height_conversion``.
 * **geoFence** (version 2): each polygon (``polygon: [[lat, lon], ...]``) and circle
@@ -44,15 +44,15 @@ Reading
 Writing
 -------
 A ``.plan`` QGroundControl opens: ``plannedHomePosition`` at the plan's take-off with the elevation
-of :func:`~core.flightplan.formats.mission.mission_items` (``home_elevation=``, else the DEM's at
+of :func:`~skyrisk.flightplan.formats.mission.mission_items` (``home_elevation=``, else the DEM's at
 home, else 0 m), ``firmwareType`` 3 (ArduPilot, which flies frame 10), ``vehicleType`` from
-``vehicle_type=`` or the plan's vehicle (:func:`~core.flightplan.formats.mission.mav_type`,
+``vehicle_type=`` or the plan's vehicle (:func:`~skyrisk.flightplan.formats.mission.mav_type`,
 default quadrotor), ``hoverSpeed`` and ``cruiseSpeed`` both the first segment's speed; items
 TAKEOFF, WAYPOINTs, DO_CHANGE_SPEED wherever the speed changes and LAND when the plan ends on the
 ground, in frame 3 (``AltitudeMode`` 1, relative to home) or 10 (``AltitudeMode`` 4, above terrain,
 with ``terrain=``); empty geofence and rally points. **Lost:** the plan's name and its vehicle
 beyond a MAV_TYPE, and times (a timed plan is refused: write it untimed). Refused as
-:func:`~core.flightplan.formats.mission.mission_items` says. Writing then reading gives back the
+:func:`~skyrisk.flightplan.formats.mission.mission_items` says. Writing then reading gives back the
 plan exactly (JSON keeps every float).
 """
 
@@ -63,8 +63,8 @@ import math
 
 import numpy as np
 
-from core.flightplan.formats import mission as rules
-from core.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions, heights_above_ground
+from skyrisk.flightplan.formats import mission as rules
+from skyrisk.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions, heights_above_ground
 
 __all__ = ["ALTITUDE_MODES", "CIRCLE_VERTICES"]
 
@@ -180,7 +180,7 @@ def _items(mission, where: str):
 def _circle(lat: float, lon: float, radius: float):
     from shapely.geometry import Polygon
 
-    from core.crs import geod
+    from skyrisk.crs import geod
 
     az = np.linspace(0.0, 360.0, CIRCLE_VERTICES, endpoint=False)
     lons, lats, _ = geod().fwd(np.full(az.size, lon), np.full(az.size, lat), az, np.full(az.size, radius))

@@ -13,7 +13,7 @@ Reading
 * **Row 0 is home**, not a mission item: its latitude and longitude are where the plan starts, on
   the ground, and its altitude is the home's elevation above mean sea level (ArduPilot's home is
   always absolute, whatever the row's frame). A home at latitude and longitude 0 is refused.
-* Rows 1.. are flown as :mod:`core.flightplan.formats.mission` says: which commands are points,
+* Rows 1.. are flown as :mod:`skyrisk.flightplan.formats.mission` says: which commands are points,
   TAKEOFF, LAND and RETURN_TO_LAUNCH, what is skipped (listed in the warnings with its row) and
   refused, DO_JUMP (``unroll_jumps=`` / ``--unroll-jumps``), heights by frame (0/5 AMSL, 3/6
   relative to home, 10/11 above ground; with ``terrain=`` through the DEM, else flat ground at the
@@ -28,13 +28,13 @@ Reading
 Writing
 -------
 Row 0 is home at the plan's take-off with the elevation of
-:func:`~core.flightplan.formats.mission.mission_items` (``home_elevation=``, else the DEM's at
+:func:`~skyrisk.flightplan.formats.mission.mission_items` (``home_elevation=``, else the DEM's at
 home, else 0 m); row 1 a DO_CHANGE_SPEED to the first segment's speed (so the file reads back
 without ``--speed``); then TAKEOFF, WAYPOINTs, DO_CHANGE_SPEED wherever the speed changes, and LAND
 when the plan ends on the ground — frame 3 (relative to home) or 10 (above terrain, with
 ``terrain=``). Latitudes and longitudes are written with 9 decimals, heights and speeds with 6.
 **Lost:** the plan's name and vehicle, and its times (a timed plan is refused: write it untimed).
-Refused as :func:`~core.flightplan.formats.mission.mission_items` says. Writing then reading gives
+Refused as :func:`~skyrisk.flightplan.formats.mission.mission_items` says. Writing then reading gives
 back the plan (positions within 1e-7°, heights within 1 cm, speeds within 1 mm/s).
 """
 
@@ -42,8 +42,8 @@ from __future__ import annotations
 
 import math
 
-from core.flightplan.formats import mission as rules
-from core.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions
+from skyrisk.flightplan.formats import mission as rules
+from skyrisk.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions
 
 __all__ = ["COLUMNS", "HEADER"]
 

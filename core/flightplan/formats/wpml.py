@@ -1,4 +1,4 @@
-"""DJI WPML missions (DJI Pilot 2, FlightHub 2, Cloud API waylines) as format ``wpml`` of :mod:`core.flightplan.formats`.
+"""DJI WPML missions (DJI Pilot 2, FlightHub 2, Cloud API waylines) as format ``wpml`` of :mod:`skyrisk.flightplan.formats`.
 
 A WPML mission is a ``.kmz`` (zip) holding ``wpmz/template.kml`` (the planner's template) and
 ``wpmz/waylines.wpml`` (the file the aircraft executes), both KML 2.2 documents extended with
@@ -26,7 +26,7 @@ waylines.wpml gives each point ``wpml:executeHeight`` [m] in the Folder's ``wpml
 read):
 
 * ``relativeToStartPoint``: above the take-off point (reference ``"home"`` of
-  :func:`~core.flightplan.formats.heights_above_ground`). Without ``terrain=`` skyrisk assumes flat
+  :func:`~skyrisk.flightplan.formats.heights_above_ground`). Without ``terrain=`` skyrisk assumes flat
   ground at the take-off and says so; with a DEM each point's ground comes from it, and the
   take-off's ground elevation from ``home_elevation=``, else from the DEM at
   ``wpml:takeOffRefPoint`` (``lat,lon,height``; its height, an ellipsoid height, is not used); with
@@ -85,17 +85,17 @@ import zipfile
 
 import numpy as np
 
-from core.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions, heights_above_ground
-from core.flightplan.formats._kmlxml import KML_NAMESPACE
-from core.flightplan.formats._kmlxml import check_count as _check_count
-from core.flightplan.formats._kmlxml import float_text as _fmt
-from core.flightplan.formats._kmlxml import is_kml as _is_kml
-from core.flightplan.formats._kmlxml import number as _number
-from core.flightplan.formats._kmlxml import split_tag as _split
-from core.flightplan.formats._kmlxml import xml_root as _xml_root
-from core.flightplan.formats._kmlxml import zip_member as _zip_member
-from core.flightplan.formats._kmlxml import zip_names as _zip_names
-from core.flightplan.geojson import short_repr
+from skyrisk.flightplan.formats._common import PlanFile, PlanFileError, ReadOptions, WriteOptions, heights_above_ground
+from skyrisk.flightplan.formats._kmlxml import KML_NAMESPACE
+from skyrisk.flightplan.formats._kmlxml import check_count as _check_count
+from skyrisk.flightplan.formats._kmlxml import float_text as _fmt
+from skyrisk.flightplan.formats._kmlxml import is_kml as _is_kml
+from skyrisk.flightplan.formats._kmlxml import number as _number
+from skyrisk.flightplan.formats._kmlxml import split_tag as _split
+from skyrisk.flightplan.formats._kmlxml import xml_root as _xml_root
+from skyrisk.flightplan.formats._kmlxml import zip_member as _zip_member
+from skyrisk.flightplan.formats._kmlxml import zip_names as _zip_names
+from skyrisk.flightplan.geojson import short_repr
 
 __all__ = [
     "EXECUTE_HEIGHT_MODES",
@@ -269,7 +269,7 @@ def read(data: bytes, where: str, options: ReadOptions) -> PlanFile:
         WGS84 (ellipsoid) heights, a waypoint without a height, or heights that need terrain or
         the take-off's elevation (the message names the file, the waypoint and the field).
     """
-    from core.flightplan.plan import FlightPlan, Waypoint
+    from skyrisk.flightplan.plan import FlightPlan, Waypoint
 
     z, names = _zip_names(data, where)
     warnings = []

@@ -1,14 +1,14 @@
 """Air risk near airports and in temporary flight restrictions (Su, Xu and Inalhan [1]).
 
-One module per part: :mod:`~core.models.airspace.runways`, :mod:`~core.models.airspace.zones`,
-:mod:`~core.models.airspace.collision` (air risk near airports, [1]'s per-segment reading),
-:mod:`~core.models.airspace.tfr`, and :mod:`~core.models.airspace.strike` (this project's
-additive reading of both, the default of :func:`core.assessment.risk.assess`), and
-:mod:`~core.models.airspace.geozones` (U-space geozones from EUROCAE ED-269 / ED-318 files: which
+One module per part: :mod:`~skyrisk.models.airspace.runways`, :mod:`~skyrisk.models.airspace.zones`,
+:mod:`~skyrisk.models.airspace.collision` (air risk near airports, [1]'s per-segment reading),
+:mod:`~skyrisk.models.airspace.tfr`, and :mod:`~skyrisk.models.airspace.strike` (this project's
+additive reading of both, the default of :func:`skyrisk.assessment.risk.assess`), and
+:mod:`~skyrisk.models.airspace.geozones` (U-space geozones from EUROCAE ED-269 / ED-318 files: which
 zones a segment meets, and the no-fly polygons of those a route must avoid).
 
 Computed in metres in a projected CRS (by default the local WGS 84 UTM zone,
-:func:`core.crs.utm_epsg_for`); longitude and latitude appear only at the edges: a
+:func:`skyrisk.crs.utm_epsg_for`); longitude and latitude appear only at the edges: a
 :class:`Runway`'s ends, :meth:`AirportZones.lonlat` and
 :meth:`TemporaryFlightRestriction.from_lonlat`. The paper's print was not available: the
 readings below are this project's, from the paper's statements, and every dimension is a named
@@ -48,14 +48,14 @@ between 0.9996 and about 1.001).
 **Air risk near airports** ([1] Eq. 29–31), per flight-plan segment, as
 ``R = P_crash · P_impact · P_fatality`` (:func:`air_risk`):
 
-* P_crash = λ, the drone's crash rate [1/flight hour] (:mod:`core.models.vehicles`, [1] III-C-1);
+* P_crash = λ, the drone's crash rate [1/flight hour] (:mod:`skyrisk.models.vehicles`, [1] III-C-1);
 * P_impact = N_aircraft = Σ_z ρ_z · A_z [aircraft] ([1] Eq. 29–30): the expected number of
   manned aircraft inside the segment's affected area, A_z [m²] the part of the segment's
   ground-risk polygon inside zone z at the segment's altitude, ρ_z [aircraft/m²] the zone's
   aircraft density (:data:`AIRCRAFT_DENSITY`, assumed). Zones overlap (the circles contain
   everything else); each square metre counts once, in the first zone of
   :attr:`AirportZones.zones` (the most restrictive) that covers it at that altitude;
-* P_fatality = P(E, c) of [1] Eq. 3 (:func:`core.models.fatality.fatality_probability`) with the
+* P_fatality = P(E, c) of [1] Eq. 3 (:func:`skyrisk.models.fatality.fatality_probability`) with the
   shelter factor c = 0.5 of an aircraft's occupants and the collision energy of [1] Eq. 31,
   ``E = ½·m_drone·v_rel²``, v_rel the closing speed, ``v_drone + v_aircraft`` head-on
   (:func:`closing_speed`);
@@ -87,30 +87,30 @@ References
    category C 121–140 kt.
 """
 
-from core._exports import attach
+from skyrisk._exports import attach
 
 __getattr__, __dir__, __all__ = attach(__name__, {
-    "core.models.airspace.runways": (
+    "skyrisk.models.airspace.runways": (
         "FOOT", "Runway", "runways_for",
     ),
-    "core.models.airspace.zones": (
+    "skyrisk.models.airspace.zones": (
         "NAUTICAL_MILE", "AIRPORT_ZONE_DIMENSIONS", "Zone", "AirportZones", "segment_rectangle",
         "runway_zones", "airport_zones", "segment_zone_overlap",
     ),
-    "core.models.airspace.collision": (
+    "skyrisk.models.airspace.collision": (
         "AIRCRAFT_DENSITY", "AIR_RISK_DEFAULTS", "closing_speed", "collision_energy", "AirRisk", "air_risk",
         "zone_pieces", "aircraft_densities",
     ),
-    "core.models.airspace.geozones": (
+    "skyrisk.models.airspace.geozones": (
         "RESTRICTIONS", "VERTICAL_REFERENCES", "WEEKDAYS", "CEILING_SENTINEL", "CIRCLE_VERTICES",
         "MAX_CIRCLE_RADIUS_M", "DEFAULT_MAX_BYTES", "DailyPeriod", "Applicability", "GeoZone", "GeoZones", "ZonesMet",
         "read_geozones", "geodesic_circle", "zones_met", "segment_geozones", "no_fly_polygons", "avoided_restrictions",
     ),
-    "core.models.airspace.strike": (
+    "skyrisk.models.airspace.strike": (
         "AIRCRAFT_DIMENSIONS", "aircraft_exposed_area", "strike_risk_per_flight", "AirStrike", "air_strike_risk",
         "tfr_density",
     ),
-    "core.models.airspace.tfr": (
+    "skyrisk.models.airspace.tfr": (
         "circle_overlap_area", "TemporaryFlightRestriction", "tfr_for_emergency", "TFRRisk", "tfr_risk",
     ),
 })

@@ -9,7 +9,7 @@ import numpy as np
 from shapely.geometry import MultiPolygon, Polygon
 from shapely.geometry.base import BaseGeometry
 
-from core.validate import finite_scalar, nonnegative_scalar
+from skyrisk.validate import finite_scalar, nonnegative_scalar
 
 __all__ = []
 

@@ -9,11 +9,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.models.airspace._checks import checked_altitude, checked_area_geometry
-from core.models.airspace.zones import AirportZones, Zone
-from core.models.fatality import fatality_probability
-from core.models.vehicles import Vehicle, as_vehicle
-from core.validate import nonnegative_scalar
+from skyrisk.models.airspace._checks import checked_altitude, checked_area_geometry
+from skyrisk.models.airspace.zones import AirportZones, Zone
+from skyrisk.models.fatality import fatality_probability
+from skyrisk.models.vehicles import Vehicle, as_vehicle
+from skyrisk.validate import nonnegative_scalar
 
 __all__ = [
     "AIRCRAFT_DENSITY", "AIR_RISK_DEFAULTS", "closing_speed", "collision_energy", "AirRisk", "air_risk", "zone_pieces",
@@ -280,7 +280,7 @@ def air_risk(
     ----------
     segment_polygon : shapely Polygon or MultiPolygon
         The segment's ground-risk area [m] in the zones' CRS (e.g. :func:`segment_rectangle`
-        with the impact radius of :func:`core.models.impact.impact_radius`).
+        with the impact radius of :func:`skyrisk.models.impact.impact_radius`).
     altitude : float
         Segment altitude above ground [m], ≥ 0.
     zones : AirportZones, Zone or sequence of them

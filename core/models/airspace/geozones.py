@@ -64,7 +64,7 @@ the zone's identifier, its index in ``features`` and the field.
   self-intersecting (invalid) polygon, one of zero area or one spanning more than 180° of
   longitude (across the antimeridian) is refused.
 * Circles become polygons of :data:`CIRCLE_VERTICES` vertices by :func:`geodesic_circle`: a
-  buffer in the local UTM zone (:func:`core.crs.utm_epsg_for`), back to lon/lat, each vertex
+  buffer in the local UTM zone (:func:`skyrisk.crs.utm_epsg_for`), back to lon/lat, each vertex
   then moved along its geodesic from the centre so that its distance is exact. The polygon
   circumscribes the circle (its edges touch the circle), so it contains the zone (up to the
   sag of its straight lon/lat edges against geodesics: below 1 mm for radii up to 5 km, 6 cm at
@@ -104,7 +104,7 @@ A zone volume applies to a segment when all three hold:
    then transformed there, vertex by vertex, edges straight in that CRS).
 2. **Vertically**, the segment's height band [low, high] above ground meets the zone's band
    [floor, ceiling] converted to metres above ground: closed ranges (a drone exactly at a limit
-   is inside, the conservative reading of :mod:`core.models.airspace.zones`), so
+   is inside, the conservative reading of :mod:`skyrisk.models.airspace.zones`), so
    ``low <= ceiling and high >= floor``. AGL limits are taken as they are; an AMSL limit is the
    limit minus the ground elevation [m AMSL] under the segment (``ground_elevation``). Without
    a ground elevation the ground is assumed flat at 0 m AMSL (an AMSL limit is then read as
@@ -119,9 +119,9 @@ A zone volume applies to a segment when all three hold:
 
 For a plan (:func:`segment_geozones`), segment k spans ``departure + (t_k − t_0)`` to
 ``departure + (t_{k+1} − t_0)``, t the plan's times (or the cumulative durations of an untimed
-plan, :meth:`core.flightplan.plan.FlightPlan.segments`) and t_0 the take-off time; its band is
+plan, :meth:`skyrisk.flightplan.plan.FlightPlan.segments`) and t_0 the take-off time; its band is
 the lower and higher of its two ends' altitudes; its projection is the straight line between its
-ends in the plan's metric CRS (:meth:`~core.flightplan.plan.FlightPlan.to_metric`, by default
+ends in the plan's metric CRS (:meth:`~skyrisk.flightplan.plan.FlightPlan.to_metric`, by default
 the take-off's UTM zone). A plan whose clock is Unix time is placed in time by
 ``departure=datetime.fromtimestamp(plan.takeoff.time, timezone.utc)``.
 
@@ -158,9 +158,9 @@ import shapely
 from shapely.geometry import MultiPolygon, Point, Polygon, box
 from shapely.geometry.base import BaseGeometry
 
-from core.crs import check_metric_crs, geod, transformer, utm_epsg_for
-from core.models.airspace.runways import FOOT
-from core.validate import choice, finite_scalar
+from skyrisk.crs import check_metric_crs, geod, transformer, utm_epsg_for
+from skyrisk.models.airspace.runways import FOOT
+from skyrisk.validate import choice, finite_scalar
 
 __all__ = [
     "RESTRICTIONS",
@@ -577,7 +577,7 @@ def _restriction_set(name: str, restrictions) -> frozenset:
 def geodesic_circle(lon: float, lat: float, radius_m: float, vertices: int = CIRCLE_VERTICES) -> Polygon:
     """The polygon in lon/lat that circumscribes the geodesic circle of ``radius_m`` about (lon, lat).
 
-    A buffer in the local UTM zone (:func:`core.crs.utm_epsg_for`) of radius
+    A buffer in the local UTM zone (:func:`skyrisk.crs.utm_epsg_for`) of radius
     ``radius_m / cos(π/n)``, transformed back to lon/lat, each vertex then moved along the geodesic
     from the centre through it to that geodesic distance (WGS 84) exactly (the UTM metre is not a
     ground metre: the scale is 0.9996 to about 1.001). Its edges touch the circle from outside:
@@ -1268,7 +1268,7 @@ def segment_geozones(plan, zones, departure=None, *, ground_elevation=None, epsg
 
     Parameters
     ----------
-    plan : core.flightplan.FlightPlan
+    plan : skyrisk.flightplan.FlightPlan
         In lon/lat, heights above ground.
     zones : GeoZones or iterable of GeoZone
     departure : datetime, optional
@@ -1280,7 +1280,7 @@ def segment_geozones(plan, zones, departure=None, *, ground_elevation=None, epsg
         ground at 0 m AMSL for AMSL limits (each result says when it mattered).
     epsg : int, optional
         Metric CRS in which the segments are straight lines; default the take-off's UTM zone
-        (:meth:`~core.flightplan.plan.FlightPlan.to_metric`).
+        (:meth:`~skyrisk.flightplan.plan.FlightPlan.to_metric`).
 
     Returns
     -------
@@ -1291,7 +1291,7 @@ def segment_geozones(plan, zones, departure=None, *, ground_elevation=None, epsg
     ------
     ValueError
         On a naive ``departure``, a ground elevation of the wrong length, or as
-        :meth:`~core.flightplan.plan.FlightPlan.to_metric` and :meth:`GeoZones.in_crs`.
+        :meth:`~skyrisk.flightplan.plan.FlightPlan.to_metric` and :meth:`GeoZones.in_crs`.
     """
     zones = _as_geozones(zones)
     if departure is not None:

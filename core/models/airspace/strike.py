@@ -1,8 +1,8 @@
 """Air risk that adds up along a plan: a crashing drone striking a manned aircraft below it.
 
 This project's default reading of Su et al. [1] Eq. 29–32 (``air_model="skyrisk"``); the paper's
-per-segment reading stays in :func:`core.models.airspace.collision.air_risk` and
-:func:`core.models.airspace.tfr.tfr_risk` (``air_model="su2022"``).
+per-segment reading stays in :func:`skyrisk.models.airspace.collision.air_risk` and
+:func:`skyrisk.models.airspace.tfr.tfr_risk` (``air_model="su2022"``).
 
 Why another reading
 -------------------
@@ -28,17 +28,17 @@ aircraft as the target:
   counted once, for as long as the drone threatens it, so the sum over any partition of the
   path is the same (:func:`strike_risk_per_flight`);
 * A_exp,aircraft: the exposed-area form of a person's and a car's ([2],
-  :func:`core.models.ground_risk.exposed_area`) with the aircraft as the target
+  :func:`skyrisk.models.ground_risk.exposed_area`) with the aircraft as the target
   (:data:`AIRCRAFT_DIMENSIONS`) and the impact angle taken *in the aircraft's frame*:
   ``tan γ = v_z / v_closing``, v_closing the closing speed of [1] Eq. 31
-  (:func:`core.models.airspace.collision.closing_speed`, head-on by default). A fast aircraft
+  (:func:`skyrisk.models.airspace.collision.closing_speed`, head-on by default). A fast aircraft
   sweeps a long strip under a falling drone: that is where its speed enters;
 * P_fatality = P(E, c) of [1] Eq. 3 with ``E = ½·m·v_closing²`` ([1] Eq. 31) and c = 0.5, times
-  the occupants per aircraft, as in :func:`core.models.airspace.collision.air_risk`.
+  the occupants per aircraft, as in :func:`skyrisk.models.airspace.collision.air_risk`.
 
 A temporary flight restriction is an airport zone holding one aircraft anywhere in its circle:
 ``ρ = 1/(π·r_TFR²)`` (:func:`tfr_density`), the uniform reading that
-:func:`core.models.airspace.tfr.tfr_risk` uses for C_linear.
+:func:`skyrisk.models.airspace.tfr.tfr_risk` uses for C_linear.
 
 References
 ----------
@@ -55,10 +55,10 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from core.models.airspace.collision import AIR_RISK_DEFAULTS, aircraft_densities, closing_speed, composition
-from core.models.ground_risk import exposed_area
-from core.models.vehicles import as_vehicle
-from core.validate import nonnegative_scalar
+from skyrisk.models.airspace.collision import AIR_RISK_DEFAULTS, aircraft_densities, closing_speed, composition
+from skyrisk.models.ground_risk import exposed_area
+from skyrisk.models.vehicles import as_vehicle
+from skyrisk.validate import nonnegative_scalar
 
 __all__ = [
     "AIRCRAFT_DIMENSIONS",
@@ -92,7 +92,7 @@ def _dimensions(dimensions) -> tuple[float, float]:
 def aircraft_exposed_area(vehicle_radius, closing_speed_m_s, vertical_speed_m_s, dimensions=None) -> float:
     """Exposed area of a manned aircraft to one falling drone, A_exp,aircraft [m²].
 
-    ``π(r_a + r_v)² + 2(r_a + r_v)·h_a / tan γ`` (:func:`core.models.ground_risk.exposed_area`)
+    ``π(r_a + r_v)² + 2(r_a + r_v)·h_a / tan γ`` (:func:`skyrisk.models.ground_risk.exposed_area`)
     with ``tan γ = v_z / v_closing``: the drone's descent seen from the aircraft.
 
     Parameters
@@ -210,9 +210,9 @@ def air_strike_risk(
         The drone (mass, size, crash rate).
     vertical_speed_m_s : float
         The drone's descent speed after a failure [m/s], > 0
-        (:attr:`core.models.ground_risk.GroundRiskParameters.vertical_speed_m_s`).
+        (:attr:`skyrisk.models.ground_risk.GroundRiskParameters.vertical_speed_m_s`).
     aircraft_density : mapping, optional
-        ρ [aircraft/m²] by zone name over :data:`core.models.airspace.collision.AIRCRAFT_DENSITY`.
+        ρ [aircraft/m²] by zone name over :data:`skyrisk.models.airspace.collision.AIRCRAFT_DENSITY`.
     aircraft_speed : float, default 72
         [m/s], ≥ 0.
     drone_speed : float, optional
@@ -287,5 +287,5 @@ def strike_constants(
 def tfr_density(tfr) -> float:
     """ρ of a TFR's emergency aircraft, ``1/(π·r_TFR²)`` [aircraft/m²]: one aircraft, anywhere in
     its circle with uniform probability ([1] Eq. 32's C_linear in the reading of
-    :func:`core.models.airspace.tfr.tfr_risk`)."""
+    :func:`skyrisk.models.airspace.tfr.tfr_risk`)."""
     return 1.0 / (math.pi * tfr.radius_m**2)

@@ -11,12 +11,12 @@ import numpy as np
 from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
-from core.crs import check_metric_crs, transformer, utm_epsg_for
-from core.models.airspace._checks import checked_altitude, checked_altitude_range, checked_area_geometry, checked_lonlat
-from core.models.airspace.collision import AIR_RISK_DEFAULTS, composition, nonnegative_array
-from core.models.airspace.zones import Zone
-from core.models.vehicles import Vehicle, as_vehicle
-from core.validate import finite_scalar, nonnegative_scalar, positive_scalar
+from skyrisk.crs import check_metric_crs, transformer, utm_epsg_for
+from skyrisk.models.airspace._checks import checked_altitude, checked_altitude_range, checked_area_geometry, checked_lonlat
+from skyrisk.models.airspace.collision import AIR_RISK_DEFAULTS, composition, nonnegative_array
+from skyrisk.models.airspace.zones import Zone
+from skyrisk.models.vehicles import Vehicle, as_vehicle
+from skyrisk.validate import finite_scalar, nonnegative_scalar, positive_scalar
 
 __all__ = ["circle_overlap_area", "TemporaryFlightRestriction", "tfr_for_emergency", "TFRRisk", "tfr_risk"]
 
@@ -159,7 +159,7 @@ def tfr_for_emergency(
     """The TFR around an aircraft in an emergency at (x, y), altitude H ([1] Eq. 32).
 
     Radius: where it can come down, its threat distance plus wind drift
-    (:func:`core.models.impact.impact_radius`, rule ``"descent"``: ballistic fall or glide by kind).
+    (:func:`skyrisk.models.impact.impact_radius`, rule ``"descent"``: ballistic fall or glide by kind).
     Altitudes: from the ground to H (it descends from H). Speed: its cruise speed.
 
     Parameters
@@ -179,7 +179,7 @@ def tfr_for_emergency(
     -------
     TemporaryFlightRestriction
     """
-    from core.models.impact import impact_radius
+    from skyrisk.models.impact import impact_radius
 
     v = as_vehicle(aircraft)
     h = v.altitude if altitude is None else positive_scalar("altitude", altitude, "m")

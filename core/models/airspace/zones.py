@@ -1,5 +1,5 @@
 """Airport zones around runways: restricted, altitude (60 m, 150 m) and warning zones (this project's
-reading of Su et al. 2022, see :mod:`core.models.airspace`).
+reading of Su et al. 2022, see :mod:`skyrisk.models.airspace`).
 """
 
 from __future__ import annotations
@@ -12,11 +12,11 @@ import shapely
 from shapely.geometry import MultiPolygon, Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
-from core.crs import check_metric_crs, transformer, utm_epsg_for
-from core.geometry.rectangle import rectangle_corners
-from core.models.airspace._checks import checked_altitude, checked_altitude_range, checked_area_geometry, checked_point
-from core.models.airspace.runways import Runway, runways_for
-from core.validate import finite_scalar, nonnegative_scalar, positive_scalar
+from skyrisk.crs import check_metric_crs, transformer, utm_epsg_for
+from skyrisk.geometry.rectangle import rectangle_corners
+from skyrisk.models.airspace._checks import checked_altitude, checked_altitude_range, checked_area_geometry, checked_point
+from skyrisk.models.airspace.runways import Runway, runways_for
+from skyrisk.validate import finite_scalar, nonnegative_scalar, positive_scalar
 
 __all__ = [
     "NAUTICAL_MILE",
@@ -189,14 +189,14 @@ class AirportZones:
 def segment_rectangle(a, b, half_width: float) -> Polygon:
     """The segment a→b's ground-risk rectangle: width 2·half_width around it, no end caps [m].
 
-    The rectangle of :func:`core.geometry.rectangle.rectangle_corners`, as a shapely polygon.
+    The rectangle of :func:`skyrisk.geometry.rectangle.rectangle_corners`, as a shapely polygon.
 
     Parameters
     ----------
     a, b : (x, y)
         The segment's ends [m], distinct.
     half_width : float
-        Impact half-width r [m], > 0 (:func:`core.models.impact.impact_radius`).
+        Impact half-width r [m], > 0 (:func:`skyrisk.models.impact.impact_radius`).
 
     Returns
     -------

@@ -1,13 +1,13 @@
-"""Readers: population files → :class:`core.population.grid.PopulationGrid` in a projected metric CRS.
+"""Readers: population files → :class:`skyrisk.population.grid.PopulationGrid` in a projected metric CRS.
 
-One module per format (:mod:`~core.population.io.geotiff`, :mod:`~core.population.io.vector`,
-:mod:`~core.population.io.ssb_csv`, :mod:`~core.population.io.class_image`,
-:mod:`~core.population.io.array`) and :mod:`~core.population.io.dispatch` choosing among them.
+One module per format (:mod:`~skyrisk.population.io.geotiff`, :mod:`~skyrisk.population.io.vector`,
+:mod:`~skyrisk.population.io.ssb_csv`, :mod:`~skyrisk.population.io.class_image`,
+:mod:`~skyrisk.population.io.array`) and :mod:`~skyrisk.population.io.dispatch` choosing among them.
 
-Every loader returns people per square cell on a north-up lattice (see :mod:`core.population.grid`). Where
+Every loader returns people per square cell on a north-up lattice (see :mod:`skyrisk.population.grid`). Where
 a file has to be moved onto another lattice (a lon/lat raster, lon/lat grid cells, non-square
 pixels) each source cell's count is spread over the target cells by exact area fractions
-(:func:`core.geometry.convex.rasterise_convex_polygons`), so the total is kept to ~1e-12 relative.
+(:func:`skyrisk.geometry.convex.rasterise_convex_polygons`), so the total is kept to ~1e-12 relative.
 
 =========================  ===================================================================
 :func:`load`               picks one of the loaders below from the file's suffix and content
@@ -21,7 +21,7 @@ pixels) each source cell's count is spread over the target cells by exact area f
 Files that do not exist, cannot be parsed or are of an unknown kind raise
 :class:`GridFileError` (a :class:`ValueError`); bad contents raise :class:`ValueError` naming
 the cell, pixel or line. A cell holding more than 10 persons per m² of its area is refused by
-every reader (``core.ranges.PHYSICAL_RANGES["persons_per_area"]``); a raster band's scale,
+every reader (``skyrisk.ranges.PHYSICAL_RANGES["persons_per_area"]``); a raster band's scale,
 offset, nodata, units and pixel type are honoured or refused, and a file of several bands needs
 ``band`` (:class:`RasterBandError`); a warp onto a metric lattice is bounded by ``max_cells``
 (default :data:`MAX_WARP_CELLS`; :class:`GridSizeError` beyond). Nothing else escapes a loader, whatever the file holds: GDAL, PROJ and
@@ -29,16 +29,16 @@ Pillow failures are turned into these, and sizes are checked before anything is 
 (tests/test_fuzz.py feeds each loader 5,000 broken and extreme files).
 """
 
-from core._exports import attach
+from skyrisk._exports import attach
 
 __getattr__, __dir__, __all__ = attach(__name__, {
-    "core.population.io._common": ("GridFileError", "GridSizeError", "MAX_WARP_CELLS", "RasterBandError"),
-    "core.population.io.array": ("from_array",),
-    "core.population.io.class_image": (
+    "skyrisk.population.io._common": ("GridFileError", "GridSizeError", "MAX_WARP_CELLS", "RasterBandError"),
+    "skyrisk.population.io.array": ("from_array",),
+    "skyrisk.population.io.class_image": (
         "PAPER_DENSITY_CLASSES", "PAPER_PERSONS_PER_WEIGHT", "PAPER_PIXEL_SIZE", "load_class_image",
     ),
-    "core.population.io.dispatch": ("SUPPORTED_SUFFIXES", "grid_kind", "load",),
-    "core.population.io.geotiff": ("PERSON_UNITS", "load_geotiff",),
-    "core.population.io.ssb_csv": ("load_ssb_csv",),
-    "core.population.io.vector": ("NATIVE_GRID_CANDIDATES", "SCB_DERIVED_COLUMNS", "SCB_PERSONS_COLUMN", "load_vector_grid",),
+    "skyrisk.population.io.dispatch": ("SUPPORTED_SUFFIXES", "grid_kind", "load",),
+    "skyrisk.population.io.geotiff": ("PERSON_UNITS", "load_geotiff",),
+    "skyrisk.population.io.ssb_csv": ("load_ssb_csv",),
+    "skyrisk.population.io.vector": ("NATIVE_GRID_CANDIDATES", "SCB_DERIVED_COLUMNS", "SCB_PERSONS_COLUMN", "load_vector_grid",),
 })

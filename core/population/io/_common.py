@@ -11,11 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
-from core.crs import check_crs_scale, check_metric_crs, utm_epsg_for
-from core.geometry.convex import rasterise_convex_polygons
-from core.population.grid import PopulationGrid
-from core.ranges import PHYSICAL_RANGES
-from core.validate import positive_scalar
+from skyrisk.crs import check_crs_scale, check_metric_crs, utm_epsg_for
+from skyrisk.geometry.convex import rasterise_convex_polygons
+from skyrisk.population.grid import PopulationGrid
+from skyrisk.ranges import PHYSICAL_RANGES
+from skyrisk.validate import positive_scalar
 
 __all__ = ["GridFileError", "GridSizeError", "RasterBandError"]
 
@@ -340,7 +340,7 @@ def computable_crs(src_crs, xs, ys, name: str) -> int | None:
     """The file's EPSG code if computation can use it as it is, else None (reproject to UTM).
 
     It can when it is a projected metric CRS (not Web Mercator) that is true to scale within
-    :data:`core.crs.MAX_SCALE_ERROR` over the extent ``xs`` × ``ys``. A projected CRS that fails
+    :data:`skyrisk.crs.MAX_SCALE_ERROR` over the extent ``xs`` × ``ys``. A projected CRS that fails
     only the scale test is reprojected loudly (a warning names it); lon/lat, feet and CRSs
     without an EPSG code quietly, as before.
     """

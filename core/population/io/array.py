@@ -3,14 +3,14 @@
 
 from __future__ import annotations
 
-from core.population.grid import PopulationGrid
-from core.population.io._common import check_persons_per_area
+from skyrisk.population.grid import PopulationGrid
+from skyrisk.population.io._common import check_persons_per_area
 
 __all__ = ["from_array"]
 
 
 def from_array(people, x0: float, y0: float, cell_size: float, crs) -> PopulationGrid:
-    """A :class:`~core.population.grid.PopulationGrid` from an array of counts and its georeference.
+    """A :class:`~skyrisk.population.grid.PopulationGrid` from an array of counts and its georeference.
 
     Parameters
     ----------
@@ -26,8 +26,8 @@ def from_array(people, x0: float, y0: float, cell_size: float, crs) -> Populatio
     Raises
     ------
     ValueError
-        As :class:`~core.population.grid.PopulationGrid`, and on a cell holding more than 10
-        persons per m² of its area (``core.ranges.PHYSICAL_RANGES["persons_per_area"]``): what a
+        As :class:`~skyrisk.population.grid.PopulationGrid`, and on a cell holding more than 10
+        persons per m² of its area (``skyrisk.ranges.PHYSICAL_RANGES["persons_per_area"]``): what a
         reader refuses in a file is refused in an array too. (A PopulationGrid made directly
         takes any finite count ≥ 0, e.g. abstract test grids of 1 m cells.)
     """

@@ -9,10 +9,10 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from core.crs import check_metric_crs
-from core.population.grid import PopulationGrid
-from core.population.io._common import MAX_IMAGE_PIXELS, GridFileError, check_persons_per_area, existing_file
-from core.validate import finite_scalar, positive_scalar
+from skyrisk.crs import check_metric_crs
+from skyrisk.population.grid import PopulationGrid
+from skyrisk.population.io._common import MAX_IMAGE_PIXELS, GridFileError, check_persons_per_area, existing_file
+from skyrisk.validate import finite_scalar, positive_scalar
 
 __all__ = ["PAPER_DENSITY_CLASSES", "PAPER_PERSONS_PER_WEIGHT", "PAPER_PIXEL_SIZE", "load_class_image"]
 
@@ -123,7 +123,7 @@ def load_class_image(
         included), or has several frames.
     ValueError
         On a bad table, size, factor, origin or CRS, an image of more than 5·10⁷ pixels, a
-        pixel of more than 10 persons per m² (``core.ranges.PHYSICAL_RANGES["persons_per_area"]``), or on
+        pixel of more than 10 persons per m² (``skyrisk.ranges.PHYSICAL_RANGES["persons_per_area"]``), or on
         colours missing from the table: the message lists each missing colour with its pixel
         count.
     """

@@ -6,12 +6,12 @@ from __future__ import annotations
 import inspect
 from pathlib import Path
 
-from core.population.grid import PopulationGrid
-from core.population.io._common import GridFileError, existing_file
-from core.population.io.class_image import load_class_image
-from core.population.io.geotiff import load_geotiff
-from core.population.io.ssb_csv import SSB_HEADER, load_ssb_csv
-from core.population.io.vector import load_vector_grid
+from skyrisk.population.grid import PopulationGrid
+from skyrisk.population.io._common import GridFileError, existing_file
+from skyrisk.population.io.class_image import load_class_image
+from skyrisk.population.io.geotiff import load_geotiff
+from skyrisk.population.io.ssb_csv import SSB_HEADER, load_ssb_csv
+from skyrisk.population.io.vector import load_vector_grid
 
 __all__ = ["SUPPORTED_SUFFIXES", "grid_kind", "load"]
 

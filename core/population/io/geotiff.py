@@ -14,9 +14,9 @@ import math
 
 import numpy as np
 
-from core.crs import transformer
-from core.population.grid import PopulationGrid
-from core.population.io._common import (
+from skyrisk.crs import transformer
+from skyrisk.population.grid import PopulationGrid
+from skyrisk.population.io._common import (
     MAX_CELL_SIZE,
     MAX_TARGET_CELLS,
     MIN_CELL_SIZE,
@@ -32,7 +32,7 @@ from core.population.io._common import (
     local_utm,
     max_cells_or_default,
 )
-from core.validate import positive_scalar
+from skyrisk.validate import positive_scalar
 
 __all__ = ["PERSON_UNITS", "load_geotiff"]
 
@@ -173,7 +173,7 @@ def load_geotiff(path, band: int | None = None, cell_size: float | None = None, 
         the pixel size keeps them as they are.
     max_cells : int, optional
         Largest number of source pixels plus target cells a warp or resample may hold [cells];
-        default :data:`core.population.io.MAX_WARP_CELLS` (2·10⁷, ≈ 1–5 GiB of working
+        default :data:`skyrisk.population.io.MAX_WARP_CELLS` (2·10⁷, ≈ 1–5 GiB of working
         memory). Raise it to warp a larger raster on a machine with the memory for it.
 
     Returns
@@ -200,13 +200,13 @@ def load_geotiff(path, band: int | None = None, cell_size: float | None = None, 
         target cells, pixel corners without finite coordinates or more than 10⁹ m from the CRS's
         origin, a CRS that cannot be transformed to lon/lat, a pixel that is not nodata yet
         negative, NaN or infinite, or a pixel holding more than 10 persons per m² of its area
-        (``core.ranges.PHYSICAL_RANGES["persons_per_area"]``). Nodata pixels (also a NaN nodata
+        (``skyrisk.ranges.PHYSICAL_RANGES["persons_per_area"]``). Nodata pixels (also a NaN nodata
         value) count as 0 persons.
 
     Notes
     -----
     A raster in Web Mercator (EPSG:3857), or in a projected CRS whose scale strays from 1 by
-    more than :data:`core.crs.MAX_SCALE_ERROR` over the raster, is not used as it is: it is
+    more than :data:`skyrisk.crs.MAX_SCALE_ERROR` over the raster, is not used as it is: it is
     warped onto the local UTM zone like a lon/lat raster, with a logged warning.
     """
     import pyproj

@@ -8,10 +8,10 @@ import re
 
 import numpy as np
 
-from core.population.grid import PopulationGrid
-from core.population.io._common import MAX_TARGET_CELLS, GridFileError, existing_file
-from core.ranges import PHYSICAL_RANGES
-from core.validate import positive_scalar
+from skyrisk.population.grid import PopulationGrid
+from skyrisk.population.io._common import MAX_TARGET_CELLS, GridFileError, existing_file
+from skyrisk.ranges import PHYSICAL_RANGES
+from skyrisk.validate import positive_scalar
 
 __all__ = ["load_ssb_csv"]
 
@@ -55,7 +55,7 @@ def load_ssb_csv(path, cell_size: float = 100.0) -> PopulationGrid:
         If ``cell_size`` is not > 0 or differs from the header, a line cannot be parsed as
         ``<id> <count>`` (an id of 1 to 15 ASCII digits, a decimal count: no ``nan``, ``inf``,
         underscores or other scripts' digits), a count is negative or beyond the float range or
-        more than 10 persons per m² of the cell (``core.ranges.PHYSICAL_RANGES["persons_per_area"]``), a
+        more than 10 persons per m² of the cell (``skyrisk.ranges.PHYSICAL_RANGES["persons_per_area"]``), a
         corner is not on the δ lattice, an id occurs twice (line numbers are given), the cells
         span more than 2·10⁸ lattice cells, or there are no cells.
     """

@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from core.crs import check_crs_scale, check_metric_crs, transformer
-from core.population.grid import PopulationGrid
-from core.population.io._common import (
+from skyrisk.crs import check_crs_scale, check_metric_crs, transformer
+from skyrisk.population.grid import PopulationGrid
+from skyrisk.population.io._common import (
     MAX_COORDINATE,
     MAX_TARGET_CELLS,
     MIN_PERSONS,
@@ -28,7 +28,7 @@ from core.population.io._common import (
     local_utm,
     max_cells_or_default,
 )
-from core.validate import finite_scalar, positive_scalar
+from skyrisk.validate import finite_scalar, positive_scalar
 
 __all__ = ["NATIVE_GRID_CANDIDATES", "SCB_DERIVED_COLUMNS", "SCB_PERSONS_COLUMN", "load_vector_grid"]
 
@@ -385,7 +385,7 @@ def load_vector_grid(
         Layer of a multi-layer file (GeoPackage); default the first.
     max_cells : int, optional
         Largest number of source plus target cells the warp of step 3 may hold [cells]; default
-        :data:`core.population.io.MAX_WARP_CELLS` (2·10⁷). Cells on a native lattice
+        :data:`skyrisk.population.io.MAX_WARP_CELLS` (2·10⁷). Cells on a native lattice
         are not warped and not bounded by it.
 
     Returns
@@ -402,9 +402,9 @@ def load_vector_grid(
         If the file has no features or no CRS, ``column`` is not a string naming a column (the
         available columns are listed; in an SCB grid anything but ``B``), a count is not a
         number, negative or NaN (the feature is named), a cell holds more than 10 persons per
-        m² of its area (``core.ranges.PHYSICAL_RANGES["persons_per_area"]``), the column holds
+        m² of its area (``skyrisk.ranges.PHYSICAL_RANGES["persons_per_area"]``), the column holds
         less than one person in all, a warp would hold more than ``max_cells`` cells
-        (:class:`~core.population.io.GridSizeError`), a geometry is empty or not a
+        (:class:`~skyrisk.population.io.GridSizeError`), a geometry is empty or not a
         polygon, two features are the same cell, the cells lie more than 10⁹ m from the origin
         or span more than 2·10⁸ lattice cells, or the cells form no lattice (irregular,
         non-square, mixed sizes, rotated): the message gives each CRS tried and why it failed.
@@ -412,7 +412,7 @@ def load_vector_grid(
     Notes
     -----
     A file whose own CRS is Web Mercator (EPSG:3857), or a projected CRS off scale by more than
-    :data:`core.crs.MAX_SCALE_ERROR` where the cells lie, is not computed in: the candidates
+    :data:`skyrisk.crs.MAX_SCALE_ERROR` where the cells lie, is not computed in: the candidates
     and the local UTM zone are tried instead (a warning is logged), and its rectangles are
     warped onto the local UTM zone as lon/lat cells are (step 3).
     """
