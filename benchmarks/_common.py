@@ -19,7 +19,7 @@ def median_seconds(fn, repeat: int = 7, warmup: int = 1) -> float:
 
 
 def table(header: list[str], rows: list[list]) -> str:
-    """A GitHub-markdown table, so the output pastes into the README as it is."""
+    """A GitHub-markdown table, so the output pastes into docs/benchmarks.md as it is."""
     cells = [header] + [[str(c) for c in row] for row in rows]
     widths = [max(len(r[k]) for r in cells) for k in range(len(header))]
     line = lambda r: "| " + " | ".join(c.ljust(w) for c, w in zip(r, widths)) + " |"  # noqa: E731

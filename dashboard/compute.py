@@ -10,7 +10,7 @@ assessment, the replanning) by name, with keyword arguments, and get its result 
   worker has imported and warmed everything once; it forks one child per request, so every
   request starts from the warm state and many kernels' requests run side by side. A kernel of
   ``make app`` then holds only the widgets, the scenario's data and the results (about half the
-  memory of one that computes itself: the README's *Sizing a server for a class*).
+  memory of one that computes itself: docs/howto/serve-a-class.md).
 
 :func:`default_compute` chooses: the worker named by the ``SKYRISK_WORKER`` variable (the socket's
 path, which ``make app`` sets), else the kernel itself.

@@ -45,7 +45,7 @@ def wait_until(predicate, timeout: float, what: str, server: MakeAppServer) -> N
 
 def test_closing_the_page_shuts_its_kernel_down(server, page):
     # First in the module: the pooled kernel has just run the notebook, so the culler cannot take
-    # it between the page's request and its first widget message (see the README, "kernels").
+    # it between the page's request and its first widget message (docs/howto/serve-a-class.md).
     page.goto(server.url, timeout=TIMEOUT)
     page.locator(".skyrisk-map .leaflet-container").wait_for(timeout=TIMEOUT)
     kernel_id = page_kernel_id(page)

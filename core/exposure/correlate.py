@@ -29,7 +29,7 @@ __all__ = ["Correlator", "DIRECT_TAPS", "direct_correlation"]
 DIRECT_TAPS = 48
 """Kernels with at most this many taps are summed directly: below it the direct sum (one
 multiply-add per tap and cell) beats the four FFTs of a padded raster (the crossover was measured
-with benchmarks/pareto.py --weights-only; the README gives the figures)."""
+with benchmarks/pareto.py --weights-only; docs/benchmarks.md gives the figures)."""
 
 
 @numba.njit(cache=True, parallel=True)

@@ -69,7 +69,7 @@ tests (each bounded: a few hinted capsules, ≤ 44 along the path, ≤ ~320 of a
 among the pieces left near ∂U (within a bucket, by a sweep over their x-ranges), then
 O(pieces over the slab) per slab and O(1) per cell touched and per crossing of a boundary curve
 with a row line. Cells in the gaps of a column cost nothing (measured times: benchmarks/exposure.py
-and the README; the hardest case found is 100,000 fixes 1 cm apart along one line). Memory is O(m + cells reported): the
+and docs/benchmarks.md; the hardest case found is 100,000 fixes 1 cm apart along one line). Memory is O(m + cells reported): the
 bucket side doubles until buckets and incidences fit in 32·m plus twice the output estimate.
 The pairing is quadratic only in the pieces of one bucket that overlap in x and both stay near
 ∂U, e.g. a track that crosses itself at one place thousands of times.

@@ -480,7 +480,7 @@ def jarus_critical_area(
         lethal = -1 if lethal_kinetic_energy is None else positive_scalar("lethal_kinetic_energy", lethal_kinetic_energy, "J")
         with warnings.catch_warnings():
             # casex warns below 1 kg and 0.1 m ("not designed for"); the numbers are kept as
-            # casex computes them and the range is documented in the README.
+            # casex computes them and the range is documented in docs/theory.md.
             warnings.filterwarnings("ignore", message="This package is not designed", category=UserWarning)
             aircraft = casex.AircraftSpecs(casex.enums.AircraftType.GENERIC, w, m)
         aircraft.set_friction_coefficient(mu)
