@@ -20,12 +20,15 @@ the grid's CRS with pyproj. Clicking the map appends a vertex while "click adds 
 ``skyrisk-clear-path``, the vertex count ``skyrisk-path-count``.
 
 Segment risk. The "segment risk" ``LayerGroup`` (:attr:`MapView.risk_layer`) draws
-:attr:`AppState.risk_table`: one LineString per segment coloured by log10 of its
-``total_per_fh`` (:mod:`skyrisk.dashboard._risk_style`; SVG class ``skyrisk-risk-segment``), and under
-each segment over the threshold a thicker red outline (``skyrisk-risk-over``). ipyleaflet 0.20's
-``Polyline`` has no ``className`` option, so both are ``GeoJSON`` layers with one styled
-feature per segment (fewer widgets, too). The replanned route (:attr:`AppState.replan_result`)
-is a dashed orange line, ``path.skyrisk-replanned-route``; the legend ``.skyrisk-risk-legend``.
+:attr:`AppState.risk_table`: one wide band per segment coloured by log10 of its ``total_per_fh``
+(:mod:`skyrisk.dashboard._risk_style`: grey up to the threshold, warm above; SVG class
+``skyrisk-risk-segment``), and under each segment over the threshold a wider vermillion halo
+(``skyrisk-risk-over``). The bands lie in their own pane (:data:`RISK_PANE`) under the path and
+the routes, which keep their own colours (:mod:`skyrisk.dashboard.palette`: the path blue, the
+selected route black and dashed). ipyleaflet 0.20's ``Polyline`` has no ``className`` option, so
+both are ``GeoJSON`` layers with one styled feature per segment (fewer widgets, too). The
+replanned route (:attr:`AppState.replan_result`) is a dotted bluish-green line,
+``path.skyrisk-replanned-route``; the legend ``.skyrisk-risk-legend``.
 
 Geozones. The "geozones" layer (:attr:`MapView.geozones_layer`) draws the loaded U-space zones
 (:attr:`AppState.geozones`) over the map's area, at most :data:`MAX_MAP_GEOZONES` volumes, one
@@ -60,6 +63,7 @@ from ._risk_style import (
     risk_legend_html,
 )
 from .density import DENSITY_COLORMAP, density_range, png_data_url
+from .palette import AIRPORT_COLOUR, PATH_COLOUR, ROAD_COLOUR, SELECTED_COLOUR, TFR_COLOUR, ZONE_COLOURS, ZONE_OTHER_COLOUR
 
 __all__ = [
     "population_overlay",
@@ -77,11 +81,9 @@ __all__ = [
     "geozone_info_html",
 ]
 
-PATH_COLOUR = "#e8175d"
-"""Colour of the editable path."""
-
-SELECTED_COLOUR = "#0091d5"
-"""Colour of the selected frontier route."""
+RISK_PANE = "skyriskRisk"
+"""The Leaflet pane of the segment-risk bands (z-index 395, under the overlay pane's path and
+routes at 400), so that the path and the selected route keep their own colours over them."""
 
 BLANK_COLOUR = (244, 243, 240)
 """RGB of the blank base layer: a light neutral under the density overlay."""
@@ -137,11 +139,6 @@ def colour_bar_html(grid: PopulationGrid) -> widgets.HTML:
 # --- base layers ----------------------------------------------------------------------------
 
 
-ZONE_COLOURS = {
-    "residential": "#e6a15c", "commercial": "#d95f5f", "industrial": "#8c6bb1", "education": "#5fa8d3",
-    "medical": "#e377c2", "green": "#66a61e", "water": "#4c9be8", "transport": "#999999",
-}
-"""Fill colour of each functional-zone class on the map (others grey)."""
 
 
 def _geojson(geoms, properties) -> dict:
@@ -165,20 +162,20 @@ def scenario_layers(scenario) -> list:
         props = [{"zone_class": str(c)} for c in z["zone_class"]]
         layers.append(ipyleaflet.GeoJSON(
             data=_geojson(z.geometry, props), name="functional zones", pm_ignore=True,
-            style={"weight": 0.5, "color": "#555555", "fillOpacity": 0.35},
-            style_callback=lambda f: {"fillColor": ZONE_COLOURS.get(f["properties"]["zone_class"], "#bbbbbb")}))
+            style={"weight": 0.5, "color": "#555555", "fillOpacity": 0.3},
+            style_callback=lambda f: {"fillColor": ZONE_COLOURS.get(f["properties"]["zone_class"], ZONE_OTHER_COLOUR)}))
     roads = getattr(scenario, "roads", None)
     if roads is not None and len(roads):
         r = roads.to_crs(4326)
         props = [{"road_class": str(c), "speed_kmh": round(float(v) * 3.6)} for c, v in zip(r["road_class"], r["speed_m_s"])]
         layers.append(ipyleaflet.GeoJSON(data=_geojson(r.geometry, props), name="roads", pm_ignore=True,
-                                         style={"weight": 1, "color": "#333333", "fillColor": "#333333", "fillOpacity": 0.6}))
+                                         style={"weight": 1, "color": ROAD_COLOUR, "fillColor": ROAD_COLOUR, "fillOpacity": 0.6}))
     for airport in getattr(scenario, "airports", None) or ():
         geoms = [airport.lonlat(name) for name in airport.names]
         layers.append(ipyleaflet.GeoJSON(
             data=_geojson(geoms, [{"zone": n} for n in airport.names]), pm_ignore=True,
             name=f"airport zones {getattr(airport, 'airport', '') or ''}".strip(),
-            style={"weight": 1, "color": "#1f4e99", "fillOpacity": 0.05, "dashArray": "4 3"}))
+            style={"weight": 1.5, "color": AIRPORT_COLOUR, "fillOpacity": 0.05, "dashArray": "4 3"}))
     tfrs = getattr(scenario, "tfrs", None) or ()
     if tfrs:
         import shapely
@@ -189,7 +186,7 @@ def scenario_layers(scenario) -> list:
             geoms.append(shapely.transform(tfr.polygon(), lambda xy, proj=proj: proj.to_lonlat(xy)))
         layers.append(ipyleaflet.GeoJSON(
             data=_geojson(geoms, [{"name": t.name} for t in tfrs]), name="flight restrictions", pm_ignore=True,
-            style={"weight": 2, "color": "#c2185b", "fillOpacity": 0.08}))
+            style={"weight": 2, "color": TFR_COLOUR, "fillOpacity": 0.08}))
     return layers
 
 
@@ -328,11 +325,11 @@ _EMPTY = {"type": "FeatureCollection", "features": []}
 
 _PATH_STYLE = {"color": PATH_COLOUR, "weight": 4, "opacity": 0.95, "className": "skyrisk-path"}
 _VERTEX_STYLE = {"radius": 5, "weight": 2, "color": PATH_COLOUR, "fillColor": "#ffffff", "fillOpacity": 1.0}
-_SELECTED_STYLE = {"color": SELECTED_COLOUR, "weight": 5, "opacity": 0.85, "dashArray": "10 6",
+_SELECTED_STYLE = {"color": SELECTED_COLOUR, "weight": 4, "opacity": 0.9, "dashArray": "10 6",
                    "className": "skyrisk-selected-route"}
 
 
-_REPLANNED_STYLE = {"color": REPLANNED_COLOUR, "weight": 5, "opacity": 0.95, "dashArray": "4 8",
+_REPLANNED_STYLE = {"color": REPLANNED_COLOUR, "weight": 4, "opacity": 0.95, "dashArray": "2 7",
                     "className": "skyrisk-replanned-route"}
 
 
@@ -435,7 +432,7 @@ class MapView:
         (lat0, lon0), (lat1, lon1) = bounds
         bases = (blank_basemap(),) if self.offline else (blank_basemap(), osm_basemap())
         m = ipyleaflet.Map(layers=bases, center=((lat0 + lat1) / 2, (lon0 + lon1) / 2), zoom=_fit_zoom(bounds),
-                           scroll_wheel_zoom=True, double_click_zoom=False,
+                           scroll_wheel_zoom=True, double_click_zoom=False, panes={RISK_PANE: {"zIndex": "395"}},
                            layout=widgets.Layout(height="520px", width="100%"))
         m.add_class("skyrisk-map")
         m.add(self.overlay)
@@ -446,8 +443,9 @@ class MapView:
                                                  pm_ignore=True)
         self.vertices_layer = ipyleaflet.GeoJSON(data=_EMPTY, point_style=_VERTEX_STYLE, name="path vertices",
                                                  pm_ignore=True)
-        self.risk_over_layer = ipyleaflet.GeoJSON(data=_EMPTY, name="segments over the threshold", pm_ignore=True)
-        self.risk_segments_layer = ipyleaflet.GeoJSON(data=_EMPTY, name="segment risk", pm_ignore=True)
+        self.risk_over_layer = ipyleaflet.GeoJSON(data=_EMPTY, name="segments over the threshold", pm_ignore=True,
+                                                  pane=RISK_PANE)
+        self.risk_segments_layer = ipyleaflet.GeoJSON(data=_EMPTY, name="segment risk", pm_ignore=True, pane=RISK_PANE)
         self.risk_layer = ipyleaflet.LayerGroup(layers=(self.risk_over_layer, self.risk_segments_layer),
                                                 name="segment risk", pm_ignore=True)
         self.replanned_layer = ipyleaflet.GeoJSON(data=_EMPTY, style=_REPLANNED_STYLE, name="replanned route",
@@ -548,10 +546,10 @@ class MapView:
             style = {}
             if k == 0:
                 cls += " skyrisk-path-start"
-                style["fillColor"] = "#2ca02c"
+                style.update(fillColor="#ffffff", radius=7, weight=3)
             elif k == len(lonlat) - 1:
                 cls += " skyrisk-path-goal"
-                style["fillColor"] = "#222222"
+                style.update(fillColor=PATH_COLOUR, radius=7)
             style["className"] = cls
             points.append({"type": "Feature", "properties": {"index": k, "style": style},
                            "geometry": {"type": "Point", "coordinates": [lon, lat]}})
@@ -590,10 +588,10 @@ class MapView:
             props = {"segment": k, "total_per_fh": float(risk[k]), "over_threshold": bool(over[k])}
             cls = "skyrisk-risk-segment" + (" skyrisk-risk-segment-over" if over[k] else "")
             segments.append({"type": "Feature", "geometry": geometry, "properties": dict(
-                props, style={"color": colours[k], "weight": 5, "opacity": 0.95, "className": cls})})
+                props, style={"color": colours[k], "weight": 11, "opacity": 0.9, "className": cls})})
             if over[k]:
                 outlines.append({"type": "Feature", "geometry": geometry, "properties": dict(
-                    props, style={"color": OVER_COLOUR, "weight": 11, "opacity": 0.85, "className": "skyrisk-risk-over"})})
+                    props, style={"color": OVER_COLOUR, "weight": 19, "opacity": 0.45, "className": "skyrisk-risk-over"})})
         return segments, outlines
 
     def _on_risk(self, change=None):

@@ -24,14 +24,11 @@ from skyrisk.routing.route_table import frontier_certificate
 
 from . import _format as fmt
 from ._guard import Syncing, guarded
+from .palette import FAMILY_COLOURS, PATH_COLOUR, SELECTED_COLOUR
 
 __all__ = ["ParetoView", "FAMILY_COLOURS"]
 
-FAMILY_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22",
-                  "#17becf", "#d62728")
-"""Colours of route families, in the order of the families' shortest routes."""
-
-_PATH_COLOUR = "#e8175d"
+_PATH_COLOUR = PATH_COLOUR
 
 _PEOPLE_NAMES = {"buffer": "people (buffer bound)", "rectangle": "people (paper's rectangles)"}
 """What a route's ``people`` counts, by the graph's weight."""
@@ -163,7 +160,7 @@ class ParetoView:
         self.routes = bqplot.Scatter(
             x=empty, y=empty, scales=scales, marker="circle", default_size=40, colors=[FAMILY_COLOURS[0]],
             stroke="#ffffff", stroke_width=0.5, interactions={"click": "select", "hover": "tooltip"},
-            tooltip=tooltip, selected_style={"stroke": _PATH_COLOUR, "stroke-width": 3, "opacity": 1.0},
+            tooltip=tooltip, selected_style={"stroke": SELECTED_COLOUR, "stroke-width": 3, "opacity": 1.0},
             unselected_style={"opacity": 0.75},
         )
         self.path_point = bqplot.Scatter(x=empty, y=empty, scales=scales, marker="cross", default_size=110,
