@@ -52,7 +52,7 @@ import skyrisk.exposure.efr as _efr
 from skyrisk.exposure.correlate import Correlator
 from skyrisk.exposure.weights import WEIGHTS
 from skyrisk.geometry import rectangle
-from skyrisk.geometry.buffer_area import buffer_cell_areas
+from skyrisk.geometry.buffer_area import buffer_cell_areas, disc_and_capsule_sums
 from skyrisk.geometry.convex import clip_convex_to_cells, convex_cell_areas
 from skyrisk.population.grid import PopulationGrid
 from skyrisk.validate import choice, positive_scalar, vertices_array
@@ -210,25 +210,11 @@ def path_weight(grid: PopulationGrid, vertices, r: float) -> float:
     return float(edge_weights(grid, vertices, r).sum())
 
 
-def _people_in(grid, vertices, r) -> float:
-    """People in the round-capped buffer of a polyline relative to the grid's corner."""
-    rows, cols, areas, _ = buffer_cell_areas(vertices, r, 0.0, 0.0, grid.cell_size, grid.shape)
-    return float((grid.people[rows, cols] * areas).sum() / grid.cell_size**2)
-
-
 def _buffer_parts(grid, vertices, r):
     """People in each segment's capsule (n − 1,) and in each vertex's disc (n,) [persons]."""
     v = vertices_array("vertices", vertices)
     r = _buffer_r(grid, v, r)
-    # Relative to the grid's corner, as buffer_cell_areas does for its sweep.
-    local = v - (grid.x0, grid.y0)
-    unique, back = np.unique(local, axis=0, return_inverse=True)
-    discs = np.array([_people_in(grid, unique[k: k + 1], r) for k in range(len(unique))])[back.reshape(-1)]
-    capsules = np.array([
-        discs[k] if local[k, 0] == local[k + 1, 0] and local[k, 1] == local[k + 1, 1]
-        else _people_in(grid, local[k: k + 2], r)
-        for k in range(len(local) - 1)
-    ])
+    discs, capsules = disc_and_capsule_sums(v, r, grid.x0, grid.y0, grid.cell_size, grid.people)
     return capsules, discs
 
 

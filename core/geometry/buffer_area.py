@@ -85,7 +85,7 @@ import numpy as np
 
 from skyrisk.validate import finite_scalar, positive_scalar, vertices_array
 
-__all__ = ["buffer_cell_areas"]
+__all__ = ["buffer_cell_areas", "disc_and_capsule_sums"]
 
 # Columns of the capsule table built by _capsules (one row per capsule, coordinates relative to
 # the grid's top-left corner so that column lines are j·δ and row lines −i·δ exactly).
@@ -1681,3 +1681,148 @@ def buffer_cell_areas(vertices, r: float, x0: float, y0: float, cell_size: float
     vy = v[:, 1] - y0
     rows, cols, areas, buffer_area = _buffer_cells(vx, vy, r, d, nrows, ncols)
     return rows, cols, areas, float(buffer_area)
+
+
+# --- every vertex's disc and every segment's capsule of a long path at once ----------------
+
+
+@numba.njit(cache=True)
+def _block_sum(a, lo, n):
+    """Σ a[lo : lo + n] for n ≤ 128 as numpy sums a block: a plain loop below 8 terms, else 8
+    running sums joined pairwise, then the remainder."""
+    if n < 8:
+        s = 0.0
+        for q in range(lo, lo + n):
+            s += a[q]
+        return s
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    q = lo + 8
+    end = lo + n - n % 8
+    while q < end:
+        r0 += a[q]
+        r1 += a[q + 1]
+        r2 += a[q + 2]
+        r3 += a[q + 3]
+        r4 += a[q + 4]
+        r5 += a[q + 5]
+        r6 += a[q + 6]
+        r7 += a[q + 7]
+        q += 8
+    s = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while q < lo + n:
+        s += a[q]
+        q += 1
+    return s
+
+
+@numba.njit(cache=True)
+def _pairwise_sum(a, lo, n):
+    """Σ a[lo : lo + n] in numpy's pairwise order: blocks of ≤ 128 (:func:`_block_sum`), and
+    above that the sum of two halves, the first rounded down to a multiple of 8. Written with
+    explicit stacks (numba's cache does not keep recursive functions)."""
+    task_lo = np.empty(128, np.int64)
+    task_n = np.empty(128, np.int64)
+    task_join = np.empty(128, np.bool_)
+    sums = np.empty(128)
+    nt = 1
+    ns = 0
+    task_lo[0], task_n[0], task_join[0] = lo, n, False
+    while nt > 0:
+        nt -= 1
+        tlo, tn, join = task_lo[nt], task_n[nt], task_join[nt]
+        if join:
+            ns -= 1
+            sums[ns - 1] = sums[ns - 1] + sums[ns]
+        elif tn <= 128:
+            sums[ns] = _block_sum(a, tlo, tn)
+            ns += 1
+        else:
+            half = tn // 2
+            half -= half % 8
+            task_lo[nt], task_n[nt], task_join[nt] = tlo, tn, True
+            task_lo[nt + 1], task_n[nt + 1], task_join[nt + 1] = tlo + half, tn - half, False
+            task_lo[nt + 2], task_n[nt + 2], task_join[nt + 2] = tlo, half, False
+            nt += 3
+    return sums[0]
+
+
+@numba.njit(cache=True)
+def _numpy_sum(a):
+    """``a.sum()`` of a contiguous float64 array, bit for bit (checked in tests/test_buffer_area.py)."""
+    return _pairwise_sum(a, 0, a.shape[0])
+
+
+@numba.njit(cache=True)
+def _weighted_buffer(vx, vy, r, values, d):
+    """Σ values[cell] · area(buffer of (vx, vy) ∩ cell) / δ² over the grid's cells."""
+    nrows, ncols = values.shape
+    rows, cols, areas, _ = _buffer_cells(vx, vy, r, d, nrows, ncols)
+    terms = np.empty(rows.shape[0])
+    for q in range(rows.shape[0]):
+        terms[q] = values[rows[q], cols[q]] * areas[q]
+    return _numpy_sum(terms) / (d * d)
+
+
+@numba.njit(cache=True)
+def _disc_and_capsule_sums(vx, vy, r, values, d, discs, capsules):
+    """Fill discs[k] (vertex k's disc) and capsules[k] (segment k's capsule; its disc when the
+    segment has length zero) with their :func:`_weighted_buffer` sums."""
+    for k in range(vx.shape[0]):
+        discs[k] = _weighted_buffer(vx[k:k + 1], vy[k:k + 1], r, values, d)
+    for k in range(vx.shape[0] - 1):
+        if vx[k] == vx[k + 1] and vy[k] == vy[k + 1]:
+            capsules[k] = discs[k]
+        else:
+            capsules[k] = _weighted_buffer(vx[k:k + 2], vy[k:k + 2], r, values, d)
+
+
+def disc_and_capsule_sums(vertices, r: float, x0: float, y0: float, cell_size: float, values):
+    """A cell raster summed over the disc of every vertex and the capsule of every segment.
+
+    ``Σ_cells values[i, j] · area(shape ∩ cell (i, j)) / δ²`` for each shape: the disc of
+    radius r about each vertex and the round-capped buffer (capsule) of each segment, every
+    area by :func:`buffer_cell_areas` (exact up to rounding). One compiled loop over all the
+    shapes: the same numbers as one :func:`buffer_cell_areas` call per shape followed by
+    ``(values[rows, cols] * areas).sum() / δ²``, to the last bit (the sum is taken in numpy's
+    pairwise order), without a Python call per shape.
+
+    Parameters
+    ----------
+    vertices : array_like, shape (n, 2)
+        Polyline [m], n ≥ 1.
+    r : float
+        Radius of the discs and half-width of the capsules [m], > 0.
+    x0, y0 : float
+        Top-left corner of the lattice [m] (as :func:`buffer_cell_areas`).
+    cell_size : float
+        Cell side δ [m], > 0.
+    values : array_like, shape (nrows, ncols)
+        Per-cell values (e.g. people per cell); a shape's part outside the raster counts 0.
+
+    Returns
+    -------
+    discs : ndarray, shape (n,)
+        The sum over each vertex's disc [values' unit].
+    capsules : ndarray, shape (n − 1,)
+        The sum over each segment's capsule; a zero-length segment's is its vertex's disc.
+
+    Notes
+    -----
+    Cost: O(cells each shape overlaps) per shape, about (2r/δ + 2)² + 2·(2r/δ + 2)·L/δ for a
+    segment of length L.
+    """
+    v = vertices_array("vertices", vertices, min_vertices=1)
+    r = positive_scalar("r", r, "m")
+    x0 = finite_scalar("x0", x0)
+    y0 = finite_scalar("y0", y0)
+    d = positive_scalar("cell_size", cell_size, "m")
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    if values.ndim != 2 or values.shape[0] < 1 or values.shape[1] < 1:
+        raise ValueError(f"values must be a 2-D raster of at least one cell, got shape {values.shape}")
+    vx = v[:, 0] - x0
+    vy = v[:, 1] - y0
+    discs = np.empty(len(v))
+    capsules = np.empty(len(v) - 1)
+    _disc_and_capsule_sums(vx, vy, r, values, d, discs, capsules)
+    return discs, capsules
