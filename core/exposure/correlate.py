@@ -22,9 +22,17 @@ from __future__ import annotations
 
 import numba
 import numpy as np
-import scipy.fft as sfft
 
 __all__ = ["Correlator", "DIRECT_TAPS", "direct_correlation"]
+
+
+def _sfft():
+    """scipy.fft, imported on first use: it takes a few tenths of a second to import, and a path's
+    exposure (``skyrisk exposure``) imports this module without correlating anything."""
+    import scipy.fft
+
+    return scipy.fft
+
 
 DIRECT_TAPS = 48
 """Kernels with at most this many taps are summed directly: below it the direct sum (one
@@ -74,7 +82,7 @@ class Correlator:
         self.workers = workers
         # A tap at offset p reads row i + p ∈ [−reach, nrows + reach); with nrows + reach rows
         # the ones below 0 wrap into the zero padding, never onto the raster.
-        self._fft_shape = tuple(sfft.next_fast_len(n + reach, real=True) for n in people.shape)
+        self._fft_shape = tuple(_sfft().next_fast_len(n + reach, real=True) for n in people.shape)
         self._spectrum = self._occupied = None  # transformed at the first large kernel
 
     def __call__(self, rows, cols, frac) -> np.ndarray:
@@ -97,23 +105,23 @@ class Correlator:
             direct_correlation(self.people, rows, cols, frac, out)
             return out
         if self._spectrum is None:
-            self._spectrum = sfft.rfft2(self.people, self._fft_shape, workers=self.workers)
-            self._occupied = sfft.rfft2((self.people != 0).astype(float), self._fft_shape, workers=self.workers)
+            self._spectrum = _sfft().rfft2(self.people, self._fft_shape, workers=self.workers)
+            self._occupied = _sfft().rfft2((self.people != 0).astype(float), self._fft_shape, workers=self.workers)
         m, n = self._fft_shape
         kernel = np.zeros((m, n))
         # Circular convolution with kernel[−p mod m, −q mod n] = frac reads people[i + p, j + q].
         np.add.at(kernel, (-rows % m, -cols % n), frac)
-        out = self._inverse(self._spectrum * sfft.rfft2(kernel, workers=self.workers))
+        out = self._inverse(self._spectrum * _sfft().rfft2(kernel, workers=self.workers))
         # How many occupied cells the kernel's taps read, an integer up to rounding: where it
         # is 0 the true value is exactly 0.
         kernel[:] = 0.0
         kernel[-rows % m, -cols % n] = 1.0
-        occupied = self._inverse(self._occupied * sfft.rfft2(kernel, workers=self.workers))
+        occupied = self._inverse(self._occupied * _sfft().rfft2(kernel, workers=self.workers))
         np.maximum(out, 0.0, out=out)
         out[occupied < 0.5] = 0.0
         return out
 
     def _inverse(self, spectrum) -> np.ndarray:
         nrows, ncols = self.shape
-        full = sfft.irfft2(spectrum, self._fft_shape, workers=self.workers)
+        full = _sfft().irfft2(spectrum, self._fft_shape, workers=self.workers)
         return np.ascontiguousarray(full[:nrows, :ncols])
