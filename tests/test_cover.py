@@ -120,3 +120,46 @@ def test_cover_bad_input_and_an_edge_left_open():
             break
     else:
         pytest.fail("no instance needed more labels than the guard")
+
+
+def cover_result(cover) -> tuple:
+    """Everything a cover returns but its timings: routes (costs, paths, hull flags) in order, the
+    certificate, and each searched edge's figures."""
+    routes = [(r.length_m, r.people, r.path, r.on_hull) for r in cover.routes]
+    edges = [{k: v for k, v in e.items() if k != "seconds"} for e in cover.stats["cover_edges"]]
+    return routes, cover.stats["certificate"], edges
+
+
+@pytest.mark.parametrize("weight", ["buffer", "rectangle"])
+@pytest.mark.parametrize("seed", range(1, N_RANDOM, 4))
+def test_cover_on_any_number_of_threads_is_the_one_thread_cover(seed, weight):
+    # The edges' searches run side by side and finish in any order; the result is the serial one,
+    # route for route (including which of two equally good routes is kept).
+    graph, start, goal, *_ = random_instance(seed, weight=weight)
+    for eps, eps_l in TOLERANCES:
+        serial = cover_result(certified_cover(graph, start, goal, eps, eps_l, workers=1))
+        for workers in (2, 3):
+            cover = certified_cover(graph, start, goal, eps, eps_l, workers=workers)
+            assert cover.stats["workers"] == workers
+            assert cover_result(cover) == serial, (seed, weight, eps, eps_l, workers)
+
+
+def test_an_edge_beyond_its_share_of_the_guard_is_searched_again_with_all_of_it():
+    # With two workers each search holds at most half the guard; an edge that needs more is
+    # searched again alone with the whole guard, so the cover is the one-worker cover.
+    checked = 0
+    for seed in range(N_RANDOM):
+        graph, start, goal, *_ = random_instance(seed)
+        free = certified_cover(graph, start, goal, 0.0, 0.0, workers=1, max_labels=None)
+        labels = max((e["labels_all_passes"] for e in free.stats["cover_edges"]), default=0)
+        guard = labels + labels // 2  # one edge's labels > guard // 2: more than a worker's share
+        if labels // 2 < graph.offsets.shape[0] + 2:
+            continue  # a share that small is raised to one expansion's worth
+        serial = certified_cover(graph, start, goal, 0.0, 0.0, workers=1, max_labels=guard)
+        assert serial.stats["certificate"].certified
+        assert cover_result(certified_cover(graph, start, goal, 0.0, 0.0, workers=2, max_labels=guard)) == \
+            cover_result(serial), seed
+        checked += 1
+        if checked == 3:
+            break
+    assert checked == 3

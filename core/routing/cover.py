@@ -51,6 +51,7 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 
 import numpy as np
 
+from skyrisk.routing.astar import worker_count
 from skyrisk.routing.cover_certificate import (
     COVER_LENGTH_TOLERANCE,
     COVER_RELATIVE_TOLERANCE,
@@ -67,6 +68,7 @@ from skyrisk.routing.frontier import (
     Frontier,
     LabelBudgetExceeded,
     merged_frontier,
+    report_progress,
 )
 from skyrisk.routing.graph import Graph
 from skyrisk.routing.hull import lower_hull
@@ -103,10 +105,15 @@ def certified_cover(graph: Graph, start, goal, relative_tolerance: float = COVER
     progress : callable, optional
         ``progress(fraction, message) -> bool``; True cancels (:class:`skyrisk.routing.frontier.Cancelled`).
     workers : int, optional
-        Hull edges searched side by side (default: the CPUs).
+        Threads: hull edges searched side by side, each search's kernel releasing the GIL
+        (default: every CPU, ``os.cpu_count()``; also the hull's when it is computed here). The
+        result does not depend on it: the same routes, in the same order, and the same
+        certificate as with one worker.
     max_labels : int or None
-        The label guard of :func:`skyrisk.routing.exact.exact_frontier`, shared by the parallel searches.
-        A hull edge whose search exceeds it is left uncertified (its routes say "open"), not
+        The label guard of :func:`skyrisk.routing.exact.exact_frontier`, shared by the parallel
+        searches (each holds at most ``max_labels / workers``); an edge that needs more than its
+        share is searched again alone with the whole guard once the others are done. A hull edge
+        whose search exceeds the whole guard is left uncertified (its routes say "open"), not
         an error.
     completions : bool, default True
         Search each edge in one pass whose bound set grows with the labels' completions
@@ -129,13 +136,17 @@ def certified_cover(graph: Graph, start, goal, relative_tolerance: float = COVER
     The hull line certifies most hull edges at once when the hull is dense (the synthetic
     city's); each remaining edge costs one tolerance search restricted to its length range.
     The edges are searched widest first (width × people saved along it), so that the heaviest
-    one does not start last.
+    one does not start last, and the parts are merged in edge order whatever order they finish
+    in. The cover takes at least as long as its heaviest edge's search, one thread's work: on the
+    synthetic city (B1) that edge holds 61 % of the labels, so a second core saves at most the
+    rest (``benchmarks/cover.py --threads 1,2``; splitting that edge by length costs more labels
+    in all than it saves, see docs/benchmarks.md).
     """
     eps, eps_l = cover_tolerances(relative_tolerance, length_tolerance)
     t0 = time.perf_counter()
+    n_workers = worker_count(workers)
     if hull is None:
-        hull = lower_hull(graph, start, goal, workers=workers)
-    n_workers = hull.stats.get("workers", 1) if workers is None else int(workers)
+        hull = lower_hull(graph, start, goal, workers=n_workers)
     hull_pts = hull.points
     first = certificate(hull_pts, hull_pts, eps, eps_l)
     todo = [k for k, g in enumerate(hull_edge_gaps(hull_pts, hull_pts, eps_l)) if g > eps * (1 + 1e-12)]
@@ -147,11 +158,11 @@ def certified_cover(graph: Graph, start, goal, relative_tolerance: float = COVER
     def stop(fraction, message):
         return bool(cancelled)
 
-    def search(k: int):
+    def search(k: int, budget=budget):
         window = (float(hull_pts[k, 0]), float(hull_pts[k + 1, 0]))
         tic = time.perf_counter()
-        args = dict(relative_tolerance=eps, length_tolerance=eps_l, length_range=window, hull=hull, workers=1,
-                    progress=stop, completions=completions)
+        args = {"relative_tolerance": eps, "length_tolerance": eps_l, "length_range": window, "hull": hull,
+                "workers": 1, "progress": stop, "completions": completions}
         direct = budget if budget is None or completions else min(budget, COVER_DIRECT_LABELS)
         trial = COVER_TRIAL_LABELS if budget is None else min(budget, COVER_TRIAL_LABELS)
         try:
@@ -178,17 +189,14 @@ def certified_cover(graph: Graph, start, goal, relative_tolerance: float = COVER
                                  "labels_all_passes": part.stats.get("labels_all_passes", part.stats["labels"]),
                                  "seconds": time.perf_counter() - tic}
 
-    parts, searched, figures = [], [], []
+    results = {}
     if todo:
         with ThreadPoolExecutor(max_workers=n_workers) as pool:
             futures = [pool.submit(search, k) for k in todo]
             try:
                 for done, future in enumerate(as_completed(futures), 1):
                     k, window, part, info = future.result()
-                    figures.append(info)
-                    if part is not None:
-                        parts.append(part)
-                        searched.append(window)
+                    results[k] = (window, part, info)
                     if progress is not None and progress(done / len(todo),
                                                          f"cover: {done} of {len(todo)} hull edges searched"):
                         raise Cancelled("cover cancelled")
@@ -197,11 +205,21 @@ def certified_cover(graph: Graph, start, goal, relative_tolerance: float = COVER
                 for future in futures:
                     future.cancel()
                 raise
-    figures.sort(key=lambda f: f["edge"])
+    if budget is not None and n_workers > 1:
+        # An edge that needed more than its share of the guard is searched again alone with the
+        # whole guard, as one worker would have: the result does not depend on the workers.
+        for k in sorted(k for k, (_, part, _) in results.items() if part is None):
+            report_progress(progress, 1.0, f"cover: hull edge {k} searched again with the whole label guard")
+            results[k] = search(k, int(max_labels))[1:]
+    # In edge order, not completion order: of routes equal in both costs the same one is kept.
+    ordered = [results[k] for k in sorted(results)]
+    figures = [info for _, _, info in ordered]
+    parts = [part for _, part, _ in ordered if part is not None]
+    searched = [window for window, part, _ in ordered if part is not None]
     front = merged_frontier(hull, parts)
     cert = certificate(front.points, hull_pts, eps, eps_l, searched)
     stats = {"certificate": cert, "cover_edges": figures, "hull_points": len(hull_pts),
              "hull_certificate": first, "hull_seconds": hull.seconds,
-             "labels": max((f.get("labels", 0) for f in figures), default=0)}
+             "labels": max((f.get("labels", 0) for f in figures), default=0), "workers": n_workers}
     return Frontier("cover", front.routes, time.perf_counter() - t0, hull.start, hull.goal, hull.start_snap_m,
                     hull.goal_snap_m, stats)
