@@ -143,6 +143,9 @@ class LocalCompute:
         """Drop cached graphs (the scenario changed)."""
         self.graphs.clear()
 
+    def close(self) -> None:
+        """Nothing to close: the work runs in this process."""
+
 
 class WorkerCompute:
     """Runs the operations of :mod:`skyrisk.dashboard.ops` in the :mod:`skyrisk.dashboard.worker` at ``address``.
@@ -272,6 +275,14 @@ class WorkerCompute:
 
     def forget(self) -> None:
         """Nothing to drop: the worker's children build what they need per request."""
+
+    def close(self) -> None:
+        """Close the quick operations' connection, which ends its child in the worker (a later quick
+        call opens another). A kernel that ends closes it too: its child then ends as well."""
+        with self._session_lock:
+            if self._session is not None:
+                self._session.close()
+                self._session = None
 
 
 def default_compute():

@@ -13,6 +13,13 @@ Two things differ from the plain ``voila`` command:
   kernel whose client (address and User-Agent) has fetched one of Voila's assets since asking
   for the page gets ``browser_connect_timeout`` instead. Once a page has connected, the idle
   culler's rules apply. Pooled (preheated) kernels are never touched: nobody has asked for them.
+* **A page that has gone.** A browser that closes its page sends Voila a beacon to shut the
+  kernel down, but a phone that drops the page, a crashed or killed browser, or a beacon lost
+  as the tab closes send nothing, and the kernel (and its child in the compute worker, which
+  ends with the kernel's connection) stayed until the idle culler came, 7 to 12 minutes later.
+  So a visitor's kernel whose last page websocket has closed is shut down once no page has
+  reconnected for ``disconnect_timeout`` seconds (a reload or a network blip reconnects well
+  within it).
 * **A cap.** At most ``max_kernels`` visitors' kernels (the preheated pool comes on top): a
   visitor beyond it gets a short page, "the server is full, try again in a minute" (HTTP 503
   with ``Retry-After``), that reloads itself, instead of a kernel.
@@ -89,7 +96,12 @@ class SkyriskKernelManager(AsyncMappingKernelManager):
         connect under load) [s].""")
 
     connect_check_interval = Float(5.0, min=0.1, config=True, help="""How often kernels that no page
-        has connected to are looked for [s].""")
+        has connected to, or whose pages have gone, are looked for [s].""")
+
+    disconnect_timeout = Float(30.0, min=0.0, config=True, help="""A visitor's kernel whose pages have
+        all closed their websockets is shut down once none has reconnected for this long [s]
+        (a reload or a brief network loss reconnects within a few seconds); 0 leaves it to the
+        idle culler.""")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -99,6 +111,7 @@ class SkyriskKernelManager(AsyncMappingKernelManager):
         self._connect_checker: PeriodicCallback | None = None
         self._page_client: dict[str, tuple[tuple, float]] = {}  # kernel → (client, time its page was asked)
         self._asset_seen: dict[tuple, float] = {}  # client → last time it fetched one of Voila's assets
+        self._disconnected: dict[str, float] = {}  # kernel → when its last page websocket closed
 
     # --- who holds a kernel --------------------------------------------------------------
 
@@ -147,9 +160,16 @@ class SkyriskKernelManager(AsyncMappingKernelManager):
     def notify_connect(self, kernel_id):
         super().notify_connect(kernel_id)
         self._ever_connected.add(kernel_id)
+        self._disconnected.pop(kernel_id, None)
+
+    def notify_disconnect(self, kernel_id):
+        super().notify_disconnect(kernel_id)
+        if kernel_id in self._ever_connected and self._kernel_connections.get(kernel_id, 0) <= 0:
+            self._disconnected[kernel_id] = time.monotonic()
 
     def remove_kernel(self, kernel_id):
         self._ever_connected.discard(kernel_id)
+        self._disconnected.pop(kernel_id, None)
         self._page_client.pop(kernel_id, None)
         return super().remove_kernel(kernel_id)
 
@@ -171,9 +191,40 @@ class SkyriskKernelManager(AsyncMappingKernelManager):
     # --- pages that never connect --------------------------------------------------------------
 
     def _start_connect_checker(self) -> None:
-        if self._connect_checker is None and self.connect_timeout > 0:
-            self._connect_checker = PeriodicCallback(self.shut_down_unconnected, 1000 * self.connect_check_interval)
+        if self._connect_checker is None and (self.connect_timeout > 0 or self.disconnect_timeout > 0):
+            self._connect_checker = PeriodicCallback(self.check_pages, 1000 * self.connect_check_interval)
             self._connect_checker.start()
+
+    async def check_pages(self) -> None:
+        """Shut down the kernels no page connected to and those whose pages have gone."""
+        if self.connect_timeout > 0:
+            await self.shut_down_unconnected()
+        if self.disconnect_timeout > 0:
+            await self.shut_down_disconnected()
+
+    # --- pages that have gone -------------------------------------------------------------------
+
+    def disconnected_kernel_ids(self, now: float | None = None) -> list[str]:
+        """Visitors' kernels whose pages all closed their websockets at least ``disconnect_timeout``
+        seconds before ``now`` (``time.monotonic()``) and have not reconnected."""
+        now = time.monotonic() if now is None else now
+        alive = set(self.list_kernel_ids())
+        return [kernel_id for kernel_id, since in self._disconnected.items()
+                if kernel_id in alive and self._kernel_connections.get(kernel_id, 0) <= 0
+                and now - since >= self.disconnect_timeout]
+
+    async def shut_down_disconnected(self) -> None:
+        """Shut down the kernels of :meth:`disconnected_kernel_ids`."""
+        alive = set(self.list_kernel_ids())
+        self._disconnected = {k: t for k, t in self._disconnected.items() if k in alive}
+        for kernel_id in self.disconnected_kernel_ids():
+            self._disconnected.pop(kernel_id, None)
+            self.log.warning("Culling kernel %s: its page has gone (no websocket for %.0f s)", kernel_id,
+                             self.disconnect_timeout)
+            try:
+                await ensure_async(self.shutdown_kernel(kernel_id))
+            except Exception:  # noqa: BLE001 - already gone, or its process is stuck
+                self.log.exception("could not shut down kernel %s", kernel_id)
 
     def unconnected_kernel_ids(self) -> list[str]:
         """Visitors' kernels no page has connected to, idle for ``connect_timeout`` seconds."""

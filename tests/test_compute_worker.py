@@ -313,3 +313,45 @@ def test_sigterm_stops_the_worker_and_removes_its_socket(tmp_path):
     proc.terminate()
     proc.wait(TIMEOUT)
     assert proc.returncode == 0 and not (tmp_path / "w.sock").exists()
+
+
+def test_the_children_of_closed_connections_exit(worker):
+    """Every connection's child ends once its kernel closes the connection: N kernels' quick calls
+    (one long-lived connection each, as a page's kernel holds) and one kernel killed outright."""
+    remote, proc = worker
+    s = remote.scenario()
+    args = dict(scenario=ScenarioRef(s.name), vertices=[s.start, s.goal], r=s.r, keys=EXPOSURE_KEYS)
+    before = children_of(proc)
+    kernels = [WorkerCompute(remote.address, connect_timeout=TIMEOUT) for _ in range(4)]
+    for compute in kernels:
+        compute.run("exposure", args)
+    assert len(children_of(proc) - before) == len(kernels)  # one child per kernel's connection
+    for compute in kernels:
+        compute.close()
+    wait_children(proc, before, "children of closed connections are still running")
+    assert kernels[0].run("exposure", args)["length_m"] > 0  # a closed compute connects again
+    kernels[0].close()
+    wait_children(proc, before, "the child of a reopened connection is still running")
+
+    kernel = subprocess.Popen([sys.executable, "-c", KILLED_KERNEL, remote.address], cwd=ROOT, stdout=subprocess.PIPE,
+                              text=True, env={k: v for k, v in os.environ.items() if k != "SKYRISK_WORKER"})
+    try:
+        assert kernel.stdout.readline().strip() == "connected"
+        assert len(children_of(proc) - before) == 1
+    finally:
+        kernel.kill()  # no clean-up at all: the operating system closes its socket
+        kernel.wait(TIMEOUT)
+    wait_children(proc, before, "the child of a killed kernel is still running")
+
+
+KILLED_KERNEL = """
+import sys, time
+from skyrisk.dashboard.compute import ScenarioRef, WorkerCompute
+from skyrisk.dashboard.state import EXPOSURE_KEYS
+from skyrisk.scenarios import default_scenario
+s = default_scenario()
+WorkerCompute(sys.argv[1]).run("exposure", dict(scenario=ScenarioRef(s.name), vertices=[s.start, s.goal], r=s.r,
+                                                keys=EXPOSURE_KEYS))
+print("connected", flush=True)
+time.sleep(600)
+"""
