@@ -29,6 +29,8 @@ CULL_INTERVAL ?= 60
 # gets "the server is full, try again in a minute" (HTTP 503). 12 kernels hold about 2.2 GiB with the
 # worker (4.8 GiB without), and leave room for benchmarks/app_load.py's 10 pages at once.
 # The server is dashboard/serve.py: Voila with these two rules; every other option is Voila's own.
+# make app runs `skyrisk app` (core/app_cli.py) with these variables: the same command serves the
+# dashboard from an installed wheel, without this Makefile (skyrisk app --help).
 CONNECT_TIMEOUT ?= 40
 MAX_KERNELS   ?= 12
 BIN    := $(VENV)/bin
@@ -48,22 +50,9 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 app: install
-	@echo "skyrisk dashboard: http://$(HOST):$(PORT)/"
-	@if [ "$(WORKER)" != 0 ]; then \
-	    dir=$$(mktemp -d "$${TMPDIR:-/tmp}/skyrisk-XXXXXX") || exit 1; \
-	    $(BIN)/python -m skyrisk.dashboard.worker --socket "$$dir/worker.sock" --parent $$$$ --remove-dir & \
-	    export SKYRISK_WORKER="$$dir/worker.sock"; \
-	fi; \
-	exec $(BIN)/python -m skyrisk.dashboard.serve notebooks/app.ipynb --no-browser --port=$(PORT) \
-	    --Voila.ip=$(HOST) --show_tracebacks=False --strip_sources=True \
-	    --preheat_kernel=True --pool_size=$(POOL) --VoilaKernelManager.fill_delay=$(FILL_DELAY) \
-	    --Voila.tornado_settings=disable_check_xsrf=True \
-	    --MappingKernelManager.cull_idle_timeout=$(CULL_IDLE) \
-	    --MappingKernelManager.cull_interval=$(CULL_INTERVAL) \
-	    --MappingKernelManager.cull_connected=True \
-	    --SkyriskKernelManager.max_kernels=$(MAX_KERNELS) \
-	    --SkyriskKernelManager.connect_timeout=$(CONNECT_TIMEOUT) \
-	    --VoilaExecutor.iopub_timeout=60 $(VOILA_ARGS)
+	exec $(BIN)/skyrisk app --port $(PORT) --host $(HOST) --pool $(POOL) --fill-delay $(FILL_DELAY) \
+	    --cull-idle $(CULL_IDLE) --cull-interval $(CULL_INTERVAL) --connect-timeout $(CONNECT_TIMEOUT) \
+	    --max-kernels $(MAX_KERNELS) $(if $(filter 0,$(WORKER)),--no-worker) -- $(VOILA_ARGS)
 
 test: install
 	$(BIN)/python -m pytest

@@ -22,7 +22,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from _common import fmt_seconds, table  # noqa: E402
 
-from tests.browser_support import CHROMIUM, CHROMIUM_ARGS, PROJECT, VoilaServer  # noqa: E402
+from skyrisk.dashboard.launch import copy_app_notebook  # noqa: E402
+from tests.browser_support import CHROMIUM, CHROMIUM_ARGS, VoilaServer  # noqa: E402
 
 CONFIGS = {
     "plain": [],
@@ -58,7 +59,8 @@ def main(argv=None) -> None:
     rows = []
     for name, extra in CONFIGS.items():
         with tempfile.TemporaryDirectory() as tmp:
-            server = VoilaServer(PROJECT / "notebooks" / "app.ipynb", Path(tmp) / "voila.log",
+            # the packaged notebook, copied out of the package's folder (as skyrisk app serves it)
+            server = VoilaServer(copy_app_notebook(tmp), Path(tmp) / "voila.log",
                                  env={"SKYRISK_OFFLINE": "1"}, extra_args=extra)
             try:
                 up = server.wait_ready()

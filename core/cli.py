@@ -17,6 +17,7 @@ import math
 import os
 import sys
 
+from skyrisk.app_cli import add_app_parser
 from skyrisk.batch.cli import add_batch_parser, geozone_no_fly
 from skyrisk.flightplan.formats.cli import add_plan_parser, add_read_arguments, read_for_command
 from skyrisk.validate import printable
@@ -750,6 +751,7 @@ def _parser() -> argparse.ArgumentParser:
 
     add_batch_parser(sub)
     add_plan_parser(sub)
+    add_app_parser(sub)
     return parser
 
 

@@ -36,7 +36,7 @@ extensions = [
 
 # A docstring's References may list works its text does not cite (skyrisk.models.airspace): not an error.
 suppress_warnings = ["ref.citation"]
-exclude_patterns = ["_build", "tutorials/app.ipynb", "**/.ipynb_checkpoints", "Thumbs.db", ".DS_Store"]
+exclude_patterns = ["_build", "**/.ipynb_checkpoints", "Thumbs.db", ".DS_Store"]
 # Options (--to), quotes in code-like text and the README's hyphens stay as written.
 smartquotes = False
 source_suffix = {".rst": "restructuredtext", ".md": "myst-nb", ".ipynb": "myst-nb"}

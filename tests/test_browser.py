@@ -12,7 +12,9 @@ from pathlib import Path
 import pytest
 from playwright.sync_api import expect
 
-from .browser_support import PROJECT, KernelTracebacks, VoilaServer, require_chromium
+from skyrisk.dashboard.launch import copy_app_notebook
+
+from .browser_support import KernelTracebacks, VoilaServer, require_chromium
 
 TIMEOUT = 120_000  # ms: a cold kernel compiles numba kernels on first use
 
@@ -20,7 +22,8 @@ TIMEOUT = 120_000  # ms: a cold kernel compiles numba kernels on first use
 @pytest.fixture(scope="module")
 def app_url(tmp_path_factory):
     require_chromium()
-    server = VoilaServer(PROJECT / "notebooks" / "app.ipynb", tmp_path_factory.mktemp("voila") / "voila.log",
+    # the packaged notebook (dashboard/app.ipynb), copied out of the package's folder as skyrisk app serves it
+    server = VoilaServer(copy_app_notebook(tmp_path_factory.mktemp("app")), tmp_path_factory.mktemp("voila") / "voila.log",
                          env={"SKYRISK_OFFLINE": "1"})
     try:
         server.wait_ready()

@@ -8,7 +8,9 @@ import nbformat
 import pytest
 from nbclient import NotebookClient
 
-NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
+ROOT = Path(__file__).resolve().parents[1]
+APP = ROOT / "dashboard" / "app.ipynb"  # package data: skyrisk app serves it from the installed package
+NOTEBOOKS = [*sorted((ROOT / "notebooks").glob("*.ipynb")), APP]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
@@ -38,8 +40,20 @@ def test_the_workshop_hides_its_solutions():
 
 
 def test_app_notebook_only_builds_the_app():
-    nb = nbformat.read(next(p for p in NOTEBOOKS if p.name == "app.ipynb"), as_version=4)
+    nb = nbformat.read(APP, as_version=4)
     code = [c.source.strip() for c in nb.cells if c.cell_type == "code"]
     assert code[0] == "from skyrisk.dashboard.app import Dashboard\n\nDashboard.demo()"
-    # then only the preheated kernel's wait for its page (a no-op outside Voila's pool)
-    assert len(code) == 2 and code[1].endswith("from skyrisk.dashboard.preheat import wait_for_visitor\n\nwait_for_visitor()")
+    # then only the preheated kernel's wait for its page (a no-op outside Voila's pool), its result kept
+    assert len(code) == 2 and code[1].endswith("from skyrisk.dashboard.preheat import wait_for_visitor\n\n"
+                                              "visitor = wait_for_visitor()")
+
+
+def test_app_notebook_shows_nothing_but_the_app(tmp_path):
+    """Issue 24: the last cell's value (the visitor's request, ``{'SCRIPT_NAME': '/', ...}`` in a
+    preheated kernel, ``{}`` elsewhere) was shown under the app on every page."""
+    nb = nbformat.read(APP, as_version=4)
+    NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}).execute()
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    shown = [o for o in code[0].outputs if o.output_type != "stream"]
+    assert len(shown) == 1 and set(shown[0].data) >= {"application/vnd.jupyter.widget-view+json"}, shown
+    assert code[1].outputs == []
