@@ -42,4 +42,5 @@ __getattr__, __dir__, __all__ = attach(__name__, {
         "synthetic_city", "paper_instance", "Scenario", "SCENARIOS", "get_scenario", "default_scenario",
         "scenarios_table",
     ),
+    "skyrisk.datasets": ("DATASETS", "DataSet", "MissingDataError", "data_dir", "data_file"),
 })

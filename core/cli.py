@@ -19,6 +19,7 @@ import sys
 
 from skyrisk.app_cli import add_app_parser
 from skyrisk.batch.cli import add_batch_parser, geozone_no_fly
+from skyrisk.data_cli import add_data_parser
 from skyrisk.flightplan.formats.cli import add_plan_parser, add_read_arguments, read_for_command
 from skyrisk.validate import printable
 
@@ -752,6 +753,7 @@ def _parser() -> argparse.ArgumentParser:
     add_batch_parser(sub)
     add_plan_parser(sub)
     add_app_parser(sub)
+    add_data_parser(sub)
     return parser
 
 

@@ -11,6 +11,11 @@ import pytest
 PROJECT = Path(__file__).resolve().parents[1]
 SHARED_DATA = PROJECT.parent / "shared" / "data"
 
+# The data registry (skyrisk.datasets) reads ../shared/data, and never downloads into it: tests need
+# no network. Set before any test (and the kernels and commands they start) looks for a data file.
+if not os.environ.get("SKYRISK_DATA_DIR") and SHARED_DATA.is_dir():
+    os.environ["SKYRISK_DATA_DIR"] = str(SHARED_DATA)
+
 
 def pytest_configure(config):
     config.addinivalue_line("markers", "small_oracle: small oracle cases, also run with NUMBA_DISABLE_JIT=1")

@@ -9,7 +9,6 @@ from shapely.geometry import Point, box
 
 import skyrisk.scenarios.city as built
 import skyrisk.scenarios.registry as sc
-import skyrisk.scenarios.scb as scb
 from skyrisk.scenarios import SCENARIOS, Scenario, default_scenario, get_scenario, scenarios_table, synthetic_city_layers
 
 BUILT_BY_CODE = ("synthetic-city", "paper-instance")
@@ -266,7 +265,7 @@ def test_other_scb_grids(shared_data, name, persons):
 def test_missing_grid_path_is_a_clear_error(tmp_path, monkeypatch):
     with pytest.raises(ValueError, match="does not exist"):
         get_scenario("norrkoping", grid_path=tmp_path / "nowhere.geojson")
-    monkeypatch.setattr(scb, "PROJECT_ROOT", tmp_path / "project")
+    monkeypatch.setenv("SKYRISK_DATA_DIR", str(tmp_path))  # a data folder without the grid
     with pytest.raises(ValueError, match="pass grid_path"):
         get_scenario("norrkoping")
     rows = {r["name"]: r for r in scenarios_table()}

@@ -17,7 +17,8 @@ from skyrisk.population.grid import PopulationGrid
 __all__ = ["Scenario", "PROJECT_ROOT"]
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
-"""The project folder; the real data sit beside it in ``../shared/data`` (not shipped)."""
+"""The folder above the package: the project folder in a checkout, site-packages in an installed
+wheel. Data files are not looked up here but through :mod:`skyrisk.datasets`."""
 
 
 @dataclass(frozen=True, eq=False)

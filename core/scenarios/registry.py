@@ -14,9 +14,10 @@ Scenarios (:data:`SCENARIOS`, listed by :func:`scenarios_table`):
   :func:`_synthetic_city_scenario` for the choices). Built in well under a second, cached.
 * ``paper-instance`` — Sedov et al.'s 50×50 test grid (local frame; no zones, roads, airports).
 * ``norrkoping``, ``ockero``, ``vastervik`` — Statistics Sweden's 100 m population grids
-  (column ``B``) read from a file the caller gives (``get_scenario(name, grid_path=...)``;
-  default ``../shared/data/<name>_scb_100m.geojson`` beside the project when it exists). No
-  data is shipped with the project. Norrköping also holds the zones of its airport ESSP
+  (column ``B``) read from a file the caller gives (``get_scenario(name, grid_path=...)``),
+  by default from the data registry (:func:`skyrisk.datasets.data_file`: ``$SKYRISK_DATA_DIR``,
+  a checkout's ``../shared/data``, or downloaded from its public source on first use). No data
+  is shipped with the project. Norrköping also holds the zones of its airport ESSP
   (Kungsängen) from :func:`skyrisk.models.airspace.zones.airport_zones` (OurAirports' runways, bundled).
 
 Scenarios are cached: treat their GeoDataFrames as read-only (``.copy()`` before editing).
@@ -62,7 +63,8 @@ def _helsinki(grid_path=None) -> Scenario:
 
 def _scb(name):
     build = functools.partial(scb_scenario, name)
-    build.__doc__ = f"Scenario {name!r} from Statistics Sweden's 100 m grid (``grid_path``, default ../shared/data)."
+    build.__doc__ = (f"Scenario {name!r} from Statistics Sweden's 100 m grid (``grid_path``, default the data "
+                     "registry's file, skyrisk.datasets).")
     return build
 
 
@@ -85,7 +87,8 @@ def get_scenario(name: str, grid_path=None) -> Scenario:
         One of :data:`SCENARIOS`.
     grid_path : str or path-like, optional
         The population grid file of an SCB scenario (``norrkoping``, ``ockero``,
-        ``vastervik``); default ``../shared/data/<name>_scb_100m.geojson`` beside the project.
+        ``vastervik``); default the data registry's file (:func:`skyrisk.datasets.data_file`,
+        downloaded from its public source on first use unless ``SKYRISK_DATA_DIR`` is set).
         Scenarios built by code refuse it.
 
     Raises
@@ -124,15 +127,15 @@ def _describe(s: Scenario, available: bool = True) -> dict:
 def scenarios_table() -> list[dict]:
     """One row per scenario of :data:`SCENARIOS`, for ``skyrisk scenarios`` to print.
 
-    Keys: ``name``, ``description``, ``available`` (False for an SCB scenario whose default
-    file is absent; the other keys then describe what it would hold, grid fields None),
+    Downloads nothing. Keys: ``name``, ``description``, ``available`` (False for an SCB scenario
+    whose data file is not here yet; the other keys then describe what it would hold, grid fields None),
     ``grid_shape`` (nrows, ncols), ``cell_size_m``, ``crs`` (``"EPSG:3006"`` or None),
     ``persons``, ``has_zones``, ``has_roads``, ``has_airports``, ``has_tfrs``, ``source``.
     """
     rows = []
     for name in SCENARIOS:
         try:
-            rows.append(_describe(get_scenario(name)))
+            rows.append(_describe(scb_scenario(name, fetch=False) if name in SCB_SCENARIOS else get_scenario(name)))
         except ValueError as exc:
             if name not in SCB_SCENARIOS:
                 raise

@@ -1,8 +1,9 @@
 """Statistics Sweden's 100 m population grids as scenarios: Norrköping, Öckerö, Västervik.
 
 The grids (column ``B``) are read from a file the caller gives (``get_scenario(name,
-grid_path=...)``; default ``../shared/data/<name>_scb_100m.geojson`` beside the project when it
-exists). No data is shipped with the project. Norrköping also holds the zones of its airport
+grid_path=...)``), by default from the data registry (:func:`skyrisk.datasets.data_file`:
+``$SKYRISK_DATA_DIR``, a checkout's ``../shared/data``, or downloaded from its public source
+into pooch's cache on first use). No data is shipped with the project. Norrköping also holds the zones of its airport
 ESSP (Kungsängen) from :func:`skyrisk.models.airspace.zones.airport_zones` (OurAirports' runways, bundled)
 and the published experiment's start and goal.
 """
@@ -14,8 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
+from skyrisk.datasets import MissingDataError, data_file
 from skyrisk.population.grid import PopulationGrid
-from skyrisk.scenarios.base import PROJECT_ROOT, Scenario
+from skyrisk.scenarios.base import Scenario
 
 __all__ = ["SCB_SCENARIOS", "SCB_ROUTE_HALF_LENGTH_M", "scb_scenario"]
 
@@ -24,27 +26,22 @@ SCB_SCENARIOS = {
     "ockero": ("Öckerö", "ockero_scb_100m.geojson", None),
     "vastervik": ("Västervik", "vastervik_scb_100m.geojson", None),
 }
-"""name → (municipality, default file name in ``../shared/data``, airport ident or None)."""
+"""name → (municipality, its data set in :data:`skyrisk.datasets.DATASETS`, airport ident or None)."""
 
 SCB_ROUTE_HALF_LENGTH_M = 6000.0
 """Default start and goal of an SCB scenario lie this far either side of the densest cell [m]."""
 
 
-def _default_path(filename: str) -> Path:
-    return PROJECT_ROOT.parent / "shared" / "data" / filename
-
-
-def _resolve_grid_path(name: str, grid_path) -> Path:
+def _resolve_grid_path(name: str, grid_path, fetch: bool = True) -> Path:
     municipality, filename, _ = SCB_SCENARIOS[name]
     if grid_path is None:
-        path = _default_path(filename)
-        if not path.is_file():
-            raise ValueError(
-                f"scenario {name!r} needs Statistics Sweden's 100 m population grid of {municipality} "
-                f"({filename}, column 'B'), which is not shipped with skyrisk and is not at the default "
-                f"{str(path)!r}; pass grid_path=... (get_scenario({name!r}, grid_path='/path/to/{filename}'))"
-            )
-        return path.resolve()  # as a given path is: one file, one cache entry, through links too
+        try:
+            return data_file(filename, fetch=fetch)  # resolved, as a given path is: one file, one cache entry
+        except MissingDataError as exc:
+            raise MissingDataError(
+                f"scenario {name!r} needs Statistics Sweden's 100 m population grid of {municipality}, which is "
+                f"not shipped with skyrisk: {exc}; or pass grid_path=... "
+                f"(get_scenario({name!r}, grid_path='/path/to/{filename}'))") from exc
     path = Path(grid_path).expanduser()
     if not path.is_file():
         raise ValueError(f"grid_path for scenario {name!r} does not exist or is not a file: {str(path)!r}")
@@ -100,15 +97,16 @@ def _scb_scenario_cached(name: str, path: str) -> Scenario:
     )
 
 
-def scb_scenario(name: str, grid_path=None) -> Scenario:
+def scb_scenario(name: str, grid_path=None, fetch: bool = True) -> Scenario:
     """Scenario ``name`` (a key of :data:`SCB_SCENARIOS`) from Statistics Sweden's 100 m grid.
 
-    ``grid_path`` is the grid file; default ``../shared/data/<name>_scb_100m.geojson`` beside the
-    project. Cached per file.
+    ``grid_path`` is the grid file; default the data set of :data:`SCB_SCENARIOS` through
+    :func:`skyrisk.datasets.data_file` (downloaded on first use when ``fetch`` is true). Cached per file.
 
     Raises
     ------
     ValueError
-        If the file is missing (the message says to pass ``grid_path``) or unreadable.
+        If the file is missing (a :class:`skyrisk.datasets.MissingDataError`: the message says where
+        to get it, or to pass ``grid_path``) or unreadable.
     """
-    return _scb_scenario_cached(name, str(_resolve_grid_path(name, grid_path)))
+    return _scb_scenario_cached(name, str(_resolve_grid_path(name, grid_path, fetch)))
