@@ -7,7 +7,7 @@ Rows:
 * the synthetic city (250 × 250 cells of 13 m, in memory, sent to each worker once), r = 120 m,
   σ = 65 m, 200 seeded pairs 300–1,200 m apart;
 * Norrköping (Statistics Sweden's 100 m GeoJSON, read window by window by bbox queries),
-  r = 120 m, σ = 500 m, 200 seeded pairs 2–8 km apart (skipped when ../shared/data is absent);
+  r = 120 m, σ = 500 m, 200 seeded pairs 2–8 km apart (skipped when the data registry cannot give its grid);
 * a synthetic GeoTIFF of 20,000 × 20,000 cells of 10 m (200 × 200 km, 400 M cells, 1.6 GB of
   float32 if it were read), generated on disk block by block, read by rasterio window by window,
   deleted after; r = 60 m, σ = 50 m, pairs 1–3 km apart near its towns, windows of at most
@@ -45,7 +45,7 @@ import pandas as pd
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import table  # noqa: E402
 
-SHARED_DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+from skyrisk.datasets import MissingDataError, data_file  # noqa: E402
 
 BIG_MAX_WINDOW_CELLS = 400_000
 """The big GeoTIFF's window cap [cells]: G_σ at σ = 5 cells is 448 B per cell, 180 MB here."""
@@ -187,10 +187,12 @@ def main(argv=None) -> int:
         pairs = seeded_pairs(grid.bounds, args.pairs, 1, 300.0, 1200.0)
         _compare("synthetic city, 13 m", grid.people.size, grid, pairs, 120.0, 65.0, args.repeat, rows, header)
     if args.only in (None, "norrkoping"):
-        path = SHARED_DATA / "norrkoping_scb_100m.geojson"
-        if not path.exists():
-            notes.append(f"Norrköping skipped: {path} is absent")
-        else:
+        try:  # the data registry: ../shared/data in a checkout, else downloaded once (skyrisk data list)
+            path = data_file("norrkoping_scb_100m.geojson")
+        except MissingDataError as exc:
+            path = None
+            notes.append(f"Norrköping skipped: {exc}")
+        if path is not None:
             source = grid_source(path, column="B")
             lat = source.lattice
             pairs = seeded_pairs(lat.bounds, args.pairs, 2, 2000.0, 8000.0)

@@ -1,6 +1,6 @@
 """The k-cut table of issue 21: one straight line cut into k collinear pieces, both air readings.
 
-    .venv/bin/python benchmarks/kcut.py [--grid ../shared/data/norrkoping_scb_100m.geojson]
+    .venv/bin/python benchmarks/kcut.py [--grid FILE]   (default: the data registry's Norrköping grid)
 
 A straight 4.8 km line near Norrköping's airport ESSP (SWEREF 99 TM, 60 m above ground,
 15 m/s, the scenario's vehicle and every layer of the ``norrkoping`` scenario), cut into k
@@ -25,12 +25,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import table  # noqa: E402
 
 from skyrisk.assessment.model import RiskModel  # noqa: E402
+from skyrisk.datasets import MissingDataError, data_file  # noqa: E402
 from skyrisk.assessment.risk import assess, assessment_totals  # noqa: E402
 from skyrisk.flightplan.plan import FlightPlan  # noqa: E402
 from skyrisk.scenarios.registry import get_scenario  # noqa: E402
 
 COLUMNS = ("ground_people", "ground_vehicles", "air_aircraft", "air_tfr", "total")
-DEFAULT_GRID = Path(__file__).resolve().parents[2] / "shared" / "data" / "norrkoping_scb_100m.geojson"
 
 
 def line_near_essp(scenario) -> tuple[np.ndarray, np.ndarray]:
@@ -55,11 +55,15 @@ def per_flight(scenario, a, b, k: int, model: RiskModel) -> dict:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--grid", type=Path, default=DEFAULT_GRID, help="Statistics Sweden's Norrköping grid")
+    parser.add_argument("--grid", type=Path, default=None,
+                        help="Statistics Sweden's Norrköping grid (default: the data registry's, skyrisk data list)")
     args = parser.parse_args(argv)
-    if not args.grid.exists():
-        print(f"skipped: {args.grid} is absent (the shared data sits beside the project)")
-        return 0
+    if args.grid is None:
+        try:
+            args.grid = data_file("norrkoping_scb_100m.geojson")
+        except MissingDataError as exc:
+            print(f"skipped: {exc}")
+            return 0
     scenario = get_scenario("norrkoping", grid_path=args.grid)
     a, b = line_near_essp(scenario)
     print(f"a straight {np.hypot(*(b - a)):,.0f} m line near ESSP, cut into k equal collinear pieces; "

@@ -14,7 +14,7 @@ hull line and searched, whether the result is a proven cover, peak memory.
 
 B1: the synthetic city (250×250 cells of 13 m), r = 120 m, σ = 5 cells, start and goal 100 m in
 from opposite corners, population scaled so that the straight route exposes about 11,000
-people. B2: Statistics Sweden's Norrköping grid (100 m) from ../shared/data, r = 120 m and 300 m,
+people. B2: Statistics Sweden's Norrköping grid (100 m) from the data registry (skyrisk.datasets), r = 120 m and 300 m,
 σ = 5 cells, start and goal 6 km west and east of the densest cell (skipped when absent).
 
 The baseline on B1 is the same dichotomic weighted-sum search written straightforwardly with
@@ -34,7 +34,6 @@ import os
 import resource
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -58,9 +57,9 @@ from skyrisk.routing import (  # noqa: E402  # noqa: E402
     exact_frontier,
     lower_hull,
 )
+from skyrisk.datasets import MissingDataError, data_file  # noqa: E402
 from skyrisk.scenarios import synthetic_city  # noqa: E402
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
 LABEL_BUDGET = DEFAULT_MAX_LABELS
 WARM_START = (1e-3, 1e-4)
 
@@ -209,16 +208,19 @@ def main(argv=None) -> None:
 
     grid, start, goal = b1()
     instances = [("B1 synthetic city, r = 120 m", grid, 120.0, 5 * 13.0, start, goal)]
-    if SHARED.is_dir():
+    try:  # the data registry: ../shared/data in a checkout, else downloaded once (skyrisk data list)
+        norrkoping = data_file("norrkoping_scb_100m.geojson")
+    except MissingDataError as exc:
+        norrkoping = None
+        print(f"(B2 skipped: {exc})")
+    if norrkoping is not None:
         from skyrisk.population import load
 
-        nk = load(SHARED / "norrkoping_scb_100m.geojson", column="B")
+        nk = load(norrkoping, column="B")
         i, j = np.unravel_index(np.argmax(nk.people), nk.shape)
         cx, cy = (float(c) for c in nk.cell_centre(i, j))
         for r in (120.0, 300.0):
             instances.append((f"B2 Norrköping 100 m, r = {r:g} m", nk, r, 500.0, (cx - 6000, cy), (cx + 6000, cy)))
-    else:
-        print(f"(B2 skipped: {SHARED} is absent)")
 
     print("Both weights, and the certified ε-cover (ε = 0.5 %, ε_l = 0.1 %) with the buffer weight\n")
     print(table(["instance", "weight", "build", "its correlations / direct sums", "hull routes", "hull", "longest", "gap max", "gap median", "gap min",
