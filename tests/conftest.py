@@ -17,8 +17,67 @@ if not os.environ.get("SKYRISK_DATA_DIR") and SHARED_DATA.is_dir():
     os.environ["SKYRISK_DATA_DIR"] = str(SHARED_DATA)
 
 
+# The quick tier (``pytest --fast``, ``make test-fast``): the same tests less the slow, browser and
+# notebook ones, with the first FAST_SEEDS seeds of each seeded parametrization and at most
+# FAST_EXAMPLES hypothesis examples per test. ``make test`` runs them all, every seed and example.
+FAST_SEEDS = 5
+FAST_EXAMPLES = 25
+FAST_SKIPS = ("slow", "browser", "notebook")
+
+
+def pytest_addoption(parser):
+    parser.addoption("--fast", action="store_true", default=False,
+                     help=f"the quick tier: no test marked {', '.join(FAST_SKIPS)}; the first {FAST_SEEDS} seeds "
+                          f"of each seeded test and at most {FAST_EXAMPLES} hypothesis examples per test")
+
+
 def pytest_configure(config):
     config.addinivalue_line("markers", "small_oracle: small oracle cases, also run with NUMBA_DISABLE_JIT=1")
+    if config.getoption("fast"):
+        from hypothesis import settings
+
+        settings.register_profile("fast", max_examples=FAST_EXAMPLES)
+        settings.load_profile("fast")
+
+
+def _fewer_examples(function, most: int) -> None:
+    """Cap a hypothesis test's examples at ``most``, keeping its other settings (its own
+    ``@settings(max_examples=...)`` outranks any profile, so the cap is set on the test itself)."""
+    own = getattr(function, "_hypothesis_internal_use_settings", None)
+    if own is not None and own.max_examples > most:
+        from hypothesis import settings
+
+        function._hypothesis_internal_use_settings = settings(own, max_examples=most)
+
+
+def _seed(item):
+    """The ``seed`` parameter of a parametrized test, or None."""
+    callspec = getattr(item, "callspec", None)
+    return callspec.params.get("seed") if callspec else None
+
+
+@pytest.hookimpl(trylast=True)  # after -m and -k have deselected theirs
+def pytest_collection_modifyitems(config, items):
+    if not config.getoption("fast"):
+        return
+    seeds: dict[tuple, set[int]] = {}  # each seeded test function's seeds
+    for item in items:
+        if isinstance(seed := _seed(item), int):
+            seeds.setdefault((item.path, item.originalname), set()).add(seed)
+    first = {key: set(sorted(values)[:FAST_SEEDS]) for key, values in seeds.items()}
+    kept, dropped = [], []
+    for item in items:
+        seed = _seed(item)
+        if any(item.get_closest_marker(m) for m in FAST_SKIPS) or (
+                isinstance(seed, int) and seed not in first[(item.path, item.originalname)]):
+            dropped.append(item)
+            continue
+        if getattr(getattr(item, "obj", None), "is_hypothesis_test", False):
+            _fewer_examples(item.obj, FAST_EXAMPLES)
+        kept.append(item)
+    if dropped:
+        config.hook.pytest_deselected(items=dropped)
+        items[:] = kept
 
 
 @pytest.fixture(scope="session")

@@ -16,6 +16,8 @@ import pytest
 from .browser_support import MakeAppServer, page_kernel_id, require_chromium, require_make
 
 TIMEOUT = 120_000  # ms: a cold kernel compiles numba kernels on first use
+# one make app for the module: its tests run on one xdist worker (make test: --dist loadgroup)
+pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("make_app")]
 CULL_IDLE = 30  # s; make app's default is 600
 CULL_INTERVAL = 3  # s; make app's default is 60
 POOL = 1

@@ -17,6 +17,8 @@ from skyrisk.dashboard.launch import copy_app_notebook
 from .browser_support import KernelTracebacks, VoilaServer, require_chromium
 
 TIMEOUT = 120_000  # ms: a cold kernel compiles numba kernels on first use
+# one server for the module: its tests run on one xdist worker (make test: --dist loadgroup)
+pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("app_server")]
 
 
 @pytest.fixture(scope="module")

@@ -24,7 +24,9 @@ ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 NOTEBOOKS = sorted(p for p in (ROOT / "notebooks").glob("*.ipynb") if p.name[:2].isdigit())
 
-pytestmark = pytest.mark.slow
+# One build for the module, so its tests run on one xdist worker (make test: --dist loadgroup). It
+# executes the teaching notebooks: tests/test_notebooks.py leaves them to it when both run.
+pytestmark = [pytest.mark.slow, pytest.mark.notebook, pytest.mark.xdist_group("docs_site")]
 
 try:
     import myst_nb  # noqa: F401

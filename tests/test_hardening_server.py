@@ -177,6 +177,8 @@ def _wait_until(predicate, deadline: float, what: str, server) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.browser
+@pytest.mark.xdist_group("make_app_capped")  # the module's one server: one xdist worker
 def test_plain_gets_hold_no_kernel_past_a_minute_and_the_cap_answers_full(server):
     pooled = len(server.kernel_processes())
     held = []
@@ -215,6 +217,8 @@ def test_plain_gets_hold_no_kernel_past_a_minute_and_the_cap_answers_full(server
 
 
 @pytest.mark.slow
+@pytest.mark.browser
+@pytest.mark.xdist_group("make_app_capped")  # the module's one server: one xdist worker
 def test_a_page_open_in_a_browser_keeps_its_kernel_past_the_connect_timeout(server, page):
     from .browser_support import require_chromium
 

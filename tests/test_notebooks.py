@@ -11,17 +11,26 @@ from nbclient import NotebookClient
 ROOT = Path(__file__).resolve().parents[1]
 APP = ROOT / "dashboard" / "app.ipynb"  # package data: skyrisk app serves it from the installed package
 NOTEBOOKS = [*sorted((ROOT / "notebooks").glob("*.ipynb")), APP]
+TEACHING = [p for p in NOTEBOOKS if p.name[:2].isdigit()]
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
-def test_notebook_runs(path):
+def _docs_build_runs(session) -> bool:
+    """Whether this run builds the docs site (tests/test_docs.py), which executes the teaching
+    notebooks and fails on a cell that raises (tests/test_docs_execution.py): then it runs them once."""
+    return any(item.path.name == "test_docs.py" for item in session.items)
+
+
+# The app's notebook runs in test_app_notebook_shows_nothing_but_the_app (and in Voila in the browser tests).
+@pytest.mark.notebook
+@pytest.mark.parametrize("path", TEACHING, ids=[p.name for p in TEACHING])
+def test_notebook_runs(path, request):
+    if _docs_build_runs(request.session):
+        pytest.skip("executed by this run's docs build (tests/test_docs.py)")
     nb = nbformat.read(path, as_version=4)
     NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}}).execute()
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []) if o.output_type == "error"]
     assert not errors, errors
 
-
-TEACHING = [p for p in NOTEBOOKS if p.name[:2].isdigit()]
 
 
 @pytest.mark.parametrize("path", TEACHING, ids=[p.name for p in TEACHING])
@@ -48,6 +57,7 @@ def test_app_notebook_only_builds_the_app():
                                               "visitor = wait_for_visitor()")
 
 
+@pytest.mark.notebook
 def test_app_notebook_shows_nothing_but_the_app(tmp_path):
     """Issue 24: the last cell's value (the visitor's request, ``{'SCRIPT_NAME': '/', ...}`` in a
     preheated kernel, ``{}`` elsewhere) was shown under the app on every page."""
