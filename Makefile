@@ -1,6 +1,7 @@
 # skyrisk: two commands on a fresh machine with Python 3.11 and make.
 #   make app    set up, then serve the dashboard with Voila on 127.0.0.1:$(PORT)
-#   make test   set up, then run every test
+#   make test   set up, then run every test, on every core
+#   make test-fast   the quick tier while developing (no browser, notebook or slow test, fewer seeds)
 PYTHON ?= python3
 VENV   ?= .venv
 PORT   ?= 8866
@@ -36,7 +37,7 @@ MAX_KERNELS   ?= 12
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: install app test bench clean
+.PHONY: install app test test-fast bench clean
 
 install: $(STAMP)
 
@@ -54,8 +55,17 @@ app: install
 	    --cull-idle $(CULL_IDLE) --cull-interval $(CULL_INTERVAL) --connect-timeout $(CONNECT_TIMEOUT) \
 	    --max-kernels $(MAX_KERNELS) $(if $(filter 0,$(WORKER)),--no-worker) -- $(VOILA_ARGS)
 
+# One pytest-xdist worker per core; the tests that share a server or the docs build carry an
+# xdist_group mark and stay on one worker (--dist loadgroup). docs/about/tests.md has the times.
+PYTEST_PARALLEL ?= -n auto --dist loadgroup
+
 test: install
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest $(PYTEST_PARALLEL)
+
+# tests/conftest.py's --fast: every test but those marked slow, browser or notebook, the first
+# seeds of each seeded test and a few hypothesis examples each.
+test-fast: install
+	$(BIN)/python -m pytest $(PYTEST_PARALLEL) --fast
 
 # make docs: the documentation site into docs/_build/html, offline, warnings as errors; the
 # notebooks run once per change of their code (the cache is in docs/_build/.jupyter_cache).
