@@ -20,10 +20,12 @@ import ipywidgets as widgets
 from skyrisk.scenarios.base import Scenario
 
 from .controls import ControlsView
+from .layout import LAYOUT_CSS, DashboardLayout, default_view_mode
 from .map_view import MapView
 from .pareto_view import ParetoView
 from .risk_view import RiskView
 from .state import AppState
+from .summary import SummaryView
 
 __all__ = ["Dashboard", "MessageView"]
 
@@ -33,12 +35,13 @@ _CSS = """
 .skyrisk-message-info { background: #eef6fb; color: #0b3d5c; }
 .skyrisk-message-error { background: #fdecea; color: #8a1c12; }
 .skyrisk-exposure .widget-label { margin: 0 0.3em 0 0; }
-.skyrisk-exposure-union, .skyrisk-exposure-efr { font-weight: 600; }
+.skyrisk-exposure-union { font-weight: 600; }
 .skyrisk-map .leaflet-container, .skyrisk-map.leaflet-container { background: rgb(244, 243, 240); }
 .skyrisk-risk-table th, .skyrisk-risk-table td { padding: 1px 6px; border-bottom: 1px solid #eee; }
 .skyrisk-risk-table tr.skyrisk-risk-over { background: #fdecea; }
 .skyrisk-risk-totals th, .skyrisk-risk-totals td { padding: 1px 6px; }
 body:has(.skyrisk-map .leaflet-container) .skyrisk-starting { display: none; }
+""" + LAYOUT_CSS + """
 </style>
 """
 
@@ -84,6 +87,10 @@ class Dashboard(widgets.VBox):
         Blank base map only, no tile requests (default: the ``SKYRISK_OFFLINE`` variable).
     state : AppState, optional
         Drive an existing state instead of making one (then ``scenario`` must be None).
+    mode : str, optional
+        The view it opens in: "presenter" (the map, the plot and a summary card with a few
+        controls, the rest folded) or "expert" (every control); default ``$SKYRISK_VIEW``, else
+        "presenter" (:mod:`skyrisk.dashboard.layout`). The page's switch changes it.
 
     Attributes
     ----------
@@ -93,36 +100,50 @@ class Dashboard(widgets.VBox):
     pareto_view : ParetoView
     message_view : MessageView
     risk_view : RiskView
+    summary_view : skyrisk.dashboard.summary.SummaryView
+        The summary card (the path's and the selected route's expected fatalities, in words).
+    layout_view : skyrisk.dashboard.layout.DashboardLayout
+        The arrangement and its presenter / expert switch.
     """
 
     def __init__(self, scenario: Scenario | None = None, *, offline: bool | None = None,
-                 state: AppState | None = None, **kwargs):
+                 state: AppState | None = None, mode: str | None = None, **kwargs):
         if state is not None and scenario is not None:
             raise ValueError("give a scenario or a state, not both")
+        mode = default_view_mode(mode)
         state = AppState(scenario) if state is None else state
         message_view = MessageView(state)
         controls_view = ControlsView(state)
         map_view = MapView(state, offline=offline)
         pareto_view = ParetoView(state)
         risk_view = RiskView(state)
+        summary_view = SummaryView(state)
         header = widgets.HTML(_CSS, layout=widgets.Layout(height="0px", overflow="hidden"))
-        body = widgets.HBox([controls_view.widget, map_view.widget, pareto_view.widget],
-                            layout=widgets.Layout(flex_flow="row wrap", align_items="flex-start", width="100%",
-                                                  grid_gap="12px"))
-        super().__init__([header, message_view.widget, body, risk_view.widget], **kwargs)
+        super().__init__([], **kwargs)
         self.add_class("skyrisk-dashboard")
+        self.summary_view = summary_view
         self.state = state
         self.controls_view = controls_view
         self.map_view = map_view
         self.pareto_view = pareto_view
         self.message_view = message_view
         self.risk_view = risk_view
+        self.layout_view = DashboardLayout(self, header, mode)
+
+    @property
+    def mode(self) -> str:
+        """The view shown: "presenter" or "expert"."""
+        return self.layout_view.mode
+
+    @mode.setter
+    def mode(self, value: str) -> None:
+        self.layout_view.arrange(value)
 
     @classmethod
-    def demo(cls, offline: bool | None = None) -> "Dashboard":
+    def demo(cls, offline: bool | None = None, mode: str | None = None) -> "Dashboard":
         """The default scenario (the synthetic city), its default start → goal as the path.
 
         Computes in the worker of ``make app`` when there is one (:func:`skyrisk.dashboard.compute.default_compute`),
         which also holds the scenario: the kernel then builds nothing itself.
         """
-        return cls(offline=offline)
+        return cls(offline=offline, mode=mode)

@@ -74,10 +74,13 @@ class ControlsView:
                                                                "r = the vehicle's impact radius (descent model)"],
                                                      style={"button_width": "9.5em"}),
                                "skyrisk-r-mode")
-        self.r = _classed(widgets.FloatSlider(min=1.0, max=500.0, step=0.5, description="r [m]", readout_format=".1f",
-                                              continuous_update=True, style=_WIDE, layout=lay), "skyrisk-r")
+        self.r = _classed(widgets.FloatSlider(min=1.0, max=500.0, step=0.5, description="impact width [m]",
+                                              readout_format=".1f", continuous_update=True, style=_WIDE, layout=lay,
+                                              tooltip="r, the impact half-width: a fall lands within r of the track"),
+                          "skyrisk-r")
         self.vehicle = _classed(widgets.Dropdown(description="vehicle", style=_WIDE, layout=lay), "skyrisk-vehicle")
-        self.impact_rule = _classed(widgets.Dropdown(description="r rule", style=_WIDE, layout=lay),
+        self.impact_rule = _classed(widgets.Dropdown(description="width rule", style=_WIDE, layout=lay,
+                                                     tooltip="how the impact half-width r follows from the vehicle"),
                                     "skyrisk-impact-rule")
         self.vehicle_info = widgets.HTML()
         self.vehicle_info.add_class("skyrisk-vehicle-info")
@@ -88,8 +91,10 @@ class ControlsView:
         self.wind_from = _classed(widgets.FloatSlider(min=0.0, max=360.0, step=5.0, description="wind from [°]",
                                                            readout_format=".0f", style=_WIDE, layout=lay),
                                        "skyrisk-wind-direction")
-        self.sigma = _classed(widgets.FloatSlider(description="σ [m]", readout_format=".0f", continuous_update=False,
-                                                  style=_WIDE, layout=lay), "skyrisk-sigma")
+        self.sigma = _classed(widgets.FloatSlider(description="step reach [m]", readout_format=".0f",
+                                                  continuous_update=False, style=_WIDE, layout=lay,
+                                                  tooltip="σ, the neighbourhood radius of the routing graph G_σ: how "
+                                                          "far one step of a route may go"), "skyrisk-sigma")
         self.weight = _classed(widgets.ToggleButtons(options=[("under the buffer", "buffer"),
                                                               ("paper's rectangles", "rectangle")],
                                                      description="count people", style={"button_width": "9.5em"},
@@ -138,25 +143,30 @@ class ControlsView:
         self.exposure_efr = _classed(widgets.Label(), "skyrisk-exposure-efr")
         self.exposure_outside = _classed(widgets.HTML(), "skyrisk-exposure-outside")
 
-        def row(text, value):
-            name = widgets.Label(text, layout=widgets.Layout(width="13em"))
+        def row(text, value, tooltip=""):
+            name = widgets.HTML(f'<span title="{html.escape(tooltip, quote=True)}">{html.escape(text)}</span>',
+                                layout=widgets.Layout(width="13em"))
             return widgets.HBox([name, value])
 
         readout = widgets.VBox([
             row("length", self.exposure_length),
-            row("people under the buffer", self.exposure_union),
-            row("buffer bound (search)", self.exposure_buffer),
-            row("paper's rectangles", self.exposure_additive),
-            row("expected fatality rate", self.exposure_efr),
+            row("people under the flight", self.exposure_union,
+                "people within the impact width r of the track (the union of its buffer)"),
+            row("buffer bound (search)", self.exposure_buffer, "what the route search counts: never below the above"),
+            row("paper's rectangles", self.exposure_additive, "Sedov et al.'s no-cap rectangles, as the paper counts"),
+            row("paper's EFR bound", self.exposure_efr,
+                "Sedov et al. Eq. 1-2: a crash every MTBF = 1000 h kills everyone (P = 1) in its exposed area "
+                "A_exp = 4r²; an order-of-magnitude bound for ranking routes, not a fatality rate (the summary "
+                "gives that)"),
             self.exposure_outside,
         ])
         readout.add_class("skyrisk-exposure")
 
         self.widget = widgets.VBox([
             self.scenario,
-            _section("impact half-width r"), self.r_mode, self.r, self.vehicle, self.impact_rule, self.altitude,
+            _section("impact width (r, the impact half-width)"), self.r_mode, self.r, self.vehicle, self.impact_rule, self.altitude,
             self.wind_speed, self.wind_from, self.vehicle_info,
-            _section("frontier search"), self.sigma, self.weight, self.method, self.tolerance, self.refine,
+            _section("route search (the Pareto frontier)"), self.sigma, self.weight, self.method, self.tolerance, self.refine,
             _section("exposure of the drawn path"), readout,
             *self._risk_model_widgets(state),
             _section("flight plans"), self.upload, self.download_geojson, self.download_csv,
@@ -331,7 +341,6 @@ class ControlsView:
             self.wind_from.value = s.wind_from
             self.sigma.min, self.sigma.max, self.sigma.step = d, MAX_SIGMA_CELLS * d, d
             self.sigma.value = s.sigma
-            self.sigma.description = "σ [m]"
             self.weight.value = s.weight
             self.method.value = s.method
             self.tolerance.value = s.tolerance

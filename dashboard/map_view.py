@@ -30,6 +30,12 @@ both are ``GeoJSON`` layers with one styled feature per segment (fewer widgets, 
 replanned route (:attr:`AppState.replan_result`) is a dotted bluish-green line,
 ``path.skyrisk-replanned-route``; the legend ``.skyrisk-risk-legend``.
 
+Legend and inspection. Under the map, :attr:`MapView.layer_legend` names every layer shown
+(:func:`skyrisk.dashboard.legend.layers_legend_html`) and :attr:`MapView.inspector` says what the
+pointer is over: a cell's people, a zone's class, density and shelter, an airport zone, a TFR,
+a segment's risk row (:class:`skyrisk.dashboard.legend.MapInspector`). Panes keep the order
+density < zones, roads, airspace and geozones < risk bands < path and routes (:data:`MAP_PANES`).
+
 Geozones. The "geozones" layer (:attr:`MapView.geozones_layer`) draws the loaded U-space zones
 (:attr:`AppState.geozones`) over the map's area, at most :data:`MAX_MAP_GEOZONES` volumes, one
 feature each, filled by restriction in the Okabe–Ito colours of
@@ -63,6 +69,7 @@ from ._risk_style import (
     risk_legend_html,
 )
 from .density import DENSITY_COLORMAP, density_range, png_data_url
+from .legend import MapInspector, layers_legend_html
 from .palette import AIRPORT_COLOUR, PATH_COLOUR, ROAD_COLOUR, SELECTED_COLOUR, TFR_COLOUR, ZONE_COLOURS, ZONE_OTHER_COLOUR
 
 __all__ = [
@@ -84,6 +91,16 @@ __all__ = [
 RISK_PANE = "skyriskRisk"
 """The Leaflet pane of the segment-risk bands (z-index 395, under the overlay pane's path and
 routes at 400), so that the path and the selected route keep their own colours over them."""
+
+CONTEXT_PANE = "skyriskContext"
+"""The pane of what the scenario shows around the flight (functional zones, roads, airport
+zones, TFRs, geozones; z-index 380): over the density, under the risk bands."""
+
+DENSITY_PANE = "skyriskDensity"
+"""The pane of the population overlay (z-index 350): over the base map, under everything else."""
+
+MAP_PANES = {DENSITY_PANE: {"zIndex": "350"}, CONTEXT_PANE: {"zIndex": "380"}, RISK_PANE: {"zIndex": "395"}}
+"""The map's own panes, bottom to top (Leaflet's overlay pane, with the path and routes, is at 400)."""
 
 BLANK_COLOUR = (244, 243, 240)
 """RGB of the blank base layer: a light neutral under the density overlay."""
@@ -159,21 +176,22 @@ def scenario_layers(scenario) -> list:
     zones = getattr(scenario, "zones", None)
     if zones is not None and len(zones):
         z = zones.to_crs(4326)
-        props = [{"zone_class": str(c)} for c in z["zone_class"]]
+        props = [{"zone_class": str(c), "index": k} for k, c in enumerate(z["zone_class"])]
         layers.append(ipyleaflet.GeoJSON(
-            data=_geojson(z.geometry, props), name="functional zones", pm_ignore=True,
-            style={"weight": 0.5, "color": "#555555", "fillOpacity": 0.3},
+            data=_geojson(z.geometry, props), name="functional zones", pm_ignore=True, pane=CONTEXT_PANE,
+            style={"weight": 0.5, "color": "#555555", "fillOpacity": 0.2},
             style_callback=lambda f: {"fillColor": ZONE_COLOURS.get(f["properties"]["zone_class"], ZONE_OTHER_COLOUR)}))
     roads = getattr(scenario, "roads", None)
     if roads is not None and len(roads):
         r = roads.to_crs(4326)
         props = [{"road_class": str(c), "speed_kmh": round(float(v) * 3.6)} for c, v in zip(r["road_class"], r["speed_m_s"])]
-        layers.append(ipyleaflet.GeoJSON(data=_geojson(r.geometry, props), name="roads", pm_ignore=True,
+        layers.append(ipyleaflet.GeoJSON(data=_geojson(r.geometry, props), name="roads", pm_ignore=True, pane=CONTEXT_PANE,
                                          style={"weight": 1, "color": ROAD_COLOUR, "fillColor": ROAD_COLOUR, "fillOpacity": 0.6}))
     for airport in getattr(scenario, "airports", None) or ():
         geoms = [airport.lonlat(name) for name in airport.names]
         layers.append(ipyleaflet.GeoJSON(
-            data=_geojson(geoms, [{"zone": n} for n in airport.names]), pm_ignore=True,
+            data=_geojson(geoms, [{"zone": n, "airport": str(getattr(airport, "airport", "") or "")}
+                              for n in airport.names]), pm_ignore=True, pane=CONTEXT_PANE,
             name=f"airport zones {getattr(airport, 'airport', '') or ''}".strip(),
             style={"weight": 1.5, "color": AIRPORT_COLOUR, "fillOpacity": 0.05, "dashArray": "4 3"}))
     tfrs = getattr(scenario, "tfrs", None) or ()
@@ -185,7 +203,8 @@ def scenario_layers(scenario) -> list:
             proj = Projection(tfr.epsg)
             geoms.append(shapely.transform(tfr.polygon(), lambda xy, proj=proj: proj.to_lonlat(xy)))
         layers.append(ipyleaflet.GeoJSON(
-            data=_geojson(geoms, [{"name": t.name} for t in tfrs]), name="flight restrictions", pm_ignore=True,
+            data=_geojson(geoms, [{"name": t.name, "floor_m": t.floor_m, "ceiling_m": t.ceiling_m} for t in tfrs]),
+            name="flight restrictions", pm_ignore=True, pane=CONTEXT_PANE,
             style={"weight": 2, "color": TFR_COLOUR, "fillOpacity": 0.08}))
     return layers
 
@@ -365,6 +384,8 @@ class MapView:
         self.geozone_legend = widgets.HTML()
         self.geozone_info = widgets.HTML()
         self.geozone_info.add_class("skyrisk-geozone-info")
+        self.inspector = MapInspector(state)
+        self.layer_legend = widgets.HTML()
         self.projection: Projection | None = None
 
         self.click_mode = widgets.ToggleButton(value=True, description="click adds vertices", icon="map-marker",
@@ -428,11 +449,12 @@ class MapView:
     def _build(self, grid: PopulationGrid):
         self.projection = Projection(grid.crs)
         self.overlay = population_overlay(grid, compute=self.state.compute)
+        self.overlay.pane = DENSITY_PANE
         bounds = self.overlay.bounds
         (lat0, lon0), (lat1, lon1) = bounds
         bases = (blank_basemap(),) if self.offline else (blank_basemap(), osm_basemap())
         m = ipyleaflet.Map(layers=bases, center=((lat0 + lat1) / 2, (lon0 + lon1) / 2), zoom=_fit_zoom(bounds),
-                           scroll_wheel_zoom=True, double_click_zoom=False, panes={RISK_PANE: {"zIndex": "395"}},
+                           scroll_wheel_zoom=True, double_click_zoom=False, panes=MAP_PANES,
                            layout=widgets.Layout(height="520px", width="100%"))
         m.add_class("skyrisk-map")
         m.add(self.overlay)
@@ -450,7 +472,7 @@ class MapView:
                                                 name="segment risk", pm_ignore=True)
         self.replanned_layer = ipyleaflet.GeoJSON(data=_EMPTY, style=_REPLANNED_STYLE, name="replanned route",
                                                   pm_ignore=True)
-        self.geozones_layer = ipyleaflet.GeoJSON(data=_EMPTY, name="geozones", pm_ignore=True,
+        self.geozones_layer = ipyleaflet.GeoJSON(data=_EMPTY, name="geozones", pm_ignore=True, pane=CONTEXT_PANE,
                                                  hover_style={"fillOpacity": 0.45, "weight": 3})
         self.geozones_layer.on_hover(guarded(self.state, self._on_geozone_hover))
         m.add(self.geozones_layer)
@@ -468,14 +490,19 @@ class MapView:
         # The legends sit under the map, not on it: on it they hid the scenario's south-east corner
         # and the control's box clipped the colour bars' end labels.
         self.risk_legend = widgets.HTML(risk_legend_html(self.state.threshold))
-        self.legends = widgets.HBox([self.geozone_info, self.geozone_legend, colour_bar_html(grid), self.risk_legend],
-                                    layout=widgets.Layout(flex_flow="row wrap", justify_content="flex-end",
-                                                          grid_gap="8px", overflow="visible"))
+        self.layer_legend.value = layers_legend_html(self.state.scenario)
+        scales = widgets.HBox([self.layer_legend, self.geozone_info, self.geozone_legend, colour_bar_html(grid),
+                               self.risk_legend],
+                              layout=widgets.Layout(flex_flow="row wrap", justify_content="flex-start",
+                                                    grid_gap="8px", overflow="visible"))
+        self.legends = widgets.VBox([self.inspector.widget, scales],
+                                    layout=widgets.Layout(overflow="visible"))
         self.legends.add_class("skyrisk-map-legends")
         m.add(ipyleaflet.LayersControl(position="topright"))
         m.add(ipyleaflet.ScaleControl(position="bottomleft", imperial=False))
         m.on_interaction(guarded(self.state, self._on_interaction))
         self.map = m
+        self.inspector.attach(self)
 
     # --- user actions → state -------------------------------------------------------------
     def _on_interaction(self, **event):

@@ -259,7 +259,8 @@ class ParetoView:
             f'<span style="white-space:nowrap;margin-right:1em"><span style="color:{colours[fam]}">●</span> '
             f"{html.escape(str(fam) if fam is not None else 'no family')} ({counts[fam]})</span>"
             for fam in order)
-        self.legend.value = (f'<div style="font-size:90%">families: {items} '
+        self.legend.value = (f'<div style="font-size:12px"><span title="route families: routes that pass the '
+                             f'same obstacles on the same sides">route groups:</span> {items} '
                              f'{"" if on_hull.all() else "<span style=white-space:nowrap>◯ lower hull</span> "}'
                              f'<span style="white-space:nowrap;color:{_PATH_COLOUR}">✚ drawn path</span></div>')
 
@@ -282,7 +283,10 @@ class ParetoView:
             f'length <span class="skyrisk-selected-length">{fmt.length(e["length_m"])}</span> · '
             f'{_PEOPLE_NAMES[state.weight]} <span class="skyrisk-selected-people">{fmt.people(e["people"])}</span> · '
             f'people under the buffer <span class="skyrisk-selected-union">{fmt.people(e["people_union"])}</span>'
-            f' · EFR <span class="skyrisk-selected-efr">{fmt.efr(e["efr_per_flight_hour"])}</span>'
+            f'<span class="skyrisk-expert-only" title="Sedov et al. Eq. 1-2 with P = 1 (everyone hit dies), '
+            f'A_exp = 4r² and a crash every 1000 h: '
+            f'an order-of-magnitude bound, not a fatality rate"> · paper\'s EFR bound '
+            f'<span class="skyrisk-selected-efr">{fmt.efr(e["efr_per_flight_hour"])}</span></span>'
             f'{_route_gap_html(self._cert, k)}</div>'
         )
 

@@ -26,7 +26,7 @@ def app_url(tmp_path_factory):
     require_chromium()
     # the packaged notebook (dashboard/app.ipynb), copied out of the package's folder as skyrisk app serves it
     server = VoilaServer(copy_app_notebook(tmp_path_factory.mktemp("app")), tmp_path_factory.mktemp("voila") / "voila.log",
-                         env={"SKYRISK_OFFLINE": "1"})
+                         env={"SKYRISK_OFFLINE": "1", "SKYRISK_VIEW": "expert"})  # every control at hand
     try:
         server.wait_ready()
         yield server.url

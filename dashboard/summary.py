@@ -1,0 +1,219 @@
+"""The summary card: the assessed risk in plain words, and how the selected route compares.
+
+One number a person can read: the comprehensive model's expected fatalities per flight hour
+(and per flight) of the drawn path, the same number ``skyrisk assess`` prints
+(:func:`skyrisk.assessment.risk.assess`: people on the ground, road vehicles' occupants,
+aircraft near airports and in TFRs), with its unit and what it means ("about one fatality in
+2.0 million hours of such flights"). With a route selected, one sentence compares it with the
+path: "Route 3 is 7 % longer and passes over 60 % fewer people; expected fatalities per flight
+hour 1.2e-7 → 4.8e-8; it enters no restricted airspace." The paper's EFR (Sedov et al., Eq. 1–2)
+is not here: it is an order-of-magnitude bound, shown in the expert view only.
+
+CSS classes for browser tests: the card ``skyrisk-summary``; the path's number
+``skyrisk-summary-path-risk`` (and ``-path-flight``: per flight), the comparison
+``skyrisk-summary-comparison``, the selected route's number ``skyrisk-summary-route-risk``, the
+restricted airspace ``skyrisk-summary-restricted``, the threshold line ``skyrisk-summary-threshold``,
+the replanned line ``skyrisk-summary-replanned``; the button ``skyrisk-presenter-replan`` and its
+status ``skyrisk-presenter-replan-status``.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+import re
+
+import ipywidgets as widgets
+
+from . import _format as fmt
+from ._guard import guarded
+from .route_risk import RouteRisk
+
+__all__ = ["SummaryView", "risk_number", "one_in", "comparison_text", "restricted_text", "RISK_MEANING"]
+
+RISK_MEANING = ("the deaths this flight is expected to cause, on the ground and in the air, per hour flown "
+                "(the comprehensive model, as skyrisk assess)")
+"""What "expected fatalities per flight hour" means, in one line."""
+
+
+def risk_number(value) -> str:
+    """A risk in two significant digits, ``4.8e-8`` (``0`` for none, ``–`` for unknown)."""
+    if value is None or not math.isfinite(value):
+        return "–"
+    if value == 0:
+        return "0"
+    return re.sub(r"e([+-])0*(\d)", r"e\1\2", f"{value:.1e}").replace("e+", "e")
+
+
+def one_in(value) -> str:
+    """``value`` [fatalities per flight hour] as "one fatality in N flight hours", N in words."""
+    if value is None or not math.isfinite(value) or value <= 0:
+        return "no fatality expected"
+    hours = 1.0 / value
+    for size, word in ((1e12, "trillion"), (1e9, "billion"), (1e6, "million")):
+        if hours >= size:
+            return f"about one fatality in {hours / size:.2g} {word} flight hours"
+    return f"about one fatality in {hours:,.0f} flight hours" if hours >= 10 else "about one fatality every flight hour or more"
+
+
+def restricted_text(restricted) -> str:
+    """The restricted airspace a plan enters, in words: "enters no restricted airspace" for none."""
+    if not restricted:
+        return "enters no restricted airspace"
+    items = list(restricted)
+    listed = items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+    return f"enters {listed}"
+
+
+def _change(new: float, old: float, more: str, less: str) -> str:
+    if not (math.isfinite(new) and math.isfinite(old)) or old <= 0:
+        return ""
+    change = 100.0 * (new / old - 1.0)
+    if abs(change) < 0.5:
+        return "about the same"
+    return f"{abs(change):.0f} % {more if change > 0 else less}"
+
+
+def comparison_text(k: int, path_exposure: dict, route_exposure: dict, path_risk: dict | None,
+                    route_risk: dict | None) -> str:
+    """The sentence comparing route ``k`` with the drawn path.
+
+    Lengths [m] and people under the buffer (``people_union``; the search's ``people`` while the
+    union is not yet computed) from the exposures, risks [expected fatalities per flight hour]
+    from the :func:`skyrisk.dashboard.route_risk.risk_summary` dicts (None: still assessing).
+    """
+    length = _change(route_exposure["length_m"], path_exposure["length_m"], "longer", "shorter")
+    people_route = route_exposure.get("people_union")
+    people_path = path_exposure.get("people_union")
+    if people_route is None:
+        people_route, people_path = route_exposure.get("people"), path_exposure.get("people_buffer")
+    people = _change(float(people_route), float(people_path), "more", "fewer")
+    parts = [f"Route {k} is {length if length != 'about the same' else 'about as long'}"
+             + (f" and passes over {people} people" if people and people != "about the same"
+                else " and passes over about as many people")]
+    if path_risk is not None and route_risk is not None:
+        parts.append(f"expected fatalities per flight hour {risk_number(path_risk['total_per_fh'])} → "
+                     f"{risk_number(route_risk['total_per_fh'])}")
+    else:
+        parts.append("expected fatalities per flight hour: assessing…")
+    if route_risk is not None:
+        parts.append(f"it {restricted_text(route_risk['restricted'])}")
+    return "; ".join(parts) + "."
+
+
+class SummaryView:
+    """A card with the path's risk in plain words, the selected route against it, and "replan".
+
+    Parameters
+    ----------
+    state : skyrisk.dashboard.state.AppState
+    route_risk : skyrisk.dashboard.route_risk.RouteRisk, optional
+        Made for ``state`` when not given.
+
+    Attributes
+    ----------
+    widget : ipywidgets.VBox
+    html : ipywidgets.HTML
+        The card's text.
+    replan_button : ipywidgets.Button
+    replan_status : ipywidgets.HTML
+    route_risk : RouteRisk
+    """
+
+    def __init__(self, state, route_risk: RouteRisk | None = None):
+        self.state = state
+        self.route_risk = RouteRisk(state) if route_risk is None else route_risk
+        self.html = widgets.HTML()
+        self.html.add_class("skyrisk-summary-text")
+        self.replan_button = widgets.Button(description="replan", icon="random", button_style="warning",
+                                            tooltip="find a route whose every segment stays under the acceptable "
+                                                    "risk (runs in the background)")
+        self.replan_button.add_class("skyrisk-presenter-replan")
+        self.replan_status = widgets.HTML()
+        self.replan_status.add_class("skyrisk-presenter-replan-status")
+        self.replan_button.on_click(guarded(state, lambda _: state.replan()))
+        bar = widgets.HBox([self.replan_button, self.replan_status],
+                           layout=widgets.Layout(flex_flow="row wrap", align_items="center", grid_gap="8px"))
+        bar.add_class("skyrisk-presenter-only")
+        self.widget = widgets.VBox([self.html, bar])
+        self.widget.add_class("skyrisk-summary")
+        state.observe(guarded(state, self._refresh),
+                      ["exposure", "selected_route", "selected_exposure", "risk_totals", "risk_busy", "threshold",
+                       "replan_result", "frontier"])
+        state.observe(guarded(state, self._on_busy), ["replan_busy", "replan_message", "risk_table"])
+        self.route_risk.observe(guarded(state, self._refresh), ["path", "routes", "note"])
+        self._refresh()
+        self._on_busy()
+
+    # --- the card ---------------------------------------------------------------------------
+    def _path_html(self) -> str:
+        s, risk = self.state, self.route_risk.path
+        if s.exposure is None:
+            return "<p>Draw a path on the map (click to add points) to see its risk.</p>"
+        if risk is None:
+            return ('<p>Expected fatalities per flight hour of the drawn path: '
+                    '<b class="skyrisk-summary-path-risk">assessing…</b></p>')
+        minutes = 60.0 * risk["flight_hours"]
+        outside = (f"<br><small>{fmt.percent(risk['outside_fraction'])} of the ground under it lies outside the "
+                   "population data and counts nobody: a lower bound</small>" if risk["outside_fraction"] > 0 else "")
+        return (
+            '<p><span title="' + html.escape(RISK_MEANING, quote=True) + '">Expected fatalities per flight hour</span> '
+            'of the drawn path: <b class="skyrisk-summary-path-risk">'
+            f'{risk_number(risk["total_per_fh"])}</b> per flight hour<br>'
+            f'<small>{one_in(risk["total_per_fh"])}; per flight of {minutes:.0f} min '
+            f'<span class="skyrisk-summary-path-flight">{risk_number(risk["total_per_flight"])}</span>; '
+            f'it {restricted_text(risk["restricted"])}</small>{outside}</p>')
+
+    def _route_html(self) -> str:
+        s = self.state
+        k, e = s.selected_route, s.selected_exposure
+        if s.frontier is None:
+            return ('<p><small>Press <b>compute frontier</b> to find routes from the first point to the last that '
+                    'pass over fewer people.</small></p>')
+        if k is None or e is None or s.exposure is None:
+            return "<p><small>Click a point of the plot to compare that route with the drawn path.</small></p>"
+        route_risk = self.route_risk.of(f"route {k}")
+        text = comparison_text(k, s.exposure, e, self.route_risk.path, route_risk)
+        number = "" if route_risk is None else (
+            f'<br><small>route {k}: <b class="skyrisk-summary-route-risk">{risk_number(route_risk["total_per_fh"])}'
+            f'</b> per flight hour, {one_in(route_risk["total_per_fh"])}; it <span class="skyrisk-summary-restricted">'
+            f'{html.escape(restricted_text(route_risk["restricted"]))}</span></small>')
+        return f'<p class="skyrisk-summary-comparison">{html.escape(text)}{number}</p>'
+
+    def _threshold_html(self) -> str:
+        s = self.state
+        t = s.risk_totals
+        if t is None or not s.risk_source:
+            return ""
+        n, over = int(t["n_segments"]), int(t["segments_over_threshold"])
+        what = "the path" if s.risk_source == "path" else s.risk_source
+        verdict = (f"every segment of {what} stays under" if over == 0 else
+                   f"{over} of {fmt.count(n, 'segment')} of {what} {'is' if over == 1 else 'are'} over")
+        return (f'<p class="skyrisk-summary-threshold"><small>{verdict} the acceptable risk of '
+                f'<span title="the threshold: expected fatalities per flight hour of one segment">'
+                f'{risk_number(s.threshold)} per flight hour</span> (warm colours on the map)</small></p>')
+
+    def _replanned_html(self) -> str:
+        s = self.state
+        result = s.replan_result
+        if result is None:
+            return ""
+        t = result.totals
+        over = int(t.get("segments_over_threshold", 0))
+        base = s.risk_totals["total_per_fh"] if s.risk_totals is not None else None
+        return (f'<p class="skyrisk-summary-replanned"><small>Replanned route (dotted green): expected fatalities '
+                f'per flight hour {risk_number(base)} → {risk_number(t["total_per_fh"])}; '
+                + ("every segment under the acceptable risk" if over == 0 else
+                   f"{fmt.count(over, 'segment')} still over the acceptable risk")
+                + "</small></p>")
+
+    def _refresh(self, change=None):
+        note = self.route_risk.note
+        self.html.value = (self._path_html() + self._route_html() + self._threshold_html() + self._replanned_html()
+                           + (f"<p><small>{html.escape(note)}</small></p>" if note else ""))
+
+    def _on_busy(self, change=None):
+        s = self.state
+        self.replan_button.disabled = s.replan_busy or s.risk_table is None
+        self.replan_status.value = (f"<small>⏳ {html.escape(s.replan_message or 'replanning…')}</small>"
+                                    if s.replan_busy else "")
