@@ -1,6 +1,7 @@
 """The app's server: Voila, whose kernels a page nobody opens does not keep, and at most so many.
 
-``make app`` runs ``python -m skyrisk.dashboard.serve notebooks/app.ipynb ...`` with Voila's own options.
+``skyrisk app`` (and ``make app``) runs it through :mod:`skyrisk.dashboard.launch`, as
+``python -m skyrisk.dashboard.serve app.ipynb ...`` with Voila's own options.
 Two things differ from the plain ``voila`` command:
 
 * **A page that never connects.** Voila gives every ``GET /`` a kernel, and a link preview or a
