@@ -133,3 +133,13 @@ def test_the_wheel_lists_every_package_of_the_two_folders():
             rel = init.parent.relative_to(ROOT / folder).parts
             found.add(".".join((name, *rel)))
     assert listed == found, f"pyproject.toml lists {sorted(listed - found)} too many, misses {sorted(found - listed)}"
+
+
+def test_the_widget_free_contract_covers_every_module_of_core():
+    """The forbidden contract lists its sources by name: a new module of core/ must join it."""
+    import tomllib
+
+    contracts = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]["contracts"]
+    sources = next(set(c["source_modules"]) for c in contracts if c["type"] == "forbidden")
+    children = {f"skyrisk.{m.name}" for m in pkgutil.iter_modules([str(ROOT / "core")])}
+    assert sources == children, f"not in the contract: {sorted(children - sources)}; gone: {sorted(sources - children)}"
