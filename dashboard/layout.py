@@ -8,7 +8,7 @@ under them), and the summary card beside the risk panel.
 
 The arrangement is CSS grid on the classes of the widgets (:data:`LAYOUT_CSS`): three columns
 from 1280 px, the map and the plot side by side from 1024 px (the third part below), one column
-up to 600 px with the map first. Words for the expert only carry ``skyrisk-expert-only``
+up to 600 px with the map first (the bar with scenario and vehicle then follows the plot and the card). Words for the expert only carry ``skyrisk-expert-only``
 (hidden in the presenter's view); the presenter's own buttons ``skyrisk-presenter-only``.
 
 CSS classes for browser tests: the dashboard has ``skyrisk-mode-presenter`` or
@@ -47,6 +47,9 @@ LAYOUT_CSS = """
   .skyrisk-mode-presenter .skyrisk-main, .skyrisk-mode-expert .skyrisk-main { grid-template-columns: minmax(0, 1fr); }
   .skyrisk-main > * { grid-column: 1 / -1 !important; }
   .skyrisk-main > .skyrisk-map-view { order: -1; }
+  .skyrisk-dashboard > .skyrisk-main { order: 1; }
+  .skyrisk-dashboard > .skyrisk-topbar { order: 2; }
+  .skyrisk-dashboard > .skyrisk-main ~ * { order: 3; }
   .skyrisk-main .skyrisk-map { height: 62vh !important; }
 }
 .skyrisk-topbar { flex-wrap: wrap; align-items: center; gap: 8px 16px; }
