@@ -35,6 +35,7 @@ from skyrisk.routing.frontier import Cancelled, LabelBudgetExceeded, NoRouteErro
 from skyrisk.routing.route_table import refine_range, route_index
 
 from . import _format as fmt
+from .replan_summary import OUTSIDE_OFFER, is_outside_refusal, replan_summary_text
 
 __all__ = [
     "PROGRESS_INTERVAL",
@@ -467,8 +468,12 @@ class ReplanJob(BackgroundJob):
     busy_trait = "replan_busy"
     failure = "could not replan"
 
-    def start(self) -> threading.Thread | None:
-        """Start replanning the state's risk plan; None (and a message) when nothing was started."""
+    def start(self, allow_outside: bool = False) -> threading.Thread | None:
+        """Start replanning the state's risk plan; None (and a message) when nothing was started.
+
+        ``allow_outside``: a plan reaching beyond the population data is replanned anyway, nobody
+        counted there (what "replan anyway" does after the refusal, ``state.replan_outside_offer``).
+        """
         s = self.state
         with self.lock:
             if self.busy:
@@ -487,16 +492,19 @@ class ReplanJob(BackgroundJob):
                                     threshold=s.threshold, wind_speed=s.wind_speed, wind_from=s.wind_from,
                                     method=s.replan_method, sigma=s.sigma, altitude=s.altitude,
                                     speed=s.cruise_speed(), zones_preset=s.zones_preset,
-                                    critical_area_model=s.critical_area_model))
+                                    critical_area_model=s.critical_area_model, allow_outside=bool(allow_outside)))
 
     def drop(self) -> None:
         """The plan's inputs changed: drop the running replanning's result and the shown one."""
         self.invalidate()
         if self.state.replan_result is not None:
             self.state.replan_result = None
+        if self.state.replan_outside_offer:
+            self.state.replan_outside_offer = False
 
     def started(self, request):
         self.state.replan_result = None
+        self.state.replan_outside_offer = False
         self.state.replan_message = f"replanning the {request['source']} ({request['method']})"
 
     def run(self, request):
@@ -512,16 +520,24 @@ class ReplanJob(BackgroundJob):
         args = {key: request[key] for key in ("scenario", "plan", "method", "vehicle", "threshold", "zones_preset",
                                               "wind_speed", "wind_from", "altitude", "speed", "sigma",
                                               "critical_area_model")}
+        if request["allow_outside"]:
+            args["allow_outside"] = True
         result = s.compute.run("replan", args, report=progress, cancel=cancel)
         with self.lock:
             if not self.is_current(request):
                 raise Cancelled("inputs changed")
             s.replan_result = result
-        t = result.totals
-        text = (f"replanned the {request['source']} ({request['method']}) in {time.perf_counter() - t0:.1f} s: "
-                f"{t['length_m'] / 1000:.2f} km, {t['segments_over_threshold']} of "
-                f"{fmt.count(t['n_segments'], 'segment')} over the threshold; {result.reason}")
-        (s.show_info if result.converged else s.show_error)(text)
+        # Not meeting the threshold everywhere is a finding, not an error: it says what was found and why.
+        s.show_info(replan_summary_text(result, request["source"], time.perf_counter() - t0))
+
+    def failed(self, request, text):
+        if is_outside_refusal(text) and not request["allow_outside"]:
+            with self.lock:
+                if self.is_current(request):
+                    self.state.replan_outside_offer = True
+            self.state.show_info(OUTSIDE_OFFER[0].upper() + OUTSIDE_OFFER[1:])
+            return
+        super().failed(request, text)
 
     def cancelled(self, request):
         self.state.show_info("the route or its inputs changed during the replanning, so its result was dropped")

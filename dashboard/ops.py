@@ -191,12 +191,14 @@ def totals(ctx: Context, table) -> dict:
 
 def replan(ctx: Context, scenario, plan, method: str, vehicle: str, threshold: float, zones_preset: str,
            wind_speed: float, wind_from: float, altitude: float, speed: float, sigma: float,
-           critical_area_model: str):
+           critical_area_model: str, allow_outside: bool = False):
     """Replanning of ``plan`` around its segments over ``threshold``: a
     :class:`skyrisk.assessment.replan_result.ReplanResult`.
 
     ``method`` "obstacles" (:func:`skyrisk.assessment.obstacles.replan_obstacles`) or "pareto"
     (:func:`skyrisk.assessment.pareto_replan.replan_pareto`); progress texts go to ``ctx.report``.
+    ``allow_outside``: replan a plan whose ground risk area reaches beyond the population data
+    anyway, nobody counted there (:func:`skyrisk.assessment.risk.assess`'s ``allow_outside``).
     """
     fn = replan_obstacles if method == "obstacles" else replan_pareto
 
@@ -205,7 +207,8 @@ def replan(ctx: Context, scenario, plan, method: str, vehicle: str, threshold: f
 
     return fn(plan, vehicle, threshold, scenario.grid, **risk_layers(scenario, zones_preset),
               wind_speed=wind_speed, wind_from=wind_from, altitude=altitude, speed=speed, sigma=sigma,
-              progress=progress, assess_options={"critical_area_model": critical_area_model})
+              progress=progress,
+              assess_options={"critical_area_model": critical_area_model, "allow_outside": bool(allow_outside)})
 
 
 def density_image(ctx: Context, grid) -> tuple[str, tuple]:

@@ -9,7 +9,9 @@ route (:attr:`AppState.replan_result`) once "replan" has run. The map layer live
 
 CSS classes for browser tests: the view ``skyrisk-risk-view``; inputs ``skyrisk-threshold``
 (a text input: ``1e-7`` is accepted), ``skyrisk-replan-method``; buttons ``skyrisk-replan``,
-``skyrisk-adopt-replanned``; the status ``skyrisk-replan-status``; the totals
+``skyrisk-adopt-replanned``, ``skyrisk-replan-allow-outside`` ("replan anyway", shown after the
+replanning refused a route reaching beyond the population data); the status ``skyrisk-replan-status``;
+what the replanning found ``skyrisk-replan-summary`` (over segments ``li[data-segment]``); the totals
 ``skyrisk-risk-totals`` (a ``<table>`` with columns ``skyrisk-totals-original`` and
 ``skyrisk-totals-replanned``, rows ``tr[data-total=KEY]``, KEY e.g. ``segments_over_threshold``);
 the segment table ``table.skyrisk-risk-table`` (rows ``tr.skyrisk-risk-row``, those over the
@@ -30,8 +32,15 @@ import ipywidgets as widgets
 from . import _format as fmt
 from ._guard import Syncing, guarded
 from ._risk_style import OVER_COLOUR, geozone_colour, risk_colours
+from .replan_summary import replan_summary_html
 
-__all__ = ["RiskView", "MAX_TABLE_ROWS", "risk_table_html", "totals_html"]
+__all__ = ["RiskView", "MAX_TABLE_ROWS", "REPLAN_METHOD_TOOLTIPS", "risk_table_html", "totals_html"]
+
+REPLAN_METHOD_TOOLTIPS = {
+    "pareto": "the shortest route of the Pareto hull whose every segment stays under the threshold (replan_pareto)",
+    "obstacles": "circles around the risky runs, then the shortest detour around them (replan_obstacles)",
+}
+"""What each replanning method does, as its button's tooltip."""
 
 MAX_TABLE_ROWS = 300
 """Most segment rows shown (the CSV download has them all)."""
@@ -150,10 +159,9 @@ class RiskView:
                                       tooltip="acceptable risk of a segment, expected fatalities per flight hour",
                                       style={"description_width": "8em"}, layout=widgets.Layout(width="16em"))
         self.threshold.add_class("skyrisk-threshold")
-        self.method = widgets.ToggleButtons(options=[("Pareto", "pareto"), ("obstacles", "obstacles")],
-                                            tooltips=["circles on the risky runs, shortest detour (replan_obstacles)",
-                                                      "shortest Pareto hull route under the threshold (replan_pareto)"],
-                                            style={"button_width": "6.5em"})
+        options = [("Pareto", "pareto"), ("obstacles", "obstacles")]
+        self.method = widgets.ToggleButtons(options=options, tooltips=[REPLAN_METHOD_TOOLTIPS[v] for _, v in options],
+                                            description="replan by", style={"button_width": "6.5em"})
         self.method.add_class("skyrisk-replan-method")
         self.replan_button = widgets.Button(description="replan", icon="random", button_style="warning",
                                             tooltip="replan the segments over the threshold (background)")
@@ -163,6 +171,13 @@ class RiskView:
         self.adopt_button.add_class("skyrisk-adopt-replanned")
         self.status = widgets.HTML()
         self.status.add_class("skyrisk-replan-status")
+        self.outside_button = widgets.Button(description="replan anyway", icon="question-circle",
+                                             tooltip="replan counting the part outside the population data as "
+                                                     "unknown: nobody is counted there, so its risks are lower bounds",
+                                             layout=widgets.Layout(display="none"))
+        self.outside_button.add_class("skyrisk-replan-allow-outside")
+        self.summary = widgets.HTML()
+        self.summary.add_class("skyrisk-replan-summary")
         self.note = widgets.HTML()
         self.note.add_class("skyrisk-risk-note")
         self.totals = widgets.HTML()
@@ -171,22 +186,25 @@ class RiskView:
         self.table.add_class("skyrisk-risk-table-view")
         title = widgets.HTML('<div style="font-weight:600;border-bottom:1px solid #ccc">comprehensive risk '
                              "(ground people, road vehicles, air, TFR)</div>")
-        bar = widgets.HBox([self.threshold, self.method, self.replan_button, self.adopt_button, self.status],
+        bar = widgets.HBox([self.threshold, self.method, self.replan_button, self.outside_button, self.adopt_button,
+                            self.status],
                            layout=widgets.Layout(flex_flow="row wrap", align_items="center", grid_gap="8px"))
         body = widgets.HBox([self.totals, self.table],
                             layout=widgets.Layout(flex_flow="row wrap", align_items="flex-start", grid_gap="16px"))
-        self.widget = widgets.VBox([title, bar, self.note, body], layout=widgets.Layout(width="100%"))
+        self.widget = widgets.VBox([title, bar, self.summary, self.note, body], layout=widgets.Layout(width="100%"))
         self.widget.add_class("skyrisk-risk-view")
 
         self.threshold.observe(guarded(state, self._write_threshold, on_error=self._refresh_inputs), "value")
         self.method.observe(guarded(state, self._write_method, on_error=self._refresh_inputs), "value")
         self.replan_button.on_click(guarded(state, lambda _: state.replan()))
         self.adopt_button.on_click(guarded(state, lambda _: state.adopt_replanned()))
+        self.outside_button.on_click(guarded(state, lambda _: state.replan(allow_outside=True)))
         state.observe(guarded(state, self._refresh_inputs), ["threshold", "replan_method"])
         state.observe(guarded(state, self._on_risk),
                       ["risk_table", "risk_totals", "risk_note", "risk_busy", "replan_result", "risk_source",
                        "risk_geozones"])
-        state.observe(guarded(state, self._on_busy), ["replan_busy", "replan_message", "risk_table", "replan_result"])
+        state.observe(guarded(state, self._on_busy), ["replan_busy", "replan_message", "risk_table", "replan_result",
+                                                      "replan_outside_offer"])
         self._refresh_inputs()
         self._on_risk()
         self._on_busy()
@@ -238,6 +256,8 @@ class RiskView:
         self.replan_button.disabled = s.replan_busy or nothing
         self.method.disabled = s.replan_busy
         self.adopt_button.disabled = s.replan_busy or s.replan_result is None
+        self.outside_button.layout.display = "" if s.replan_outside_offer and not s.replan_busy else "none"
+        self.summary.value = "" if s.replan_busy else replan_summary_html(s.replan_result)
         if s.replan_busy:
             self.status.value = f"<small>⏳ {html.escape(s.replan_message or 'replanning…')}</small>"
         else:

@@ -158,6 +158,25 @@ def _finite(name: str, value, unit: str) -> float:
     return out
 
 
+INPUTS = frozenset({"scenario", "path", "r", "r_mode", "vehicle", "impact_rule", "altitude", "wind_speed",
+                    "wind_from", "sigma", "method", "weight", "tolerance", "selected_route", "threshold",
+                    "replan_method", "zones_preset", "critical_area_model", "geozones"})
+"""The traits a user sets: a change of one clears an error shown before it (fresh state)."""
+
+
+def _ends(path) -> tuple | None:
+    """A path's first and last vertices, or None without two."""
+    return (tuple(path[0]), tuple(path[-1])) if len(path) >= 2 else None
+
+
+def _differs(old, new) -> bool:
+    """Whether assigning ``new`` changes a trait holding ``old`` (arrays and odd types: assume so)."""
+    try:
+        return bool(old != new)
+    except (TypeError, ValueError):
+        return True
+
+
 def _geozone_text(error) -> str:
     """A reader's message or warning about an upload, on one line, without the reader's name for the
     bytes (the panel's message names the file)."""
@@ -247,6 +266,8 @@ class AppState(HasTraits):
     replan_result = Instance(object, allow_none=True, help="The last skyrisk.assessment.replanning.ReplanResult, or None.")
     replan_busy = Bool(False, help="Whether a replanning is running.")
     replan_message = Unicode("", help="What the running replanning is doing.")
+    replan_outside_offer = Bool(False, help="Whether the last replanning refused a plan reaching beyond the population "
+                                            "data, so that the panel offers replan(allow_outside=True).")
 
     # --- U-space geozones -------------------------------------------------------------------
     geozones = Instance(object, allow_none=True,
@@ -286,6 +307,8 @@ class AppState(HasTraits):
             super().__setattr__(name, value)
             return
         with lock:
+            if name in INPUTS and self.message_level == "error" and self.message and _differs(getattr(self, name), value):
+                self.message = ""  # the error was about the inputs before this change (a new one shows itself)
             super().__setattr__(name, value)
 
     @contextlib.contextmanager
@@ -495,6 +518,31 @@ class AppState(HasTraits):
         if self.frontier is not None:
             self.frontier = None
 
+    @observe("path")
+    def _frontier_follows_the_ends(self, change=None):
+        """A frontier runs from the path's first vertex to its last: moving either (a redrawn or
+        cleared path) clears it, and drops a search running for the old ends. An adopted route
+        keeps it: its ends are the frontier's, snapped to the lattice."""
+        if change is None or (self.frontier is None and not self.busy) or _ends(change["old"]) == _ends(change["new"]):
+            return
+        f = self.frontier
+        if f is not None and len(self.path) >= 2 and self._near_ends(f):
+            return
+        self._frontier_job.invalidate()
+        if f is not None:
+            self.frontier = None
+
+    def _near_ends(self, f) -> bool:
+        """Whether the path's ends lie where ``f`` starts and ends (within the snap and half a cell)."""
+        half = 0.5 * self.grid.cell_size
+        return (math.dist(self.path[0], f.start) <= f.start_snap_m + half
+                and math.dist(self.path[-1], f.goal) <= f.goal_snap_m + half)
+
+    @observe("frontier")
+    def _progress_follows_the_frontier(self, change=None):
+        if self.frontier is None and not self.busy and (self.progress or self.progress_message):
+            self.progress, self.progress_message = 0.0, ""  # a full bar beside "no frontier yet" reads as done
+
     @observe("frontier")
     def _update_route_table(self, change=None):
         f = self.frontier
@@ -583,20 +631,22 @@ class AppState(HasTraits):
         """Wait until the background assessment is done; True when it is."""
         return self._risk_job.wait(timeout)
 
-    def replan(self) -> threading.Thread | None:
+    def replan(self, allow_outside: bool = False) -> threading.Thread | None:
         """Replan the assessed plan around its segments over ``threshold``, in the background.
 
         ``replan_method`` "obstacles" (:func:`skyrisk.assessment.obstacles.replan_obstacles`) or "pareto"
         (:func:`skyrisk.assessment.pareto_replan.replan_pareto`), with the scenario's grid and layers, the vehicle, the
         wind and σ. The result arrives in ``replan_result`` (shown beside the original); why it
         stopped, or an error, in ``message``. A change of the plan's inputs drops a running one.
+        A plan whose ground risk area reaches beyond the population data is refused, with
+        ``replan_outside_offer`` set; ``allow_outside=True`` replans it anyway, nobody counted there.
 
         Returns
         -------
         threading.Thread or None
             The running thread, or None when nothing was started (then ``message`` says why).
         """
-        return self._replan_job.start()
+        return self._replan_job.start(allow_outside)
 
     def wait_replan(self, timeout: float | None = None) -> bool:
         """Wait for the running replanning; True when none is running any more."""
@@ -628,19 +678,20 @@ class AppState(HasTraits):
 
     # --- scenario -----------------------------------------------------------------------
     def load_scenario(self, scenario: Scenario) -> None:
-        """Switch to ``scenario``: path start → goal, its r, σ and vehicle, no frontier."""
+        """Switch to ``scenario``: path start → goal, its r (or the vehicle's, in r mode "vehicle": the
+        mode is the user's and stays), σ and vehicle, no frontier."""
         if not isinstance(scenario, Scenario):
             raise TraitError(f"scenario must be a skyrisk.scenarios.base.Scenario, got {type(scenario).__name__}")
         self.cancel()
         with self.hold_trait_notifications():
             self.scenario = scenario
-            self.r_mode = "manual"
-            self.r = scenario.r
+            self.r = scenario.r  # in r mode "vehicle", replaced by the vehicle's below
             self.sigma = scenario.sigma
             if scenario.vehicle in VEHICLES:
                 self.vehicle = scenario.vehicle
             self.path = [list(map(float, scenario.start)), list(map(float, scenario.goal))]
             self.frontier = None
+        self._update_r_from_vehicle()  # the user's r mode stays: "from vehicle" gives this grid its r
         self.compute.forget()
 
     # --- the frontier -------------------------------------------------------------------

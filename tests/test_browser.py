@@ -260,9 +260,13 @@ def test_replan_the_path_and_use_the_replanned_route(page, app_url, shot, traceb
     page.locator(".skyrisk-replan").click()
     expect(message(page)).to_contain_text("replanned the path (pareto)", timeout=TIMEOUT)
     text = message(page).inner_text()
-    # Not converging is an error message, converging an info one; never a traceback.
-    level = "error" if "not converged" in text else "info"
-    expect(message(page, level)).to_be_visible()
+    # Converged or not, a finding in plain words (info), never an error or a traceback; what stays
+    # over and why is listed under the replan button.
+    converged = "every segment is now under the threshold" in text
+    assert converged or "no route keeps every segment under the threshold" in text, text
+    expect(message(page, "info")).to_be_visible()
+    expect(page.locator(".skyrisk-replan-summary")).to_contain_text(
+        "Every segment is under the threshold" if converged else "cannot be met everywhere", timeout=TIMEOUT)
     page.wait_for_selector("path.skyrisk-replanned-route", state="attached", timeout=TIMEOUT)
     expect(page.locator(".skyrisk-replan-status")).to_have_text("", timeout=TIMEOUT)
     expect(page.locator(".skyrisk-risk-totals th.skyrisk-totals-replanned")).to_have_text("replanned", timeout=TIMEOUT)
@@ -270,7 +274,7 @@ def test_replan_the_path_and_use_the_replanned_route(page, app_url, shot, traceb
     assert replanned_n >= 2
     assert number(total_cell(page, "length_m", "replanned").inner_text()) > 0
     assert number(total_cell(page, "max_segment_per_fh", "replanned").inner_text()) >= 0
-    if level == "info":
+    if converged:
         assert total_cell(page, "segments_over_threshold", "replanned").inner_text().strip() == "0"
     page.screenshot(path=str(shot / "replanned.png"), full_page=True)
 

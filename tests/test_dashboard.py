@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import base64
 import datetime
+import html
 import json
 import math
 import subprocess
@@ -820,8 +821,14 @@ def test_replan_errors_and_stale_results_are_messages(block):
     thread.join(TIMEOUT)
     r = s.replan_result
     assert r is None or not r.converged
-    assert s.message_level == "error" and "Traceback" not in s.message and "\n" not in s.message
-    assert (r.reason in s.message) if r is not None else s.message.startswith("could not replan")
+    assert "Traceback" not in s.message and "\n" not in s.message
+    if r is None:
+        assert s.message_level == "error" and s.message.startswith("could not replan")
+    else:  # a finding, in plain words, not an error; the replanner's own account sits under "details"
+        assert s.message_level == "info" and s.message.startswith("replanned the path (pareto) in ")
+        assert "no route keeps every segment under the threshold" in s.message
+        view = Dashboard(state=s).risk_view
+        assert html.escape(r.reason) in view.summary.value and "cannot be met everywhere" in view.summary.value
 
 
 def test_scenario_layers_on_the_map():
