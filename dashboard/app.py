@@ -24,6 +24,7 @@ from .layout import LAYOUT_CSS, DashboardLayout, default_view_mode
 from .map_view import MapView
 from .pareto_view import ParetoView
 from .risk_view import RiskView
+from .route_list import RouteListView
 from .state import AppState
 from .summary import SummaryView
 
@@ -100,6 +101,8 @@ class Dashboard(widgets.VBox):
     pareto_view : ParetoView
     message_view : MessageView
     risk_view : RiskView
+    route_list_view : skyrisk.dashboard.route_list.RouteListView
+        The frontier's routes as a list box under the plot (Tab and the arrow keys select a route).
     summary_view : skyrisk.dashboard.summary.SummaryView
         The summary card (the path's and the selected route's expected fatalities, in words).
     layout_view : skyrisk.dashboard.layout.DashboardLayout
@@ -116,6 +119,8 @@ class Dashboard(widgets.VBox):
         controls_view = ControlsView(state)
         map_view = MapView(state, offline=offline)
         pareto_view = ParetoView(state)
+        route_list_view = RouteListView(state)  # the plot's routes, reachable by keyboard
+        pareto_view.widget.children = (*pareto_view.widget.children, route_list_view.widget)
         risk_view = RiskView(state)
         summary_view = SummaryView(state)
         header = widgets.HTML(_CSS, layout=widgets.Layout(height="0px", overflow="hidden"))
@@ -128,6 +133,7 @@ class Dashboard(widgets.VBox):
         self.pareto_view = pareto_view
         self.message_view = message_view
         self.risk_view = risk_view
+        self.route_list_view = route_list_view
         self.layout_view = DashboardLayout(self, header, mode)
 
     @property

@@ -12,7 +12,8 @@ added, so the browser never asks for a tile.
 
 Path editing. The path is one polyline of a ``GeomanDrawControl`` (draw, edit, remove); every
 change the front end reports is written to :attr:`AppState.path`, reprojected from lon/lat to
-the grid's CRS with pyproj. Clicking the map appends a vertex while "click adds vertices" is on
+the grid's CRS with pyproj. Clicking (or tapping) the map puts a vertex into the path's nearest segment
+(:func:`skyrisk.dashboard.path_edit.insert_vertex`; beyond the goal it extends the path) while "click adds vertices" is on
 (the default), and "clear path" empties it. CSS classes for browser tests: the path
 ``skyrisk-path``, its vertices ``skyrisk-path-vertex`` (first ``skyrisk-path-start``, last
 ``skyrisk-path-goal``), the selected route ``skyrisk-selected-route``; the map widget
@@ -69,6 +70,7 @@ from ._risk_style import (
     risk_legend_html,
 )
 from .density import DENSITY_COLORMAP, density_range, png_data_url
+from .path_edit import insert_vertex, insertion_index
 from .legend import MapInspector, layers_legend_html
 from .palette import AIRPORT_COLOUR, PATH_COLOUR, ROAD_COLOUR, SELECTED_COLOUR, TFR_COLOUR, ZONE_COLOURS, ZONE_OTHER_COLOUR
 
@@ -389,7 +391,7 @@ class MapView:
         self.projection: Projection | None = None
 
         self.click_mode = widgets.ToggleButton(value=True, description="click adds vertices", icon="map-marker",
-                                               tooltip="While on, a click on the map appends a vertex to the path",
+                                               tooltip="While on, a click on the map adds a vertex where it is nearest the path",
                                                layout=widgets.Layout(width="auto"))
         self.click_mode.add_class("skyrisk-click-mode")
         self.undo_button = widgets.Button(description="undo vertex", icon="undo", tooltip="Remove the path's last vertex",
@@ -510,14 +512,20 @@ class MapView:
             return
         lat, lon = event["coordinates"]
         (x, y), = self.projection.to_xy([[lon, lat]])
-        self.state.path = self.state.path + [[float(x), float(y)]]
+        path = self.state.path
+        k = insertion_index(path, [float(x), float(y)])
+        self.state.path = insert_vertex(path, [float(x), float(y)])  # a tap bends the path where it is
+        self._inserted = (k, self.state.path)  # what "undo vertex" takes back
 
     def add_vertex_lonlat(self, lon: float, lat: float) -> None:
         """What a click at (lon, lat) [deg] does in click mode (for scripts and tests)."""
         self._on_interaction(type="click", coordinates=[lat, lon])
 
     def _undo(self, _=None):
-        self.state.path = self.state.path[:-1]
+        k, after = getattr(self, "_inserted", (None, None))
+        path = self.state.path
+        self._inserted = (None, None)
+        self.state.path = path[:k] + path[k + 1:] if after == path else path[:-1]
 
     def _clear(self, _=None):
         self.state.path = []
