@@ -13,7 +13,7 @@ CSS classes for browser tests: the card ``skyrisk-summary``; the path's number
 ``skyrisk-summary-path-risk`` (and ``-path-flight``: per flight), the comparison
 ``skyrisk-summary-comparison``, the selected route's number ``skyrisk-summary-route-risk``, the
 restricted airspace ``skyrisk-summary-restricted``, the threshold line ``skyrisk-summary-threshold``,
-the replanned line ``skyrisk-summary-replanned``; the button ``skyrisk-presenter-replan`` and its
+the replanned line ``skyrisk-summary-replanned``; the route's per-flight number ``skyrisk-summary-route-flight``; the button ``skyrisk-presenter-replan`` and its
 status ``skyrisk-presenter-replan-status``.
 """
 
@@ -138,10 +138,10 @@ class SummaryView:
         self.widget = widgets.VBox([self.html, bar])
         self.widget.add_class("skyrisk-summary")
         state.observe(guarded(state, self._refresh),
-                      ["exposure", "selected_route", "selected_exposure", "risk_totals", "risk_busy", "threshold",
-                       "replan_result", "frontier"])
+                      ["exposure", "selected_route", "selected_exposure", "risk_totals", "risk_busy", "risk_note",
+                       "threshold", "replan_result", "frontier"])
         state.observe(guarded(state, self._on_busy), ["replan_busy", "replan_message", "risk_table"])
-        self.route_risk.observe(guarded(state, self._refresh), ["path", "routes", "note"])
+        self.route_risk.observe(guarded(state, self._refresh), ["path", "routes", "note", "busy"])
         self._refresh()
         self._on_busy()
 
@@ -151,8 +151,10 @@ class SummaryView:
         if s.exposure is None:
             return "<p>Draw a path on the map (click to add points) to see its risk.</p>"
         if risk is None:
+            waiting = s.risk_busy or self.route_risk.busy or not s.risk_note
+            why = "assessing…" if waiting else f"not assessed: {s.risk_note}"
             return ('<p>Expected fatalities per flight hour of the drawn path: '
-                    '<b class="skyrisk-summary-path-risk">assessing…</b></p>')
+                    f'<b class="skyrisk-summary-path-risk">{html.escape(why)}</b></p>')
         minutes = 60.0 * risk["flight_hours"]
         outside = (f"<br><small>{fmt.percent(risk['outside_fraction'])} of the ground under it lies outside the "
                    "population data and counts nobody: a lower bound</small>" if risk["outside_fraction"] > 0 else "")
@@ -176,7 +178,9 @@ class SummaryView:
         text = comparison_text(k, s.exposure, e, self.route_risk.path, route_risk)
         number = "" if route_risk is None else (
             f'<br><small>route {k}: <b class="skyrisk-summary-route-risk">{risk_number(route_risk["total_per_fh"])}'
-            f'</b> per flight hour, {one_in(route_risk["total_per_fh"])}; it <span class="skyrisk-summary-restricted">'
+            f'</b> per flight hour, {one_in(route_risk["total_per_fh"])}; per flight of '
+            f'{60 * route_risk["flight_hours"]:.0f} min <span class="skyrisk-summary-route-flight">'
+            f'{risk_number(route_risk["total_per_flight"])}</span>; it <span class="skyrisk-summary-restricted">'
             f'{html.escape(restricted_text(route_risk["restricted"]))}</span></small>')
         return f'<p class="skyrisk-summary-comparison">{html.escape(text)}{number}</p>'
 

@@ -160,6 +160,7 @@ def test_summary_compares_the_selected_route_with_the_path(small_city):
     assert v.route_risk.of(f"route {k}")["total_per_fh"] == pytest.approx(route["total_per_fh"], rel=1e-9)
     text = v.html.value
     assert _number_after(text, "skyrisk-summary-route-risk") == pytest.approx(route["total_per_fh"], rel=0.051)
+    assert _number_after(text, "skyrisk-summary-route-flight") == pytest.approx(route["total_per_flight"], rel=0.051)
     sentence = re.search(r'class="skyrisk-summary-comparison">([^<]*)<', text).group(1)
     longer = 100 * (s.selected_exposure["length_m"] / s.exposure["length_m"] - 1)
     fewer = 100 * (1 - s.selected_exposure["people_union"] / s.exposure["people_union"])
@@ -304,3 +305,13 @@ def test_the_path_and_the_selected_route_keep_their_colours_and_risk_is_warm(sma
     assert m.draw.data[0]["properties"]["style"]["color"] == palette.PATH_COLOUR
     assert p.routes.selected_style["stroke"] == palette.SELECTED_COLOUR and p.path_point.colors == [palette.PATH_COLOUR]
     assert set(p.routes.colors) <= set(palette.FAMILY_COLOURS)
+
+
+def test_a_grid_without_a_crs_says_why_there_is_no_risk(small_city):
+    from skyrisk.scenarios import get_scenario
+
+    d = Dashboard(get_scenario("paper-instance"), offline=True)
+    assert d.state.wait_risk(TIMEOUT) and d.summary_view.route_risk.wait(TIMEOUT)
+    text = d.summary_view.html.value
+    assert "not assessed: the risk assessment needs a georeferenced grid" in text and "assessing" not in text
+    assert d.map_view.map is None and d.layout_view.main.children[0] is d.map_view.widget  # the notice in its place
