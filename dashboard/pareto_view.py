@@ -278,11 +278,13 @@ class ParetoView:
         n = len(state.frontier.routes)
         self.info.value = (
             f'<div><b>route <span class="skyrisk-selected-index">{k}</span> of {n}</b>'
-            f'{" (on the lower hull)" if e["on_hull"] else ""} · family '
-            f'<span class="skyrisk-selected-family">{html.escape(str(e["family"]))}</span><br>'
+            f'<span class="skyrisk-expert-only">{" (on the lower hull)" if e["on_hull"] else ""} · family '
+            f'<span class="skyrisk-selected-family">{html.escape(str(e["family"]))}</span></span><br>'
             f'length <span class="skyrisk-selected-length">{fmt.length(e["length_m"])}</span> · '
-            f'{_PEOPLE_NAMES[state.weight]} <span class="skyrisk-selected-people">{fmt.people(e["people"])}</span> · '
-            f'people under the buffer <span class="skyrisk-selected-union">{fmt.people(e["people_union"])}</span>'
+            f'<span class="skyrisk-expert-only">{_PEOPLE_NAMES[state.weight]} '
+            f'<span class="skyrisk-selected-people">{fmt.people(e["people"])}</span> · </span>'
+            f'<span title="people within the impact width r of the route (the union of its buffer)">people under '
+            f'the route</span> <span class="skyrisk-selected-union">{fmt.people(e["people_union"])}</span>'
             f'<span class="skyrisk-expert-only" title="Sedov et al. Eq. 1-2 with P = 1 (everyone hit dies), '
             f'A_exp = 4r² and a crash every 1000 h: '
             f'an order-of-magnitude bound, not a fatality rate"> · paper\'s EFR bound '
