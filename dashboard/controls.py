@@ -75,7 +75,8 @@ class ControlsView:
                                                      style={"button_width": "9.5em"}),
                                "skyrisk-r-mode")
         self.r = _classed(widgets.FloatSlider(min=1.0, max=500.0, step=0.5, description="impact width [m]",
-                                              readout_format=".1f", continuous_update=True, style=_WIDE, layout=lay,
+                                              readout_format=".1f", continuous_update=True,
+                                              style={"description_width": "9em"}, layout=lay,
                                               tooltip="r, the impact half-width: a fall lands within r of the track"),
                           "skyrisk-r")
         self.vehicle = _classed(widgets.Dropdown(description="vehicle", style=_WIDE, layout=lay), "skyrisk-vehicle")

@@ -38,6 +38,7 @@ LAYOUT_CSS = """
 .skyrisk-main > * { min-width: 0 !important; width: auto !important; margin: 0 !important; }
 .skyrisk-mode-presenter .skyrisk-main { grid-template-columns: minmax(0, 5fr) minmax(0, 4fr) minmax(260px, 3fr); }
 .skyrisk-mode-expert .skyrisk-main { grid-template-columns: 340px minmax(0, 5fr) minmax(0, 4fr); }
+.skyrisk-mode-expert .skyrisk-main > .skyrisk-controls { order: -1; }
 @media (max-width: 1279px) {
   .skyrisk-mode-presenter .skyrisk-main, .skyrisk-mode-expert .skyrisk-main {
     grid-template-columns: minmax(0, 3fr) minmax(0, 2fr); }
@@ -140,7 +141,9 @@ class DashboardLayout:
         else:
             c.widget.children = self._controls_children
             self.topbar.children = (self.switch,)
-            self.main.children = (c.widget, m.widget, p.widget)
+            # The map and the plot keep their places (the controls' column comes first by CSS order), so
+            # the switch does not draw them again: a redrawn ipyleaflet map loses its layers' panes.
+            self.main.children = (m.widget, p.widget, c.widget)
             self._advanced_box.children = ()
             rest = (s.widget, r.widget)
         if self.switch.value != mode:

@@ -98,7 +98,8 @@ def test_presenter_is_the_default_and_expert_shows_everything(demo, monkeypatch)
     # The switch: expert is the panel as it was, everything at hand.
     lay.switch.value = "expert"
     assert d.mode == "expert" and "skyrisk-mode-expert" in d._dom_classes and "skyrisk-mode-presenter" not in d._dom_classes
-    assert lay.main.children == (c.widget, d.map_view.widget, d.pareto_view.widget)
+    # The map and the plot keep their places (not drawn again); CSS puts the controls' column first.
+    assert lay.main.children == (d.map_view.widget, d.pareto_view.widget, c.widget)
     assert c.scenario in c.widget.children and c.vehicle in c.widget.children
     assert d.risk_view.widget in d.children and lay.advanced not in d.children
     d.mode = "presenter"
