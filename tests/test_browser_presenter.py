@@ -25,6 +25,11 @@ pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("presenter_server")]
 
 SIZES = ((1440, 900), (1024, 700), (390, 844))
 
+PANE_OF = """(selector) => { let e = document.querySelector(selector);
+  while (e && !(e.classList.contains('leaflet-pane') && !e.classList.contains('leaflet-map-pane'))) e = e.parentElement;
+  return e ? e.className : null; }"""
+"""The Leaflet pane (its class) of the first element matching a selector."""
+
 
 @pytest.fixture(scope="module")
 def presenter_url(tmp_path_factory):
@@ -108,5 +113,8 @@ def test_presenter_walk_through_at_three_sizes(page, presenter_url, shot):
     expect(page.locator(".skyrisk-exposure-efr").first).to_be_visible()
     page.locator(".skyrisk-view-mode button", has_text="presenter").click()
     expect(page.locator(".skyrisk-r").first).to_be_hidden(timeout=TIMEOUT)
+    # The switches did not redraw the map: the risk bands still lie in their pane under the path and route.
+    assert page.evaluate(PANE_OF, "path.skyrisk-risk-segment") == "leaflet-pane leaflet-skyriskRisk-pane"
+    assert page.evaluate(PANE_OF, "path.skyrisk-selected-route") == "leaflet-pane leaflet-overlay-pane"
     assert "Traceback" not in page.inner_text("body")
     assert not tracebacks.found, tracebacks.report()
