@@ -40,6 +40,12 @@ def pytest_configure(config):
         settings.load_profile("fast")
 
 
+def pytest_itemcollected(item):
+    """A test that drives Chromium (pytest-playwright's ``page``) is a browser test, marked or not."""
+    if "page" in getattr(item, "fixturenames", ()) and not item.get_closest_marker("browser"):
+        item.add_marker(pytest.mark.browser)
+
+
 def _fewer_examples(function, most: int) -> None:
     """Cap a hypothesis test's examples at ``most``, keeping its other settings (its own
     ``@settings(max_examples=...)`` outranks any profile, so the cap is set on the test itself)."""
