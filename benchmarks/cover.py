@@ -102,6 +102,8 @@ def main(argv=None) -> None:
             for method in methods:
                 with ctx.Pool(1) as pool:
                     results[method].append(pool.apply(run, (name, method[1], method[2])))
+                print(f"{name}, {method[0]}, {method[2]} thread(s): {fmt_seconds(results[method][-1]['seconds'])}",
+                      file=sys.stderr, flush=True)
         medians = {m: statistics.median(x["seconds"] for x in runs) for m, runs in results.items()}
         base = medians[methods[0]]
         one = medians.get((CURRENT, True, 1))
