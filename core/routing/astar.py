@@ -130,6 +130,54 @@ def trace_path(pred: np.ndarray, target: int) -> list[int]:
 
 
 @numba.njit(cache=True, nogil=True)
+def _traced_costs(pred, target, weights, lengths, index, reach):
+    """The path to ``target`` along ``pred`` (source first) and its length and people, summed
+    edge by edge from the source as :func:`route_costs` sums them (the same floats);
+    ``index[di + reach, dj + reach]`` is offset (di, dj)'s number."""
+    ncols = weights.shape[1]
+    n = 1
+    v = target
+    while pred[v] >= 0:
+        v = pred[v]
+        n += 1
+    path = np.empty(n, np.int64)
+    v = target
+    for q in range(n - 1, -1, -1):
+        path[q] = v
+        v = pred[v]
+    length = 0.0
+    people = 0.0
+    for q in range(n - 1):
+        a, b = path[q], path[q + 1]
+        ai = a // ncols
+        aj = a - ai * ncols
+        bi = b // ncols
+        k = index[bi - ai + reach, b - bi * ncols - aj + reach]
+        length += lengths[k]
+        people += weights[ai, aj, k]
+    return path, length, people
+
+
+def offset_index(graph: Graph) -> tuple[np.ndarray, int]:
+    """``(index, reach)``: ``index[di + reach, dj + reach]`` is the number of offset (di, dj) of
+    ``graph`` (−1 for none), reach the largest |di| or |dj|."""
+    reach = int(np.abs(graph.offsets).max())
+    index = np.full((2 * reach + 1, 2 * reach + 1), -1, np.int64)
+    for k, (di, dj) in enumerate(graph.offsets.tolist()):
+        index[di + reach, dj + reach] = k
+    return index, reach
+
+
+def traced_route(graph: Graph, pred: np.ndarray, target: int, index=None) -> tuple[float, float, list[int]]:
+    """``(length, people, path)`` of the search tree's path to ``target``: the same as
+    ``route_costs(graph, trace_path(pred, target))`` and that path, in one compiled pass
+    (``index``: :func:`offset_index` of the graph, to reuse)."""
+    index, reach = offset_index(graph) if index is None else index
+    path, length, people = _traced_costs(pred, int(target), graph.weights, graph.lengths, index, reach)
+    return float(length), float(people), path.tolist()
+
+
+@numba.njit(cache=True, nogil=True)
 def _chain_costs(weights, lengths, succ, index, reach, target):
     """Length and people of the route from every vertex to ``target`` along ``succ`` (the next
     vertex, −1 for none; ``index[di + reach, dj + reach]`` is offset (di, dj)'s number). Each
@@ -194,10 +242,7 @@ def suffix_costs(graph: Graph, target: int, a: float, b: float) -> tuple[np.ndar
     zeros = np.zeros(graph.n_vertices)
     _, succ, _ = astar_search(graph.weights, graph.offsets, graph.lengths, float(a), float(b), 0.0, 0.0, int(target), -1,
                          zeros, zeros, 0.0, 0.0, np.inf, True)
-    reach = int(np.abs(graph.offsets).max())
-    index = np.full((2 * reach + 1, 2 * reach + 1), -1, np.int64)
-    for k, (di, dj) in enumerate(graph.offsets.tolist()):
-        index[di + reach, dj + reach] = k
+    index, reach = offset_index(graph)
     length, people = _chain_costs(graph.weights, graph.lengths, succ, index, reach, int(target))
     return length, people, succ
 

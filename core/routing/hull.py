@@ -9,7 +9,7 @@ from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
 import numpy as np
 
-from skyrisk.routing.astar import astar_search, goal_heuristics, route_costs, snap_endpoints, trace_path, worker_count
+from skyrisk.routing.astar import astar_search, goal_heuristics, offset_index, snap_endpoints, traced_route, worker_count
 from skyrisk.routing.frontier import REL_TOL, Frontier, make_route, report_progress, same_value
 from skyrisk.routing.graph import Graph
 
@@ -23,6 +23,7 @@ HULL_CONES = 12
 def hull_cone_points(graph: Graph, s: int, t: int, hl, hw, pool, workers: int, progress, n_cones: int = HULL_CONES):
     """Dichotomic search; returns the hull points [(length, people, path)] and the solve count."""
     args = (graph.weights, graph.offsets, graph.lengths)
+    index = offset_index(graph)
 
     cones = []  # (a_i, b_i, C_i): exact weighted-sum distances to t along fixed directions
 
@@ -46,10 +47,7 @@ def hull_cone_points(graph: Graph, s: int, t: int, hl, hw, pool, workers: int, p
     def solve(a1, b1, a2, b2, bound):
         h1, h2, c1, c2 = heuristic(a1, b1) if a2 == 0.0 and b2 == 0.0 else (hl, hw, a1, b1)
         g1, pred, found = astar_search(*args, a1, b1, a2, b2, s, t, h1, h2, c1, c2, bound, False)
-        if not found:
-            return None
-        path = trace_path(pred, t)
-        return (*route_costs(graph, path), path)
+        return traced_route(graph, pred, t, index) if found else None
 
     ends = [pool.submit(solve, 1.0, 0.0, 0.0, 1.0, np.inf), pool.submit(solve, 0.0, 1.0, 1.0, 0.0, np.inf)]
     p_len, p_ppl = (f.result() for f in ends)
