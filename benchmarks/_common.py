@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import statistics
+import subprocess
+import tempfile
 import time
+from pathlib import Path
 
 
 def median_seconds(fn, repeat: int = 7, warmup: int = 1) -> float:
@@ -32,3 +36,26 @@ def fmt_seconds(s: float) -> str:
     if s >= 1e-3:
         return f"{s * 1e3:.1f} ms"
     return f"{s * 1e6:.0f} µs"
+
+
+@contextlib.contextmanager
+def revision_on_path(revision: str):
+    """A folder to put on ``PYTHONPATH`` so that ``import skyrisk`` imports the package as it was
+    at git ``revision``: a temporary ``git worktree`` of it, its ``core/`` linked as ``skyrisk``
+    (the installed package is this checkout's; a ``PYTHONPATH`` entry comes first). Yields None
+    when git or the revision is missing; the worktree is removed afterwards."""
+    root = Path(__file__).resolve().parents[1]
+    with tempfile.TemporaryDirectory(prefix=f"skyrisk-{revision}-") as tmp:
+        tree = Path(tmp) / "tree"
+        try:
+            subprocess.run(["git", "-C", str(root), "worktree", "add", "--detach", str(tree), revision], check=True,
+                           capture_output=True)
+        except (OSError, subprocess.CalledProcessError):
+            yield None
+            return
+        try:
+            (Path(tmp) / "path").mkdir()
+            (Path(tmp) / "path" / "skyrisk").symlink_to(tree / "core", target_is_directory=True)
+            yield Path(tmp) / "path"
+        finally:
+            subprocess.run(["git", "-C", str(root), "worktree", "remove", "--force", str(tree)], capture_output=True)

@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/exposure.py            # all three tables
     .venv/bin/python benchmarks/exposure.py long       # only the long-track tables
+    .venv/bin/python benchmarks/exposure.py process    # only the whole `skyrisk exposure` process
 
 Prints tables (markdown) comparing skyrisk's kernels with a straightforward shapely
 computation in the same run. The shapely baselines are timed on a sample of edges (or once per
@@ -13,8 +14,10 @@ tracks over the synthetic city (r = 120 m), warm median, beside shapely's buffer
 beside the previous all-pairs kernel, read from git (``git show OLD_KERNEL:core/buffer_area.py``
 into a temporary module; no copy is kept in the repository). Both run in a child process and are
 stopped after CAP_SECONDS (their compilation and warm-up excluded). Then the wall time of a whole
-``skyrisk exposure`` process on a 10,000-vertex track file. Targets: 10,000 vertices ≤ 1 s warm
-and ≤ 3 s as a whole process; 100,000 vertices ≤ 30 s. For a quick look,
+``skyrisk exposure`` process on a 10,000-vertex track file, beside the same process at
+PREVIOUS_PROCESS (one buffer_cell_areas call per disc and capsule in the buffer bound), the two
+interleaved. Targets: 10,000 vertices ≤ 1 s warm and ≤ 2 s as a whole process (issue 26);
+100,000 vertices ≤ 30 s. For a quick look,
 ``SKYRISK_BENCH_SIZES=1000 SKYRISK_BENCH_CAP=20`` shortens the long-track table.
 """
 
@@ -32,7 +35,7 @@ import shapely
 from shapely.geometry import LineString, Polygon
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _common import fmt_seconds, median_seconds, table  # noqa: E402
+from _common import fmt_seconds, median_seconds, revision_on_path, table  # noqa: E402
 
 from skyrisk.exposure import offset_edge_weights, union_exposure  # noqa: E402
 from skyrisk.population import PopulationGrid  # noqa: E402
@@ -289,34 +292,67 @@ def bench_long_tracks() -> list:
     return rows
 
 
+PREVIOUS_PROCESS = "80c3c70"
+"""The last commit with one buffer_cell_areas call per disc and capsule in the buffer bound
+(and scipy imported with the exposure module): the whole process's previous method."""
+
+
 def bench_exposure_process(n: int = 10_000, repeat: int = 5) -> list:
-    """Wall time of whole `skyrisk exposure` processes on an n-vertex track file of each kind."""
+    """Wall time of whole `skyrisk exposure` processes on an n-vertex track file of each kind,
+    this tree and :data:`PREVIOUS_PROCESS` (a git worktree on ``PYTHONPATH``) interleaved; the
+    two must print the same numbers (the buffer bound to 1e-12 relative)."""
     grid = synthetic_city(seed=0)
+    exe = os.path.join(os.path.dirname(sys.executable), "skyrisk")
     rows = []
-    for track, make in TRACKS.items():
-        v = make(grid, n)
-        doc = {"type": "Feature", "properties": {},
-               "crs": {"type": "name", "properties": {"name": f"EPSG:{grid.crs}"}},
-               "geometry": {"type": "LineString", "coordinates": np.round(v, 3).tolist()}}
-        with tempfile.NamedTemporaryFile("w", suffix=".geojson", delete=False) as f:
-            json.dump(doc, f)
-        exe = os.path.join(os.path.dirname(sys.executable), "skyrisk")
-        cmd = [exe] if os.path.exists(exe) else [sys.executable, "-c", "from skyrisk.cli import main; main()"]
-        cmd += ["exposure", "--scenario", "synthetic-city", "--path", f.name, "--r", f"{R:g}", "--json"]
-        subprocess.run(cmd, stdout=subprocess.DEVNULL, check=True)  # numba caches warm
-        times = []
-        for _ in range(repeat):
-            t = time.perf_counter()
-            subprocess.run(cmd, stdout=subprocess.DEVNULL, check=True)
-            times.append(time.perf_counter() - t)
-        os.unlink(f.name)
-        rows.append([f"skyrisk exposure --scenario synthetic-city --path TRACK.geojson --r {R:g} --json",
-                     f"{track}, {n:,} vertices", fmt_seconds(float(np.median(times))),
-                     f"{fmt_seconds(min(times))} – {fmt_seconds(max(times))}"])
+    with revision_on_path(PREVIOUS_PROCESS) as previous:
+        envs = {"this tree": dict(os.environ)}
+        if previous is not None:
+            envs[PREVIOUS_PROCESS] = dict(os.environ, PYTHONPATH=str(previous))
+        for track, make in TRACKS.items():
+            v = make(grid, n)
+            doc = {"type": "Feature", "properties": {},
+                   "crs": {"type": "name", "properties": {"name": f"EPSG:{grid.crs}"}},
+                   "geometry": {"type": "LineString", "coordinates": np.round(v, 3).tolist()}}
+            with tempfile.NamedTemporaryFile("w", suffix=".geojson", delete=False) as f:
+                json.dump(doc, f)
+            cmd = [exe] if os.path.exists(exe) else [sys.executable, "-c", "from skyrisk.cli import main; main()"]
+            cmd += ["exposure", "--scenario", "synthetic-city", "--path", f.name, "--r", f"{R:g}", "--json"]
+            printed = {name: json.loads(subprocess.run(cmd, capture_output=True, text=True, check=True, env=env).stdout)
+                       for name, env in envs.items()}  # numba caches warm, and the numbers to compare
+            times = {name: [] for name in envs}
+            for _ in range(repeat):
+                for name, env in envs.items():  # interleaved
+                    t = time.perf_counter()
+                    subprocess.run(cmd, stdout=subprocess.DEVNULL, check=True, env=env)
+                    times[name].append(time.perf_counter() - t)
+            os.unlink(f.name)
+            now = float(np.median(times["this tree"]))
+            row = [f"{track}, {n:,} vertices", fmt_seconds(now),
+                   f"{fmt_seconds(min(times['this tree']))} – {fmt_seconds(max(times['this tree']))}"]
+            if previous is None:
+                row += [f"(no git revision {PREVIOUS_PROCESS})", "—", "—"]
+            else:
+                then = float(np.median(times[PREVIOUS_PROCESS]))
+                a, b = printed["this tree"], printed[PREVIOUS_PROCESS]
+                gap = abs(a["people_buffer"] - b["people_buffer"]) / max(abs(b["people_buffer"]), 1e-300)
+                if gap > 1e-12 or a["people_union"] != b["people_union"]:
+                    raise SystemExit(f"{track}: skyrisk exposure prints other numbers than at {PREVIOUS_PROCESS}")
+                row += [fmt_seconds(then), f"{now / then:.2f}×", f"{gap:.0e}"]
+            rows.append(row)
     return rows
 
 
+def print_process_table() -> None:
+    print("A whole `skyrisk exposure --scenario synthetic-city --path TRACK.geojson --r 120 --json` process "
+          f"(import, scenario, reading the file, all of path_exposure), median of 5, beside {PREVIOUS_PROCESS}\n")
+    print(table(["track", "wall time", "range", f"previous ({PREVIOUS_PROCESS})", "ratio",
+                 "people_buffer, relative difference"], bench_exposure_process()))
+
+
 def main(which: str = "all") -> None:
+    if which == "process":
+        print_process_table()
+        return
     if which == "all":
         grid = synthetic_city(seed=0)
         print("All edge weights of G_σ (one correlation per offset vs. shapely per edge)\n")
@@ -327,12 +363,12 @@ def main(which: str = "all") -> None:
           f"r = {R:g} m), warm median; baselines stopped after {CAP_SECONDS:.0f} s\n")
     print(table(["track", "vertices", "length", "skyrisk", "shapely baseline", "ratio", "shapely − skyrisk (relative)",
                  f"previous kernel ({OLD_KERNEL})", "ratio", "previous − skyrisk (relative)"], bench_long_tracks()))
-    print("\nA whole `skyrisk exposure` process (import, scenario, reading the file, all of path_exposure), median of 5\n")
-    print(table(["command", "track", "wall time", "range"], bench_exposure_process()))
+    print()
+    print_process_table()
 
 
 if __name__ == "__main__":
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
         _child(sys.argv[2], sys.argv[3], int(sys.argv[4]))
     else:
-        main("long" if len(sys.argv) > 1 and sys.argv[1] == "long" else "all")
+        main(sys.argv[1] if len(sys.argv) > 1 and sys.argv[1] in ("long", "process") else "all")
