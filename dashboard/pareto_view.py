@@ -58,7 +58,7 @@ def _route_gap_html(cert, k: int) -> str:
 
 def _people_label(weight: str) -> str:
     """The people axis' label for the search's weight."""
-    return {"buffer": "people under the route (an upper bound)",
+    return {"buffer": "people under the route (buffer bound, never below)",
             "rectangle": "people exposed (paper's no-cap rectangles)"}[weight]
 
 _MIN_HALF_RANGE = {"x": 0.1, "y": 1.0}
