@@ -19,6 +19,7 @@ import ipywidgets as widgets
 
 from skyrisk.scenarios.base import Scenario
 
+from .aria import ACCESSIBILITY_CSS, AccessibleNames
 from .controls import ControlsView
 from .layout import LAYOUT_CSS, DashboardLayout, default_view_mode
 from .map_view import MapView
@@ -42,7 +43,7 @@ _CSS = """
 .skyrisk-risk-table tr.skyrisk-risk-over { background: #fdecea; }
 .skyrisk-risk-totals th, .skyrisk-risk-totals td { padding: 1px 6px; }
 body:has(.skyrisk-map .leaflet-container) .skyrisk-starting { display: none; }
-""" + LAYOUT_CSS + """
+""" + LAYOUT_CSS + ACCESSIBILITY_CSS + """
 </style>
 """
 
@@ -120,7 +121,8 @@ class Dashboard(widgets.VBox):
         map_view = MapView(state, offline=offline)
         pareto_view = ParetoView(state)
         route_list_view = RouteListView(state)  # the plot's routes, reachable by keyboard
-        pareto_view.widget.children = (*pareto_view.widget.children, route_list_view.widget)
+        # AccessibleNames draws nothing: it names the slider handles and map tools the libraries leave nameless
+        pareto_view.widget.children = (*pareto_view.widget.children, route_list_view.widget, AccessibleNames())
         risk_view = RiskView(state)
         summary_view = SummaryView(state)
         header = widgets.HTML(_CSS, layout=widgets.Layout(height="0px", overflow="hidden"))

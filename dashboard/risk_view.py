@@ -101,7 +101,9 @@ def risk_table_html(table, threshold: float, max_rows: int = MAX_TABLE_ROWS, geo
                if geozones is not None else "") + "</tr>")
     more = (f'<div class="skyrisk-risk-more"><small>first {max_rows:,} of {fmt.count(n, "segment")} shown; '
             "the CSV download has all</small></div>" if n > max_rows else "")
-    return ('<div style="max-height:320px;overflow:auto"><table class="skyrisk-risk-table" '
+    # A scrolling region the keyboard can reach (tabindex) and a screen reader can name (role, label).
+    return ('<div tabindex="0" role="region" aria-label="segment risk table" '
+            'style="max-height:320px;max-width:100%;overflow:auto"><table class="skyrisk-risk-table" '
             'style="border-collapse:collapse;font-size:12px;text-align:right">'
             f'<caption style="text-align:left"><small>expected fatalities per flight hour of each segment; '
             f"threshold {threshold:.3g}</small></caption>"
@@ -182,15 +184,16 @@ class RiskView:
         self.note.add_class("skyrisk-risk-note")
         self.totals = widgets.HTML()
         self.totals.add_class("skyrisk-risk-totals")
-        self.table = widgets.HTML()
+        self.table = widgets.HTML(layout=widgets.Layout(max_width="100%"))
         self.table.add_class("skyrisk-risk-table-view")
         title = widgets.HTML('<div style="font-weight:600;border-bottom:1px solid #ccc">comprehensive risk '
                              "(ground people, road vehicles, air, TFR)</div>")
         bar = widgets.HBox([self.threshold, self.method, self.replan_button, self.outside_button, self.adopt_button,
                             self.status],
                            layout=widgets.Layout(flex_flow="row wrap", align_items="center", grid_gap="8px"))
-        body = widgets.HBox([self.totals, self.table],
-                            layout=widgets.Layout(flex_flow="row wrap", align_items="flex-start", grid_gap="16px"))
+        body = widgets.HBox([self.totals, self.table],  # the table scrolls itself: the box does not
+                            layout=widgets.Layout(flex_flow="row wrap", align_items="flex-start", grid_gap="16px",
+                                                  overflow="visible", max_width="100%"))
         self.widget = widgets.VBox([title, bar, self.summary, self.note, body], layout=widgets.Layout(width="100%"))
         self.widget.add_class("skyrisk-risk-view")
 
