@@ -251,8 +251,8 @@ class ParetoView:
             # Rings mark the hull's vertices among other routes; from the hull method alone, all are.
             ring = on_hull if not on_hull.all() else np.zeros_like(on_hull)
             self.hull.x, self.hull.y = pts[ring, 0] / 1000.0, pts[ring, 1]
-            self.figure.title = (f"{fmt.count(len(f.routes), 'route')} ({f.method}), "
-                                 f"{int(on_hull.sum())} on the lower hull")
+            self.figure.title = (f"{fmt.count(len(f.routes), 'route')} ({f.method})" if on_hull.all() else
+                                 f"{fmt.count(len(f.routes), 'route')} ({f.method}), {int(on_hull.sum())} on the lower hull")
         self._fit_axes()
         counts = {fam: sum(r.family == fam for r in f.routes) for fam in order}
         items = "".join(
