@@ -9,7 +9,8 @@ HOST   ?= 127.0.0.1
 VOILA_ARGS ?=
 # make app: POOL kernels are started and run the notebook before anyone asks (0: none).
 # A kernel that has exchanged no message for CULL_IDLE s is shut down, page open or not
-# (checked every CULL_INTERVAL s); a closed page's kernel is shut down at once.
+# (checked every CULL_INTERVAL s); a closed page's kernel is shut down at once, or 30 s after its
+# websocket closed when the page's shutdown beacon never came (--SkyriskKernelManager.disconnect_timeout).
 # Voila waits up to 60 s (nbclient's default: 4 s) for a cell's output once the cell has run:
 # with many pages starting at once the output came later, was dropped, and no map ever showed.
 # Once a visitor takes a pooled kernel, Voila refills the pool FILL_DELAY s later: a refill is a

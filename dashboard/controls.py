@@ -119,6 +119,7 @@ class ControlsView:
                                               tooltip="the exact frontier between the selected route's neighbours "
                                               "on the lower hull (seconds, where the whole exact frontier is "
                                               "out of reach)", disabled=True, layout=lay), "skyrisk-refine")
+        self.refine_status = _classed(widgets.HTML(), "skyrisk-refine-status")
         self.upload = _classed(widgets.FileUpload(accept=".geojson,.json,.plan,.waypoints,.txt,.kml,.kmz,.gpx,.csv",
                                                   multiple=False,
                                                   description="upload plan", tooltip="A GeoJSON flight plan or LineString "
@@ -168,6 +169,7 @@ class ControlsView:
             _section("impact width (r, the impact half-width)"), self.r_mode, self.r, self.vehicle, self.impact_rule, self.altitude,
             self.wind_speed, self.wind_from, self.vehicle_info,
             _section("route search (the Pareto frontier)"), self.sigma, self.weight, self.method, self.tolerance, self.refine,
+            self.refine_status,
             _section("exposure of the drawn path"), readout,
             *self._risk_model_widgets(state),
             _section("flight plans"), self.upload, self.download_geojson, self.download_csv,
@@ -186,7 +188,7 @@ class ControlsView:
         self.upload.observe(guarded(state, self._on_upload), "value")
         self.geozones_upload.observe(guarded(state, self._on_geozones_upload), "value")
         self.clear_geozones.on_click(guarded(state, lambda _: state.clear_geozones()))
-        self.refine.on_click(guarded(state, lambda _: state.refine_frontier()))
+        self.refine.on_click(guarded(state, self._refine))
         # state → widgets
         state.observe(guarded(state, self._refresh), ["scenario", "r", "r_mode", "vehicle", "impact_rule", "altitude",
                                                       "wind_speed", "wind_from", "sigma", "weight", "method",
@@ -195,7 +197,8 @@ class ControlsView:
         state.observe(guarded(state, self._on_downloads),
                       ["selected_route", "frontier", "route_table", "altitude", "vehicle"])
         state.observe(guarded(state, self._on_risk_downloads), ["risk_table", "replan_result"])
-        state.observe(guarded(state, self._on_refinable), ["frontier", "selected_route", "busy"])
+        state.observe(guarded(state, self._on_refinable), ["frontier", "selected_route", "busy", "progress",
+                                                           "progress_message"])
         state.observe(guarded(state, self._on_geozones), ["geozones", "geozones_no_fly"])
         self._refresh()
         self._on_geozones()
@@ -348,10 +351,18 @@ class ControlsView:
             self.tolerance.disabled = s.method != "tolerance"
         self._vehicle_info()
 
+    def _refine(self, _=None):
+        self._refining = self.state.refine_frontier() is not None
+        self._on_refinable()
+
     def _on_refinable(self, change=None):
         s = self.state
         f = s.frontier
         self.refine.disabled = s.busy or f is None or s.selected_route is None or f.method == "exact"
+        # Its progress beside the button that started it (the bar under the plot may be out of sight).
+        self._refining = getattr(self, "_refining", False) and s.busy
+        self.refine_status.value = (f"<small>⏳ {html.escape(s.progress_message or 'starting')} "
+                                    f"({s.progress:.0%})</small>" if self._refining else "")
 
     def _vehicle_info(self):
         s = self.state

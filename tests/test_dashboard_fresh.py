@@ -10,7 +10,7 @@ from skyrisk.dashboard.app import Dashboard
 from skyrisk.dashboard.path_edit import insert_vertex, insertion_index
 from skyrisk.dashboard.risk_view import REPLAN_METHOD_TOOLTIPS, RiskView
 from skyrisk.dashboard.route_list import RouteListView
-from skyrisk.dashboard.state import AppState
+from skyrisk.dashboard.state import REFINED, AppState
 from skyrisk.scenarios import Scenario
 
 from .test_dashboard import TIMEOUT, computed, small_city  # noqa: F401  (fixture)
@@ -174,3 +174,18 @@ def test_a_click_extends_a_short_path():
     assert insert_vertex([[0.0, 0.0]], [1.0, 2.0]) == [[0.0, 0.0], [1.0, 2.0]]
     assert insert_vertex([[0.0, 0.0], [10.0, 0.0]], [15.0, 1.0])[-1] == [15.0, 1.0]  # beyond the goal
     assert insert_vertex([[0.0, 0.0], [10.0, 0.0]], [5.0, 3.0])[1] == [5.0, 3.0]  # beside the segment
+
+
+def test_exact_around_the_route_shows_its_progress_beside_its_button(small_city):  # noqa: F811
+    d = Dashboard(small_city)
+    s = computed(d.state)
+    s.selected_route = len(s.frontier.routes) // 2
+    shown = []
+    d.controls_view.refine_status.observe(lambda change: shown.append(change["new"]), "value")
+    d.controls_view.refine.click()
+    assert s.wait(TIMEOUT)
+    with s.lock:
+        assert not s.busy
+    assert s.frontier is not None and s.frontier.method == REFINED, s.message
+    assert any("⏳" in v for v in shown), shown  # while it ran
+    assert d.controls_view.refine_status.value == ""  # and gone once done
