@@ -57,6 +57,13 @@ class VoilaServer:
         while time.monotonic() - t0 < timeout:
             if self.proc.poll() is not None:
                 raise RuntimeError(f"voila exited with {self.proc.returncode}:\n{self.log()}")
+            # Voila takes the next port if this one was taken meanwhile (another xdist worker's
+            # server, say): believe what it says, never poll a port it does not hold.
+            m = re.search(r"is running at:\s*(http://\S+/)", self.log())
+            if not m:
+                time.sleep(0.3)
+                continue
+            self.url = m.group(1)
             try:  # a static file: answering it does not start a kernel
                 with urllib.request.urlopen(self.url + "voila/static/favicon.ico", timeout=2):
                     return time.monotonic() - t0
@@ -140,14 +147,6 @@ class MakeAppServer(VoilaServer):
         self._log = open(log_path, "w")
         self.proc = subprocess.Popen(cmd, cwd=PROJECT, stdout=self._log, stderr=subprocess.STDOUT,
                                      env=os.environ | (env or {}), start_new_session=True)
-
-    def wait_ready(self, timeout: float = 120.0) -> float:
-        seconds = super().wait_ready(timeout)
-        # Voila takes the next port if this one was taken meanwhile: believe what it says.
-        m = re.search(r"is running at:\s*(http://\S+/)", self.log())
-        if m:
-            self.url = m.group(1)
-        return seconds
 
     def wait_pool(self, timeout: float = 180.0) -> None:
         """Wait until Voila says the preheated pool is full (its kernel has run the notebook's start)."""
