@@ -81,10 +81,11 @@ def _load_grid(args):
                          "--max-cells to raise the bound") from None
 
 
-def _grid_and_defaults(args, needed: tuple[str, ...]):
+def _grid_and_defaults(args, needed: tuple[str, ...], layers: bool = True):
     """The grid from --grid or --scenario, and the scenario's defaults for any of ``needed`` not given.
 
-    With --scenario, a Statistics Sweden scenario reads its grid from --grid when given.
+    With --scenario, a Statistics Sweden scenario reads its grid from --grid when given;
+    ``layers=False`` (a command that uses only the grid) may skip building its zones and roads.
     """
     from skyrisk.scenarios.registry import get_scenario
     from skyrisk.scenarios.scb import SCB_SCENARIOS
@@ -99,7 +100,7 @@ def _grid_and_defaults(args, needed: tuple[str, ...]):
     if args.grid is not None and args.scenario not in SCB_SCENARIOS:
         raise ValueError(f"--grid applies only to the scenarios that read a grid file ({', '.join(SCB_SCENARIOS)}), "
                          f"not to {args.scenario!r}")
-    scenario = get_scenario(args.scenario, grid_path=args.grid) if args.grid else get_scenario(args.scenario)
+    scenario = get_scenario(args.scenario, grid_path=args.grid, layers=layers)
     for name in needed:
         if getattr(args, name) is None:
             setattr(args, name, getattr(scenario, name))
@@ -117,7 +118,7 @@ def _cmd_exposure(args) -> int:
     from skyrisk.exposure.path import path_exposure
     from skyrisk.flightplan.geojson import read_linestring, to_grid_crs
 
-    grid = _grid_and_defaults(args, ("r",))
+    grid = _grid_and_defaults(args, ("r",), layers=False)  # no zones: the exposure counts people only
     vertices, crs = read_linestring(args.path, max_vertices=args.max_vertices)
     vertices = to_grid_crs(vertices, crs, grid.crs)
     _check_r(grid, args.r, vertices)

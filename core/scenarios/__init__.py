@@ -7,7 +7,7 @@ from skyrisk._exports import attach
 __getattr__, __dir__, __all__ = attach(__name__, {
     "skyrisk.scenarios.base": ("Scenario", "PROJECT_ROOT",),
     "skyrisk.scenarios.city": (
-        "synthetic_city_scenario", "paper_instance_scenario", "SYNTHETIC_RUNWAY_LENGTH_M",
+        "synthetic_city_scenario", "synthetic_city_base", "paper_instance_scenario", "SYNTHETIC_RUNWAY_LENGTH_M",
         "SYNTHETIC_RUNWAY_WIDTH_M",
     ),
     "skyrisk.scenarios.helsinki": (

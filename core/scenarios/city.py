@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 
@@ -19,7 +20,7 @@ from skyrisk.population.grid import PopulationGrid
 from skyrisk.scenarios.base import Scenario
 from skyrisk.scenarios.synthetic import CityLayers
 
-__all__ = ["synthetic_city_scenario", "paper_instance_scenario", "SYNTHETIC_RUNWAY_LENGTH_M",
+__all__ = ["synthetic_city_scenario", "synthetic_city_base", "paper_instance_scenario", "SYNTHETIC_RUNWAY_LENGTH_M",
            "SYNTHETIC_RUNWAY_WIDTH_M"]
 
 # --- the synthetic city's layers ------------------------------------------------------------
@@ -205,17 +206,14 @@ def _city_tfr(zones, grid: PopulationGrid):
 
 
 @functools.lru_cache(maxsize=4)
-def synthetic_city_scenario(seed: int = 0) -> Scenario:
-    """The synthetic city of ``seed`` with its zones, roads, airport and TFR (cached)."""
-    from skyrisk.scenarios.synthetic import synthetic_city, synthetic_city_layers
+def synthetic_city_base(seed: int = 0) -> Scenario:
+    """The synthetic city of ``seed`` with its defaults but none of its layers (no zones, roads,
+    airport or TFR; cached): what a command that only counts people under a path needs, built
+    in a tenth of a second without importing geopandas. Its grid is
+    :func:`synthetic_city_scenario`'s, the same object."""
+    from skyrisk.scenarios.synthetic import synthetic_city
 
     grid = synthetic_city(seed=seed)
-    layers = synthetic_city_layers(seed, grid.shape)
-    zones = _zones_from_layers(layers, grid)
-    su2022_zones = _su2022_city_zones(zones, layers)
-    roads = _city_roads(layers, grid)
-    _, airport = _city_airport(grid)
-    tfr = _city_tfr(zones, grid)
     xmin, ymin, xmax, ymax = grid.bounds
     return Scenario(
         "synthetic-city",
@@ -227,12 +225,24 @@ def synthetic_city_scenario(seed: int = 0) -> Scenario:
         (xmax - 100.0, ymin + 100.0),
         120.0,
         5 * grid.cell_size,
-        zones=zones,
-        roads=roads,
-        airports=(airport,),
-        tfrs=(tfr,),
-        preset_zones={"su2022": su2022_zones},
     )
+
+
+@functools.lru_cache(maxsize=4)
+def synthetic_city_scenario(seed: int = 0) -> Scenario:
+    """The synthetic city of ``seed`` with its zones, roads, airport and TFR (cached)."""
+    from skyrisk.scenarios.synthetic import synthetic_city_layers
+
+    base = synthetic_city_base(seed)
+    grid = base.grid
+    layers = synthetic_city_layers(seed, grid.shape)
+    zones = _zones_from_layers(layers, grid)
+    su2022_zones = _su2022_city_zones(zones, layers)
+    roads = _city_roads(layers, grid)
+    _, airport = _city_airport(grid)
+    tfr = _city_tfr(zones, grid)
+    return dataclasses.replace(base, zones=zones, roads=roads, airports=(airport,), tfrs=(tfr,),
+                               preset_zones={"su2022": su2022_zones})
 
 
 @functools.lru_cache(maxsize=1)

@@ -28,7 +28,7 @@ from __future__ import annotations
 import functools
 
 from skyrisk.scenarios.base import Scenario
-from skyrisk.scenarios.city import paper_instance_scenario, synthetic_city_scenario
+from skyrisk.scenarios.city import paper_instance_scenario, synthetic_city_base, synthetic_city_scenario
 from skyrisk.scenarios.scb import SCB_SCENARIOS, scb_scenario
 
 __all__ = [
@@ -78,7 +78,11 @@ SCENARIOS = {
 (:data:`SCB_SCENARIOS`) need a grid file; the others are built by code and take no path."""
 
 
-def get_scenario(name: str, grid_path=None) -> Scenario:
+_BASES = {"synthetic-city": lambda: synthetic_city_base(0)}
+"""Scenarios whose grid and defaults are built without their layers (``get_scenario(layers=False)``)."""
+
+
+def get_scenario(name: str, grid_path=None, layers: bool = True) -> Scenario:
     """Build (or fetch from the cache) the scenario ``name``.
 
     Parameters
@@ -90,6 +94,11 @@ def get_scenario(name: str, grid_path=None) -> Scenario:
         ``vastervik``); default the data registry's file (:func:`skyrisk.datasets.data_file`,
         downloaded from its public source on first use unless ``SKYRISK_DATA_DIR`` is set).
         Scenarios built by code refuse it.
+    layers : bool, default True
+        False when only the grid and the defaults are needed (a path's exposure): the synthetic
+        city then comes without its zones, roads, airport and TFR, built without importing
+        geopandas (:func:`skyrisk.scenarios.city.synthetic_city_base`); the other scenarios are
+        built whole.
 
     Raises
     ------
@@ -99,6 +108,9 @@ def get_scenario(name: str, grid_path=None) -> Scenario:
     """
     if not isinstance(name, str) or name not in SCENARIOS:
         raise ValueError(f"scenario must be one of {', '.join(map(repr, SCENARIOS))}; got {name!r}")
+    if not layers and name in _BASES:
+        _no_path(name, grid_path)
+        return _BASES[name]()
     return SCENARIOS[name](grid_path=grid_path)
 
 
