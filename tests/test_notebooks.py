@@ -42,6 +42,19 @@ def test_teaching_notebooks_state_their_goal_and_use_the_public_api(path):
     assert imported and not [name for name in imported if name.startswith("_")]
 
 
+@pytest.mark.parametrize("path", TEACHING, ids=[p.name for p in TEACHING])
+def test_every_teaching_notebook_has_exercises_with_hidden_solutions_and_no_stored_outputs(path):
+    """A course a workshop participant can follow (issue 25): exercises, each with its answer in a
+    code cell tagged ``solution`` and collapsed; no outputs stored (the docs build executes them)."""
+    nb = nbformat.read(path, as_version=4)
+    exercises = [c for c in nb.cells if c.cell_type == "markdown" and "Exercise" in c.source]
+    solutions = [c for c in nb.cells if "solution" in c.metadata.get("tags", [])]
+    assert exercises and solutions, f"{path.name}: no exercise or no solution"
+    assert all(c.cell_type == "code" and c.metadata.get("jupyter", {}).get("source_hidden") for c in solutions)
+    stored = [i for i, c in enumerate(nb.cells) if c.cell_type == "code" and (c.outputs or c.execution_count)]
+    assert not stored, f"{path.name}: cells {stored} store outputs"
+
+
 def test_the_workshop_hides_its_solutions():
     nb = nbformat.read(next(p for p in NOTEBOOKS if p.name.startswith("05")), as_version=4)
     solutions = [c for c in nb.cells if "solution" in c.metadata.get("tags", [])]
