@@ -497,6 +497,7 @@ def _skyrisk_has_batch() -> bool:
     return subprocess.run([SKYRISK, "batch", "--help"], capture_output=True).returncode == 0
 
 
+@pytest.mark.slow  # a skyrisk batch process with a Dask cluster of two worker processes
 def test_ctrl_c_stops_skyrisk_batch_with_one_line(tmp_path, city):
     if not _skyrisk_has_batch():
         pytest.skip("core/cli.py does not wire `skyrisk batch` yet (add_batch_parser)")

@@ -248,6 +248,7 @@ def test_console_script_exits_2_without_traceback(tmp_path):
     assert proc.returncode == 2 and "required" in proc.stderr
 
 
+@pytest.mark.slow  # a whole skyrisk process through its lower hull (521 solves) first: ~25 s each
 @pytest.mark.parametrize("extra", [(), ("--split",)])
 def test_ctrl_c_stops_a_search_with_one_line_and_130(extra):
     # A long exact search on the default scenario, interrupted once its search has begun:
