@@ -165,7 +165,7 @@ class RiskView:
         self.method = widgets.ToggleButtons(options=options, tooltips=[REPLAN_METHOD_TOOLTIPS[v] for _, v in options],
                                             description="replan by", style={"button_width": "6.5em"})
         self.method.add_class("skyrisk-replan-method")
-        self.replan_button = widgets.Button(description="replan", icon="random", button_style="warning",
+        self.replan_button = widgets.Button(description="replan", icon="random", button_style="primary",
                                             tooltip="replan the segments over the threshold (background)")
         self.replan_button.add_class("skyrisk-replan")
         self.adopt_button = widgets.Button(description="use replanned", icon="check",
