@@ -153,7 +153,8 @@ class BackgroundJob(abc.ABC):
         """Wait until the job has no more work; True when it has none."""
         end = time.perf_counter() + (math.inf if timeout is None else timeout)
         while True:
-            thread = self._thread
+            with self.lock:  # the thread clears itself and the busy flag together, under the lock
+                thread = self._thread
             if thread is None:
                 return True
             left = end - time.perf_counter()

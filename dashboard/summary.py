@@ -125,7 +125,7 @@ class SummaryView:
         self.route_risk = RouteRisk(state) if route_risk is None else route_risk
         self.html = widgets.HTML()
         self.html.add_class("skyrisk-summary-text")
-        self.replan_button = widgets.Button(description="replan", icon="random", button_style="warning",
+        self.replan_button = widgets.Button(description="replan", icon="random", button_style="primary",
                                             tooltip="find a route whose every segment stays under the acceptable "
                                                     "risk (runs in the background)")
         self.replan_button.add_class("skyrisk-presenter-replan")
