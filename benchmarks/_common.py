@@ -58,4 +58,5 @@ def revision_on_path(revision: str):
             (Path(tmp) / "path" / "skyrisk").symlink_to(tree / "core", target_is_directory=True)
             yield Path(tmp) / "path"
         finally:
-            subprocess.run(["git", "-C", str(root), "worktree", "remove", "--force", str(tree)], capture_output=True)
+            subprocess.run(["git", "-C", str(root), "worktree", "remove", "--force", str(tree)], capture_output=True,
+                           check=False)

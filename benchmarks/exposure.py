@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -297,6 +298,13 @@ PREVIOUS_PROCESS = "80c3c70"
 (and scipy imported with the exposure module): the whole process's previous method."""
 
 
+def _children_cpu() -> float:
+    """User + system CPU time of this process's finished children [s]: on a machine shared with
+    other work, what a child's wall time would be on an idle core."""
+    use = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return use.ru_utime + use.ru_stime
+
+
 def bench_exposure_process(n: int = 10_000, repeat: int = 5) -> list:
     """Wall time of whole `skyrisk exposure` processes on an n-vertex track file of each kind,
     this tree and :data:`PREVIOUS_PROCESS` (a git worktree on ``PYTHONPATH``) interleaved; the
@@ -320,24 +328,29 @@ def bench_exposure_process(n: int = 10_000, repeat: int = 5) -> list:
             printed = {name: json.loads(subprocess.run(cmd, capture_output=True, text=True, check=True, env=env).stdout)
                        for name, env in envs.items()}  # numba caches warm, and the numbers to compare
             times = {name: [] for name in envs}
+            cpu = {name: [] for name in envs}
             for _ in range(repeat):
                 for name, env in envs.items():  # interleaved
                     t = time.perf_counter()
+                    c = _children_cpu()
                     subprocess.run(cmd, stdout=subprocess.DEVNULL, check=True, env=env)
                     times[name].append(time.perf_counter() - t)
+                    cpu[name].append(_children_cpu() - c)
             os.unlink(f.name)
             now = float(np.median(times["this tree"]))
             row = [f"{track}, {n:,} vertices", fmt_seconds(now),
-                   f"{fmt_seconds(min(times['this tree']))} – {fmt_seconds(max(times['this tree']))}"]
+                   f"{fmt_seconds(min(times['this tree']))} – {fmt_seconds(max(times['this tree']))}",
+                   fmt_seconds(float(np.median(cpu["this tree"])))]
             if previous is None:
-                row += [f"(no git revision {PREVIOUS_PROCESS})", "—", "—"]
+                row += [f"(no git revision {PREVIOUS_PROCESS})", "—", "—", "—"]
             else:
                 then = float(np.median(times[PREVIOUS_PROCESS]))
                 a, b = printed["this tree"], printed[PREVIOUS_PROCESS]
                 gap = abs(a["people_buffer"] - b["people_buffer"]) / max(abs(b["people_buffer"]), 1e-300)
                 if gap > 1e-12 or a["people_union"] != b["people_union"]:
                     raise SystemExit(f"{track}: skyrisk exposure prints other numbers than at {PREVIOUS_PROCESS}")
-                row += [fmt_seconds(then), f"{now / then:.2f}×", f"{gap:.0e}"]
+                row += [fmt_seconds(then), fmt_seconds(float(np.median(cpu[PREVIOUS_PROCESS]))), f"{now / then:.2f}×",
+                        f"{gap:.0e}"]
             rows.append(row)
     return rows
 
@@ -345,8 +358,8 @@ def bench_exposure_process(n: int = 10_000, repeat: int = 5) -> list:
 def print_process_table() -> None:
     print("A whole `skyrisk exposure --scenario synthetic-city --path TRACK.geojson --r 120 --json` process "
           f"(import, scenario, reading the file, all of path_exposure), median of 5, beside {PREVIOUS_PROCESS}\n")
-    print(table(["track", "wall time", "range", f"previous ({PREVIOUS_PROCESS})", "ratio",
-                 "people_buffer, relative difference"], bench_exposure_process()))
+    print(table(["track", "wall time", "range", "CPU time", f"previous ({PREVIOUS_PROCESS})", "its CPU time",
+                 "ratio (wall)", "people_buffer, relative difference"], bench_exposure_process()))
 
 
 def main(which: str = "all") -> None:

@@ -10,6 +10,7 @@ medians come from the same run.
 
 * **skyrisk**: ``build_graph(..., weight="rectangle")`` and :func:`skyrisk.routing.lower_hull`
   (A* with exact weighted-sum cones as heuristics, solves on every core).
+* **skyrisk at** :data:`PREVIOUS`: the same script run on the code before issue 26's changes.
 * **plain numba reference** (:data:`REFERENCE`): the same graph from ``build_graph``, then
   the dichotomic weighted-sum search of Sedov et al. written straightforwardly: one plain
   Dijkstra (binary heap, lazy deletion, stops at the goal) per solve, one solve at a time.
@@ -32,9 +33,12 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _common import fmt_seconds, table  # noqa: E402
+from _common import fmt_seconds, revision_on_path, table  # noqa: E402
 
 REPEAT = 7
+PREVIOUS = "80c3c70"
+"""The last commit before issue 26's hull work (trace and costs of each solve in Python): skyrisk's
+previous method, run from a git worktree (``benchmarks/_common.revision_on_path``)."""
 SHAPE = (200, 200)
 R = 120.0
 SIGMA_CELLS = 5
@@ -163,10 +167,12 @@ print(json.dumps({"points": [list(x) for x in points], "solves": solves,
 '''
 
 
-def run(script: Path) -> tuple[float, dict]:
-    """Wall time of one whole process running ``script`` [s], and what it printed."""
+def run(script: Path, pythonpath=None) -> tuple[float, dict]:
+    """Wall time of one whole process running ``script`` [s] (``pythonpath``: a folder whose
+    ``skyrisk`` comes first), and what it printed."""
+    env = dict(os.environ, **({"PYTHONPATH": str(pythonpath)} if pythonpath else {}))
     tic = time.perf_counter()
-    out = subprocess.run([sys.executable, str(script)], check=True, capture_output=True, text=True).stdout
+    out = subprocess.run([sys.executable, str(script)], check=True, capture_output=True, text=True, env=env).stdout
     return time.perf_counter() - tic, json.loads(out.strip().splitlines()[-1])
 
 
@@ -187,20 +193,25 @@ def main(argv=None) -> None:
         scripts[name] = folder / f"hull_{name}.py"
         if not scripts[name].exists() or scripts[name].read_text() != src:
             scripts[name].write_text(src)
-    first = {name: run(path)[1] for name, path in scripts.items()}  # fills numba's caches (untimed)
-    if not same_points(first["skyrisk"]["points"], first["reference"]["points"]):
-        raise SystemExit(f"the hulls differ: skyrisk {first['skyrisk']['points']}, "
-                         f"reference {first['reference']['points']}")
-    walls = {name: [] for name in scripts}
-    phases = {name: [] for name in scripts}
-    for _ in range(args.repeat):
-        for name, path in scripts.items():  # interleaved
-            wall, out = run(path)
-            walls[name].append(wall)
-            phases[name].append(out["phases"])
+    with revision_on_path(PREVIOUS) as previous:
+        sides = {"skyrisk": (scripts["skyrisk"], None), "reference": (scripts["reference"], None)}
+        if previous is not None:
+            sides[f"skyrisk at {PREVIOUS}"] = (scripts["skyrisk"], previous)
+        first = {name: run(*side)[1] for name, side in sides.items()}  # fills numba's caches (untimed)
+        for name in sides:
+            if not same_points(first[name]["points"], first["reference"]["points"]):
+                raise SystemExit(f"the hulls differ: {name} {first[name]['points']}, "
+                                 f"reference {first['reference']['points']}")
+        walls = {name: [] for name in sides}
+        phases = {name: [] for name in sides}
+        for _ in range(args.repeat):
+            for name, side in sides.items():  # interleaved
+                wall, out = run(*side)
+                walls[name].append(wall)
+                phases[name].append(out["phases"])
     med = {name: statistics.median(w) for name, w in walls.items()}
     rows = []
-    for name in scripts:
+    for name in sides:
         ph = [statistics.median(p[k] for p in phases[name]) for k in range(4)]
         rows.append([name, f"{len(first[name]['points'])}", f"{first[name]['solves']}", fmt_seconds(med[name]),
                      f"{fmt_seconds(min(walls[name]))} – {fmt_seconds(max(walls[name]))}",
