@@ -304,13 +304,15 @@ class FrontierJob(BackgroundJob):
                 if method == "refine":  # keep the route selected that was refined around
                     s.selected_route = route_index(frontier, request["selected"])
             request["published"] = frontier
-            families = sorted({rt.family for rt in frontier.routes})
-            avoided = (f"; avoiding {fmt.count(len(request['no_fly']), 'geozone polygon')}"
+            families = {rt.family for rt in frontier.routes}
+            avoided = (f", avoiding {fmt.count(len(request['no_fly']), 'restricted zone')}"
                        if request["no_fly"] else "")
             s.show_info(
-                f"{fmt.count(len(frontier.routes), 'route')} ({frontier.method}) in {time.perf_counter() - t0:.1f} s; "
-                f"start snapped {frontier.start_snap_m:.1f} m, goal {frontier.goal_snap_m:.1f} m; "
-                f"families: {', '.join(families)}{avoided}"
+                f"{fmt.count(len(frontier.routes), 'route')} from start to goal in {time.perf_counter() - t0:.1f} s"
+                f"{avoided}: click one on the plot or in the list to see it on the map "
+                f"({frontier.method}; {fmt.count(len(families), 'family', 'families')} of routes passing the same "
+                f"way round the populated areas; the ends moved {frontier.start_snap_m:.0f} m and "
+                f"{frontier.goal_snap_m:.0f} m onto the route grid)"
             )
 
         t0 = time.perf_counter()
