@@ -9,7 +9,14 @@ from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
 import numpy as np
 
-from skyrisk.routing.astar import astar_search, goal_heuristics, offset_index, snap_endpoints, traced_route, worker_count
+from skyrisk.routing.astar import (
+    astar_search,
+    goal_heuristics,
+    offset_index,
+    snap_endpoints,
+    traced_route,
+    worker_count,
+)
 from skyrisk.routing.frontier import REL_TOL, Frontier, make_route, report_progress, same_value
 from skyrisk.routing.graph import Graph
 
