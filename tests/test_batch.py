@@ -23,6 +23,9 @@ from skyrisk.batch import (InMemorySource, Lattice, PairParameters, add_batch_pa
                         grid_source, outside_length, read_results, run_pairs, vertex_window)
 
 PROJECT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+# The module's fixtures (the whole-grid graph and its reference routes, a Dask cluster) take tens of
+# seconds: one xdist worker builds them once (make test: --dist loadgroup); not in make test-fast.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("batch_cluster")]
 
 
 # --- fixtures --------------------------------------------------------------------------------------

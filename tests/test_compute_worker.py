@@ -28,6 +28,9 @@ from skyrisk.dashboard.state import EXPOSURE_KEYS, AppState
 
 ROOT = Path(__file__).resolve().parents[1]
 TIMEOUT = 120  # s, hang guard
+# Worker processes that load the numerics (one for the module): one xdist worker runs them
+# (make test: --dist loadgroup); not in make test-fast.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("compute_worker")]
 
 
 def start_worker(socket_path: Path, *args: str) -> subprocess.Popen:

@@ -16,6 +16,7 @@ import pytest
 TESTS = Path(__file__).resolve().parent
 
 
+@pytest.mark.slow  # the small oracle cases again in a process without JIT: over a minute
 @pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT") == "1", reason="already running without JIT")
 def test_small_oracles_pass_without_jit():
     env = os.environ | {"NUMBA_DISABLE_JIT": "1"}
