@@ -416,6 +416,7 @@ def test_a_far_vertex_keeps_the_buckets_small():
     assert nbx * nby <= budget and items.size <= budget and h > r
 
 
+@pytest.mark.slow  # the exact oracle on 70 close fixes: ~6 s each
 @pytest.mark.parametrize("seed", range(3))
 def test_densely_sampled_line_matches_the_exact_oracle(seed):
     # Fixes 0.5 % of r apart with 0.05 % of r of noise (1 cm and 1 mm at r = 2 m): the arcs at

@@ -46,6 +46,7 @@ def _zone_file(tmp_path, city, restriction="PROHIBITED", radius=250.0, lower=0, 
     return path, Point(*mid).buffer(radius)
 
 
+@pytest.mark.slow  # skyrisk pareto around zones on the city: ~5 s
 def test_pareto_routes_never_enter_a_prohibited_zone(tmp_path, capsys, city):
     path, circle = _zone_file(tmp_path, city)
     status, out, err = run(capsys, "pareto", "--scenario", "synthetic-city", "--json")
@@ -61,6 +62,7 @@ def test_pareto_routes_never_enter_a_prohibited_zone(tmp_path, capsys, city):
     assert status == 2 and "--avoid applies with --geozones" in err
 
 
+@pytest.mark.slow  # skyrisk pareto around zones on the city, twice: ~5 s
 def test_a_conditional_zone_is_avoided_only_when_asked(tmp_path, capsys, city):
     path, circle = _zone_file(tmp_path, city, restriction="CONDITIONAL")
     status, out, _ = run(capsys, "pareto", "--scenario", "synthetic-city", "--geozones", path, "--json")

@@ -556,6 +556,7 @@ def test_scheduler_at_a_closed_port_fails_at_once():
         probe_scheduler("tcp://127.0.0.1", name="--scheduler")
 
 
+@pytest.mark.slow  # each greeting waits for the refusal: ~8 s
 @settings(max_examples=40, deadline=None)
 @given(greeting=st.binary(min_size=1, max_size=80), hang_up=st.booleans())
 def test_any_greeting_that_is_not_a_handshake_is_refused_quickly(greeting, hang_up):

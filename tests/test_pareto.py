@@ -464,6 +464,7 @@ def test_known_routes_prune_but_do_not_change_the_frontier(seed):
             assert_valid_route(graph, route, s, t)
 
 
+@pytest.mark.slow  # exact searches with and without known routes: ~7 s
 def test_known_routes_save_labels():
     # Guard for the test above: knowing the answer saves labels on many instances (on most with
     # the rectangle weight, whose frontiers are larger).
@@ -519,6 +520,7 @@ def test_split_by_hull_edges_is_the_same_frontier(seed, monkeypatch):
         assert_valid_route(graph, route, s, t)
 
 
+@pytest.mark.slow  # several exact searches to the label budget: ~8 s
 def test_split_halves_an_edge_too_large_even_warm_started(monkeypatch):
     # With a tiny label guard a warm-started edge still overflows and is halved at a route found
     # inside it: the result is the oracle's frontier, or a clear max_labels error.

@@ -86,6 +86,7 @@ def test_assess_with_a_grid_file_and_no_scenario(plan_file, tmp_path, capsys):
     assert status == 2 and "--zones applies with --grid" in err
 
 
+@pytest.mark.slow  # a whole skyrisk pareto on the city: ~5 s
 def test_pareto_ends_in_lonlat_and_a_route_written_as_a_plan(tmp_path, capsys):
     from skyrisk.crs import transformer
     from skyrisk.scenarios import get_scenario
@@ -112,6 +113,7 @@ def test_pareto_ends_in_lonlat_and_a_route_written_as_a_plan(tmp_path, capsys):
     assert status == 2 and "--route must be 0 to" in err
 
 
+@pytest.mark.slow  # a whole skyrisk pareto on the city: ~5 s
 def test_pareto_route_written_as_a_mission_takes_off_and_lands(tmp_path, capsys):
     from skyrisk.flightplan.formats import read_plan
 
