@@ -83,7 +83,14 @@ print(json.dumps({"seconds": time.perf_counter() - t, "total": float(tab["total_
 
 
 def _child(code_root: Path, n: int, script: Path, rows: bool = False) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(code_root))
+    """One timed assessment by the code at ``code_root``: this checkout's through its editable
+    install, a revision from before the package was named skyrisk (its ``core/`` was the package
+    ``core``) from ``PYTHONPATH`` with the child's imports spelled ``core``."""
+    env = dict(os.environ)
+    if "package-dir" not in (code_root / "pyproject.toml").read_text():
+        env["PYTHONPATH"] = str(code_root)
+        script = script.with_name("child_core.py")
+        script.write_text(CHILD.replace("from skyrisk.", "from core."))
     out = subprocess.run([sys.executable, str(script), str(n), *(["rows"] if rows else [])], env=env,
                          cwd=script.parent, check=True, capture_output=True, text=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -95,14 +102,14 @@ def _whole_process(n: int, folder: Path) -> float:
     script.write_text(CHILD.split("s = get_scenario")[0] + (
         "s = get_scenario('synthetic-city')\n"
         f"plan_of(s, {n}).write({str(folder / 'plan.geojson')!r})\n"))
-    subprocess.run([sys.executable, str(script)], env=dict(os.environ, PYTHONPATH=str(ROOT)), cwd=folder, check=True)
+    subprocess.run([sys.executable, str(script)], cwd=folder, check=True)
     skyrisk = Path(sys.executable).with_name("skyrisk")
     times = []
     for _ in range(REPEAT):
         t = time.perf_counter()
         subprocess.run([str(skyrisk), "assess", "--plan", str(folder / "plan.geojson"), "--scenario",
                         "synthetic-city", "--max-points", str(n + 1)], cwd=folder, check=True,
-                       stdout=subprocess.DEVNULL, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+                       stdout=subprocess.DEVNULL)
         times.append(time.perf_counter() - t)
     return statistics.median(times)
 
