@@ -129,7 +129,7 @@ def test_frontier_routes_avoid_the_prohibited_zone_and_clearing_restores_it(smal
     assert s.load_geozones(_file(_zone(small_city)), "zones.json")
     assert s.frontier is None and len(s.geozones_no_fly) == 1  # the zones changed what routes may do
     avoided = _frontier(s)
-    assert "avoiding 1 geozone polygon" in s.message
+    assert "avoiding 1 restricted zone" in s.message
     assert avoided.routes and not any(LineString(v).intersects(circle.buffer(-1.0)) for v in _routes(avoided))
     # removing the zones gives back the frontier of before, route for route
     assert s.clear_geozones() and s.frontier is None and s.geozones_no_fly == []
