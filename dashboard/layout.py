@@ -118,7 +118,17 @@ class DashboardLayout:
                                           titles=("advanced: every setting, the risk of each segment, downloads",))
         self.advanced.add_class("skyrisk-advanced")
         self.switch.observe(guarded(dashboard.state, lambda change: self.arrange(change["new"])), "value")
+        dashboard.state.observe(guarded(dashboard.state, self._unfold_for_the_user),
+                                ["replan_result", "replan_outside_offer"])
         self.arrange(mode)
+
+    def _unfold_for_the_user(self, change) -> None:
+        """A replanning that falls short lists its segments, and a refused one offers "replan
+        anyway", beside the replan button: in the presenter's view, under "advanced", opened."""
+        s = self.dashboard.state
+        short = s.replan_result is not None and not s.replan_result.converged
+        if self.mode == "presenter" and (short or s.replan_outside_offer):
+            self.advanced.selected_index = 0
 
     @property
     def mode(self) -> str:

@@ -2,7 +2,7 @@
 
 :func:`replan_summary_text` is the one line of the panel's message; :func:`replan_summary_html`
 the block beside the replan button (``.skyrisk-replan-summary``): whether every segment is now
-under the threshold, the best plan found (the dashed orange route on the map), which segments
+under the threshold, the best plan found (the dotted green route on the map), which segments
 stay over, what dominates their risk and why no replanning moves them, and the replanner's own
 account (:attr:`skyrisk.assessment.replan_result.ReplanResult.reason`) folded under "details".
 Plain data in, text out: this module imports no numerical library.
@@ -79,9 +79,9 @@ def replan_summary_text(result, source: str = "path", seconds: float | None = No
     head = f"replanned the {source} ({result.method}){took}: "
     if result.converged:
         return (f"{head}every segment is now under the threshold ({threshold:.3g} expected fatalities per "
-                f"flight hour); the new route (dashed on the map) is {length} long")
+                f"flight hour); the new route (dotted green on the map) is {length} long")
     return (f"{head}no route keeps every segment under the threshold ({threshold:.3g} per flight hour); the "
-            f"best plan found is on the map (dashed), {length} long, with {n_over} of {fmt.count(n, 'segment')} "
+            f"best plan found is on the map (dotted green), {length} long, with {n_over} of {fmt.count(n, 'segment')} "
             "still over: the list under the replan button says which and why; try a higher threshold or other "
             "ends of the path")
 
@@ -94,7 +94,7 @@ def replan_summary_html(result) -> str:
     n = int(t["n_segments"])
     over = over_segments(result.table)
     head = ('<b>Every segment is under the threshold.</b>' if result.converged else
-            '<b>The threshold cannot be met everywhere.</b> The best plan found is shown (dashed on the map).')
+            '<b>The threshold cannot be met everywhere.</b> The best plan found is shown (dotted green on the map).')
     items = "".join(
         f'<li data-segment="{o["segment"]}">segment {o["segment"]}: {o["total_per_fh"]:.3g} per flight hour, '
         f"mostly {html.escape(o['part'])}; {html.escape(_why(o['segment'], n))}</li>" for o in over[:12])

@@ -46,14 +46,17 @@ def risk_number(value) -> str:
 
 
 def one_in(value) -> str:
-    """``value`` [fatalities per flight hour] as "one fatality in N flight hours", N in words."""
+    """``value`` [fatalities per flight hour] in words: "about one fatality in 2 million flight
+    hours"; from one per 10 hours up, the rate itself ("about 0.5 fatalities per flight hour")."""
     if value is None or not math.isfinite(value) or value <= 0:
         return "no fatality expected"
-    hours = 1.0 / value
+    hours = float(f"{1.0 / value:.2g}")  # rounded first, so that 999.6 million reads "1 billion"
+    if hours < 10:
+        return f"about {value:.2g} fatalities per flight hour"
     for size, word in ((1e12, "trillion"), (1e9, "billion"), (1e6, "million")):
         if hours >= size:
             return f"about one fatality in {hours / size:.2g} {word} flight hours"
-    return f"about one fatality in {hours:,.0f} flight hours" if hours >= 10 else "about one fatality every flight hour or more"
+    return f"about one fatality in {hours:,.0f} flight hours"
 
 
 def restricted_text(restricted) -> str:
@@ -66,6 +69,7 @@ def restricted_text(restricted) -> str:
 
 
 def _change(new: float, old: float, more: str, less: str) -> str:
+    """"7 % longer", "about the same", or "" when ``old`` is not a positive finite number."""
     if not (math.isfinite(new) and math.isfinite(old)) or old <= 0:
         return ""
     change = 100.0 * (new / old - 1.0)
@@ -74,28 +78,33 @@ def _change(new: float, old: float, more: str, less: str) -> str:
     return f"{abs(change):.0f} % {more if change > 0 else less}"
 
 
+def _people_text(route: float, path: float) -> str:
+    """How the people under the route compare with those under the path, as words after "passes over"."""
+    if route <= 0:
+        return "nobody" if path <= 0 else "nobody, where the drawn path passes over some"
+    if path <= 0:
+        return f"{route:,.0f} people, where the drawn path passes over nobody"
+    change = _change(route, path, "more", "fewer")
+    return "about as many people" if change in ("", "about the same") else f"{change} people"
+
+
 def comparison_text(k: int, path_exposure: dict, route_exposure: dict, path_risk: dict | None,
                     route_risk: dict | None) -> str:
     """The sentence comparing route ``k`` with the drawn path.
 
-    Lengths [m] and people under the buffer (``people_union``; the search's ``people`` while the
-    union is not yet computed) from the exposures, risks [expected fatalities per flight hour]
-    from the :func:`skyrisk.dashboard.route_risk.risk_summary` dicts (None: still assessing).
+    Lengths [m] and people under the buffer (``people_union``) from the exposures, risks
+    [expected fatalities per flight hour] from the :func:`skyrisk.dashboard.route_risk.risk_summary`
+    dicts (None: still assessing).
     """
     length = _change(route_exposure["length_m"], path_exposure["length_m"], "longer", "shorter")
-    people_route = route_exposure.get("people_union")
-    people_path = path_exposure.get("people_union")
-    if people_route is None:
-        people_route, people_path = route_exposure.get("people"), path_exposure.get("people_buffer")
-    people = _change(float(people_route), float(people_path), "more", "fewer")
-    parts = [f"Route {k} is {length if length != 'about the same' else 'about as long'}"
-             + (f" and passes over {people} people" if people and people != "about the same"
-                else " and passes over about as many people")]
+    people = _people_text(float(route_exposure["people_union"]), float(path_exposure["people_union"]))
+    parts = [f"Route {k} is {length if length not in ('', 'about the same') else 'about as long'}"
+             f" and passes over {people}"]
     if path_risk is not None and route_risk is not None:
         parts.append(f"expected fatalities per flight hour {risk_number(path_risk['total_per_fh'])} → "
                      f"{risk_number(route_risk['total_per_fh'])}")
     else:
-        parts.append("expected fatalities per flight hour: assessing…")
+        parts.append("expected fatalities per flight hour being assessed")
     if route_risk is not None:
         parts.append(f"it {restricted_text(route_risk['restricted'])}")
     return "; ".join(parts) + "."

@@ -194,6 +194,19 @@ def test_plain_words():
         "1.2e-7 → 4.8e-8; it enters no restricted airspace.")
 
 
+def test_plain_words_at_the_edges():
+    """Rates of one per few hours and rounding across a unit; nobody under the path or the route."""
+    assert one_in(0.5) == "about 0.5 fatalities per flight hour"  # not "every flight hour or more"
+    assert one_in(0.05) == "about one fatality in 20 flight hours"
+    assert one_in(1.0004e-9) == "about one fatality in 1 billion flight hours"  # not "1e+03 million"
+    nobody, some = {"length_m": 1000.0, "people_union": 0.0}, {"length_m": 1000.0, "people_union": 50.0}
+    assert "passes over 50 people, where the drawn path passes over nobody" in \
+        comparison_text(1, nobody, some, None, None)
+    assert "passes over nobody, where the drawn path passes over some" in comparison_text(1, some, nobody, None, None)
+    assert "passes over nobody;" in comparison_text(1, nobody, nobody, None, None)
+    assert comparison_text(1, some, some, None, None).endswith("being assessed.")
+
+
 def test_the_paper_s_efr_is_an_expert_s_bound_labelled_with_its_p_and_exposed_area(demo):
     from skyrisk.dashboard.app import _CSS
 
@@ -316,3 +329,18 @@ def test_a_grid_without_a_crs_says_why_there_is_no_risk(small_city):
     text = d.summary_view.html.value
     assert "not assessed: the risk assessment needs a georeferenced grid" in text and "assessing" not in text
     assert d.map_view.map is None and d.layout_view.main.children[0] is d.map_view.widget  # the notice in its place
+
+
+def test_a_refused_or_short_replan_unfolds_what_it_says_to_look_at():
+    """The offer "replan anyway" and the list of segments that stay over sit under "advanced": in the
+    presenter's view a replanning that needs them opens it (else the message points at nothing)."""
+    d = Dashboard.demo(offline=True, mode="presenter")
+    view = d.layout_view
+    assert view.advanced.selected_index is None
+    d.state.replan_outside_offer = True
+    assert view.advanced.selected_index == 0
+    view.advanced.selected_index = None
+    view.switch.value = "expert"
+    d.state.replan_outside_offer = False
+    d.state.replan_outside_offer = True
+    assert view.advanced.selected_index is None  # the expert's view shows them anyway
