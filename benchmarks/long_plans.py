@@ -90,7 +90,7 @@ def _child(code_root: Path, n: int, script: Path, rows: bool = False) -> dict:
     if "package-dir" not in (code_root / "pyproject.toml").read_text():
         env["PYTHONPATH"] = str(code_root)
         script = script.with_name("child_core.py")
-        script.write_text(CHILD.replace("from skyrisk.", "from core."))
+        script.write_text(CHILD.replace("from skyrisk.", "from core."))  # the package's name before the rename
     out = subprocess.run([sys.executable, str(script), str(n), *(["rows"] if rows else [])], env=env,
                          cwd=script.parent, check=True, capture_output=True, text=True)
     return json.loads(out.stdout.strip().splitlines()[-1])

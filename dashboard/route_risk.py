@@ -3,7 +3,7 @@
 :class:`RouteRisk` keeps, for the drawn path and for each route of the frontier, the numbers
 ``skyrisk assess`` gives for it (:func:`skyrisk.assessment.risk.assess` with the panel's vehicle,
 altitude, wind, zone preset, critical-area model and geozones): expected fatalities per flight
-hour and per flight, and which restricted airspace it enters. The state's risk table
+hour and per flight, and which restricted airspace its impact strip reaches into. The state's risk table
 (:attr:`AppState.risk_totals`: the selected route's, else the path's) is taken over as soon as
 it is published, so a route has its numbers 0.1–0.2 s after it is selected and keeps them while
 the inputs stay; while a route is selected the path's numbers, when an input changed them, come
@@ -47,8 +47,8 @@ def risk_summary(totals: dict, geozones=()) -> dict:
     dict
         ``total_per_fh`` [expected fatalities per flight hour], ``total_per_flight`` [expected
         fatalities per flight], ``flight_hours`` [h], ``length_m`` [m], ``outside_fraction`` and
-        ``restricted``: the restricted airspace it enters, in words (airport zones when the air
-        risk near airports is > 0, a TFR when the TFR risk is > 0, prohibited or authorisation
+        ``restricted``: the restricted airspace it comes near, in words (an airport zone when
+        the air risk near airports is > 0, i.e. its ground risk area overlaps one, a TFR when the TFR risk is > 0, prohibited or authorisation
         geozones), an empty list for none.
     """
     restricted = []
@@ -182,9 +182,9 @@ class RouteRisk(HasTraits):
             self.path, self.routes, self.note = None, {}, ""
             return
         if path != self._path_key:
-            self._path_key, self.path = path, None
+            self._path_key, self.path, self.note = path, None, ""
         if frontier != self._frontier:
-            self._frontier, self.routes = frontier, {}
+            self._frontier, self.routes, self.note = frontier, {}, ""
 
     def _on_inputs(self, change=None):
         s = self.state
@@ -198,7 +198,6 @@ class RouteRisk(HasTraits):
             path = _distinct(s.path)
             if path is not None and self.path is None and s.selected_route is not None:
                 items.append(("path", path))
-            items = [(source, xy) for source, xy in items if xy is not None]
             if items:
                 self._job.submit(dict(items=items, scenario=s.scenario, vehicle=s.vehicle, threshold=s.threshold,
                                       wind_speed=s.wind_speed, wind_from=s.wind_from, zones_preset=s.zones_preset,

@@ -6,7 +6,7 @@ One number a person can read: the comprehensive model's expected fatalities per 
 aircraft near airports and in TFRs), with its unit and what it means ("about one fatality in
 2.0 million hours of such flights"). With a route selected, one sentence compares it with the
 path: "Route 3 is 7 % longer and passes over 60 % fewer people; expected fatalities per flight
-hour 1.2e-7 → 4.8e-8; it enters no restricted airspace." The paper's EFR (Sedov et al., Eq. 1–2)
+hour 1.2e-7 → 4.8e-8; it reaches into no restricted airspace." The paper's EFR (Sedov et al., Eq. 1–2)
 is not here: it is an order-of-magnitude bound, shown in the expert view only.
 
 CSS classes for browser tests: the card ``skyrisk-summary``; the path's number
@@ -60,12 +60,13 @@ def one_in(value) -> str:
 
 
 def restricted_text(restricted) -> str:
-    """The restricted airspace a plan enters, in words: "enters no restricted airspace" for none."""
+    """The restricted airspace a plan's impact strip (the path and its impact width on each side)
+    reaches into, in words: "reaches into no restricted airspace" for none."""
     if not restricted:
-        return "enters no restricted airspace"
+        return "reaches into no restricted airspace"
     items = list(restricted)
     listed = items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
-    return f"enters {listed}"
+    return f"reaches into {listed}"
 
 
 def _change(new: float, old: float, more: str, less: str) -> str:

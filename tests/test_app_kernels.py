@@ -54,7 +54,7 @@ def test_closing_the_page_shuts_its_kernel_down(server, page):
     assert server.kernel_alive(kernel_id)
     # The page's risk came from make app's compute worker: its kernel maps no numba (LLVM) and no GDAL.
     page.locator(".skyrisk-risk-totals tr[data-total='total_per_fh'] td.skyrisk-totals-original").filter(
-        has_text="e-").wait_for(timeout=TIMEOUT)
+        has_text="e-").wait_for(state="attached", timeout=TIMEOUT)  # folded under "advanced" in the presenter's view
     kernel = next(p for p in server.kernel_processes() if f"kernel-{kernel_id}.json" in " ".join(p.cmdline()))
     libraries = {m.path for m in kernel.memory_maps()}
     assert not [p for p in libraries if "llvmlite" in p or "rasterio" in p or "libgdal" in p], sorted(libraries)

@@ -119,7 +119,7 @@ def test_nothing_imports_the_folders_by_their_old_package_names():
         pytest.skip("not a git checkout")
     offences = [f"{name}:{i}: {line.strip()}" for name in files
                 for i, line in enumerate((ROOT / name).read_text(encoding="utf-8").splitlines(), 1)
-                if OLD_NAMES.search(line) and "OLD_NAMES" not in line]
+                if OLD_NAMES.search(line) and "OLD_NAMES" not in line and "before the rename" not in line]
     assert not offences, "\n".join(offences[:20])
 
 

@@ -87,7 +87,7 @@ def test_presenter_walk_through_at_three_sizes(page, presenter_url, shot):
     page.locator(".skyrisk-pareto path.dot").nth(2).dispatch_event("click")
     comparison = page.locator(".skyrisk-summary-comparison")
     expect(comparison).to_contain_text(re.compile(r"^Route 2 is .* people; expected fatalities per flight hour "
-                                                  r"\d\.\de-\d+ → \d\.\de-\d+; it enters"), timeout=TIMEOUT)
+                                                  r"\d\.\de-\d+ → \d\.\de-\d+; it reaches into"), timeout=TIMEOUT)
     expect(page.locator(".skyrisk-summary-route-risk")).to_have_text(re.compile(r"^\d\.\de-\d+$"), timeout=TIMEOUT)
     page.wait_for_selector("path.skyrisk-selected-route", state="attached", timeout=TIMEOUT)
     # Each size: map and plot side by side from 1024 px, the map first on a phone.
@@ -112,7 +112,10 @@ def test_presenter_walk_through_at_three_sizes(page, presenter_url, shot):
     expect(page.locator(".skyrisk-r").first).to_be_visible(timeout=TIMEOUT)
     expect(page.locator(".skyrisk-exposure-efr").first).to_be_visible()
     page.locator(".skyrisk-view-mode button", has_text="presenter").click()
-    expect(page.locator(".skyrisk-r").first).to_be_hidden(timeout=TIMEOUT)
+    # The r slider is folded back under "advanced" (which the demo's replan, short of the threshold
+    # everywhere, opened to show which segments stay over).
+    expect(page.locator(".skyrisk-main .skyrisk-r")).to_have_count(0, timeout=TIMEOUT)
+    expect(page.locator(".skyrisk-advanced .skyrisk-r").first).to_be_attached()
     # The switches did not redraw the map: the risk bands still lie in their pane under the path and route.
     assert page.evaluate(PANE_OF, "path.skyrisk-risk-segment") == "leaflet-pane leaflet-skyriskRisk-pane"
     assert page.evaluate(PANE_OF, "path.skyrisk-selected-route") == "leaflet-pane leaflet-overlay-pane"

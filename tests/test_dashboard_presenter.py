@@ -140,7 +140,7 @@ def test_summary_shows_the_comprehensive_risk_of_the_path_as_assess_gives_it(dem
     assert _number_after(text, "skyrisk-summary-path-flight") == pytest.approx(want["total_per_flight"], rel=0.051)
     assert "per flight hour" in text and one_in(want["total_per_fh"]) in text
     # The demo's path is in the airport's zones (air risk > 0): said in words.
-    assert want["air_aircraft_per_fh"] > 0 and "enters an airport zone" in text
+    assert want["air_aircraft_per_fh"] > 0 and "reaches into an airport zone" in text
     # The paper's EFR (≈ 0.35 per hour on the demo) is not in the card.
     assert "EFR" not in text and f"{s.exposure['efr_per_flight_hour']:.3g}" not in text
 
@@ -169,7 +169,7 @@ def test_summary_compares_the_selected_route_with_the_path(small_city):
     assert f"passes over {abs(fewer):.0f} % {'fewer' if fewer > 0 else 'more'} people" in sentence
     assert (f"expected fatalities per flight hour {risk_number(path['total_per_fh'])} → "
             f"{risk_number(route['total_per_fh'])}") in sentence
-    assert sentence.endswith("it enters no restricted airspace.")  # the crop has no airspace
+    assert sentence.endswith("it reaches into no restricted airspace.")  # the crop has no airspace
     # The path changes while the route stays selected: its number follows (the background job).
     s.path = [s.path[0], [s.path[0][0] + 300.0, s.path[0][1] - 300.0]]
     assert s.wait_risk(TIMEOUT) and v.route_risk.wait(TIMEOUT)
@@ -184,14 +184,14 @@ def test_plain_words():
     assert one_in(5e-7) == "about one fatality in 2 million flight hours"
     assert one_in(2.2e-10) == "about one fatality in 4.5 billion flight hours"
     assert one_in(0.0) == "no fatality expected"
-    assert restricted_text([]) == "enters no restricted airspace"
+    assert restricted_text([]) == "reaches into no restricted airspace"
     assert restricted_text(["an airport zone", "a TFR", "a prohibited geozone"]) == \
-        "enters an airport zone, a TFR and a prohibited geozone"
+        "reaches into an airport zone, a TFR and a prohibited geozone"
     path = {"length_m": 1000.0, "people_union": 200.0}
     route = {"length_m": 1070.0, "people_union": 80.0}
     assert comparison_text(2, path, route, {"total_per_fh": 1.2e-7}, {"total_per_fh": 4.8e-8, "restricted": []}) == (
         "Route 2 is 7 % longer and passes over 60 % fewer people; expected fatalities per flight hour "
-        "1.2e-7 → 4.8e-8; it enters no restricted airspace.")
+        "1.2e-7 → 4.8e-8; it reaches into no restricted airspace.")
 
 
 def test_plain_words_at_the_edges():

@@ -19,7 +19,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
-from .browser_support import CHROMIUM, CHROMIUM_ARGS, MakeAppServer, page_kernel_id, require_chromium, require_make
+from .browser_support import MakeAppServer, page_kernel_id, require_chromium, require_make
 
 TIMEOUT = 180  # s: a hang guard for one page (a cold kernel runs the notebook)
 GONE_WITHIN = 90  # s: disconnect_timeout (30 s) + its check (5 s) + the kernel's shutdown, on a loaded machine
@@ -111,30 +111,29 @@ def _children(worker) -> set[int]:
 
 
 @pytest.mark.slow
-def test_pages_closed_without_their_beacon_leave_no_kernel_and_no_worker_child(tmp_path):
+def test_pages_closed_without_their_beacon_leave_no_kernel_and_no_worker_child(tmp_path, browser):
+    # pytest-playwright's browser (Debian's Chromium, tests/conftest.py): a sync_playwright() of our
+    # own fails in a test worker where pytest-playwright's event loop already runs.
     require_make()
     require_chromium()
-    from playwright.sync_api import sync_playwright
-
     server = MakeAppServer(tmp_path / "make-app.log", env={"SKYRISK_OFFLINE": "1"}, make_vars={"FILL_DELAY": 2})
     try:
         server.wait_ready()
         server.wait_pool()
         worker = _worker(server)
         visits = []
-        with sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-            try:
-                for _ in range(3):
-                    page = browser.new_page()
-                    page.goto(server.url, timeout=TIMEOUT * 1000)
-                    page.locator("table.skyrisk-risk-table tr.skyrisk-risk-row").first.wait_for(
-                        state="attached", timeout=TIMEOUT * 1000)
-                    visits.append((page_kernel_id(page), _children(worker)))
-                    # As a phone or a killed browser: no beforeunload, so no shutdown beacon.
-                    page.close(run_before_unload=False)
-            finally:
-                browser.close()
+        context = browser.new_context()
+        try:
+            for _ in range(3):
+                page = context.new_page()
+                page.goto(server.url, timeout=TIMEOUT * 1000)
+                page.locator("table.skyrisk-risk-table tr.skyrisk-risk-row").first.wait_for(
+                    state="attached", timeout=TIMEOUT * 1000)
+                visits.append((page_kernel_id(page), _children(worker)))
+                # As a phone or a killed browser: no beforeunload, so no shutdown beacon.
+                page.close(run_before_unload=False)
+        finally:
+            context.close()
         assert all(children for _, children in visits), "a page's kernel had no child in the worker"
 
         def left() -> tuple[list, int]:
