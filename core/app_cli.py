@@ -14,6 +14,7 @@ Defaults (``make app`` passes its variables of the same names): ``--host 127.0.0
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import math
 import os
 import sys
@@ -90,6 +91,14 @@ def _host(text: str) -> str:
     return text
 
 
+def _is_loopback(host: str) -> bool:
+    """Whether ``host`` (an address or a name) is this machine's loopback, reachable from it alone."""
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return host == "localhost"
+
+
 def add_app_parser(subparsers) -> None:
     """Add ``skyrisk app`` to ``subparsers``."""
     p = subparsers.add_parser(
@@ -162,6 +171,9 @@ def _cmd_app(args) -> int:
     env = dict(os.environ)
     if args.offline:
         env["SKYRISK_OFFLINE"] = "1"
+    if args.token is None and not _is_loopback(args.host):
+        print(f"skyrisk app: warning: --host {args.host} serves every visitor who can reach this machine, and "
+              "no --token is asked for: anyone with the URL can run the app's computations here", file=sys.stderr)
     print(f"skyrisk dashboard: http://{args.host}:{args.port}/", flush=True)
     sys.stderr.flush()
     command = launch_command(args)

@@ -191,8 +191,10 @@ def _local_file(dataset: DataSet) -> Path | None:
 
 
 def _how_to_get(dataset: DataSet, why: str) -> str:
-    return (f"{dataset.filename} ({dataset.title}) is not available: {why}; download it from {dataset.url} "
-            f"into a folder and set {DATA_DIR_ENV} to that folder")
+    given = _given_dir()
+    where = (f"into {given}, the folder {DATA_DIR_ENV} names" + ("" if given.is_dir() else " (it does not exist)")
+             if given is not None else f"into a folder and set {DATA_DIR_ENV} to that folder")
+    return f"{dataset.filename} ({dataset.title}) is not available: {why}; download it from {dataset.url} {where}"
 
 
 def download(dataset: DataSet, folder: str | os.PathLike) -> Path:

@@ -75,6 +75,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.worker:
             worker, socket = start_worker()
             os.environ[WORKER_ENV] = socket
+            # the worker removes its folder itself; this covers a worker that died before it could
+            stack.callback(shutil.rmtree, os.path.dirname(socket), ignore_errors=True)
             stack.callback(_stop, worker)
         serve([str(notebook), *voila_args])
     return 0

@@ -57,6 +57,16 @@ def test_defaults_are_make_app_s_server(launched, capsys):
     assert "SKYRISK_OFFLINE" not in env or env["SKYRISK_OFFLINE"] == os.environ.get("SKYRISK_OFFLINE")
 
 
+@pytest.mark.parametrize("host, token, warned", [
+    ("127.0.0.1", [], False), ("localhost", [], False), ("::1", [], False),
+    ("0.0.0.0", [], True), ("192.0.2.7", [], True), ("0.0.0.0", ["--token"], False),
+])
+def test_serving_beyond_this_machine_without_a_token_is_warned_of(launched, capsys, host, token, warned):
+    launched("--host", host, *token)
+    err = capsys.readouterr().err
+    assert ("no --token" in err and host in err) == warned, err
+
+
 def test_every_knob_reaches_voila(launched):
     command, env = launched("--host", "0.0.0.0", "--port", "9001", "--pool", "0", "--fill-delay", "2.5",
                             "--cull-idle", "0", "--cull-interval", "5", "--connect-timeout", "0",

@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import http.server
 import json
+import re
 import threading
 from pathlib import Path
 
@@ -103,7 +104,8 @@ def test_registry_hashes_are_those_of_the_shared_files(shared_data):
 def test_the_given_folder_is_read_and_nothing_is_downloaded_into_it(tmp_path, monkeypatch, server, no_proxy):
     monkeypatch.setenv(DATA_DIR_ENV, str(tmp_path))
     monkeypatch.setitem(DATASETS, "small_ssb_100m.csv", small_dataset(server.url("small.csv")))
-    with pytest.raises(MissingDataError, match=rf"not in {DATA_DIR_ENV}=.*download it from http://127\.0\.0\.1"):
+    with pytest.raises(MissingDataError, match=rf"not in {DATA_DIR_ENV}=.*download it from http://127\.0\.0\.1\S* "
+                                               rf"into {re.escape(str(tmp_path))}, the folder {DATA_DIR_ENV} names$"):
         data_file("small_ssb_100m.csv")
     assert server.requests == [] and data_dir() == tmp_path
     (tmp_path / "small_ssb_100m.csv").write_bytes(SMALL)

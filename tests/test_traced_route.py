@@ -28,13 +28,17 @@ def test_traced_route_equals_trace_path_and_route_costs(seed):
     zeros = np.zeros(graph.n_vertices)
     index = offset_index(graph)
     free = np.flatnonzero(~graph.no_fly.ravel())
-    s = int(rng.choice(free))
-    a, b = float(rng.uniform(0.0, 1.0)), float(rng.uniform(0.0, 1.0))
-    _, pred, _ = astar_search(graph.weights, graph.offsets, graph.lengths, a + 1e-3, b, 0.0, 0.0, s, -1, zeros, zeros,
-                              0.0, 0.0, np.inf, False)
-    for t in rng.choice(graph.n_vertices, 10):
-        if pred[t] < 0 and t != s:
-            continue
+    for s in rng.choice(free, min(20, free.size), replace=False):  # a source whose tree has branches
+        s = int(s)
+        a, b = float(rng.uniform(0.0, 1.0)), float(rng.uniform(0.0, 1.0))
+        _, pred, _ = astar_search(graph.weights, graph.offsets, graph.lengths, a + 1e-3, b, 0.0, 0.0, s, -1, zeros,
+                                  zeros, 0.0, 0.0, np.inf, False)
+        reached = np.flatnonzero(pred >= 0)
+        if reached.size:
+            break
+    if not reached.size:
+        pytest.skip(f"seed {seed}: no edge in G_σ of a {nrows}×{ncols} grid (r and σ as drawn)")
+    for t in rng.choice(reached, 10):
         path = trace_path(pred, int(t))
         length, people_sum = route_costs(graph, path)
         for got in (traced_route(graph, pred, int(t)), traced_route(graph, pred, int(t), index)):
