@@ -5,6 +5,7 @@ and colours with one meaning. Widgets only, no browser (tests/test_browser.py dr
 from __future__ import annotations
 
 import html
+import json
 import re
 
 import numpy as np
@@ -15,7 +16,6 @@ from skyrisk.dashboard import palette
 from skyrisk.dashboard.app import Dashboard
 from skyrisk.dashboard.layout import VIEW_VARIABLE, default_view_mode
 from skyrisk.dashboard.palette import hex_rgb, srgb_to_lab
-from skyrisk.dashboard.state import AppState
 from skyrisk.dashboard.summary import comparison_text, one_in, restricted_text, risk_number
 from skyrisk.flightplan import FlightPlan
 from skyrisk.scenarios import Scenario
@@ -344,3 +344,21 @@ def test_a_refused_or_short_replan_unfolds_what_it_says_to_look_at():
     d.state.replan_outside_offer = False
     d.state.replan_outside_offer = True
     assert view.advanced.selected_index is None  # the expert's view shows them anyway
+
+
+def test_the_card_s_number_is_what_the_command_line_prints_for_the_same_path(demo, tmp_path, capsys):
+    """The path written as a flight plan file and assessed by ``skyrisk assess --json``, the
+    operator's command: its totals are the card's, not only the same library call's."""
+    from skyrisk.cli import main
+
+    s = demo.state
+    assert s.scenario.name == "synthetic-city" and s.vehicle == "delivery_drone"
+    plan = FlightPlan.from_vertices(np.asarray(s.path, dtype=float), s.grid.crs, s.altitude, s.cruise_speed(),
+                                    vehicle=s.vehicle)
+    plan.write(tmp_path / "path.geojson")
+    capsys.readouterr()
+    assert main(["assess", "--plan", str(tmp_path / "path.geojson"), "--scenario", "synthetic-city", "--json"]) == 0
+    totals = json.loads(capsys.readouterr().out)["totals"]
+    card = demo.summary_view.route_risk.path
+    assert card["total_per_fh"] == pytest.approx(totals["total_per_fh"], rel=1e-9)
+    assert card["total_per_flight"] == pytest.approx(totals["total_per_flight"], rel=1e-9)
