@@ -15,11 +15,14 @@ from __future__ import annotations
 
 import argparse
 import ipaddress
+import logging
 import math
 import os
 import sys
 
 __all__ = ["LAUNCHER", "AppOptions", "add_app_parser", "launch_command", "voila_arguments"]
+
+log = logging.getLogger("skyrisk")
 
 LAUNCHER = "skyrisk.dashboard.launch"
 """The module ``skyrisk app`` runs (``python -m``): the compute worker, then Voila."""
@@ -172,8 +175,8 @@ def _cmd_app(args) -> int:
     if args.offline:
         env["SKYRISK_OFFLINE"] = "1"
     if args.token is None and not _is_loopback(args.host):
-        print(f"skyrisk app: warning: --host {args.host} serves every visitor who can reach this machine, and "
-              "no --token is asked for: anyone with the URL can run the app's computations here", file=sys.stderr)
+        log.warning("skyrisk app: warning: --host %s serves every visitor who can reach this machine, and no --token "
+                    "is asked for: anyone with the URL can run the app's computations here", args.host)
     print(f"skyrisk dashboard: http://{args.host}:{args.port}/", flush=True)
     sys.stderr.flush()
     command = launch_command(args)

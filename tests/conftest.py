@@ -145,3 +145,17 @@ def browser_type_launch_args(browser_type_launch_args):
     from .browser_support import CHROMIUM, CHROMIUM_ARGS
 
     return {**browser_type_launch_args, "executable_path": str(CHROMIUM), "headless": True, "args": CHROMIUM_ARGS}
+
+
+@pytest.fixture(scope="module")
+def small_city():
+    """The dashboard tests' city: 50×50 cells of 13 m cut from the synthetic city (mapped, its hull
+    takes ~0.1 s), with start and goal 20 m inside opposite corners, r = 40 m and σ = 3 cells."""
+    from skyrisk.scenarios import Scenario, synthetic_city
+
+    grid = synthetic_city(seed=0)
+    xmin, ymin, _, _ = grid.bounds
+    sub = grid.crop(xmin + 1300, ymin + 1300, xmin + 1950, ymin + 1950)
+    b = sub.bounds
+    return Scenario("small-city", "a 50×50 crop of the synthetic city", sub, (b[0] + 20, b[3] - 20),
+                    (b[2] - 20, b[1] + 20), 40.0, 3 * sub.cell_size)

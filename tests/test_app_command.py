@@ -61,10 +61,11 @@ def test_defaults_are_make_app_s_server(launched, capsys):
     ("127.0.0.1", [], False), ("localhost", [], False), ("::1", [], False),
     ("0.0.0.0", [], True), ("192.0.2.7", [], True), ("0.0.0.0", ["--token"], False),
 ])
-def test_serving_beyond_this_machine_without_a_token_is_warned_of(launched, capsys, host, token, warned):
-    launched("--host", host, *token)
-    err = capsys.readouterr().err
-    assert ("no --token" in err and host in err) == warned, err
+def test_serving_beyond_this_machine_without_a_token_is_warned_of(launched, caplog, host, token, warned):
+    with caplog.at_level("WARNING", logger="skyrisk"):
+        launched("--host", host, *token)
+    said = caplog.text
+    assert ("no --token" in said and host in said) == warned, said
 
 
 def test_every_knob_reaches_voila(launched):

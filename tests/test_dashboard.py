@@ -30,19 +30,6 @@ TIMEOUT = 120  # seconds to wait for a background computation
 
 
 @pytest.fixture(scope="module")
-def small_city() -> Scenario:
-    """50×50 cells of 13 m cut from the synthetic city: mapped, and its hull takes ~0.1 s."""
-    from skyrisk.scenarios import synthetic_city
-
-    grid = synthetic_city(seed=0)
-    xmin, ymin, _, _ = grid.bounds
-    sub = grid.crop(xmin + 1300, ymin + 1300, xmin + 1950, ymin + 1950)
-    b = sub.bounds
-    return Scenario("small-city", "a 50×50 crop of the synthetic city", sub, (b[0] + 20, b[3] - 20),
-                    (b[2] - 20, b[1] + 20), 40.0, 3 * sub.cell_size)
-
-
-@pytest.fixture(scope="module")
 def paper() -> Scenario:
     return get_scenario("paper-instance")
 

@@ -18,7 +18,6 @@ import shapely
 from shapely.geometry import LineString, Point
 
 from skyrisk.crs import transformer
-from skyrisk.scenarios import Scenario
 from skyrisk.dashboard import ops
 from skyrisk.dashboard._risk_style import GEOZONE_COLOURS
 from skyrisk.dashboard.app import Dashboard
@@ -27,19 +26,6 @@ from skyrisk.dashboard.state import MAX_GEOZONES_BYTES, AppState
 NOW = datetime.datetime.now(datetime.UTC)
 TIMEOUT = 120  # seconds to wait for a background computation
 RADIUS = 90.0  # [m] of the prohibited circle
-
-
-@pytest.fixture(scope="module")
-def small_city() -> Scenario:
-    """50×50 cells of 13 m cut from the synthetic city (as tests/test_dashboard.py's)."""
-    from skyrisk.scenarios import synthetic_city
-
-    grid = synthetic_city(seed=0)
-    xmin, ymin, _, _ = grid.bounds
-    sub = grid.crop(xmin + 1300, ymin + 1300, xmin + 1950, ymin + 1950)
-    b = sub.bounds
-    return Scenario("small-city", "a 50×50 crop of the synthetic city", sub, (b[0] + 20, b[3] - 20),
-                    (b[2] - 20, b[1] + 20), 40.0, 3 * sub.cell_size)
 
 
 def _zone(city, identifier="TEST-1", restriction="PROHIBITED", radius=RADIUS, offset=(0.0, 0.0),

@@ -18,22 +18,8 @@ from skyrisk.dashboard.layout import VIEW_VARIABLE, default_view_mode
 from skyrisk.dashboard.palette import hex_rgb, srgb_to_lab
 from skyrisk.dashboard.summary import comparison_text, one_in, restricted_text, risk_number
 from skyrisk.flightplan import FlightPlan
-from skyrisk.scenarios import Scenario
 
 TIMEOUT = 120
-
-
-@pytest.fixture(scope="module")
-def small_city() -> Scenario:
-    """50×50 cells of 13 m cut from the synthetic city (as tests/test_dashboard.py)."""
-    from skyrisk.scenarios import synthetic_city
-
-    grid = synthetic_city(seed=0)
-    xmin, ymin, _, _ = grid.bounds
-    sub = grid.crop(xmin + 1300, ymin + 1300, xmin + 1950, ymin + 1950)
-    b = sub.bounds
-    return Scenario("small-city", "a 50×50 crop of the synthetic city", sub, (b[0] + 20, b[3] - 20),
-                    (b[2] - 20, b[1] + 20), 40.0, 3 * sub.cell_size)
 
 
 @pytest.fixture(scope="module")
