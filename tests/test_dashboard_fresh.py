@@ -13,12 +13,12 @@ from skyrisk.dashboard.route_list import RouteListView
 from skyrisk.dashboard.state import REFINED, AppState
 from skyrisk.scenarios import Scenario
 
-from .test_dashboard import TIMEOUT, computed, small_city  # noqa: F401  (fixture)
+from .test_dashboard import TIMEOUT, computed
 
 # --- fresh state ------------------------------------------------------------------------------
 
 
-def test_an_error_clears_once_its_input_is_fixed(small_city):  # noqa: F811
+def test_an_error_clears_once_its_input_is_fixed(small_city):
     d = Dashboard(small_city)
     d.risk_view.threshold.value = "lots"
     assert d.state.message_level == "error" and "threshold must be a number" in d.state.message
@@ -34,7 +34,7 @@ def test_an_error_clears_once_its_input_is_fixed(small_city):  # noqa: F811
     assert d.state.message == message
 
 
-def test_progress_and_frontier_clear_with_their_inputs(small_city):  # noqa: F811
+def test_progress_and_frontier_clear_with_their_inputs(small_city):
     s = computed(AppState(small_city))
     assert s.progress == 1.0
     s.r = s.r + 5.0
@@ -49,7 +49,7 @@ def test_progress_and_frontier_clear_with_their_inputs(small_city):  # noqa: F81
     assert s.frontier is None
 
 
-def test_a_scenario_switch_keeps_the_r_mode(small_city):  # noqa: F811
+def test_a_scenario_switch_keeps_the_r_mode(small_city):
     from skyrisk.models.impact import impact_radius
 
     s = AppState(small_city)
@@ -65,7 +65,7 @@ def test_a_scenario_switch_keeps_the_r_mode(small_city):  # noqa: F811
 # --- tooltips and names -------------------------------------------------------------------------
 
 
-def test_each_replan_method_shows_its_own_tooltip(small_city):  # noqa: F811
+def test_each_replan_method_shows_its_own_tooltip(small_city):
     view = RiskView(AppState(small_city))
     shown = dict(zip([v for _, v in view.method.options], view.method.tooltips))
     assert shown == REPLAN_METHOD_TOOLTIPS
@@ -77,7 +77,7 @@ def test_each_replan_method_shows_its_own_tooltip(small_city):  # noqa: F811
 # --- the keyboard's route list --------------------------------------------------------------------
 
 
-def test_the_route_list_selects_as_a_click_on_the_plot_does(small_city):  # noqa: F811
+def test_the_route_list_selects_as_a_click_on_the_plot_does(small_city):
     s = AppState(small_city)
     view = RouteListView(s)
     assert view.widget.options == () and view.widget.disabled and view.widget.description == "routes"
@@ -176,7 +176,7 @@ def test_a_click_extends_a_short_path():
     assert insert_vertex([[0.0, 0.0], [10.0, 0.0]], [5.0, 3.0])[1] == [5.0, 3.0]  # beside the segment
 
 
-def test_exact_around_the_route_shows_its_progress_beside_its_button(small_city):  # noqa: F811
+def test_exact_around_the_route_shows_its_progress_beside_its_button(small_city):
     d = Dashboard(small_city)
     s = computed(d.state)
     s.selected_route = len(s.frontier.routes) // 2
