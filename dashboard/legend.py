@@ -25,6 +25,8 @@ import numpy as np
 
 from . import _format as fmt
 from ._guard import guarded
+from ._risk_style import OVER_STOPS, UNDER_STOPS
+from .card import risk_number
 from .palette import (
     AIRPORT_COLOUR,
     OVER_COLOUR,
@@ -36,8 +38,6 @@ from .palette import (
     ZONE_COLOURS,
     ZONE_OTHER_COLOUR,
 )
-from ._risk_style import OVER_STOPS, UNDER_STOPS
-from .summary import risk_number
 
 __all__ = ["layers_legend_html", "legend_entries", "MapInspector", "cell_html", "zone_html", "segment_html"]
 

@@ -14,9 +14,9 @@ import pytest
 from skyrisk.assessment import Layers, RiskModel, assess, assessment_totals
 from skyrisk.dashboard import palette
 from skyrisk.dashboard.app import Dashboard
+from skyrisk.dashboard.card import comparison_text, one_in, restricted_text, risk_number
 from skyrisk.dashboard.layout import VIEW_VARIABLE, default_view_mode
 from skyrisk.dashboard.palette import hex_rgb, srgb_to_lab
-from skyrisk.dashboard.summary import comparison_text, one_in, restricted_text, risk_number
 from skyrisk.flightplan import FlightPlan
 
 TIMEOUT = 120
