@@ -7,7 +7,8 @@ the people under a route) or the paper's no-cap rectangles; the axis label says 
 plot. CSS classes for browser tests: the figure ``skyrisk-pareto``, the buttons
 ``skyrisk-compute``, ``skyrisk-cancel``, ``skyrisk-adopt``, the bar ``skyrisk-progress``, its
 text ``skyrisk-progress-message``, the selected route's numbers ``skyrisk-selected-info``, the
-family legend ``skyrisk-family-legend``, the certificate ``skyrisk-certificate`` (what the
+family legend ``skyrisk-family-legend`` (an ``skyrisk-family-item`` per group,
+:mod:`skyrisk.dashboard.groups`), the selected route's group ``skyrisk-selected-group``, the certificate ``skyrisk-certificate`` (what the
 routes left out could save at most, :func:`skyrisk.routing.workflow.frontier_certificate`).
 """
 
@@ -24,6 +25,7 @@ from skyrisk.routing.route_table import frontier_certificate
 
 from . import _format as fmt
 from ._guard import Syncing, guarded
+from .groups import route_groups
 from .palette import FAMILY_COLOURS, PATH_COLOUR, SELECTED_COLOUR
 
 __all__ = ["ParetoView", "FAMILY_COLOURS"]
@@ -254,13 +256,14 @@ class ParetoView:
             self.figure.title = (f"{fmt.count(len(f.routes), 'route')} ({f.method})" if on_hull.all() else
                                  f"{fmt.count(len(f.routes), 'route')} ({f.method}), {int(on_hull.sum())} on the lower hull")
         self._fit_axes()
-        counts = {fam: sum(r.family == fam for r in f.routes) for fam in order}
+        groups = route_groups(f)
         items = "".join(
-            f'<span style="white-space:nowrap;margin-right:1em"><span style="color:{colours[fam]}">●</span> '
-            f"{html.escape(str(fam) if fam is not None else 'no family')} ({counts[fam]})</span>"
+            f'<div class="skyrisk-family-item" data-family="{html.escape(str(fam), quote=True)}" '
+            f'title="route family {html.escape(str(fam), quote=True)}: routes that pass the crowded areas on the '
+            f'same sides"><span style="color:{colours[fam]}">●</span> <b>{groups[fam].label}</b> '
+            f"({fmt.count(groups[fam].count, 'route')}): {html.escape(groups[fam].words)}</div>"
             for fam in order)
-        self.legend.value = (f'<div style="font-size:12px"><span title="route families: routes that pass the '
-                             f'same obstacles on the same sides">route groups:</span> {items} '
+        self.legend.value = (f'<div style="font-size:12px">{items}'
                              f'{"" if on_hull.all() else "<span style=white-space:nowrap>◯ lower hull</span> "}'
                              f'<span style="white-space:nowrap;color:{_PATH_COLOUR}">✚ drawn path</span></div>')
 
@@ -276,8 +279,11 @@ class ParetoView:
                                "plot</span>" if state.frontier is not None else "")
             return
         n = len(state.frontier.routes)
+        group = route_groups(state.frontier).get(e["family"])
         self.info.value = (
             f'<div><b>route <span class="skyrisk-selected-index">{k}</span> of {n}</b>'
+            + (f' · <span class="skyrisk-selected-group">{group.label}: {html.escape(group.words)}</span>'
+               if group is not None else "") +
             f'<span class="skyrisk-expert-only">{" (on the lower hull)" if e["on_hull"] else ""} · family '
             f'<span class="skyrisk-selected-family">{html.escape(str(e["family"]))}</span></span><br>'
             f'length <span class="skyrisk-selected-length">{fmt.length(e["length_m"])}</span> · '

@@ -37,6 +37,7 @@ import numpy as np
 from . import _format as fmt
 from ._risk_style import risk_colours
 from .card import path_html, replanned_html, risk_number, route_html, threshold_html
+from .groups import route_groups
 from .palette import (
     AIRPORT_COLOUR,
     FAMILY_COLOURS,
@@ -253,11 +254,10 @@ def pareto_png(state) -> str | None:
         return None
     fig = Figure(figsize=(7.0, 4.2), layout="constrained")
     ax = fig.add_subplot()
-    families = list(dict.fromkeys(route.family for route in frontier.routes))
-    for n, family in enumerate(families):
+    for family, group in route_groups(frontier).items():
         members = [rt for rt in frontier.routes if rt.family == family]
         ax.scatter([rt.length_m / 1000 for rt in members], [rt.people for rt in members], s=14,
-                   color=FAMILY_COLOURS[n % len(FAMILY_COLOURS)], label=str(family or "routes"), zorder=2)
+                   color=FAMILY_COLOURS[(group.number - 1) % len(FAMILY_COLOURS)], label=group.label, zorder=2)
     hull = [rt for rt in frontier.routes if rt.on_hull]
     if hull:
         ax.scatter([rt.length_m / 1000 for rt in hull], [rt.people for rt in hull], s=30, facecolors="none",
@@ -412,9 +412,12 @@ def report_html(state, route_risk, *, when: dt.datetime | None = None) -> str:
     if scatter is None:
         parts.append("<p>No routes computed (the panel's <i>compute frontier</i> finds them).</p>")
     else:
+        groups = "".join(f"<li><b>{g.label}</b> ({fmt.count(g.count, 'route')}): {html.escape(g.words)}</li>"
+                         for g in route_groups(s.frontier).values())
         parts.append(f'<figure><img alt="each route found: its length against the people under it" src="{scatter}">'
                      f"<figcaption>{fmt.count(len(s.frontier.routes), 'route')} ({html.escape(s.frontier.method)}); "
-                     "none of them is both shorter and over fewer people than another.</figcaption></figure>")
+                     "none of them is both shorter and over fewer people than another. Routes of one group pass "
+                     f"the crowded areas on the same sides:<ul>{groups}</ul></figcaption></figure>")
     if s.risk_totals is not None and s.risk_table is not None:
         minutes = 60.0 * float(s.risk_totals.get("flight_hours", 0.0))
         parts += [f"<h2>Expected fatalities of {html.escape(what)}</h2>",

@@ -3,7 +3,7 @@
 A scatter point cannot take the keyboard's focus, so :class:`RouteListView` lists every route of
 :attr:`AppState.frontier` in an ipywidgets ``Select`` (a native list box: Tab reaches it, the
 arrow keys move the selection, a screen reader reads each option), one line per route with its
-length, people and family. Choosing a line sets :attr:`AppState.selected_route`, as a click on
+length, people and group (:mod:`skyrisk.dashboard.groups`). Choosing a line sets :attr:`AppState.selected_route`, as a click on
 its point does; a selection made elsewhere (the plot, a refine) is shown here. CSS class
 ``skyrisk-route-list`` (its ``select`` element); each option's text starts ``route k:``.
 """
@@ -14,14 +14,20 @@ import ipywidgets as widgets
 
 from . import _format as fmt
 from ._guard import Syncing, guarded
+from .groups import route_groups
 
 __all__ = ["RouteListView", "route_label"]
 
 
-def route_label(k: int, route) -> str:
-    """``route 3: 4,512 m, 1,234.5 people, family A`` (hull routes marked)."""
+def route_label(k: int, route, group=None) -> str:
+    """``route 3: 4,512 m, 1,234.5 people, group 2`` (hull routes marked).
+
+    ``group``: the route's :class:`skyrisk.dashboard.groups.RouteGroup` (the plot's legend says
+    what it is); without it, its family's name.
+    """
     hull = ", on the lower hull" if route.on_hull else ""
-    family = f", family {route.family}" if route.family is not None else ""
+    family = (f", {group.label}" if group is not None else
+              f", family {route.family}" if route.family is not None else "")
     return f"route {k}: {fmt.length(route.length_m)}, {fmt.people(route.people)}{family}{hull}"
 
 
@@ -54,7 +60,9 @@ class RouteListView:
     def _on_frontier(self, change=None):
         f = self.state.frontier
         with self._sync.hold():
-            self.widget.options = [] if f is None else [(route_label(k, r), k) for k, r in enumerate(f.routes)]
+            groups = route_groups(f)
+            self.widget.options = [] if f is None else [(route_label(k, r, groups.get(r.family)), k)
+                                                        for k, r in enumerate(f.routes)]
             self.widget.disabled = f is None
         self._on_selection()
 

@@ -227,8 +227,29 @@ def test_legend_names_every_layer_in_the_colours_drawn(demo):
                    palette.REPLANNED_COLOUR):
         assert colour in legend
     assert m.layer_legend in m.legends.children[1].children  # beside the colour bars, under the map
-    fam = demo.pareto_view.legend.value
-    assert "route groups" in fam or fam == ""  # the plot's legend names the route families (after a frontier)
+
+
+def test_route_groups_are_numbered_and_told_in_plain_words(small_city):
+    d = Dashboard(small_city, offline=True)
+    s = d.state
+    assert d.pareto_view.legend.value == ""
+    s.compute_frontier().join(TIMEOUT)
+    f = s.frontier
+    assert f is not None and len(f.routes) >= 2, s.message
+    words = f.stats["family_words"]
+    order = list(dict.fromkeys(rt.family for rt in f.routes))  # by each family's shortest route
+    assert set(words) == set(order) and order[0] == "direct"
+    legend = d.pareto_view.legend.value
+    items = re.findall(r'data-family="([^"]+)".*?<b>(group \d+)</b> \((\d+) routes?\): ([^<]+)</div>', legend)
+    assert [(html.unescape(fam), label, int(n), html.unescape(text)) for fam, label, n, text in items] == [
+        (fam, f"group {k + 1}", sum(rt.family == fam for rt in f.routes), words[fam]) for k, fam in enumerate(order)]
+    assert "area 0" not in re.sub(r'(data-family|title)="[^"]*"', "", legend)  # the signature only in tooltips
+    k = len(f.routes) - 1
+    s.selected_route = k
+    group = order.index(f.routes[k].family) + 1
+    assert f"group {group}: {words[f.routes[k].family]}" in html.unescape(d.pareto_view.info.value)
+    assert d.route_list_view.widget.options[k][0].endswith(f", group {group}" + (", on the lower hull" if f.routes[k].on_hull
+                                                                          else ""))
 
 
 def test_no_zones_no_zone_legend(small_city):

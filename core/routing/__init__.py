@@ -12,7 +12,8 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     ),
     "skyrisk.routing.cover": ("certified_cover",),
     "skyrisk.routing.exact": ("DEFAULT_MAX_LABELS", "LABEL_BYTES", "LabelMemoryError", "exact_frontier", "pareto_frontier",),
-    "skyrisk.routing.families": ("DenseArea", "Family", "dense_areas", "winding_numbers", "route_families",),
+    "skyrisk.routing.families": ("COMPASS", "DenseArea", "Family", "compass", "dense_areas", "family_words",
+                                 "route_families", "winding_numbers",),
     "skyrisk.routing.frontier": (
         "REL_TOL", "Cancelled", "NoRouteError", "LabelBudgetExceeded", "Route", "Frontier",
         "FRONTIER_METHODS", "merged_frontier",

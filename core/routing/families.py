@@ -17,7 +17,8 @@ import numpy as np
 
 from skyrisk.population.grid import PopulationGrid
 
-__all__ = ["DenseArea", "Family", "dense_areas", "winding_numbers", "route_families"]
+__all__ = ["COMPASS", "DenseArea", "Family", "compass", "dense_areas", "family_words", "route_families",
+           "winding_numbers"]
 
 
 @dataclass(frozen=True)
@@ -32,12 +33,70 @@ class DenseArea:
 
 @dataclass(frozen=True)
 class Family:
-    """Routes sharing a signature; ``representative`` indexes the shortest of them."""
+    """Routes sharing a signature; ``representative`` indexes the shortest of them; ``words``
+    says in plain language how they go (:func:`family_words`)."""
 
     name: str
     signature: tuple[str, ...]
     members: tuple[int, ...]
     representative: int
+    words: str = ""
+
+
+COMPASS = ("east", "north-east", "north", "north-west", "west", "south-west", "south", "south-east")
+"""The eight compass directions, counter-clockwise from east (a grid's x east, y north)."""
+
+
+def compass(dx: float, dy: float) -> str:
+    """The compass direction (of :data:`COMPASS`) nearest the vector (dx, dy) [m, x east, y north]."""
+    return COMPASS[int(np.round(np.arctan2(dy, dx) / (np.pi / 4))) % 8]
+
+
+def _area_words(area: DenseArea, start, goal) -> str:
+    """"the crowded area of about 3,400 people north-east of the middle of the way" (the middle: the
+    straight line's midpoint; "in the middle of the way" within a sixth of its length)."""
+    start, goal = np.asarray(start, float), np.asarray(goal, float)
+    mid = 0.5 * (start + goal)
+    offset = np.asarray(area.point, float) - mid
+    near = np.hypot(*offset) <= np.hypot(*(goal - start)) / 6
+    where = "in the middle of the way" if near else f"{compass(*offset)} of the middle of the way"
+    people = float(f"{area.people:.2g}")
+    return f"the crowded area of about {people:,.0f} people {where}"
+
+
+def family_words(signature, straight, areas, start, goal) -> str:
+    """A family in plain words, for a reader who has not met the signatures.
+
+    Parameters
+    ----------
+    signature, straight : sequence of str
+        The family's and the straight line's signatures ("over", "left" or "right" per dense area).
+    areas : sequence of DenseArea
+    start, goal : (float, float)
+        The routes' ends [m].
+
+    Returns
+    -------
+    str
+        "direct: past every crowded area on the same side as the straight line" when the
+        signatures agree; else each difference, e.g. "passes south of the crowded area of about
+        3,400 people in the middle of the way" (a route keeping an area on its left passes on the
+        right of it, seen along start → goal) or "flies over the crowded area of …".
+    """
+    along = np.asarray(goal, float) - np.asarray(start, float)
+    parts = []
+    for area, state, ref in zip(areas, signature, straight):
+        if state == ref:
+            continue
+        if state == "over":
+            parts.append(f"flies over {_area_words(area, start, goal)}")
+            continue
+        # Area on the route's left: the route passes on its right (rotate start→goal by −90°).
+        side = (along[1], -along[0]) if state == "left" else (-along[1], along[0])
+        parts.append(f"passes {compass(*side)} of {_area_words(area, start, goal)}")
+    if not parts:
+        return "direct: past every crowded area on the same side as the straight line"
+    return "; ".join(parts)
 
 
 def _default_threshold(grid: PopulationGrid) -> float:
@@ -165,7 +224,8 @@ def route_families(grid: PopulationGrid, routes, threshold: float | None = None,
                  for k, (state, ref) in enumerate(zip(sig, straight)) if state != ref]
         name = ", ".join(diffs) if diffs else "direct"
         members = tuple(groups[sig])
-        families.append(Family(name, sig, members, min(members, key=lambda k: lengths[k])))
+        words = family_words(sig, straight, areas, start, goal)
+        families.append(Family(name, sig, members, min(members, key=lambda k: lengths[k]), words))
         for k in members:
             names[k] = name
     return names, families, areas

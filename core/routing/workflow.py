@@ -44,10 +44,13 @@ def with_families(grid, frontier: Frontier) -> Frontier:
     Returns
     -------
     Frontier
-        A copy; the routes are the same, in the same order.
+        A copy; the routes are the same, in the same order. ``stats["family_words"]`` maps each
+        family's name to its plain words (:func:`skyrisk.routing.families.family_words`).
     """
-    names = route_families(grid, [rt.vertices for rt in frontier.routes])[0]
-    return replace(frontier, routes=tuple(replace(rt, family=n) for rt, n in zip(frontier.routes, names)))
+    names, families, _ = route_families(grid, [rt.vertices for rt in frontier.routes])
+    stats = {**frontier.stats, "family_words": {f.name: f.words for f in families}}
+    return replace(frontier, routes=tuple(replace(rt, family=n) for rt, n in zip(frontier.routes, names)),
+                   stats=stats)
 
 
 def exact_part(graph, start, goal, length_range: tuple[float, float], hull: Frontier, max_labels: int,
