@@ -43,6 +43,9 @@ _CSS = """
 .skyrisk-risk-table tr.skyrisk-risk-over { background: #fdecea; }
 .skyrisk-risk-totals th, .skyrisk-risk-totals td { padding: 1px 6px; }
 body:has(.skyrisk-map .leaflet-container) .skyrisk-starting { display: none; }
+.skyrisk-title { font-size: 1.5em !important; margin: 0.2em 0 0.1em !important; }
+.skyrisk-intro { margin: 0 0 0.3em !important; }
+@media (max-width: 600px) { .skyrisk-intro { display: none; } }
 """ + LAYOUT_CSS + ACCESSIBILITY_CSS + """
 </style>
 """

@@ -304,15 +304,17 @@ class FrontierJob(BackgroundJob):
                 if method == "refine":  # keep the route selected that was refined around
                     s.selected_route = route_index(frontier, request["selected"])
             request["published"] = frontier
-            families = {rt.family for rt in frontier.routes}
+            groups = len({rt.family for rt in frontier.routes})
             avoided = (f", avoiding {fmt.count(len(request['no_fly']), 'restricted zone')}"
                        if request["no_fly"] else "")
+            # Start and goal snap to the nearest vertex of G_σ: said only when it is more than a few metres.
+            snapped = max(frontier.start_snap_m, frontier.goal_snap_m)
+            moved = (f"; start and goal moved {frontier.start_snap_m:.0f} m and {frontier.goal_snap_m:.0f} m to the "
+                     "nearest points routes run through" if snapped > 10 else "")
             s.show_info(
                 f"{fmt.count(len(frontier.routes), 'route')} from start to goal in {time.perf_counter() - t0:.1f} s"
-                f"{avoided}: click one on the plot or in the list to see it on the map "
-                f"({frontier.method}; {fmt.count(len(families), 'family', 'families')} of routes passing the same "
-                f"way round the populated areas; the ends moved {frontier.start_snap_m:.0f} m and "
-                f"{frontier.goal_snap_m:.0f} m onto the route grid)"
+                f"{avoided}, in {fmt.count(groups, 'group')} (told under the plot): click one on the plot or in "
+                f"the list to see it on the map{moved}"
             )
 
         t0 = time.perf_counter()

@@ -81,6 +81,17 @@ def test_presenter_walk_through_at_three_sizes(page, presenter_url, shot):
     page.locator("path.skyrisk-risk-segment").first.dispatch_event("mouseover")
     expect(page.locator('.skyrisk-inspect [data-kind="segment"]')).to_contain_text("expected fatalities per flight hour",
                                                                                   timeout=TIMEOUT)
+    # Draw: a click beside the straight path puts a vertex into it; the card's number follows.
+    expect(page.locator("path.skyrisk-path-vertex")).to_have_count(2, timeout=TIMEOUT)
+    box = _box(page, ".skyrisk-map .leaflet-container")
+    before = page.locator(".skyrisk-summary-text p").first.inner_text().strip()
+    page.mouse.click(box["x"] + 0.62 * box["width"], box["y"] + 0.3 * box["height"])
+    expect(page.locator("path.skyrisk-path-vertex")).to_have_count(3, timeout=TIMEOUT)
+    page.wait_for_function("(before) => { const e = document.querySelector('.skyrisk-summary-path-risk');"
+                           " const p = document.querySelector('.skyrisk-summary-text p');"
+                           " return e && /^\\d\\.\\de-\\d+$/.test(e.innerText.trim()) && p.innerText.trim() !== before; }",
+                           arg=before, timeout=TIMEOUT)
+    path_risk = _risk(page, ".skyrisk-summary-path-risk")
     # Compute, select a route, read the summary.
     page.locator(".skyrisk-compute").click()
     page.wait_for_function("document.querySelectorAll('.skyrisk-pareto path.dot').length >= 3", timeout=TIMEOUT)
@@ -100,13 +111,37 @@ def test_presenter_walk_through_at_three_sizes(page, presenter_url, shot):
             assert p["x"] >= m["x"] + 0.8 * m["width"] and abs(p["y"] - m["y"]) < 80, (width, m, p)
             assert m["x"] + m["width"] <= width and p["x"] + p["width"] <= width + 1
         else:
-            leaflet = _box(page, ".skyrisk-map")  # on the first screen (under the notebook's intro and the message)
-            assert p["y"] >= m["y"] + m["height"] - 1 and leaflet["y"] < 0.6 * height, (width, m, p, leaflet)
+            leaflet = _box(page, ".skyrisk-map")  # on the first screen (under the notebook's title and the message)
+            assert p["y"] >= m["y"] + m["height"] - 1 and leaflet["y"] < 0.3 * height, (width, m, p, leaflet)
+        if width == 1440:  # the first screen shows the map's legend and the whole card
+            page.evaluate("window.scrollTo(0, 0)")
+            legend, card = _box(page, ".skyrisk-map-legend"), _box(page, ".skyrisk-summary")
+            assert legend["y"] + 20 < height and card["y"] + card["height"] < height, (legend, card)
     page.set_viewport_size({"width": 1440, "height": 900})
     # Replan from the card.
     page.locator(".skyrisk-presenter-replan").click()
     expect(page.locator(".skyrisk-summary-replanned")).to_contain_text("Replanned route", timeout=TIMEOUT)
     page.screenshot(path=str(shot / "presenter-replanned-1440x900.png"))
+    # Download the report: one page with route 2's numbers, as the card shows them.
+    route_risk = page.locator(".skyrisk-summary-route-risk").first.inner_text().strip()
+    with page.expect_download(timeout=TIMEOUT) as download:
+        page.locator(".skyrisk-report").click()
+    saved = shot / download.value.suggested_filename
+    download.value.save_as(saved)
+    assert re.fullmatch(r"skyrisk-report-synthetic-city-\d{8}-\d{4}\.html", saved.name)
+    report = saved.read_text(encoding="utf-8")
+    assert "Expected fatalities of route 2" in report and report.count("<img ") == 2 and "<script" not in report
+    total = re.search(r"<tr><th>total</th><td class=\"num\">([^<]+)</td>", report)
+    assert total and total.group(1) == route_risk, (total, route_risk)
+    expect(page.locator(".skyrisk-report-status")).to_contain_text("saved skyrisk-report-", timeout=TIMEOUT)
+    report_page = page.context.new_page()
+    report_page.goto(saved.as_uri())
+    report_page.screenshot(path=str(shot / "report.png"), full_page=True)
+    report_page.close()
+    # No message on the way that a non-expert cannot act on.
+    words = page.inner_text(".skyrisk-message-view")
+    for jargon in ("allow_outside", "--", "EPSG", "label", "Traceback", "σ"):
+        assert jargon not in words, (jargon, words)
     # The expert switch shows every control; back to the presenter's.
     page.locator(".skyrisk-view-mode button", has_text="expert").click()
     expect(page.locator(".skyrisk-r").first).to_be_visible(timeout=TIMEOUT)

@@ -202,7 +202,9 @@ def test_compute_in_background_fills_the_scatter_table_and_downloads(small_city)
     assert all(r.family for r in s.frontier.routes)
     assert len(s.route_table) == n and all(row["people_union"] is not None for row in s.route_table)
     assert s.progress == 1.0 and not s.busy and not p.compute_button.disabled and p.cancel_button.disabled
-    assert "routes from start to goal" in s.message and "(hull;" in s.message and "families:" not in s.message
+    groups = len({r.family for r in s.frontier.routes})
+    assert "routes from start to goal" in s.message and f"in {groups} group" in s.message
+    assert "families" not in s.message and "route grid" not in s.message  # the plain words of issue 24
     csv_text = decode_data_url(href(d.controls_view.download_csv.value))
     lines = csv_text.strip().splitlines()
     assert lines[0].startswith("index,length_m,people,people_union") and len(lines) == n + 1
