@@ -8,19 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
-from shapely.geometry import Polygon, box
+from shapely.geometry import Polygon
 
 
 def cell_boxes(x0: float, y0: float, cell_size: float, shape):
     """Shapely boxes of every cell of a lattice, as an (nrows, ncols) object array."""
-    nrows, ncols = shape
-    out = np.empty(shape, dtype=object)
-    for i in range(nrows):
-        for j in range(ncols):
-            out[i, j] = box(
-                x0 + j * cell_size, y0 - (i + 1) * cell_size, x0 + (j + 1) * cell_size, y0 - i * cell_size
-            )
-    return out
+    i, j = np.indices(shape, dtype=np.int64)  # built at once: a Python loop took ~1 s for 250×250 cells
+    return shapely.box(x0 + j * cell_size, y0 - (i + 1) * cell_size, x0 + (j + 1) * cell_size, y0 - i * cell_size)
 
 
 def region_people(region, people, x0, y0, cell_size) -> float:
@@ -68,7 +62,8 @@ def edge_weights(people, x0, y0, cell_size, vertices, r):
 #   covers; every step in 60-digit decimal arithmetic, so that rounding could only misjudge
 #   pieces shorter than ~1e-24 of the coordinates (checked: the kept pieces must close up).
 #   Area of U inside a cell [xa, xb] × [ya, yb] = −∮_∂U (clamp(y, ya, yb) − ya) dx.
-# * buffer_cell_areas_shapely: shapely's polygonised buffer (quad_segs=512) ∩ cell boxes, good to
+# * buffer_cell_areas_shapely: shapely's polygonised buffer (quad_segs=512, the union of the
+#   buffers of the path's pieces of 8 segments) ∩ cell boxes, good to
 #   ~1e-5 relative only; it checks the exact oracle.
 
 import decimal  # noqa: E402
@@ -431,6 +426,9 @@ def buffer_cell_areas_exact(vertices, r, x0, y0, cell_size, shape):
         return np.array([[float(a) for a in row] for row in cells]), float(ub.total_area())
 
 
+_SHAPELY_PIECE = 8
+
+
 def buffer_cell_areas_shapely(vertices, r, x0, y0, cell_size, shape, quad_segs: int = 512):
     """Shapely's polygonised buffer ∩ every cell box: agrees with the exact areas to ~1e-5 only.
 
@@ -440,7 +438,11 @@ def buffer_cell_areas_shapely(vertices, r, x0, y0, cell_size, shape, quad_segs: 
     if (v == v[0]).all():
         geom = _Point(v[0]).buffer(r, quad_segs=quad_segs)
     else:
-        geom = _LineString(v).buffer(r, quad_segs=quad_segs)
+        # The buffer of a path is the union of its pieces' buffers (pieces sharing their end
+        # vertices). GEOS buffers a long self-crossing walk whole in ~20 s, in pieces of
+        # _SHAPELY_PIECE segments in ~0.5 s.
+        pieces = [_LineString(v[i:i + _SHAPELY_PIECE + 1]) for i in range(0, max(len(v) - 1, 1), _SHAPELY_PIECE)]
+        geom = shapely.union_all(shapely.buffer(pieces, r, quad_segs=quad_segs))
     boxes = cell_boxes(x0, y0, cell_size, shape)
     areas = shapely.area(shapely.intersection(boxes.ravel(), geom)).reshape(shape)
     return areas, float(geom.area)
