@@ -107,7 +107,10 @@ class ControlsView:
         self.method = _classed(widgets.ToggleButtons(options=[("hull", "hull"), ("exact", "exact"),
                                                               ("tolerance", "tolerance"), ("cover", "cover")],
                                                      style={"button_width": "5.4em"},
-                                                     tooltips=["lower convex hull (fast)", "exact frontier",
+                                                     tooltips=["lower convex hull (fast)",
+                                                               "exact frontier, where it fits: a search estimated far "
+                                                               "beyond the memory guard stops within seconds and "
+                                                               "shows the hull",
                                                                "exact within a tolerance [people]",
                                                                "a certified ε-cover of the exact frontier: every "
                                                                "Pareto route within 0.5 % people and 0.1 % length"]),

@@ -315,6 +315,7 @@ class FrontierJob(BackgroundJob):
                 f"{fmt.count(len(frontier.routes), 'route')} from start to goal in {time.perf_counter() - t0:.1f} s"
                 f"{avoided}, in {fmt.count(groups, 'group')} (told under the plot): click one on the plot or in "
                 f"the list to see it on the map{moved}"
+                + (f"; {frontier.stats['note']}" if frontier.stats.get("note") else "")
             )
 
         t0 = time.perf_counter()

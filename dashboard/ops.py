@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from skyrisk.assessment import Layers, RiskModel, assessment_totals, replan_obstacles, replan_pareto
 from skyrisk.assessment import assess as assess_plan
@@ -28,6 +28,7 @@ from skyrisk.scenarios import default_scenario, get_scenario
 
 from . import _format as fmt
 from . import density
+from .exact_gate import ExactGate, ExactOutOfReach
 from .exports import plan_lonlat
 from .graphs import GraphCache
 from .jobs import MAX_LABELS, REFINE_WARM_START
@@ -132,7 +133,7 @@ def frontier(ctx: Context, scenario, r: float, sigma: float, weight: str, method
     elif method == "refine":
         found = refine_around(graph, base, k, MAX_LABELS, REFINE_WARM_START, progress)
     else:
-        found = exact_frontier(graph, start, goal, tolerance=tolerance, progress=progress, max_labels=MAX_LABELS)
+        found = _exact_or_hull(graph, start, goal, tolerance, progress, ctx)
     if ctx.cancel.is_set():
         raise Cancelled("search")
     ctx.report(0.82, f"grouping {fmt.count(len(found.routes), 'route')} into families", True)
@@ -142,6 +143,26 @@ def frontier(ctx: Context, scenario, r: float, sigma: float, weight: str, method
     # it follows the frontier instead of holding it back.
     ctx.report(0.9, f"union exposure and EFR of {fmt.count(len(found.routes), 'route')} (route table)", True)
     return route_rows(scenario.grid, found, r, ctx.cancel, known=known)
+
+
+OUT_OF_REACH_ADVICE = ("so these are the lower hull's routes: select one and press 'exact around the selected route', "
+                       "or choose the route search 'cover' (routes within 0.5 % of the fewest people, with a proof), "
+                       "both under 'advanced'")
+"""What the panel says to do when the exact search is out of reach (after :attr:`ExactOutOfReach.words`)."""
+
+
+def _exact_or_hull(graph, start, goal, tolerance, progress, ctx):
+    """The exact (or tolerance) frontier; the lower hull, with ``stats["note"]`` saying why, when
+    :class:`skyrisk.dashboard.exact_gate.ExactGate` finds it out of reach."""
+    try:
+        return exact_frontier(graph, start, goal, tolerance=tolerance, progress=ExactGate(MAX_LABELS, progress),
+                              max_labels=MAX_LABELS)
+    except ExactOutOfReach as stopped:
+        ctx.report(0.5, f"{stopped}: the lower hull instead", True)
+        hull = lower_hull(graph, start, goal, progress=progress)
+        return replace(hull, stats={**hull.stats, "note": f"{stopped.words}, {OUT_OF_REACH_ADVICE}",
+                                    "exact_estimate": {"labels": stopped.labels, "fraction": stopped.fraction,
+                                                       "estimate": stopped.estimate, "limit": stopped.limit}})
 
 
 def risk_layers(scenario, zones_preset: str) -> dict:
