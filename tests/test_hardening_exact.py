@@ -45,9 +45,11 @@ def _points(frontier):
 def test_the_default_bound_is_two_gib_of_labels():
     assert LABEL_BYTES == 64
     assert DEFAULT_MAX_LABELS * LABEL_BYTES == 2 << 30
-    # the label arrays are 4 float64 + 3 int32 label fields, 2 float64 heap keys and 1 int32 item
+    # the label arrays are 4 float64 + 3 int32 label fields, 2 float64 heap keys and 1 int32 item,
+    # one row per label
     arrays = exact._label_arrays(10)
-    assert sum(a.itemsize for a in arrays) == LABEL_BYTES
+    assert all(a.shape[0] == 10 for a in arrays)
+    assert sum(a.nbytes for a in arrays) == 10 * LABEL_BYTES
 
 
 def test_a_small_bound_stops_with_the_keyword_the_labels_and_the_bytes():

@@ -15,54 +15,76 @@ def _less(a1, a2, b1, b2):
     return a1 < b1 or (a1 == b1 and a2 < b2)
 
 
-@numba.njit(cache=True)
-def heap_push(k1, k2, items, size, a1, a2, item):
+QUEUE_ENTRY = np.dtype([("f1", np.float64), ("f2", np.float64), ("label", np.int32)])
+"""One entry of :func:`heap_push`'s queue: its two keys and its item, packed in 20 bytes, so a
+node's two children are 40 contiguous bytes (one cache line, mostly) and a level down the heap
+costs one memory access instead of three."""
+
+
+@numba.njit(cache=True, inline="always")
+def heap_push(heap, size, a1, a2, item):
+    """Insert ``item`` with key (a1, a2) into ``heap`` (an array of :data:`QUEUE_ENTRY`) of ``size``
+    entries; returns the new size."""
     pos = size
     while pos > 0:
         parent = (pos - 1) >> 1
-        if _less(a1, a2, k1[parent], k2[parent]):
-            k1[pos] = k1[parent]
-            k2[pos] = k2[parent]
-            items[pos] = items[parent]
+        up = heap[parent]
+        if a1 < up.f1 or (a1 == up.f1 and a2 < up.f2):
+            at = heap[pos]
+            at.f1 = up.f1
+            at.f2 = up.f2
+            at.label = up.label
             pos = parent
         else:
             break
-    k1[pos] = a1
-    k2[pos] = a2
-    items[pos] = item
+    at = heap[pos]
+    at.f1 = a1
+    at.f2 = a2
+    at.label = item
     return size + 1
 
 
-@numba.njit(cache=True)
-def heap_pop(k1, k2, items, size):
-    """Remove the top; returns (key1, key2, item, new size)."""
-    t1, t2, tit = k1[0], k2[0], items[0]
+@numba.njit(cache=True, inline="always")
+def heap_pop(heap, size):
+    """Remove the top; returns (key1, key2, item, new size).
+
+    The same comparisons and moves as a textbook binary heap (so the same order of equal keys);
+    the lesser child is chosen without a branch, as that comparison is a coin toss."""
+    top = heap[0]
+    t1, t2, tit = top.f1, top.f2, top.label
     size -= 1
     if size > 0:
-        l1, l2, lit = k1[size], k2[size], items[size]
+        last = heap[size]
+        l1, l2, lit = last.f1, last.f2, last.label
         pos = 0
         while True:
             child = 2 * pos + 1
             if child >= size:
                 break
-            if child + 1 < size and _less(k1[child + 1], k2[child + 1], k1[child], k2[child]):
-                child += 1
-            if _less(k1[child], k2[child], l1, l2):
-                k1[pos] = k1[child]
-                k2[pos] = k2[child]
-                items[pos] = items[child]
+            if child + 1 < size:
+                x = heap[child]
+                y = heap[child + 1]
+                child += np.int64((y.f1 < x.f1) | ((y.f1 == x.f1) & (y.f2 < x.f2)))
+            c = heap[child]
+            c1, c2 = c.f1, c.f2
+            if c1 < l1 or (c1 == l1 and c2 < l2):
+                at = heap[pos]
+                at.f1 = c1
+                at.f2 = c2
+                at.label = c.label
                 pos = child
             else:
                 break
-        k1[pos] = l1
-        k2[pos] = l2
-        items[pos] = lit
+        at = heap[pos]
+        at.f1 = l1
+        at.f2 = l2
+        at.label = lit
     return t1, t2, tit, size
 
 
-@numba.njit(cache=True)
 def grown_array(a, n):
-    out = np.empty(n, a.dtype)
+    """``a`` (labels along its first axis) in a new array of ``n`` rows, the first ones copied."""
+    out = np.empty((n, *a.shape[1:]), a.dtype)
     out[: a.shape[0]] = a
     return out
 

@@ -23,6 +23,14 @@ STATUS_GROW = 2
 _STAIR = 3
 
 
+A1, A2, R1, R2 = 0, 1, 2, 3
+"""Columns of ``lab_c``, a label's costs: its apex (length, people) and its representative's."""
+
+
+V, PARENT, NEXT = 0, 1, 2
+"""Columns of ``lab_l``, a label's links: its vertex, its parent label and its vertex's chain."""
+
+
 @numba.njit(cache=True, inline="always")
 def _first_above(xs, x):
     """First index i with xs[i] > x in an increasing array (len(xs) if none)."""
@@ -49,7 +57,7 @@ def _count_above(xs, x):
     return lo
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _cut_off(f1, f2, g1, g2, v, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, cut_rng, cover):
     """Whether every completion of a label is weakly dominated by the known hull routes.
 
@@ -103,9 +111,8 @@ def _within(r1, r2, a1, a2, delta, eps, eps_l):
     return r1 <= lim1 + 1e-9 * lim1 and r2 <= lim2 + 1e-9 * lim2
 
 
-@numba.njit(cache=True, nogil=True)
-def boa_search(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l,
-         lab_a1, lab_a2, lab_r1, lab_r2, lab_v, lab_parent, lab_next, hk1, hk2, hit, g2min, open_at, sols,
+@numba.njit(cache=True, nogil=True, _nrt=False)
+def boa_search(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l, lab_c, lab_l, queue, g2min, open_at, sols,
          state, max_pops, probes, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, cut_rng,
          comp_l, comp_w, known_l, known_w, cand_lab, cand_d, l_cap, theta):
     """Run BOA* with apex merging until done, ``max_pops`` pops, or the label arrays are full.
@@ -114,9 +121,9 @@ def boa_search(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l,
     *representative* of length r₁ and people r₂, and an apex (a₁, a₂) ≤ (r₁, r₂) that bounds
     from below every route merged into it. Ordering and pruning use the apex; the representative
     is what is returned. A new label at u is merged with one of the ``probes`` labels last opened
-    at u and still open (a chain per vertex, ``lab_next``) when one of the two representatives
+    at u and still open (a chain per vertex, ``lab_l[·, NEXT]``) when one of the two representatives
     stands for the merged apex (the componentwise minimum) within the tolerance:
-    ``r₁ ≤ (1 + ε_l)·a₁`` and ``r₂ ≤ (1 + ε)·a₂ + δ``. ``lab_next[l]`` holds the next older label
+    ``r₁ ≤ (1 + ε_l)·a₁`` and ``r₂ ≤ (1 + ε)·a₂ + δ``. ``lab_l[l, NEXT]`` holds the next older label
     of l's vertex as ``next + 1`` while l is open (0: none) and as ``−(next + 2)`` once it is popped. With no tolerance a merge is
     exact dominance in the open list. A merge that lowers a₁ queues a new label and retires the
     old one; one that lowers only a₂ updates the open label (its queue key is then stale in f₂
@@ -133,6 +140,13 @@ def boa_search(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l,
     resumes. A popped label is cut again against the bound set of that moment (it only grows,
     so a cut stays valid). With ``comp_l`` of no rows there are no completions.
 
+    The labels are rows, so that what a merge probe reads of one label lies in one or two cache
+    lines (it was six arrays): ``lab_c[l] = (a₁, a₂, r₁, r₂)`` (columns A1 … R2) and ``lab_l[l] =
+    (vertex, parent label, chain link)`` (V, PARENT, NEXT; a retired label's vertex is −1). The
+    queue's entries are (f₁, f₂, label) records (:data:`QUEUE_ENTRY`). The kernel is compiled without
+    numba's reference counting (``_nrt=False``; it allocates nothing), which otherwise counted
+    every array of the inlined cut test in and out on each of its ~100 M calls.
+
     ``state`` = [heap size, labels, solutions, pops so far, labels cut, labels merged, completions
     queued]; every array is updated in place so the wrapper can grow them and resume. Returns a
     status code (STATUS_DONE, _BUDGET, STATUS_GROW, _STAIR). With an empty ``nad_l`` no weighted-sum cuts
@@ -142,12 +156,12 @@ def boa_search(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l,
     size, nlab, nsol, pops, ncut, nmerge = state[0], state[1], state[2], state[3], state[4], state[5]
     ncand = state[6]
     nd = comp_l.shape[0]
-    cap = lab_a1.shape[0]
+    cap = lab_c.shape[0]
     status = STATUS_DONE
     budget = pops + max_pops
     best_r2 = np.inf  # least people of a representative found at the goal
     for q in range(nsol):
-        best_r2 = min(best_r2, lab_r2[sols[q]])
+        best_r2 = min(best_r2, lab_c[sols[q], R2])
     cover = np.inf
     while size > 0:
         if pops >= budget:
@@ -159,16 +173,16 @@ def boa_search(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l,
         if ncand + nd > cand_lab.shape[0]:
             status = _STAIR
             break
-        f1, f2, lab, size = heap_pop(hk1, hk2, hit, size)
-        v = lab_v[lab]
+        f1, f2, lab, size = heap_pop(queue, size)
+        v = lab_l[lab, V]
         if v < 0:
             continue  # retired by a merge after it was queued
         pops += 1
-        older = lab_next[lab] - 1
-        lab_next[lab] = -(older + 2)  # closed: no longer a merge candidate
+        older = lab_l[lab, NEXT] - 1
+        lab_l[lab, NEXT] = -(older + 2)  # closed: no longer a merge candidate
         if open_at[v] == lab:
             open_at[v] = older
-        a2 = lab_a2[lab]
+        a2 = lab_c[lab, A2]
         best = g2min[v]
         if a2 >= best - 1e-9 * best:
             continue  # dominated at its vertex (inf − inf·tol is NaN: never pruned)
@@ -179,7 +193,7 @@ def boa_search(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l,
             cover = (best_r2 - delta) / (1.0 + eps) - 1e-9 * best_r2
             if f2 >= cover:
                 continue
-        a1 = lab_a1[lab]
+        a1 = lab_c[lab, A1]
         if nd > 0 and v != target and _cut_off(f1, f2, a1, a2, v, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k,
                                                cut_rng, cover):
             ncut += 1  # the bound set has grown since the label was queued
@@ -188,10 +202,10 @@ def boa_search(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l,
         if v == target:
             sols[nsol] = lab
             nsol += 1
-            best_r2 = min(best_r2, lab_r2[lab])
+            best_r2 = min(best_r2, lab_c[lab, R2])
             continue
-        r1 = lab_r1[lab]
-        r2 = lab_r2[lab]
+        r1 = lab_c[lab, R1]
+        r2 = lab_c[lab, R2]
         for d in range(nd):
             if comp_l[d, v] == np.inf:
                 continue
@@ -236,45 +250,45 @@ def boa_search(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l,
             merged = False
             while o >= 0 and seen < probes and steps < 4 * probes:
                 steps += 1
-                link = lab_next[o]
+                link = lab_l[o, NEXT]
                 if link < 0:  # popped since: the older ones follow
                     o = -link - 2
                     continue
                 seen += 1
-                if lab_v[o] < 0:  # retired by a merge
+                if lab_l[o, V] < 0:  # retired by a merge
                     o = link - 1
                     continue
-                o1, o2 = lab_a1[o], lab_a2[o]
+                o1, o2 = lab_c[o, A1], lab_c[o, A2]
                 x1, x2 = min(o1, n1), min(o2, n2)
-                keep_o = _within(lab_r1[o], lab_r2[o], x1, x2, delta, eps, eps_l)
+                keep_o = _within(lab_c[o, R1], lab_c[o, R2], x1, x2, delta, eps, eps_l)
                 if keep_o or _within(m1, m2, x1, x2, delta, eps, eps_l):
                     nmerge += 1
                     if keep_o:
-                        m1, m2, parent = lab_r1[o], lab_r2[o], lab_parent[o]
+                        m1, m2, parent = lab_c[o, R1], lab_c[o, R2], lab_l[o, PARENT]
                     if n1 >= o1:
                         # o's apex keeps its length, so its queue position stays valid.
-                        lab_a2[o] = x2
-                        lab_r1[o] = m1
-                        lab_r2[o] = m2
-                        lab_parent[o] = parent
+                        lab_c[o, A2] = x2
+                        lab_c[o, R1] = m1
+                        lab_c[o, R2] = m2
+                        lab_l[o, PARENT] = parent
                         merged = True
                         break
-                    lab_v[o] = -1
+                    lab_l[o, V] = -1
                     n2 = x2
                     f2u = n2 + hw[u]
                     break
                 o = link - 1
             if merged:
                 continue
-            lab_a1[nlab] = n1
-            lab_a2[nlab] = n2
-            lab_r1[nlab] = m1
-            lab_r2[nlab] = m2
-            lab_v[nlab] = u
-            lab_parent[nlab] = parent
-            lab_next[nlab] = head + 1
+            lab_c[nlab, A1] = n1
+            lab_c[nlab, A2] = n2
+            lab_c[nlab, R1] = m1
+            lab_c[nlab, R2] = m2
+            lab_l[nlab, V] = u
+            lab_l[nlab, PARENT] = parent
+            lab_l[nlab, NEXT] = head + 1
             open_at[u] = nlab
-            size = heap_push(hk1, hk2, hit, size, f1u, f2u, nlab)
+            size = heap_push(queue, size, f1u, f2u, nlab)
             nlab += 1
     state[0] = size
     state[1] = nlab

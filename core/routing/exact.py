@@ -15,8 +15,8 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 import numba
 import numpy as np
 
-from skyrisk.routing._heap import grown_array, heap_push
-from skyrisk.routing._labels import STATUS_DONE, STATUS_GROW, boa_search
+from skyrisk.routing._heap import QUEUE_ENTRY, grown_array, heap_push
+from skyrisk.routing._labels import NEXT, PARENT, R1, R2, STATUS_DONE, STATUS_GROW, V, boa_search
 from skyrisk.routing.astar import astar_search, goal_heuristics, route_costs, snap_endpoints, suffix_costs, worker_count
 from skyrisk.routing.frontier import (
     FRONTIER_METHODS,
@@ -46,8 +46,9 @@ MAX_CUTS = 48
 
 
 LABEL_BYTES = 64
-"""Memory of one BOA* label: its apex and representative (two costs each), vertex, parent, the
-next label of its vertex and heap entry [bytes]."""
+"""Memory of one BOA* label: its apex and representative (two costs each, 32 bytes), vertex,
+parent and the next label of its vertex (12 bytes), and heap entry (two keys and a label, 20
+bytes) [bytes]."""
 
 
 MERGE_PROBES = 8
@@ -187,10 +188,9 @@ def _refused_error(labels: int, wanted: int, limit: int) -> LabelMemoryError:
 
 
 def _label_arrays(cap: int) -> list:
-    """Empty label arrays for ``cap`` labels: a1, a2, r1, r2, v, parent, next, heap keys 1 and 2,
-    heap items (:data:`LABEL_BYTES` per label)."""
-    return [np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap, np.int32),
-            np.empty(cap, np.int32), np.empty(cap, np.int32), np.empty(cap), np.empty(cap), np.empty(cap, np.int32)]
+    """Empty label arrays for ``cap`` labels, one row each (:data:`LABEL_BYTES` per label): costs
+    (a1, a2, r1, r2), links (v, parent, next), and the queue's entries (f1, f2, label)."""
+    return [np.empty((cap, 4)), np.empty((cap, 3), np.int32), np.empty(cap, QUEUE_ENTRY)]
 
 
 def _cuts(graph: Graph, t: int, hull: list, pool, max_cuts: int, delta: float = 0.0, eps: float = 0.0,
@@ -710,15 +710,15 @@ def _label_search(graph: Graph, s: int, t: int, hl, hw, tol, cut_arrays, max_lab
             arrays = _label_arrays(cap)
         except MemoryError:
             raise _refused_error(0, cap, limit) from None
-    lab_a1, lab_a2, lab_r1, lab_r2, lab_v, lab_parent, lab_next, hk1, hk2, hit = arrays
+    lab_c, lab_l, queue = arrays
     del arrays
     sols = np.empty(1024, np.int64)
     g2min = np.full(graph.n_vertices, np.inf)
     open_at = np.full(graph.n_vertices, -1, np.int64)
-    lab_a1[0] = lab_a2[0] = lab_r1[0] = lab_r2[0] = 0.0
-    lab_v[0], lab_parent[0], lab_next[0] = s, -1, 0
+    lab_c[0] = 0.0
+    lab_l[0, V], lab_l[0, PARENT], lab_l[0, NEXT] = s, -1, 0
     open_at[s] = 0
-    size = heap_push(hk1, hk2, hit, 0, hl[s], hw[s], 0)
+    size = heap_push(queue, 0, hl[s], hw[s], 0)
     state = np.array([size, 1, 0, 0, 0, 0, 0], np.int64)
     if bounds is None:
         none = np.empty(0, np.int64)
@@ -728,11 +728,10 @@ def _label_search(graph: Graph, s: int, t: int, hl, hw, tol, cut_arrays, max_lab
         extra = bounds.kernel_args()
         chunk = COMPLETION_CHUNK
     while True:
-        status = boa_search(graph.weights, graph.offsets, graph.lengths, hl, hw, t, *tol, lab_a1, lab_a2, lab_r1,
-                      lab_r2, lab_v, lab_parent, lab_next, hk1, hk2, hit, g2min, open_at, sols, state,
-                      chunk, MERGE_PROBES, *cut_arrays, *extra)
+        status = boa_search(graph.weights, graph.offsets, graph.lengths, hl, hw, t, *tol, lab_c, lab_l, queue,
+                            g2min, open_at, sols, state, chunk, MERGE_PROBES, *cut_arrays, *extra)
         if bounds is not None and state[6] > 0:
-            cut_arrays = bounds.add(int(state[6]), lab_v, lab_r1, lab_r2)
+            cut_arrays = bounds.add(int(state[6]), lab_l[:, V], lab_c[:, R1], lab_c[:, R2])
             extra = bounds.kernel_args()
             state[6] = 0
         if status == STATUS_DONE:
@@ -741,16 +740,13 @@ def _label_search(graph: Graph, s: int, t: int, hl, hw, tol, cut_arrays, max_lab
             break
         if status == STATUS_GROW:
             nlab = int(state[1])
-            if nlab + graph.offsets.shape[0] > lab_a1.shape[0]:
-                if lab_a1.shape[0] >= limit:
+            if nlab + graph.offsets.shape[0] > lab_c.shape[0]:
+                if lab_c.shape[0] >= limit:
                     raise _budget_error(nlab, limit, shared=shared)
-                new = min(2 * lab_a1.shape[0], limit)
+                new = min(2 * lab_c.shape[0], limit)
                 try:
-                    lab_a1, lab_a2 = grown_array(lab_a1, new), grown_array(lab_a2, new)
-                    lab_r1, lab_r2 = grown_array(lab_r1, new), grown_array(lab_r2, new)
-                    lab_v, lab_parent = grown_array(lab_v, new), grown_array(lab_parent, new)
-                    lab_next = grown_array(lab_next, new)
-                    hk1, hk2, hit = grown_array(hk1, new), grown_array(hk2, new), grown_array(hit, new)
+                    lab_c, lab_l = grown_array(lab_c, new), grown_array(lab_l, new)
+                    queue = grown_array(queue, new)
                 except MemoryError:
                     raise _refused_error(nlab, new, limit) from None
             if state[2] >= sols.shape[0]:
@@ -758,11 +754,12 @@ def _label_search(graph: Graph, s: int, t: int, hl, hw, tol, cut_arrays, max_lab
                     sols = grown_array(sols, 2 * sols.shape[0])
                 except MemoryError:
                     raise _refused_error(int(state[1]), int(state[1]), limit) from None
-        front = float(hk1[0]) if state[0] > 0 else hi
+        front = float(queue[0]["f1"]) if state[0] > 0 else hi
         fraction = min(1.0, max(0.0, (front - lo) / (hi - lo))) if hi > lo else 1.0
         report_progress(progress, fraction, f"exact frontier: {int(state[2])} routes, {int(state[1]):,} labels "
                                             f"({_size(int(state[1]) * LABEL_BYTES)} of {_size(limit * LABEL_BYTES)})")
 
+    lab_v, lab_parent, lab_r1, lab_r2 = lab_l[:, V], lab_l[:, PARENT], lab_c[:, R1], lab_c[:, R2]
     found = []
     for lab in sols[: state[2]]:
         chain = [int(lab)]
