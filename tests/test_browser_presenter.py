@@ -135,7 +135,7 @@ def test_presenter_walk_through_at_three_sizes(page, presenter_url, shot):
     assert total and total.group(1) == route_risk, (total, route_risk)
     expect(page.locator(".skyrisk-report-status")).to_contain_text("saved skyrisk-report-", timeout=TIMEOUT)
     report_page = page.context.new_page()
-    report_page.goto(saved.as_uri())
+    report_page.goto(saved.resolve().as_uri())
     report_page.screenshot(path=str(shot / "report.png"), full_page=True)
     report_page.close()
     # No message on the way that a non-expert cannot act on.

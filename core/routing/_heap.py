@@ -29,18 +29,18 @@ def heap_push(heap, size, a1, a2, item):
     while pos > 0:
         parent = (pos - 1) >> 1
         up = heap[parent]
-        if a1 < up.f1 or (a1 == up.f1 and a2 < up.f2):
+        if a1 < up["f1"] or (a1 == up["f1"] and a2 < up["f2"]):
             at = heap[pos]
-            at.f1 = up.f1
-            at.f2 = up.f2
-            at.label = up.label
+            at["f1"] = up["f1"]
+            at["f2"] = up["f2"]
+            at["label"] = up["label"]
             pos = parent
         else:
             break
     at = heap[pos]
-    at.f1 = a1
-    at.f2 = a2
-    at.label = item
+    at["f1"] = a1
+    at["f2"] = a2
+    at["label"] = item
     return size + 1
 
 
@@ -51,11 +51,11 @@ def heap_pop(heap, size):
     The same comparisons and moves as a textbook binary heap (so the same order of equal keys);
     the lesser child is chosen without a branch, as that comparison is a coin toss."""
     top = heap[0]
-    t1, t2, tit = top.f1, top.f2, top.label
+    t1, t2, tit = top["f1"], top["f2"], top["label"]
     size -= 1
     if size > 0:
         last = heap[size]
-        l1, l2, lit = last.f1, last.f2, last.label
+        l1, l2, lit = last["f1"], last["f2"], last["label"]
         pos = 0
         while True:
             child = 2 * pos + 1
@@ -64,21 +64,21 @@ def heap_pop(heap, size):
             if child + 1 < size:
                 x = heap[child]
                 y = heap[child + 1]
-                child += np.int64((y.f1 < x.f1) | ((y.f1 == x.f1) & (y.f2 < x.f2)))
+                child += np.int64((y["f1"] < x["f1"]) | ((y["f1"] == x["f1"]) & (y["f2"] < x["f2"])))
             c = heap[child]
-            c1, c2 = c.f1, c.f2
+            c1, c2 = c["f1"], c["f2"]
             if c1 < l1 or (c1 == l1 and c2 < l2):
                 at = heap[pos]
-                at.f1 = c1
-                at.f2 = c2
-                at.label = c.label
+                at["f1"] = c1
+                at["f2"] = c2
+                at["label"] = c["label"]
                 pos = child
             else:
                 break
         at = heap[pos]
-        at.f1 = l1
-        at.f2 = l2
-        at.label = lit
+        at["f1"] = l1
+        at["f2"] = l2
+        at["label"] = lit
     return t1, t2, tit, size
 
 
