@@ -60,13 +60,19 @@ app: install
 # xdist_group mark and stay on one worker (--dist loadgroup). docs/about/tests.md has the times.
 PYTEST_PARALLEL ?= -n auto --dist loadgroup
 
+# Where PYTHONDONTWRITEBYTECODE is set (as on the shared machine), Python keeps no bytecode: each
+# test worker then rewrote every test module's asserts afresh (collection 7.8 s instead of 3.0 s)
+# and each `skyrisk` a test starts compiled the project again. The tests write theirs, into the
+# __pycache__ folders where numba keeps its caches.
+TEST_ENV := env -u PYTHONDONTWRITEBYTECODE
+
 test: install
-	$(BIN)/python -m pytest $(PYTEST_PARALLEL)
+	$(TEST_ENV) $(BIN)/python -m pytest $(PYTEST_PARALLEL)
 
 # tests/conftest.py's --fast: every test but those marked slow, browser or notebook, the first
 # seeds of each seeded test and a few hypothesis examples each.
 test-fast: install
-	$(BIN)/python -m pytest $(PYTEST_PARALLEL) --fast
+	$(TEST_ENV) $(BIN)/python -m pytest $(PYTEST_PARALLEL) --fast
 
 # make docs: the documentation site into docs/_build/html, offline, warnings as errors; the
 # notebooks run once per change of their code (the cache is in docs/_build/.jupyter_cache).

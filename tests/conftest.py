@@ -20,7 +20,7 @@ if not os.environ.get("SKYRISK_DATA_DIR") and SHARED_DATA.is_dir():
 # The quick tier (``pytest --fast``, ``make test-fast``): the same tests less the slow, browser and
 # notebook ones, with the first FAST_SEEDS seeds of each seeded parametrization and at most
 # FAST_EXAMPLES hypothesis examples per test. ``make test`` runs them all, every seed and example.
-FAST_SEEDS = 5
+FAST_SEEDS = 3
 FAST_EXAMPLES = 25
 FAST_SKIPS = ("slow", "browser", "notebook")
 

@@ -254,6 +254,7 @@ def test_zones_off_the_grid_are_said_to_be_off_the_map(small_city):
     assert "no geozone lies over the map (1 volume loaded)" in m.geozone_legend.value
 
 
+@pytest.mark.slow  # starts a compute worker (about 6 s), as tests/test_compute_worker.py does
 def test_the_worker_routes_around_and_lists_the_zones_as_the_kernel_does(small_city, tmp_path):
     # make app's worker gets the zones as plain data (WKB polygons, the file's bytes) and gives
     # the numbers the kernel computes itself.

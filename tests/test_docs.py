@@ -20,6 +20,8 @@ from urllib.parse import unquote, urlsplit
 
 import pytest
 
+from .docs_support import require_docs_dependencies
+
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 NOTEBOOKS = sorted(p for p in (ROOT / "notebooks").glob("*.ipynb") if p.name[:2].isdigit())
@@ -28,13 +30,7 @@ NOTEBOOKS = sorted(p for p in (ROOT / "notebooks").glob("*.ipynb") if p.name[:2]
 # executes the teaching notebooks: tests/test_notebooks.py leaves them to it when both run.
 pytestmark = [pytest.mark.slow, pytest.mark.notebook, pytest.mark.xdist_group("docs_site")]
 
-try:
-    import myst_nb  # noqa: F401
-    import sphinx  # noqa: F401
-except ImportError as e:  # CI must build the docs: there a missing dependency is a failure, not a skip
-    if os.environ.get("CI"):
-        raise ImportError(f"{e}: CI builds the docs, install them with pip install -e '.[test,docs]'") from e
-    pytest.skip(f"the docs dependencies are not installed ({e}): pip install -e '.[docs]'", allow_module_level=True)
+require_docs_dependencies()
 
 sys.path.insert(0, str(DOCS / "_ext"))
 skyrisk_api = importlib.import_module("skyrisk_api")

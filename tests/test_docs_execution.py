@@ -9,23 +9,20 @@ import subprocess
 import sys
 from pathlib import Path
 
-import nbformat
 import pytest
+
+from .docs_support import require_docs_dependencies
 
 ROOT = Path(__file__).resolve().parents[1]
 
 pytestmark = [pytest.mark.slow, pytest.mark.notebook]
 
-try:
-    import myst_nb  # noqa: F401
-    import sphinx  # noqa: F401
-except ImportError as e:  # as in tests/test_docs.py: CI builds the docs, so there this is a failure
-    if os.environ.get("CI"):
-        raise ImportError(f"{e}: CI builds the docs, install them with pip install -e '.[test,docs]'") from e
-    pytest.skip(f"the docs dependencies are not installed ({e}): pip install -e '.[docs]'", allow_module_level=True)
+require_docs_dependencies()
 
 
 def _site_with_one_notebook(src: Path, cells: list[str]) -> None:
+    import nbformat
+
     src.mkdir()
     (src / "index.md").write_text("# One notebook\n\n```{toctree}\nnotebook\n```\n")
     nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_markdown_cell("# A notebook")]

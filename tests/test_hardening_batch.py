@@ -528,9 +528,11 @@ def server(request):
 @pytest.mark.parametrize("server, match", [
     (b"SSH-2.0-OpenSSH_9.6p1 Ubuntu-3ubuntu13\r\n",
      r"is not a Dask scheduler \(it greeted with 'SSH-2.0-OpenSSH_9.6p1 Ubuntu"),
-    (None, r"is not a Dask scheduler \(it sent no handshake within 3 s"),
+    # these two wait out the 3 s handshake timeout: not in the quick tier
+    pytest.param(None, r"is not a Dask scheduler \(it sent no handshake within 3 s", marks=pytest.mark.slow),
     (b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n", "is not a Dask scheduler"),
-    (b"\x10" + b"\x00" * 7 + b"\x01" + b"\x00" * 7, "closed the connection without a handshake|not a Dask"),
+    pytest.param(b"\x10" + b"\x00" * 7 + b"\x01" + b"\x00" * 7, "closed the connection without a handshake|not a Dask",
+                 marks=pytest.mark.slow),
 ], indirect=["server"])
 def test_scheduler_that_is_not_dask_fails_within_ten_seconds_in_one_line(server, match):
     t0 = time.perf_counter()
