@@ -56,9 +56,14 @@ app: install
 	    --cull-idle $(CULL_IDLE) --cull-interval $(CULL_INTERVAL) --connect-timeout $(CONNECT_TIMEOUT) \
 	    --max-kernels $(MAX_KERNELS) $(if $(filter 0,$(WORKER)),--no-worker) -- $(VOILA_ARGS)
 
-# One pytest-xdist worker per core; the tests that share a server or the docs build carry an
-# xdist_group mark and stay on one worker (--dist loadgroup). docs/about/tests.md has the times.
-PYTEST_PARALLEL ?= -n auto --dist loadgroup
+# make test: pytest-xdist with one worker more than the cores, as many of its tests wait (on a
+# server's timeout, a kernel's start, a browser): on 2 cores 3 workers took 8 min 47 s where 2 took
+# 10 min 18 s. make test-fast, whose tests compute, runs one worker per core (3 workers: 93 s
+# instead of 75 s). The tests that share a server or the docs build carry an xdist_group mark and
+# stay on one worker (--dist loadgroup). docs/about/tests.md has the times.
+TEST_WORKERS    ?= $(shell echo $$(( $$(nproc 2>/dev/null || echo 1) + 1 )))
+PYTEST_PARALLEL ?= -n $(TEST_WORKERS) --dist loadgroup
+FAST_PARALLEL   ?= -n auto --dist loadgroup
 
 # Where PYTHONDONTWRITEBYTECODE is set (as on the shared machine), Python keeps no bytecode: each
 # test worker then rewrote every test module's asserts afresh (collection 7.8 s instead of 3.0 s)
@@ -72,7 +77,7 @@ test: install
 # tests/conftest.py's --fast: every test but those marked slow, browser or notebook, the first
 # seeds of each seeded test and a few hypothesis examples each.
 test-fast: install
-	$(TEST_ENV) $(BIN)/python -m pytest $(PYTEST_PARALLEL) --fast
+	$(TEST_ENV) $(BIN)/python -m pytest $(FAST_PARALLEL) --fast
 
 # make docs: the documentation site into docs/_build/html, offline, warnings as errors; the
 # notebooks run once per change of their code (the cache is in docs/_build/.jupyter_cache).
