@@ -362,7 +362,7 @@ def test_assess_json(city_plan, capsys):
     assert (got["vehicle"], got["vehicle_source"]) == ("delivery_drone", "--vehicle")
     v = get_vehicle("delivery_drone")
     plan = FlightPlan.read(path, default_altitude=v.altitude, default_speed=v.cruise_speed)
-    table = assess(plan, v, **sc.assess_layers(), wind_speed=5.0, wind_from=270.0, threshold=4e-7)
+    table = assess(plan, v, sc, wind_speed=5.0, wind_from=270.0, threshold=4e-7)
     assert [s["total_per_fh"] for s in got["segments"]] == pytest.approx(list(table["total_per_fh"]), rel=1e-12)
     # The scenario's zones, roads, airport and TFR are assessed, not only its grid.
     for c in ("ground_vehicles_per_fh", "air_aircraft_per_fh"):

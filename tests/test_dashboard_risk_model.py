@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from traitlets import TraitError
 
-from skyrisk.assessment import assess
+from skyrisk.assessment import Layers, RiskModel, assess
 from skyrisk.scenarios import default_scenario
 from skyrisk.dashboard.controls import ControlsView
 from skyrisk.dashboard.state import ZONES_PRESETS, AppState
@@ -38,8 +38,8 @@ def test_preset_and_critical_area_reach_the_assessment(city):
         s.zones_preset, s.critical_area_model = preset, model
         assert s.wait_risk(TIMEOUT)
         assert (s.risk_table.attrs["zones_preset"], s.risk_table.attrs["critical_area_model"]) == (preset, model)
-        ref = assess(plan, s.vehicle, **city.assess_layers(preset), wind_speed=s.wind_speed,
-                     wind_from=s.wind_from, threshold=s.threshold, critical_area_model=model)
+        ref = assess(plan, s.vehicle, Layers(**city.assess_layers(preset)), wind_speed=s.wind_speed,
+                     wind_from=s.wind_from, threshold=s.threshold, model=RiskModel(critical_area_model=model))
         np.testing.assert_allclose(s.risk_table["ground_people_per_fh"], ref["ground_people_per_fh"], rtol=1e-12)
     with pytest.raises(TraitError, match="zones_preset.*'su2022', 'skyrisk'.*'modum'"):
         s.zones_preset = "modum"

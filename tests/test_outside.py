@@ -45,7 +45,7 @@ def test_inside_plan_reports_zero_outside(scenario, tmp_path):
     x0, y0, x1, y1 = scenario.grid.bounds
     cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
     plan = read(write(tmp_path, lonlat_plan(scenario, [(cx - 500, cy), (cx + 500, cy + 200)])))
-    table = assess(plan, "delivery_drone", grid=scenario.grid)
+    table = assess(plan, "delivery_drone", scenario.grid)
     assert table["outside_fraction"].tolist() == [0.0]
     assert table.attrs["outside_fraction"] == 0.0
     assert assessment_totals(table)["outside_fraction"] == 0.0
@@ -60,8 +60,8 @@ def test_share_outside_matches_shapely(scenario, tmp_path):
     xy = [(x1 - 1500, cy), (x1 - 300, cy + 100), (x1 + rng.uniform(50, 400), cy + 300), (x1 + 900, cy - 200)]
     plan = read(write(tmp_path, lonlat_plan(scenario, xy)))
     with pytest.raises(ValueError, match="outside the population data"):
-        assess(plan, "delivery_drone", grid=scenario.grid)
-    table = assess(plan, "delivery_drone", grid=scenario.grid, allow_outside=True)
+        assess(plan, "delivery_drone", scenario.grid)
+    table = assess(plan, "delivery_drone", scenario.grid, allow_outside=True)
     extent = box(*scenario.grid.bounds)
     want = [g.difference(extent).area / g.area for g in table.geometry]
     np.testing.assert_allclose(table["outside_fraction"], want, atol=1e-12)
@@ -106,7 +106,7 @@ def test_a_little_outside_is_assessed_and_said(scenario, tmp_path):
     x0, y0, x1, y1 = scenario.grid.bounds
     cy = (y0 + y1) / 2
     plan = read(write(tmp_path, lonlat_plan(scenario, [(x0 + 200, cy), (x1 + 60, cy)])))
-    table = assess(plan, "delivery_drone", grid=scenario.grid)
+    table = assess(plan, "delivery_drone", scenario.grid)
     share = table.attrs["outside_fraction"]
     assert 0 < share <= OUTSIDE_LIMIT
 
@@ -115,7 +115,7 @@ def test_allow_outside_must_be_a_bool(scenario, tmp_path):
     x0, y0, x1, y1 = scenario.grid.bounds
     plan = read(write(tmp_path, lonlat_plan(scenario, [(x0 + 500, y0 + 500), (x0 + 900, y0 + 500)])))
     with pytest.raises(ValueError, match="allow_outside"):
-        assess(plan, "delivery_drone", grid=scenario.grid, allow_outside="yes")
+        assess(plan, "delivery_drone", scenario.grid, allow_outside="yes")
 
 
 def test_a_plan_that_takes_no_time_is_refused(scenario):
@@ -123,7 +123,7 @@ def test_a_plan_that_takes_no_time_is_refused(scenario):
     xy = np.array([scenario.start, scenario.start])
     plan = FlightPlan.from_vertices(xy, scenario.grid.crs, [50.0, 50.0], 10.0)
     with pytest.raises(ValueError, match="plan: it takes no time"):
-        assess(plan, "delivery_drone", grid=scenario.grid)
+        assess(plan, "delivery_drone", scenario.grid)
     hover = FlightPlan.from_vertices(xy, scenario.grid.crs, [50.0, 50.0], 10.0, times=[0.0, 60.0])
-    table = assess(hover, "delivery_drone", grid=scenario.grid)
+    table = assess(hover, "delivery_drone", scenario.grid)
     assert table["duration_s"].tolist() == [60.0] and np.isfinite(assessment_totals(table)["total_per_fh"])

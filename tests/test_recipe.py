@@ -40,5 +40,5 @@ def test_readme_recipe_for_any_other_place(tmp_path):
 
     drone = get_vehicle("delivery_drone")
     plan = FlightPlan.from_vertices(np.array([place.start, place.goal]), grid.crs, altitude=50.0, speed=drone.cruise_speed)
-    table = assess(plan, drone, **place.assess_layers())
+    table = assess(plan, drone, place)
     assert float(table["ground_people_per_fh"].sum()) > 0 and float(table["ground_vehicles_per_fh"].sum()) > 0

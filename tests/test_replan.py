@@ -457,7 +457,7 @@ def test_vehicle_raster_bounds_the_assessed_vehicle_risk():
     for start, end, relation in (((X0 + 800.0, y), (X0 + 300.0, y), "equal"),  # against the traffic
                                  ((X0 + 300.0, y), (X0 + 800.0, y), "above")):  # with it
         plan = FlightPlan.from_vertices(np.array([start, end]), EPSG, 50.0, 6.5)
-        assessed = float(assess(plan, VEHICLE, grid, roads=road)["ground_vehicles_per_flight"].iloc[0])
+        assessed = float(assess(plan, VEHICLE, Layers(grid, roads=road))["ground_vehicles_per_flight"].iloc[0])
         summed = float(edge_weights(grid.with_people(raster), np.array([start, end]), 21.44374652271948).sum())
         if relation == "equal":
             assert summed == pytest.approx(assessed, rel=0.02)

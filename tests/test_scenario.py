@@ -178,14 +178,14 @@ def test_assess_across_the_city(city):
     from skyrisk.flightplan import FlightPlan
 
     plan = FlightPlan.from_vertices(np.array([city.start, city.goal]), 3006, 50.0, 10.0)
-    table = assess(plan, city.vehicle, **city.assess_layers())
+    table = assess(plan, city.vehicle, city)
     totals = assessment_totals(table)
     assert totals["ground_people_per_flight"] > 0
     assert totals["ground_vehicles_per_flight"] > 0
     assert totals["air_aircraft_per_flight"] > 0  # inside the airport's warning circles
     tfr = city.tfrs[0]
     through = FlightPlan.from_vertices(np.array([city.start, (tfr.x, tfr.y), city.goal]), 3006, 50.0, 10.0)
-    totals = assessment_totals(assess(through, city.vehicle, **city.assess_layers()))
+    totals = assessment_totals(assess(through, city.vehicle, city))
     assert totals["air_tfr_per_flight"] > 0
 
 
