@@ -8,9 +8,9 @@ import pytest
 from traitlets import TraitError
 
 from skyrisk.assessment import Layers, RiskModel, assess
-from skyrisk.scenarios import default_scenario
 from skyrisk.dashboard.controls import ControlsView
 from skyrisk.dashboard.state import ZONES_PRESETS, AppState
+from skyrisk.scenarios import default_scenario
 
 TIMEOUT = 120  # seconds to wait for a background computation
 
