@@ -153,13 +153,16 @@ OUT_OF_REACH_ADVICE = ("so these are the lower hull's routes: select one and pre
 
 def _exact_or_hull(graph, start, goal, tolerance, progress, ctx):
     """The exact (or tolerance) frontier; the lower hull, with ``stats["note"]`` saying why, when
-    :class:`skyrisk.dashboard.exact_gate.ExactGate` finds it out of reach."""
+    :class:`skyrisk.dashboard.exact_gate.ExactGate` finds it out of reach.
+
+    The hull is found first and handed to the search (which would otherwise find it itself), so
+    that a stopped search falls back on it at once."""
+    hull = lower_hull(graph, start, goal, progress=progress)
     try:
         return exact_frontier(graph, start, goal, tolerance=tolerance, progress=ExactGate(MAX_LABELS, progress),
-                              max_labels=MAX_LABELS)
+                              max_labels=MAX_LABELS, hull=hull)
     except ExactOutOfReach as stopped:
         ctx.report(0.5, f"{stopped}: the lower hull instead", True)
-        hull = lower_hull(graph, start, goal, progress=progress)
         return replace(hull, stats={**hull.stats, "note": f"{stopped.words}, {OUT_OF_REACH_ADVICE}",
                                     "exact_estimate": {"labels": stopped.labels, "fraction": stopped.fraction,
                                                        "estimate": stopped.estimate, "limit": stopped.limit}})
