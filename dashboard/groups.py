@@ -2,7 +2,7 @@
 
 The Pareto plot colours routes by family (:mod:`skyrisk.routing.families`), whose names ("area 0
 right, over area 2") are a signature, not words. :func:`route_groups` numbers the families in
-the order of their shortest routes (the plot's colour order) and pairs each with the words of
+the order of their shortest routes, gives each its colour, and pairs each with the words of
 :func:`skyrisk.routing.families.family_words` ("passes north-east of the crowded area of about
 32,000 people west of the middle of the way"), which the frontier carries in
 ``stats["family_words"]`` (:func:`skyrisk.routing.workflow.with_families`). No widget library.
@@ -11,6 +11,8 @@ the order of their shortest routes (the plot's colour order) and pairs each with
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+from .palette import FAMILY_COLOURS
 
 __all__ = ["RouteGroup", "route_groups"]
 
@@ -28,6 +30,11 @@ class RouteGroup:
     def label(self) -> str:
         """``group 2``."""
         return f"group {self.number}"
+
+    @property
+    def colour(self) -> str:
+        """The group's colour in the plot, the report and the legend (:data:`FAMILY_COLOURS`, in turn)."""
+        return FAMILY_COLOURS[(self.number - 1) % len(FAMILY_COLOURS)]
 
 
 def route_groups(frontier) -> dict:

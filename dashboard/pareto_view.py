@@ -224,13 +224,6 @@ class ParetoView:
         self.state.selected_route = None if selected is None or len(selected) == 0 else int(selected[-1])
 
     # --- state → widgets -----------------------------------------------------------------
-    def _family_colours(self, frontier):
-        order = []
-        for route in frontier.routes:  # routes are ordered by length: first seen = shortest member
-            if route.family not in order:
-                order.append(route.family)
-        return {f: FAMILY_COLOURS[k % len(FAMILY_COLOURS)] for k, f in enumerate(order)}, order
-
     def _on_frontier(self, change=None):
         f = self.state.frontier
         with self._sync.hold(), self.routes.hold_sync(), self.hull.hold_sync():
@@ -245,24 +238,23 @@ class ParetoView:
                 self._fit_axes()
                 return
             pts = f.points
-            colours, order = self._family_colours(f)
+            groups = route_groups(f)
             on_hull = np.array([r.on_hull for r in f.routes], bool)
             self.routes.selected = None
             self.routes.x, self.routes.y = pts[:, 0] / 1000.0, pts[:, 1]
-            self.routes.colors = [colours[r.family] for r in f.routes]
+            self.routes.colors = [groups[r.family].colour for r in f.routes]
             # Rings mark the hull's vertices among other routes; from the hull method alone, all are.
             ring = on_hull if not on_hull.all() else np.zeros_like(on_hull)
             self.hull.x, self.hull.y = pts[ring, 0] / 1000.0, pts[ring, 1]
             self.figure.title = (f"{fmt.count(len(f.routes), 'route')} ({f.method})" if on_hull.all() else
                                  f"{fmt.count(len(f.routes), 'route')} ({f.method}), {int(on_hull.sum())} on the lower hull")
         self._fit_axes()
-        groups = route_groups(f)
         items = "".join(
             f'<div class="skyrisk-family-item" data-family="{html.escape(str(fam), quote=True)}" '
             f'title="route family {html.escape(str(fam), quote=True)}: routes that pass the crowded areas on the '
-            f'same sides"><span style="color:{colours[fam]}">●</span> <b>{groups[fam].label}</b> '
-            f"({fmt.count(groups[fam].count, 'route')}): {html.escape(groups[fam].words)}</div>"
-            for fam in order)
+            f'same sides"><span style="color:{g.colour}">●</span> <b>{g.label}</b> '
+            f"({fmt.count(g.count, 'route')}): {html.escape(g.words)}</div>"
+            for fam, g in groups.items())
         self.legend.value = (f'<div style="font-size:12px">{items}'
                              f'{"" if on_hull.all() else "<span style=white-space:nowrap>◯ lower hull</span> "}'
                              f'<span style="white-space:nowrap;color:{_PATH_COLOUR}">✚ drawn path</span></div>')

@@ -35,12 +35,11 @@ from pathlib import Path
 import numpy as np
 
 from . import _format as fmt
-from ._risk_style import risk_colours
+from ._risk_style import OVER_STOPS, UNDER_STOPS, risk_colours
 from .card import path_html, replanned_html, risk_number, route_html, threshold_html
 from .groups import route_groups
 from .palette import (
     AIRPORT_COLOUR,
-    FAMILY_COLOURS,
     PATH_COLOUR,
     REPLANNED_COLOUR,
     ROAD_COLOUR,
@@ -214,8 +213,8 @@ def map_png(state) -> str:
             for part in getattr(geom, "geoms", [geom]):
                 if hasattr(part, "exterior"):
                     ax.fill(*part.exterior.xy, facecolor=colour, edgecolor=colour, alpha=0.55, linewidth=0.5, zorder=5)
-        handles.append(Patch(facecolor="#6E6E6E", alpha=0.55, label="ground risk area: under the acceptable risk"))
-        handles.append(Patch(facecolor="#D55E00", alpha=0.55, label="ground risk area: over it"))
+        handles.append(Patch(facecolor=UNDER_STOPS[-1], alpha=0.55, label="ground risk area: under the acceptable risk"))
+        handles.append(Patch(facecolor=OVER_STOPS[1], alpha=0.55, label="ground risk area: over it"))
     styles = {"path": dict(color=PATH_COLOUR, linewidth=2.4, label="drawn path"),
               "route": dict(color=SELECTED_COLOUR, linewidth=2.0, linestyle=(0, (6, 3)),
                             label=f"selected route {state.selected_route}"),
@@ -257,7 +256,7 @@ def pareto_png(state) -> str | None:
     for family, group in route_groups(frontier).items():
         members = [rt for rt in frontier.routes if rt.family == family]
         ax.scatter([rt.length_m / 1000 for rt in members], [rt.people for rt in members], s=14,
-                   color=FAMILY_COLOURS[(group.number - 1) % len(FAMILY_COLOURS)], label=group.label, zorder=2)
+                   color=group.colour, label=group.label, zorder=2)
     hull = [rt for rt in frontier.routes if rt.on_hull]
     if hull:
         ax.scatter([rt.length_m / 1000 for rt in hull], [rt.people for rt in hull], s=30, facecolors="none",
