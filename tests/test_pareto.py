@@ -530,9 +530,9 @@ def test_split_halves_an_edge_too_large_even_warm_started(monkeypatch):
     searched = []
     real = skyrisk.routing.exact._label_search
 
-    def spy(graph, s, t, hl, hw, tol, arrays, cap, progress, lo, hi, *rest):
-        searched.append((tol[2], lo))
-        return real(graph, s, t, hl, hw, tol, arrays, cap, progress, lo, hi, *rest)
+    def spy(graph, s, t, hl, hw, tol, arrays, cap, progress, bracket, *rest, **options):
+        searched.append((tol[2], bracket[0][0]))
+        return real(graph, s, t, hl, hw, tol, arrays, cap, progress, bracket, *rest, **options)
 
     monkeypatch.setattr(skyrisk.routing.exact, "_label_search", spy)
     halved = 0
@@ -1075,3 +1075,4 @@ def test_completion_paths_lose_their_loops():
         assert len(set(got)) == len(got)
         steps = set(zip(path[:-1], path[1:]))
         assert all(step in steps for step in zip(got[:-1], got[1:])), (path, got)
+

@@ -23,8 +23,13 @@ STATUS_GROW = 2
 _STAIR = 3
 
 
+STATUS_MET = 4
+"""The queue's least primary key reached ``stop_at``: the other search of a meeting pair covers the rest."""
+
+
 A1, A2, R1, R2 = 0, 1, 2, 3
-"""Columns of ``lab_c``, a label's costs: its apex (length, people) and its representative's."""
+"""Columns of ``lab_c``, a label's costs: its apex (primary, secondary: length and people, or
+people and length in a search by people first) and its representative's."""
 
 
 V, PARENT, NEXT = 0, 1, 2
@@ -104,30 +109,32 @@ def _cut_off(f1, f2, g1, g2, v, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, 
 
 
 @numba.njit(cache=True, inline="always")
-def _within(r1, r2, a1, a2, delta, eps, eps_l):
-    """Whether a representative (r1, r2) stands for the apex (a1, a2) within the tolerance."""
-    lim1 = (1.0 + eps_l) * a1
-    lim2 = (1.0 + eps) * a2 + delta
+def _within(r1, r2, a1, a2, e1, d1, e2, d2):
+    """Whether a representative (r1, r2) stands for the apex (a1, a2) within the tolerance:
+    ``r_i ≤ (1 + e_i)·a_i + d_i``."""
+    lim1 = (1.0 + e1) * a1 + d1
+    lim2 = (1.0 + e2) * a2 + d2
     return r1 <= lim1 + 1e-9 * lim1 and r2 <= lim2 + 1e-9 * lim2
 
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
-def boa_search(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l, lab_c, lab_l, queue, g2min, open_at, sols,
+def boa_search(weights, offsets, lengths, h1, h2, target, delta, eps, eps_l, lab_c, lab_l, queue, g2min, open_at, sols,
          state, max_pops, probes, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, cut_rng,
-         comp_l, comp_w, known_l, known_w, cand_lab, cand_d, l_cap, theta):
+         comp_l, comp_w, known_l, known_w, cand_lab, cand_d, l_cap, theta, people_first, stop_at):
     """Run BOA* with apex merging until done, ``max_pops`` pops, or the label arrays are full.
 
-    A label is an apex–route pair (A*pex, Zhang et al. 2022): a route to its vertex, its
-    *representative* of length r₁ and people r₂, and an apex (a₁, a₂) ≤ (r₁, r₂) that bounds
-    from below every route merged into it. Ordering and pruning use the apex; the representative
-    is what is returned. A new label at u is merged with one of the ``probes`` labels last opened
-    at u and still open (a chain per vertex, ``lab_l[·, NEXT]``) when one of the two representatives
-    stands for the merged apex (the componentwise minimum) within the tolerance:
-    ``r₁ ≤ (1 + ε_l)·a₁`` and ``r₂ ≤ (1 + ε)·a₂ + δ``. ``lab_l[l, NEXT]`` holds the next older label
-    of l's vertex as ``next + 1`` while l is open (0: none) and as ``−(next + 2)`` once it is popped. With no tolerance a merge is
-    exact dominance in the open list. A merge that lowers a₁ queues a new label and retires the
-    old one; one that lowers only a₂ updates the open label (its queue key is then stale in f₂
-    only, and f₂ is recomputed from the apex when it is popped).
+    Described here by length first (see *People first* below). A label is an apex–route pair
+    (A*pex, Zhang et al. 2022): a route to its vertex, its *representative* of length r₁ and
+    people r₂, and an apex (a₁, a₂) ≤ (r₁, r₂) that bounds from below every route merged into
+    it. Ordering and pruning use the apex; the representative is what is returned. A new label
+    at u is merged with one of the ``probes`` labels last opened at u and still open (a chain per
+    vertex, ``lab_l[·, NEXT]``) when one of the two representatives stands for the merged apex
+    (the componentwise minimum) within the tolerance: ``r₁ ≤ (1 + ε_l)·a₁`` and
+    ``r₂ ≤ (1 + ε)·a₂ + δ``. ``lab_l[l, NEXT]`` holds the next older label of l's vertex as
+    ``next + 1`` while l is open (0: none) and as ``−(next + 2)`` once it is popped. With no
+    tolerance a merge is exact dominance in the open list. A merge that lowers a₁ queues a new
+    label and retires the old one; one that lowers only a₂ updates the open label (its queue key
+    is then stale in f₂ only, and f₂ is recomputed from the apex when it is popped).
 
     **Completions** (after the early solution update of BOBA*, Ahmadi et al. 2021 [5]_, here along
     weighted-sum directions): ``comp_l[d, v]``, ``comp_w[d, v]`` are the length and people of the
@@ -147,10 +154,20 @@ def boa_search(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l, lab
     numba's reference counting (``_nrt=False``; it allocates nothing), which otherwise counted
     every array of the inlined cut test in and out on each of its ~100 M calls.
 
+    **People first** (``people_first``): the same search with the objectives' roles swapped, so
+    that labels are popped in lexicographic (people, length) order: the primary cost (column A1,
+    R1, key f₁, heuristic ``h1``) is then people and the secondary length, the tolerances swap
+    with them, and the cut tests and completions are given (length, people) back. Then a route
+    found bounds the length of every later label (the staircase of the routes found closes in
+    in length), where the length heuristic is tight. The weighted-sum cuts' cap ``cover`` is
+    applied in people only, so by people first it is not. ``stop_at``: stop (STATUS_MET) once
+    the least primary key in the queue reaches it (inf: never), where the other search of a
+    meeting pair covers the rest.
+
     ``state`` = [heap size, labels, solutions, pops so far, labels cut, labels merged, completions
     queued]; every array is updated in place so the wrapper can grow them and resume. Returns a
-    status code (STATUS_DONE, _BUDGET, STATUS_GROW, _STAIR). With an empty ``nad_l`` no weighted-sum cuts
-    are applied.
+    status code (STATUS_DONE, _BUDGET, STATUS_GROW, _STAIR, STATUS_MET). With an empty ``nad_l`` no
+    weighted-sum cuts are applied.
     """
     nrows, ncols, nk = weights.shape
     size, nlab, nsol, pops, ncut, nmerge = state[0], state[1], state[2], state[3], state[4], state[5]
@@ -158,8 +175,12 @@ def boa_search(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l, lab
     nd = comp_l.shape[0]
     cap = lab_c.shape[0]
     status = STATUS_DONE
+    # The tolerance on the primary (1) and secondary (2) objective: length then people, or the reverse.
+    e1, d1, e2, d2 = eps_l, 0.0, eps, delta
+    if people_first:
+        e1, d1, e2, d2 = eps, delta, eps_l, 0.0
     budget = pops + max_pops
-    best_r2 = np.inf  # least people of a representative found at the goal
+    best_r2 = np.inf  # least secondary cost of a representative found at the goal
     for q in range(nsol):
         best_r2 = min(best_r2, lab_c[sols[q], R2])
     cover = np.inf
@@ -172,6 +193,9 @@ def boa_search(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l, lab
             break
         if ncand + nd > cand_lab.shape[0]:
             status = _STAIR
+            break
+        if queue[0]["f1"] >= stop_at:
+            status = STATUS_MET
             break
         f1, f2, lab, size = heap_pop(queue, size)
         v = lab_l[lab, V]
@@ -186,18 +210,24 @@ def boa_search(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l, lab
         best = g2min[v]
         if a2 >= best - 1e-9 * best:
             continue  # dominated at its vertex (inf − inf·tol is NaN: never pruned)
-        f2 = a2 + hw[v]  # the key may predate a merge that lowered the apex
+        f2 = a2 + h2[v]  # the key may predate a merge that lowered the apex
         if best_r2 != np.inf:
-            # A goal representative (r₁, r₂) found so far has r₁ ≤ (1 + ε_l)·f₁; it covers
+            # A goal representative (r₁, r₂) found so far has r₁ ≤ (1 + e₁)·f₁ + d₁; it covers
             # every completion of an apex whose f₂ is at least this.
-            cover = (best_r2 - delta) / (1.0 + eps) - 1e-9 * best_r2
+            cover = (best_r2 - d2) / (1.0 + e2) - 1e-9 * best_r2
             if f2 >= cover:
                 continue
         a1 = lab_c[lab, A1]
-        if nd > 0 and v != target and _cut_off(f1, f2, a1, a2, v, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k,
-                                               cut_rng, cover):
-            ncut += 1  # the bound set has grown since the label was queued
-            continue
+        if nd > 0 and v != target:
+            if people_first:
+                gone = _cut_off(f2, f1, a2, a1, v, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, cut_rng,
+                                np.inf)
+            else:
+                gone = _cut_off(f1, f2, a1, a2, v, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, cut_rng,
+                                cover)
+            if gone:
+                ncut += 1  # the bound set has grown since the label was queued
+                continue
         g2min[v] = a2
         if v == target:
             sols[nsol] = lab
@@ -206,11 +236,12 @@ def boa_search(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l, lab
             continue
         r1 = lab_c[lab, R1]
         r2 = lab_c[lab, R2]
+        rl, rw = (r2, r1) if people_first else (r1, r2)
         for d in range(nd):
             if comp_l[d, v] == np.inf:
                 continue
-            q1 = r1 + comp_l[d, v]
-            q2 = r2 + comp_w[d, v]
+            q1 = rl + comp_l[d, v]
+            q2 = rw + comp_w[d, v]
             if q1 > l_cap:
                 continue
             i = _first_above(known_l, q1 * (1.0 + theta * eps_l)) - 1
@@ -225,9 +256,10 @@ def boa_search(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l, lab
             w = weights[vi, vj, k]
             if w == np.inf:
                 continue
+            c1, c2 = (w, lengths[k]) if people_first else (lengths[k], w)
             u = (vi + offsets[k, 0]) * ncols + vj + offsets[k, 1]
-            n2 = a2 + w
-            f2u = n2 + hw[u]
+            n2 = a2 + c2
+            f2u = n2 + h2[u]
             if f2u == np.inf:
                 continue  # the goal is unreachable from u
             bu = g2min[u]
@@ -235,13 +267,19 @@ def boa_search(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l, lab
                 continue
             if f2u >= cover:
                 continue
-            n1 = a1 + lengths[k]
-            f1u = n1 + hl[u]
-            if _cut_off(f1u, f2u, n1, n2, u, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, cut_rng, cover):
+            n1 = a1 + c1
+            f1u = n1 + h1[u]
+            if people_first:
+                gone = _cut_off(f2u, f1u, n2, n1, u, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, cut_rng,
+                                np.inf)
+            else:
+                gone = _cut_off(f1u, f2u, n1, n2, u, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, cut_rng,
+                                cover)
+            if gone:
                 ncut += 1
                 continue
-            m1 = r1 + lengths[k]
-            m2 = r2 + w
+            m1 = r1 + c1
+            m2 = r2 + c2
             parent = lab
             head = open_at[u]
             o = head
@@ -260,8 +298,8 @@ def boa_search(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l, lab
                     continue
                 o1, o2 = lab_c[o, A1], lab_c[o, A2]
                 x1, x2 = min(o1, n1), min(o2, n2)
-                keep_o = _within(lab_c[o, R1], lab_c[o, R2], x1, x2, delta, eps, eps_l)
-                if keep_o or _within(m1, m2, x1, x2, delta, eps, eps_l):
+                keep_o = _within(lab_c[o, R1], lab_c[o, R2], x1, x2, e1, d1, e2, d2)
+                if keep_o or _within(m1, m2, x1, x2, e1, d1, e2, d2):
                     nmerge += 1
                     if keep_o:
                         m1, m2, parent = lab_c[o, R1], lab_c[o, R2], lab_l[o, PARENT]
@@ -275,7 +313,7 @@ def boa_search(weights, offsets, lengths, hl, hw, target, delta, eps, eps_l, lab
                         break
                     lab_l[o, V] = -1
                     n2 = x2
-                    f2u = n2 + hw[u]
+                    f2u = n2 + h2[u]
                     break
                 o = link - 1
             if merged:

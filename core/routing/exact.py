@@ -16,11 +16,12 @@ import numba
 import numpy as np
 
 from skyrisk.routing._heap import QUEUE_ENTRY, grown_array, heap_push
-from skyrisk.routing._labels import NEXT, PARENT, R1, R2, STATUS_DONE, STATUS_GROW, V, boa_search
+from skyrisk.routing._labels import NEXT, PARENT, R1, R2, STATUS_DONE, STATUS_GROW, STATUS_MET, V, boa_search
 from skyrisk.routing.astar import astar_search, goal_heuristics, route_costs, snap_endpoints, suffix_costs, worker_count
 from skyrisk.routing.frontier import (
     FRONTIER_METHODS,
     REL_TOL,
+    Cancelled,
     Frontier,
     LabelBudgetExceeded,
     make_route,
@@ -324,6 +325,7 @@ def exact_frontier(
     warm_start: tuple = (),
     split: bool = False,
     completions: bool = False,
+    order: str = "length",
 ) -> Frontier:
     """Every non-dominated (length, people) pair from start to goal, with one route each.
 
@@ -389,6 +391,16 @@ def exact_frontier(
         search goes (an early solution update after BOBA* [5]_), and the ones kept are returned
         too. The same frontier, or cover at the tolerances; on the synthetic city's widest hull
         edge at ε = 0.5 %, ε_l = 0.1 %, 30 M labels → 15 M in one pass.
+    order : {"length", "people", "both"}, default "length"
+        The order the labels are expanded in: by length first (BOA*'s), by people first (the
+        same search with the objectives' roles swapped), or both at once on two threads, each
+        stopping where the other's routes cover the rest (BOBA*'s meeting in the middle [5]_;
+        ``max_labels`` shared half each). The same frontier, or a cover at the same tolerances,
+        from each (with a tolerance, not the same routes: "both" may differ from run to run).
+        By people first, a route found bounds every later label's length, and the length
+        bounds are tight, so it needs fewer labels where the frontier is long and flat: on the
+        synthetic city's widest hull edge at ε = 0.5 %, ε_l = 0.1 %, with completions, 9.4 M
+        labels instead of 11.6 M (10.9 s instead of 16.3 s on one thread).
 
     Returns
     -------
@@ -431,6 +443,8 @@ def exact_frontier(
     if length_range is not None:
         length_range = _length_range(length_range)
     steps = _warm_steps(warm_start, length_tolerance) if warm_start else []
+    if not isinstance(order, str) or order not in ORDER_SIDES:
+        raise ValueError(f"order must be one of {', '.join(map(repr, ORDER_SIDES))}, got {order!r}")
     t0 = time.perf_counter()
     s, s_snap, t, t_snap = snap_endpoints(graph, start, goal)
     workers = worker_count(workers)
@@ -454,11 +468,12 @@ def exact_frontier(
     extra = {}
     if split:
         found, state, extra = _split_search(graph, s, t, hl, hw, hull, upper, tol, max_labels, workers, progress,
-                                            steps or SPLIT_WARM_START, completions)
+                                            steps or SPLIT_WARM_START, completions, order)
     else:
         l_max = math.inf if length_range is None else length_range[1] * (1 + REL_TOL)
         found, state, passes, _ = _passes(graph, s, t, hl, hw, hull, list(upper or ()), tol, [*steps, tol[2]],
-                                          max_labels, progress, None, max_cuts, cut_c, l_max, completions)
+                                          max_labels, progress, None, max_cuts, cut_c, l_max, completions,
+                                          order=order)
         if steps:
             extra = {"passes": passes, "labels_all_passes": sum(q["labels"] for q in passes)}
         if completions:
@@ -493,7 +508,7 @@ SPLIT_WARM_START = (1e-1, 3e-2, 1e-2, 1e-3, 1e-4)
 
 
 def _split_search(graph: Graph, s: int, t: int, hl, hw, hull: list, upper, tol, max_labels, workers: int,
-                  progress, warm_start=SPLIT_WARM_START, completions: bool = False):
+                  progress, warm_start=SPLIT_WARM_START, completions: bool = False, order: str = "length"):
     """:func:`_label_search` one hull edge at a time, ``workers`` edges at once (``split``)."""
     n = len(hull) - 1
     budget = None if max_labels is None else max(graph.offsets.shape[0] + 1, int(max_labels) // workers)
@@ -513,7 +528,7 @@ def _split_search(graph: Graph, s: int, t: int, hl, hw, hull: list, upper, tol, 
 
         def search(steps, cap):
             found, _, passes, _ = _passes(graph, s, t, hl, hw, list(ends), known, tol, steps, cap, stopped, None, 1,
-                                          completions=completions, shared=shared)
+                                          completions=completions, shared=shared, order=order)
             return found, max(q["labels"] for q in passes)
 
         try:
@@ -609,7 +624,8 @@ class _BoundSet:
     """The routes that prune one BOA* pass (hull, known routes, completions found so far), and
     the completions: the suffix costs of a few weighted-sum directions, for :func:`boa_search`."""
 
-    def __init__(self, points: list, directions, graph: Graph, t: int, tol, rebuild, l_cap: float, suffixes=None):
+    def __init__(self, points: list, directions, graph: Graph, t: int, tol, rebuild, l_cap: float, suffixes=None,
+                 l_min: float = 0.0):
         self.points = [(p[0], p[1], ("known", p)) for p in points]
         comps = suffixes if suffixes is not None else [suffix_costs(graph, t, a, b) for a, b in directions]
         self.suffixes = comps
@@ -619,6 +635,7 @@ class _BoundSet:
         self.delta, self.eps, self.eps_l = tol
         self.rebuild_arrays = rebuild
         self.l_cap = l_cap
+        self.l_min = l_min
         self.cand_lab = np.empty(COMPLETION_BUFFER, np.int64)
         self.cand_d = np.empty(COMPLETION_BUFFER, np.int64)
         self.rebuilds = 0
@@ -641,6 +658,9 @@ class _BoundSet:
         order = np.lexsort((q2, q1))
         keep = _sparse_accept(q1, q2, order, 1.0 + COMPLETION_THETA * self.eps_l, 1.0 + COMPLETION_THETA * self.eps,
                               COMPLETION_THETA * self.delta)
+        # One shorter than the bracket's shorter route is not sought: as a known route it would
+        # open a box beyond that end of the bracket, and the search would look there too.
+        keep &= q1 >= self.l_min * (1 - REL_TOL)
         pts = self.points + [(float(q1[j]), float(q2[j]), ("completion", int(labs[j]), int(ds[j])))
                              for j in np.flatnonzero(keep)]
         self.points = [pts[j] for j in nondominated(pts)]
@@ -682,12 +702,60 @@ def _without_loops(path: list[int]) -> list[int]:
     return out
 
 
-def _label_search(graph: Graph, s: int, t: int, hl, hw, tol, cut_arrays, max_labels, progress, lo, hi,
-                  bounds: _BoundSet | None = None, shared: str = ""):
+ORDERS = ("length", "people")
+"""The orders a search may pop its labels in (lexicographic): by length first (side 0) or by
+people first (side 1)."""
+
+
+ORDER_SIDES = {"length": (0,), "people": (1,), "both": (0, 1)}
+"""``exact_frontier``'s ``order``: the sides searched (:data:`ORDERS`); "both" meets in the middle."""
+
+
+MEETING_CHUNK = 50_000
+"""Pops between two looks of a meeting's searches at each other's routes."""
+
+
+class _Meeting:
+    """Two searches of the same part of the frontier, one by length first (side 0) and one by
+    people first (side 1), that stop where they meet (after BOBA*'s termination, Ahmadi et al.
+    2021 [5]_, here both from the start, on two threads).
+
+    A search by length first that has popped up to length L has covered every route shorter
+    than L; the other, popped up to people W, every route with fewer people than W. A route
+    (l_q, w_q) of the other side covers, within (ε_l, ε, δ), every route with ``l ≥ l_q / (1 +
+    ε_l)`` and ``w ≥ (w_q − δ) / (1 + ε)``; so side 0 may stop at ``L ≥ l_q / (1 + ε_l)`` for
+    side 1's shortest route q (every longer route has either at least ``(w_q − δ)/(1 + ε)``
+    people, then q covers it, or fewer, then side 1 has, as q's apex had at most that many), and
+    side 1 at ``W ≥ (w_p − δ) / (1 + ε)`` for side 0's least exposed route p. The two together
+    cover what either alone would (without a tolerance: the exact frontier), each doing the part
+    nearest its own end.
+    """
+
+    def __init__(self, tol):
+        self.delta, self.eps, self.eps_l = tol
+        self.best = [math.inf, math.inf]  # side 0's least people, side 1's least length
+
+    def publish(self, side: int, secondary: float) -> None:
+        """A side's best secondary cost so far: side 0's least people, side 1's least length."""
+        self.best[side] = min(self.best[side], secondary)
+
+    def stop_at(self, side: int) -> float:
+        """The primary key from which ``side`` may stop (inf: not yet)."""
+        other = self.best[1 - side]
+        if other == math.inf:
+            return math.inf
+        at = other / (1.0 + self.eps_l) if side == 0 else (other - self.delta) / (1.0 + self.eps)
+        return at + 1e-9 * abs(at)
+
+
+def _label_search(graph: Graph, s: int, t: int, hl, hw, tol, cut_arrays, max_labels, progress, hull: list,
+                  bounds: _BoundSet | None = None, shared: str = "", meeting: _Meeting | None = None,
+                  side: int = 0):
     """The BOA* search of :func:`exact_frontier`: the routes found [(length, people, path)] and
-    the final state [heap size, labels, solutions, pops, cut, merged, ·]; ``lo``, ``hi`` [m] scale
-    the progress fraction. With ``bounds`` each expanded label's completions join the bound set
-    as the search goes (see :func:`boa_search`), and those kept are among the routes returned.
+    the final state [heap size, labels, solutions, pops, cut, merged, ·]; ``hull`` (the routes
+    [(length, people, path)] that bracket the search) scales the progress fraction. With
+    ``bounds`` each expanded label's completions join the bound set as the search goes (see
+    :func:`boa_search`), and those kept are among the routes returned.
 
     With a budget the label arrays are allocated at their full size at once: the operating
     system maps their pages only as the search writes them, so memory follows the labels held,
@@ -695,7 +763,15 @@ def _label_search(graph: Graph, s: int, t: int, hl, hw, tol, cut_arrays, max_lab
     as much again as the budget). Without one, or when the whole would take more than
     :data:`WHOLE_ALLOCATION_SHARE` of the address space left under ``RLIMIT_AS`` (or the system
     refuses it), they grow by doubling. A ``MemoryError`` while they grow becomes
-    :class:`LabelMemoryError`."""
+    :class:`LabelMemoryError`.
+
+    ``side`` 0 orders the labels by length first, 1 by people first (:data:`ORDERS`); with a
+    ``meeting`` this is one of its two searches, and stops where the other's routes cover the
+    rest (:class:`_Meeting`)."""
+    people_first = side == 1
+    h1, h2 = (hw, hl) if people_first else (hl, hw)
+    # The progress fraction: how far the front's primary key has come from one end of the bracket.
+    lo, hi = (hull[-1][1], hull[0][1]) if people_first else (hull[0][0], hull[-1][0])
     nk = graph.offsets.shape[0]
     limit = max(nk + 1, _label_limit(max_labels))
     arrays = None
@@ -718,7 +794,7 @@ def _label_search(graph: Graph, s: int, t: int, hl, hw, tol, cut_arrays, max_lab
     lab_c[0] = 0.0
     lab_l[0, V], lab_l[0, PARENT], lab_l[0, NEXT] = s, -1, 0
     open_at[s] = 0
-    size = heap_push(queue, 0, hl[s], hw[s], 0)
+    size = heap_push(queue, 0, h1[s], h2[s], 0)
     state = np.array([size, 1, 0, 0, 0, 0, 0], np.int64)
     if bounds is None:
         none = np.empty(0, np.int64)
@@ -727,14 +803,21 @@ def _label_search(graph: Graph, s: int, t: int, hl, hw, tol, cut_arrays, max_lab
     else:
         extra = bounds.kernel_args()
         chunk = COMPLETION_CHUNK
+    if meeting is not None:
+        chunk = min(chunk, MEETING_CHUNK)
+    r_len, r_ppl = (R2, R1) if people_first else (R1, R2)
     while True:
-        status = boa_search(graph.weights, graph.offsets, graph.lengths, hl, hw, t, *tol, lab_c, lab_l, queue,
-                            g2min, open_at, sols, state, chunk, MERGE_PROBES, *cut_arrays, *extra)
+        stop_at = math.inf if meeting is None else meeting.stop_at(side)
+        status = boa_search(graph.weights, graph.offsets, graph.lengths, h1, h2, t, *tol, lab_c, lab_l, queue,
+                            g2min, open_at, sols, state, chunk, MERGE_PROBES, *cut_arrays, *extra, people_first,
+                            stop_at)
+        if meeting is not None and state[2] > 0:
+            meeting.publish(side, float(lab_c[sols[: state[2]], R2].min()))
         if bounds is not None and state[6] > 0:
-            cut_arrays = bounds.add(int(state[6]), lab_l[:, V], lab_c[:, R1], lab_c[:, R2])
+            cut_arrays = bounds.add(int(state[6]), lab_l[:, V], lab_c[:, r_len], lab_c[:, r_ppl])
             extra = bounds.kernel_args()
             state[6] = 0
-        if status == STATUS_DONE:
+        if status in (STATUS_DONE, STATUS_MET):
             report_progress(progress, 1.0, f"exact frontier: {int(state[2])} routes, {int(state[1]):,} labels "
                                            f"({_size(int(state[1]) * LABEL_BYTES)})")
             break
@@ -759,7 +842,7 @@ def _label_search(graph: Graph, s: int, t: int, hl, hw, tol, cut_arrays, max_lab
         report_progress(progress, fraction, f"exact frontier: {int(state[2])} routes, {int(state[1]):,} labels "
                                             f"({_size(int(state[1]) * LABEL_BYTES)} of {_size(limit * LABEL_BYTES)})")
 
-    lab_v, lab_parent, lab_r1, lab_r2 = lab_l[:, V], lab_l[:, PARENT], lab_c[:, R1], lab_c[:, R2]
+    lab_v, lab_parent, lab_r1, lab_r2 = lab_l[:, V], lab_l[:, PARENT], lab_c[:, r_len], lab_c[:, r_ppl]
     found = []
     for lab in sols[: state[2]]:
         chain = [int(lab)]
@@ -785,11 +868,15 @@ def _warm_steps(warm_start, length_tolerance: float) -> list[float]:
 
 
 def _passes(graph: Graph, s: int, t: int, hl, hw, hull: list, known: list, tol, steps: list, cap, progress,
-            pool, max_cuts: int, cut_c=None, l_max: float = math.inf, completions: bool = False, shared: str = ""):
+            pool, max_cuts: int, cut_c=None, l_max: float = math.inf, completions: bool = False, shared: str = "",
+            order: str = "length"):
     """:func:`_label_search` once per length tolerance of ``steps`` (the last one ``tol``'s), each
     pass's routes known to the next (a warm start). Completions longer than ``l_max`` [m] are
     not sought (the nadirs' lengths are capped there). With ``completions`` each pass's bound
     set also grows with its labels' completions (:class:`_BoundSet`).
+
+    ``order`` (:data:`ORDER_SIDES`) says which searches each pass runs: by length first, by
+    people first, or both at once (:func:`_met_search`).
 
     ``known`` (routes [(length, people, path)] that prune with the hull's) is extended in place
     with every pass's routes, so they survive a pass that fails. Returns the routes found by all
@@ -820,7 +907,8 @@ def _passes(graph: Graph, s: int, t: int, hl, hw, hull: list, known: list, tol, 
         else:
             def stage(fraction, message, k=k):
                 return progress is not None and progress(fraction, f"pass {k + 1} of {len(steps)}: {message}")
-        bounds = None
+        sides = ORDER_SIDES[order]
+        bounds = dict.fromkeys(sides)
         if completions:
             def rebuild(pts, eps_l=eps_l, cut_c=cut_c):
                 out = _cuts(graph, t, hull, None, max_cuts, tol[0], tol[1], eps_l, upper=pts, cut_c=cut_c)
@@ -830,19 +918,51 @@ def _passes(graph: Graph, s: int, t: int, hl, hw, hull: list, known: list, tol, 
                                  .round().astype(np.int64)) if len(arrays[2]) else np.empty(0, np.int64)
                 directions = [(float(arrays[2][j]), float(arrays[3][j])) for j in pick]
                 suffixes = None
-            bounds = _BoundSet(points or hull, directions, graph, t, (tol[0], tol[1], eps_l), rebuild, l_max,
-                               suffixes)
-            suffixes = bounds.suffixes
-        more, state = _label_search(graph, s, t, hl, hw, (tol[0], tol[1], eps_l), arrays, cap, stage, lo, hi,
-                                    bounds, shared)
+            for side in sides:
+                bounds[side] = _BoundSet(points or hull, directions, graph, t, (tol[0], tol[1], eps_l), rebuild,
+                                         l_max, suffixes, lo)
+                suffixes = bounds[side].suffixes
+        # Both orders at once share the label bound, half each.
+        side_cap = cap if cap is None or len(sides) == 1 else max(graph.offsets.shape[0] + 1, cap // 2)
+        args = (graph, s, t, hl, hw, (tol[0], tol[1], eps_l), arrays, side_cap, stage, hull)
+        more, state = _met_search(args, bounds, shared) if len(sides) == 2 else _label_search(
+            *args, bounds[sides[0]], shared, side=sides[0])
         found += more
         known += more
         passes.append({"length_tolerance": eps_l, "routes": len(more), "labels": int(state[1]),
                        "seconds": time.perf_counter() - tic})
-        if bounds is not None:
-            passes[-1]["completion_routes"] = sum(p[2][0] == "completion" for p in bounds.points)
-            passes[-1]["bound_set_rebuilds"] = bounds.rebuilds
+        if completions:
+            passes[-1]["completion_routes"] = sum(p[2][0] == "completion" for b in bounds.values() for p in b.points)
+            passes[-1]["bound_set_rebuilds"] = sum(b.rebuilds for b in bounds.values())
     return found, state, passes, cut_c
+
+
+def _met_search(args: tuple, bounds: dict, shared: str):
+    """:func:`_label_search` by length first and by people first at once, on two threads, each
+    stopping where the other's routes cover the rest (:class:`_Meeting`): the routes of both,
+    and their states added (labels: both searches' together)."""
+    progress = args[8]
+    meeting = _Meeting(args[5])
+    failed = threading.Event()
+
+    def side(k: int):
+        def stage(fraction, message):
+            return failed.is_set() or (progress is not None and progress(fraction, f"{ORDERS[k]} first: {message}"))
+        try:
+            return _label_search(*args[:8], stage, args[9], bounds[k], shared, meeting, k)
+        except BaseException:
+            failed.set()
+            raise
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        futures = [pool.submit(side, k) for k in (0, 1)]
+        errors = [f.exception() for f in futures]
+    # The error that stopped the pair, not the other side's cancellation that followed it.
+    errors = sorted((e for e in errors if e is not None), key=lambda e: isinstance(e, Cancelled))
+    if errors:
+        raise errors[0]
+    (found0, state0), (found1, state1) = (f.result() for f in futures)
+    return found0 + found1, state0 + state1
 
 
 def pareto_frontier(graph: Graph, start, goal, method: str = "hull", tolerance: float = 0.0,
