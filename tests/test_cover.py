@@ -26,16 +26,12 @@ def covered(p, routes, eps, eps_l) -> bool:
                for q in routes)
 
 
-@pytest.mark.parametrize("mode", ["completions", "trial", "previous"])
+@pytest.mark.parametrize("mode", ["completions", "previous"])
 @pytest.mark.parametrize("weight", ["buffer", "rectangle"])
 @pytest.mark.parametrize("seed", range(0, N_RANDOM, 3))
-def test_cover_covers_the_oracle_frontier_and_its_certificate_holds(seed, weight, mode, monkeypatch):
-    # Every way of searching an edge: one pass with completions, the default (a trial without
-    # them first, which these small edges pass), and the previous direct search then warm start.
-    import skyrisk.routing.cover
-
-    if mode == "completions":
-        monkeypatch.setattr(skyrisk.routing.cover, "COVER_TRIAL_LABELS", 0)
+def test_cover_covers_the_oracle_frontier_and_its_certificate_holds(seed, weight, mode):
+    # Both ways of searching an edge: one pass with completions (the default), and the previous
+    # direct search then warm start.
     completions = mode != "previous"
     graph, start, goal, s, t, want = random_instance(seed, weight=weight)
     hull = lower_hull(graph, start, goal)

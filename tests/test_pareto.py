@@ -1076,3 +1076,22 @@ def test_completion_paths_lose_their_loops():
         steps = set(zip(path[:-1], path[1:]))
         assert all(step in steps for step in zip(got[:-1], got[1:])), (path, got)
 
+
+def test_goal_heuristics_are_kept_per_graph_and_goal():
+    # The many searches of one cover run the two reverse searches once: the same arrays come
+    # back for the same graph and goal, other goals get their own (and agree with a fresh
+    # computation), and only the last HEURISTIC_GOALS goals are kept.
+    from skyrisk.routing import astar
+
+    graph, start, goal, s, t, _ = random_instance(3)
+    first = astar.goal_heuristics(graph, t, s)
+    assert all(a is b for a, b in zip(first, astar.goal_heuristics(graph, t, s)))
+    others = [v for v in range(graph.n_vertices) if v not in (s, t) and np.isfinite(first[0][v])]
+    for v in others[: astar.HEURISTIC_GOALS]:
+        got = astar.goal_heuristics(graph, v, s)
+        want = (weighted_distances_to(graph, v, 1.0, 0.0), weighted_distances_to(graph, v, 0.0, 1.0))
+        for g, w in zip(got, want):
+            ok = np.isfinite(w)
+            assert np.array_equal(ok, np.isfinite(g)) and np.allclose(g[ok], w[ok], rtol=1e-9, atol=1e-9)
+    assert t not in astar._HEURISTICS[graph] and len(astar._HEURISTICS[graph]) == astar.HEURISTIC_GOALS
+    assert not any(a is b for a, b in zip(first, astar.goal_heuristics(graph, t, s)))

@@ -5,6 +5,7 @@ heuristics to a goal, the shortest route, and the best suffixes to the goal.
 from __future__ import annotations
 
 import os
+import weakref
 from concurrent.futures import ThreadPoolExecutor
 
 import numba
@@ -266,16 +267,36 @@ def people_distances(graph: Graph, source: int, reverse: bool = False) -> np.nda
                         0.0, 0.0, np.inf, bool(reverse))[0]
 
 
+_HEURISTICS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+"""Per graph, the goal heuristics of its last few goals (:func:`goal_heuristics`)."""
+
+
+HEURISTIC_GOALS = 4
+"""Goals per graph whose heuristics are kept."""
+
+
 def goal_heuristics(graph: Graph, t: int, s: int, pool: ThreadPoolExecutor | None = None):
-    """Exact distance to t in each objective alone, from two reverse Dijkstra searches."""
-    zeros = np.zeros(graph.n_vertices)
-    args = (graph.weights, graph.offsets, graph.lengths)
-    jobs = [(1.0, 0.0), (0.0, 1.0)]
-    if pool is None:
-        hl, hw = (astar_search(*args, a, b, 0.0, 0.0, t, -1, zeros, zeros, 0.0, 0.0, np.inf, True)[0] for a, b in jobs)
+    """Exact distance to t in each objective alone, from two reverse Dijkstra searches.
+
+    Kept per graph for its last :data:`HEURISTIC_GOALS` goals (the arrays are shared: read them
+    only), so that the many searches of one cover, one per hull edge, run them once."""
+    kept = _HEURISTICS.setdefault(graph, {})
+    if t in kept:
+        hl, hw = kept[t]
     else:
-        futures = [pool.submit(astar_search, *args, a, b, 0.0, 0.0, t, -1, zeros, zeros, 0.0, 0.0, np.inf, True) for a, b in jobs]
-        hl, hw = (f.result()[0] for f in futures)
+        zeros = np.zeros(graph.n_vertices)
+        args = (graph.weights, graph.offsets, graph.lengths)
+        jobs = [(1.0, 0.0), (0.0, 1.0)]
+        if pool is None:
+            hl, hw = (astar_search(*args, a, b, 0.0, 0.0, t, -1, zeros, zeros, 0.0, 0.0, np.inf, True)[0]
+                      for a, b in jobs)
+        else:
+            futures = [pool.submit(astar_search, *args, a, b, 0.0, 0.0, t, -1, zeros, zeros, 0.0, 0.0, np.inf, True)
+                       for a, b in jobs]
+            hl, hw = (f.result()[0] for f in futures)
+        while len(kept) >= HEURISTIC_GOALS:
+            kept.pop(next(iter(kept)), None)
+        kept[t] = hl, hw
     if hl[s] == np.inf:
         raise NoRouteError(
             "no route between start and goal: no-fly areas or the grid's edges separate them"

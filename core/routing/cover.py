@@ -78,10 +78,6 @@ __all__ = ["certified_cover"]
 COVER_DIRECT_LABELS = 1_000_000
 """A hull edge whose direct tolerance search needs more labels is searched again warm-started."""
 
-COVER_TRIAL_LABELS = 250_000
-"""With completions, a hull edge is first searched without them up to this many labels (0: never):
-a light edge is done before its completions' reverse search and bound-set rebuilds would pay."""
-
 COVER_WARM_START = (0.1, 0.03, 0.01, 0.003)
 """Length tolerances of the passes that warm-start a heavy hull edge's search (each > ε_l is used)."""
 
@@ -89,7 +85,7 @@ COVER_WARM_START = (0.1, 0.03, 0.01, 0.003)
 def certified_cover(graph: Graph, start, goal, relative_tolerance: float = COVER_RELATIVE_TOLERANCE,
                     length_tolerance: float = COVER_LENGTH_TOLERANCE, hull: Frontier | None = None, progress=None,
                     workers: int | None = None, max_labels: int | None = DEFAULT_MAX_LABELS,
-                    completions: bool = True) -> Frontier:
+                    completions: bool = True, order: str = "people") -> Frontier:
     """A proven ε-cover of the exact frontier: for every Pareto-optimal (l*, w*) a returned route has
     ``l ≤ (1 + ε_l)·l*`` and ``w ≤ (1 + ε)·w*``.
 
@@ -117,11 +113,15 @@ def certified_cover(graph: Graph, start, goal, relative_tolerance: float = COVER
         an error.
     completions : bool, default True
         Search each edge in one pass whose bound set grows with the labels' completions
-        (``exact_frontier(completions=True)``), warm-started only if that exceeds the guard; an
-        edge that needs at most :data:`COVER_TRIAL_LABELS` labels without them is done
-        without.
+        (``exact_frontier(completions=True)``), warm-started only if that exceeds the guard.
         False: the previous method, a direct search of at most :data:`COVER_DIRECT_LABELS`
         labels, then warm-start passes (:data:`COVER_WARM_START`).
+    order : {"people", "length"}, default "people"
+        Each edge's search expands its labels by people first or by length first (see
+        :func:`skyrisk.routing.exact.exact_frontier`): on the synthetic city (B1), by people
+        first the cover needs 18.5 M labels instead of 20.3 M, its widest edge 9.4 M instead of
+        11.6 M, and 13.2 s on two threads instead of 18.3 s (``benchmarks/cover.py``). Either
+        order gives the same routes on any number of workers.
 
     Returns
     -------
@@ -138,11 +138,14 @@ def certified_cover(graph: Graph, start, goal, relative_tolerance: float = COVER
     The edges are searched widest first (width × people saved along it), so that the heaviest
     one does not start last, and the parts are merged in edge order whatever order they finish
     in. The cover takes at least as long as its heaviest edge's search, one thread's work: on the
-    synthetic city (B1) that edge holds 61 % of the labels, so a second core saves at most the
-    rest (``benchmarks/cover.py --threads 1,2``; splitting that edge by length costs more labels
-    in all than it saves, see docs/benchmarks.md).
+    synthetic city (B1), by people first, that edge holds half the labels (9.4 M of 18.5 M), so
+    two threads take the cover from 25 s to 12–13 s (``benchmarks/cover.py --threads 1,2``;
+    splitting that edge by length, or meeting in the middle with a search by length first, costs
+    more labels in all than it saves, see docs/benchmarks.md).
     """
     eps, eps_l = cover_tolerances(relative_tolerance, length_tolerance)
+    if order not in ("people", "length"):  # "both" would make the routes depend on the threads' timing
+        raise ValueError(f"order must be 'people' or 'length', got {order!r}")
     t0 = time.perf_counter()
     n_workers = worker_count(workers)
     if hull is None:
@@ -162,20 +165,11 @@ def certified_cover(graph: Graph, start, goal, relative_tolerance: float = COVER
         window = (float(hull_pts[k, 0]), float(hull_pts[k + 1, 0]))
         tic = time.perf_counter()
         args = {"relative_tolerance": eps, "length_tolerance": eps_l, "length_range": window, "hull": hull,
-                "workers": 1, "progress": stop, "completions": completions}
+                "workers": 1, "progress": stop, "completions": completions, "order": order}
         direct = budget if budget is None or completions else min(budget, COVER_DIRECT_LABELS)
-        trial = COVER_TRIAL_LABELS if budget is None else min(budget, COVER_TRIAL_LABELS)
         try:
             try:
-                part = None
-                if completions and trial > 0:
-                    try:
-                        part = exact_frontier(graph, start, goal, max_labels=trial, **{**args, "completions": False})
-                    except LabelBudgetExceeded:
-                        if trial == budget:
-                            raise
-                if part is None:
-                    part = exact_frontier(graph, start, goal, max_labels=direct, **args)
+                part = exact_frontier(graph, start, goal, max_labels=direct, **args)
             except LabelBudgetExceeded:
                 steps = tuple(e for e in COVER_WARM_START if e > eps_l)
                 if (direct == budget and not completions) or not steps:
