@@ -46,6 +46,7 @@ body:has(.skyrisk-map .leaflet-container) .skyrisk-starting { display: none; }
 .skyrisk-title { font-size: 1.5em !important; margin: 0.2em 0 0.1em !important; }
 .skyrisk-intro { margin: 0 0 0.3em !important; }
 @media (max-width: 600px) { .skyrisk-intro { display: none; } }
+.skyrisk-pareto .toolbar_div { top: 2px !important; }
 """ + LAYOUT_CSS + ACCESSIBILITY_CSS + """
 </style>
 """
@@ -60,10 +61,11 @@ class MessageView:
 
     def __init__(self, state):
         self.state = state
-        self.html = widgets.HTML(layout=widgets.Layout(flex="1 1 auto"))
+        # The text wraps and the button keeps its width: on a phone a long line pushed it off the page.
+        self.html = widgets.HTML(layout=widgets.Layout(flex="1 1 0%", min_width="0"))
         self.html.add_class("skyrisk-message")
         self.dismiss = widgets.Button(description="", icon="times", tooltip="dismiss",
-                                      layout=widgets.Layout(width="2.5em"))
+                                      layout=widgets.Layout(width="2.5em", min_width="2.5em", flex="0 0 auto"))
         self.dismiss.add_class("skyrisk-message-dismiss")
         self.dismiss.on_click(lambda _: setattr(state, "message", ""))
         self.widget = widgets.HBox([self.html, self.dismiss], layout=widgets.Layout(width="100%"))

@@ -63,6 +63,11 @@ def _people_label(weight: str) -> str:
     return {"buffer": "people under the route (buffer bound, never below)",
             "rectangle": "people exposed (paper's no-cap rectangles)"}[weight]
 
+FIGURE_TOP_MARGIN = 66
+"""The plot's top margin [px]: its title sits halfway down it, below bqplot's toolbar (pan,
+reset, save), which the panel's style sheet lifts to the figure's top edge (bqplot puts it
+beside the title, where it covered a long title in a narrow column)."""
+
 _MIN_HALF_RANGE = {"x": 0.1, "y": 1.0}
 """Least half-width of an axis around values that (nearly) coincide: 0.1 km of length, 1 person."""
 _DEFAULT_TICK_FORMAT = {"x": None, "y": ",.0f"}
@@ -172,7 +177,7 @@ class ParetoView:
         self.y_axis = bqplot.Axis(scale=self.y_scale, side="left", label=_people_label(state.weight),
                                   grid_lines="dashed", tick_format=_DEFAULT_TICK_FORMAT["y"], label_offset="58px")
         self.figure = bqplot.Figure(marks=[self.hull, self.routes, self.path_point], axes=[self.x_axis, self.y_axis],
-                                    fig_margin={"top": 40, "bottom": 45, "left": 80, "right": 15},
+                                    fig_margin={"top": FIGURE_TOP_MARGIN, "bottom": 45, "left": 80, "right": 15},
                                     layout=widgets.Layout(width="100%", height="380px"))
         self.figure.add_class("skyrisk-pareto")
 

@@ -113,6 +113,13 @@ def test_presenter_walk_through_at_three_sizes(page, presenter_url, shot):
         else:
             leaflet = _box(page, ".skyrisk-map")  # on the first screen (under the notebook's title and the message)
             assert p["y"] >= m["y"] + m["height"] - 1 and leaflet["y"] < 0.3 * height, (width, m, p, leaflet)
+        # The message's dismiss button stays whole on the page, and the plot's toolbar off its title.
+        dismiss = _box(page, ".skyrisk-message-dismiss")
+        assert dismiss["width"] >= 24 and dismiss["x"] + dismiss["width"] <= width, (width, dismiss)
+        page.hover(".skyrisk-pareto")  # bqplot shows its toolbar while the pointer is over the plot
+        title, tools = _box(page, ".skyrisk-pareto text.mainheading"), _box(page, ".skyrisk-pareto .toolbar_div")
+        assert tools["y"] + tools["height"] <= title["y"] + 1 or tools["x"] >= title["x"] + title["width"], (
+            width, title, tools)
         if width == 1440:  # the first screen shows the map's legend and the whole card
             page.evaluate("window.scrollTo(0, 0)")
             legend, card = _box(page, ".skyrisk-map-legend"), _box(page, ".skyrisk-summary")
