@@ -5,6 +5,7 @@ heuristics to a goal, the shortest route, and the best suffixes to the goal.
 from __future__ import annotations
 
 import os
+import threading
 import weakref
 from concurrent.futures import ThreadPoolExecutor
 
@@ -270,9 +271,12 @@ def people_distances(graph: Graph, source: int, reverse: bool = False) -> np.nda
 _HEURISTICS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 """Per graph, the goal heuristics of its last few goals (:func:`goal_heuristics`)."""
 
+_HEURISTICS_LOCK = threading.Lock()
+"""Guards :data:`_HEURISTICS` (a cover's edge searches ask for them from several threads)."""
 
-HEURISTIC_GOALS = 4
-"""Goals per graph whose heuristics are kept."""
+
+HEURISTIC_GOALS = 2
+"""Goals per graph whose heuristics are kept (two arrays of the graph's vertices each)."""
 
 
 def goal_heuristics(graph: Graph, t: int, s: int, pool: ThreadPoolExecutor | None = None):
@@ -280,9 +284,11 @@ def goal_heuristics(graph: Graph, t: int, s: int, pool: ThreadPoolExecutor | Non
 
     Kept per graph for its last :data:`HEURISTIC_GOALS` goals (the arrays are shared: read them
     only), so that the many searches of one cover, one per hull edge, run them once."""
-    kept = _HEURISTICS.setdefault(graph, {})
-    if t in kept:
-        hl, hw = kept[t]
+    with _HEURISTICS_LOCK:
+        kept = _HEURISTICS.setdefault(graph, {})
+        found = kept.get(t)
+    if found is not None:
+        hl, hw = found
     else:
         zeros = np.zeros(graph.n_vertices)
         args = (graph.weights, graph.offsets, graph.lengths)
@@ -294,9 +300,11 @@ def goal_heuristics(graph: Graph, t: int, s: int, pool: ThreadPoolExecutor | Non
             futures = [pool.submit(astar_search, *args, a, b, 0.0, 0.0, t, -1, zeros, zeros, 0.0, 0.0, np.inf, True)
                        for a, b in jobs]
             hl, hw = (f.result()[0] for f in futures)
-        while len(kept) >= HEURISTIC_GOALS:
-            kept.pop(next(iter(kept)), None)
-        kept[t] = hl, hw
+        with _HEURISTICS_LOCK:
+            kept.pop(t, None)  # another thread may have found them meanwhile
+            while len(kept) >= HEURISTIC_GOALS:
+                kept.pop(next(iter(kept)))
+            kept[t] = hl, hw
     if hl[s] == np.inf:
         raise NoRouteError(
             "no route between start and goal: no-fly areas or the grid's edges separate them"
