@@ -112,7 +112,7 @@ def test_the_two_orders_meet_in_the_middle():
     assert both < 0.9 * alone, (both, alone)
 
 
-def test_people_first_needs_fewer_labels_where_the_frontier_is_flat():
+def test_people_first_is_another_search_than_length_first():
     # Guard that the people-first order is a different search, not the length-first one again:
     # on the seeded instances their label counts differ.
     differ = 0
