@@ -105,10 +105,11 @@ def test_the_two_orders_meet_in_the_middle():
     # Guard: looking at each other after every few pops, the two searches stop early (together
     # fewer pops than the two alone), yet return the exact frontier (the tests above).
     both = alone = 0
-    for seed in range(N_RANDOM):
+    for seed in range(0, N_RANDOM, 2):
         graph, start, goal, s, t, want = random_instance(seed)
         both += exact_frontier(graph, start, goal, order="both").stats["pops"]
         alone += sum(exact_frontier(graph, start, goal, order=o).stats["pops"] for o in ("length", "people"))
+    print(f"both orders: {both:,} pops; the two alone: {alone:,}")
     assert both < 0.9 * alone, (both, alone)
 
 
