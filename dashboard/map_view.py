@@ -70,9 +70,18 @@ from ._risk_style import (
     risk_legend_html,
 )
 from .density import DENSITY_COLORMAP, density_range, png_data_url
-from .path_edit import insert_vertex, insertion_index
 from .legend import MapInspector, layers_legend_html
-from .palette import AIRPORT_COLOUR, PATH_COLOUR, ROAD_COLOUR, SELECTED_COLOUR, TFR_COLOUR, ZONE_COLOURS, ZONE_OTHER_COLOUR
+from .map_fit import ZOOM_SNAP, fit_view, initial_zoom
+from .palette import (
+    AIRPORT_COLOUR,
+    PATH_COLOUR,
+    ROAD_COLOUR,
+    SELECTED_COLOUR,
+    TFR_COLOUR,
+    ZONE_COLOURS,
+    ZONE_OTHER_COLOUR,
+)
+from .path_edit import insert_vertex, insertion_index
 
 __all__ = [
     "population_overlay",
@@ -327,20 +336,10 @@ class Projection:
         return xy
 
 
-def _fit_zoom(bounds, width_px: int = 640, height_px: int = 520) -> int:
-    """The largest zoom at which lon/lat ``bounds`` fit a map of that size (Web Mercator)."""
-    import pyproj
-
-    (lat0, lon0), (lat1, lon1) = bounds
-    merc = pyproj.Transformer.from_crs(4326, 3857, always_xy=True)
-    (x0, x1), (y0, y1) = merc.transform([lon0, lon1], [lat0, lat1])
-    world = 2 * math.pi * 6378137.0
-    z = min(math.log2(width_px * world / (256 * max(abs(x1 - x0), 1.0))),
-            math.log2(height_px * world / (256 * max(abs(y1 - y0), 1.0))))
-    return int(max(1, min(18, math.floor(z))))
-
-
 # --- the view ---------------------------------------------------------------------------------
+
+MIN_FIT_PX = 120
+"""A map reported smaller than this [px] is not laid out yet (hidden): it is fitted when shown."""
 
 _EMPTY = {"type": "FeatureCollection", "features": []}
 
@@ -455,8 +454,8 @@ class MapView:
         bounds = self.overlay.bounds
         (lat0, lon0), (lat1, lon1) = bounds
         bases = (blank_basemap(),) if self.offline else (blank_basemap(), osm_basemap())
-        m = ipyleaflet.Map(layers=bases, center=((lat0 + lat1) / 2, (lon0 + lon1) / 2), zoom=_fit_zoom(bounds),
-                           scroll_wheel_zoom=True, double_click_zoom=False, panes=MAP_PANES,
+        m = ipyleaflet.Map(layers=bases, center=((lat0 + lat1) / 2, (lon0 + lon1) / 2), zoom=initial_zoom(bounds),
+                           zoom_snap=ZOOM_SNAP, scroll_wheel_zoom=True, double_click_zoom=False, panes=MAP_PANES,
                            layout=widgets.Layout(height="520px", width="100%"))
         m.add_class("skyrisk-map")
         m.add(self.overlay)
@@ -503,8 +502,20 @@ class MapView:
         m.add(ipyleaflet.LayersControl(position="topright"))
         m.add(ipyleaflet.ScaleControl(position="bottomleft", imperial=False))
         m.on_interaction(guarded(self.state, self._on_interaction))
+        m.observe(guarded(self.state, self._fit_to_page), ["right", "bottom"])
         self.map = m
         self.inspector.attach(self)
+
+    def _fit_to_page(self, change):
+        """Once the browser reports the map's size in pixels, fit the grid to it, clear of the buttons."""
+        m = change["owner"]
+        size = (m.right - m.left, m.bottom - m.top)
+        if m is not self.map or getattr(m, "_skyrisk_fitted", False) or min(size) < MIN_FIT_PX:
+            return  # an old map, fitted already, or not laid out yet (hidden, or the traits' defaults)
+        m._skyrisk_fitted = True
+        center, zoom = fit_view(self.overlay.bounds, size)
+        with m.hold_sync():
+            m.center, m.zoom = center, zoom
 
     # --- user actions → state -------------------------------------------------------------
     def _on_interaction(self, **event):

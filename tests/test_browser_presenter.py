@@ -163,3 +163,36 @@ def test_presenter_walk_through_at_three_sizes(page, presenter_url, shot):
     assert page.evaluate(PANE_OF, "path.skyrisk-selected-route") == "leaflet-pane leaflet-overlay-pane"
     assert "Traceback" not in page.inner_text("body")
     assert not tracebacks.found, tracebacks.report()
+
+
+RECTS = """(selector) => Array.from(document.querySelectorAll(selector)).map(e => {
+  const r = e.getBoundingClientRect(); return {x: r.x, y: r.y, width: r.width, height: r.height}; })"""
+
+
+def _overlap(a: dict, b: dict) -> bool:
+    return (a["x"] < b["x"] + b["width"] and b["x"] < a["x"] + a["width"]
+            and a["y"] < b["y"] + b["height"] and b["y"] < a["y"] + a["height"])
+
+
+@pytest.mark.parametrize("width, height", SIZES)
+def test_the_map_opens_on_the_whole_city_clear_of_its_buttons(page, presenter_url, shot, width, height):
+    # Opened at this size (not resized after): the grid fills the map inside its margins, and no
+    # vertex of the path sits under the zoom, draw or layer buttons (on a phone the start did).
+    page.set_viewport_size({"width": width, "height": height})
+    page.goto(presenter_url, timeout=TIMEOUT)
+    page.locator("path.skyrisk-path-vertex").first.wait_for(state="attached", timeout=TIMEOUT)
+    page.wait_for_function("""() => { const m = document.querySelector('.skyrisk-map .leaflet-container');
+        const g = document.querySelector('.skyrisk-map .leaflet-image-layer');
+        return m && g && g.getBoundingClientRect().x - m.getBoundingClientRect().x > 44; }""", timeout=TIMEOUT)
+    page.wait_for_timeout(500)
+    page.locator(".skyrisk-map").first.screenshot(path=str(shot / f"map-opened-{width}x{height}.png"))
+    leaflet, grid = _box(page, ".skyrisk-map .leaflet-container"), _box(page, ".skyrisk-map .leaflet-image-layer")
+    assert leaflet["x"] <= grid["x"] and grid["x"] + grid["width"] <= leaflet["x"] + leaflet["width"], (leaflet, grid)
+    assert leaflet["y"] <= grid["y"] and grid["y"] + grid["height"] <= leaflet["y"] + leaflet["height"], (leaflet, grid)
+    assert grid["width"] > 0.7 * (leaflet["width"] - 64) or grid["height"] > 0.7 * (leaflet["height"] - 20), (
+        leaflet, grid)  # as large as fits, not a stamp in the middle
+    buttons = page.evaluate(RECTS, ".skyrisk-map .leaflet-control-zoom, .skyrisk-map .leaflet-pm-toolbar, "
+                                   ".skyrisk-map .leaflet-control-layers")
+    vertices = page.evaluate(RECTS, "path.skyrisk-path-vertex")
+    assert len(buttons) >= 4 and len(vertices) == 2
+    assert not [(v, b) for v in vertices for b in buttons if _overlap(v, b)], (vertices, buttons)
