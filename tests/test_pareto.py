@@ -1080,12 +1080,19 @@ def test_completion_paths_lose_their_loops():
 def test_goal_heuristics_are_kept_per_graph_and_goal():
     # The many searches of one cover run the two reverse searches once: the same arrays come
     # back for the same graph and goal, other goals get their own (and agree with a fresh
-    # computation), and only the last HEURISTIC_GOALS goals are kept.
+    # computation), only the last HEURISTIC_GOALS goals are kept, and a caller's write spoils no other's.
     from skyrisk.routing import astar
 
     graph, start, goal, s, t, _ = random_instance(3)
     first = astar.goal_heuristics(graph, t, s)
-    assert all(a is b for a, b in zip(first, astar.goal_heuristics(graph, t, s)))
+    kept = astar._HEURISTICS[graph][t]
+    first[0][:] = first[1][:] = 0.0  # each caller's copy is its own: the kept arrays stay right
+    again = astar.goal_heuristics(graph, t, s)
+    assert all(k is kk for k, kk in zip(kept, astar._HEURISTICS[graph][t]))  # kept, not computed again
+    for g, w in zip(again, (weighted_distances_to(graph, t, 1.0, 0.0), weighted_distances_to(graph, t, 0.0, 1.0))):
+        ok = np.isfinite(w)
+        assert np.array_equal(ok, np.isfinite(g)) and np.allclose(g[ok], w[ok], rtol=1e-9, atol=1e-9)
+    first = again
     others = [v for v in range(graph.n_vertices) if v not in (s, t) and np.isfinite(first[0][v])]
     for v in others[: astar.HEURISTIC_GOALS]:
         got = astar.goal_heuristics(graph, v, s)
@@ -1094,4 +1101,5 @@ def test_goal_heuristics_are_kept_per_graph_and_goal():
             ok = np.isfinite(w)
             assert np.array_equal(ok, np.isfinite(g)) and np.allclose(g[ok], w[ok], rtol=1e-9, atol=1e-9)
     assert t not in astar._HEURISTICS[graph] and len(astar._HEURISTICS[graph]) == astar.HEURISTIC_GOALS
-    assert not any(a is b for a, b in zip(first, astar.goal_heuristics(graph, t, s)))
+    astar.goal_heuristics(graph, t, s)
+    assert not any(a is b for a, b in zip(kept, astar._HEURISTICS[graph][t]))  # computed again

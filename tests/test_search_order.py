@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from skyrisk.routing import certified_cover, exact_frontier, lower_hull
-from skyrisk.routing.exact import _Meeting
+from skyrisk.routing.exact import LabelBudgetExceeded, _Meeting
 
 from .test_cover import covered
 from .test_pareto import N_RANDOM, assert_frontier_shape, assert_same_points, assert_valid_route, random_instance
@@ -99,6 +99,14 @@ def test_bad_order(order):
     graph, start, goal, *_ = random_instance(0)
     with pytest.raises(ValueError, match="order must be one of 'length', 'people', 'both'"):
         exact_frontier(graph, start, goal, order=order)
+
+
+def test_both_orders_name_the_callers_label_bound():
+    # The two searches get half of max_labels each: the error names the bound the caller gave.
+    graph, start, goal, *_ = random_instance(17)
+    with pytest.raises(LabelBudgetExceeded, match=r"the bound max_labels = 200 per order \(400 shared by the "
+                                                  r"length-first and people-first searches\)"):
+        exact_frontier(graph, start, goal, order="both", max_labels=400)
 
 
 def test_the_two_orders_meet_in_the_middle():

@@ -282,8 +282,10 @@ HEURISTIC_GOALS = 2
 def goal_heuristics(graph: Graph, t: int, s: int, pool: ThreadPoolExecutor | None = None):
     """Exact distance to t in each objective alone, from two reverse Dijkstra searches.
 
-    Kept per graph for its last :data:`HEURISTIC_GOALS` goals (the arrays are shared: read them
-    only), so that the many searches of one cover, one per hull edge, run them once."""
+    Kept per graph for its last :data:`HEURISTIC_GOALS` goals, so that the many searches of one
+    cover, one per hull edge, run them once; each caller gets its own copy (a write to it would
+    otherwise mislead every later search). The graph's weights must not change after its first
+    search (the batch cuts its window graphs, skyrisk/batch/window.py, before they search)."""
     with _HEURISTICS_LOCK:
         kept = _HEURISTICS.setdefault(graph, {})
         found = kept.get(t)
@@ -309,7 +311,7 @@ def goal_heuristics(graph: Graph, t: int, s: int, pool: ThreadPoolExecutor | Non
         raise NoRouteError(
             "no route between start and goal: no-fly areas or the grid's edges separate them"
         )
-    return hl, hw
+    return hl.copy(), hw.copy()
 
 
 def shortest_route(graph: Graph, start, goal) -> Route:

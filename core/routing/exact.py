@@ -925,8 +925,11 @@ def _passes(graph: Graph, s: int, t: int, hl, hw, hull: list, known: list, tol, 
         # Both orders at once share the label bound, half each.
         side_cap = cap if cap is None or len(sides) == 1 else max(graph.offsets.shape[0] + 1, cap // 2)
         args = (graph, s, t, hl, hw, (tol[0], tol[1], eps_l), arrays, side_cap, stage, hull)
-        more, state = _met_search(args, bounds, shared) if len(sides) == 2 else _label_search(
-            *args, bounds[sides[0]], shared, side=sides[0])
+        if len(sides) == 2:
+            halves = "" if cap is None else f" per order ({cap:,} shared by the length-first and people-first searches)"
+            more, state = _met_search(args, bounds, shared + halves)
+        else:
+            more, state = _label_search(*args, bounds[sides[0]], shared, side=sides[0])
         found += more
         known += more
         passes.append({"length_tolerance": eps_l, "routes": len(more), "labels": int(state[1]),
