@@ -20,7 +20,7 @@ import math
 import os
 import sys
 
-__all__ = ["LAUNCHER", "AppOptions", "add_app_parser", "launch_command", "voila_arguments"]
+__all__ = ["LAUNCHER", "AppOptions", "add_app_parser", "launch_command", "server_environment", "voila_arguments"]
 
 log = logging.getLogger("skyrisk")
 
@@ -141,7 +141,9 @@ def voila_arguments(options: AppOptions) -> list[str]:
 
     A pool of preheated kernels that wait for their visitor, tracebacks and sources kept from the
     page, idle and never-connected kernels culled, at most ``max_kernels`` visitors' kernels,
-    60 s for a cell's output; then the token and ``voila_args``.
+    60 s for a cell's output; then the token and ``voila_args``. A chosen token is not among them
+    (``ps`` shows a command line to every user of the machine): :func:`server_environment` hands
+    it to Voila in ``JUPYTER_TOKEN``, and ``--token`` here tells Voila to ask for it.
     """
     args = [
         "--no-browser", f"--port={options.port}", f"--Voila.ip={options.host}",
@@ -156,9 +158,24 @@ def voila_arguments(options: AppOptions) -> list[str]:
         f"--VoilaExecutor.iopub_timeout={IOPUB_TIMEOUT_S}",
     ]
     if options.token is not None:
-        args.append("--token" if options.token == "" else f"--token={options.token}")
+        args.append("--token")
     extra = list(options.voila_args or ())
     return args + (extra[1:] if extra[:1] == ["--"] else extra)
+
+
+def server_environment(options: AppOptions, environ: dict) -> dict:
+    """The server's environment: ``environ`` with ``SKYRISK_OFFLINE`` for ``--offline`` and the
+    token in ``JUPYTER_TOKEN`` (jupyter_server reads it there); ``--token`` alone drops any
+    ``JUPYTER_TOKEN`` or ``JUPYTER_TOKEN_FILE`` so that Voila generates one, as documented."""
+    env = dict(environ)
+    if options.offline:
+        env["SKYRISK_OFFLINE"] = "1"
+    if options.token is not None:
+        env.pop("JUPYTER_TOKEN", None)
+        env.pop("JUPYTER_TOKEN_FILE", None)
+        if options.token:
+            env["JUPYTER_TOKEN"] = options.token
+    return env
 
 
 def launch_command(options: AppOptions) -> list[str]:
@@ -171,9 +188,7 @@ def _cmd_app(args) -> int:
     extra = list(args.voila_args or ())
     if extra and extra[0] != "--":
         raise ValueError(f"options for Voila go after --; got {extra[0]!r} (skyrisk app --help lists its own)")
-    env = dict(os.environ)
-    if args.offline:
-        env["SKYRISK_OFFLINE"] = "1"
+    env = server_environment(args, os.environ)
     if args.token is None and not _is_loopback(args.host):
         log.warning("skyrisk app: warning: --host %s serves every visitor who can reach this machine, and no --token "
                     "is asked for: anyone with the URL can run the app's computations here", args.host)

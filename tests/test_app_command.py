@@ -78,16 +78,20 @@ def test_every_knob_reaches_voila(launched):
     for expected in ("--port=9001", "--Voila.ip=0.0.0.0", "--pool_size=0", "--VoilaKernelManager.fill_delay=2.5",
                      "--MappingKernelManager.cull_idle_timeout=0", "--MappingKernelManager.cull_interval=5",
                      "--SkyriskKernelManager.connect_timeout=0", "--SkyriskKernelManager.max_kernels=3",
-                     "--token=s3cret"):
+                     "--token"):
         assert expected in options
     assert options[-1] == "--Voila.base_url=/skyrisk/" and env["SKYRISK_OFFLINE"] == "1"
+    # The secret goes in the server's environment, not on a command line every user's ps shows.
+    assert env["JUPYTER_TOKEN"] == "s3cret" and not [a for a in command if "s3cret" in a]
 
 
-def test_token_without_a_value_lets_voila_generate_one(launched):
-    command, _ = launched("--token")
-    assert command[-1] == "--token"
-    command, _ = launched()
-    assert not [a for a in command if a.startswith("--token")]
+def test_token_without_a_value_lets_voila_generate_one(launched, monkeypatch):
+    monkeypatch.setenv("JUPYTER_TOKEN", "from-the-shell")
+    monkeypatch.setenv("JUPYTER_TOKEN_FILE", "/tmp/token")
+    command, env = launched("--token")
+    assert command[-1] == "--token" and "JUPYTER_TOKEN" not in env and "JUPYTER_TOKEN_FILE" not in env
+    command, env = launched()
+    assert not [a for a in command if a.startswith("--token")] and env["JUPYTER_TOKEN"] == "from-the-shell"
 
 
 @pytest.mark.parametrize("argv, message", [
