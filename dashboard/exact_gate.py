@@ -1,8 +1,9 @@
 """Whether the exact frontier fits the panel: an estimate made early in the search itself.
 
 The exact search (:func:`skyrisk.routing.exact.exact_frontier`) reports, every million labels or
-so, how many labels it holds and how far its front has come along the length range (from the
-shortest route to the least-exposed one). :class:`ExactGate` watches those reports: once the
+so, how many labels it holds and how much of the length range between the shortest route and
+the least-exposed one its front has done (by people first, the default, from the least-exposed
+end: the hull's length at the front's people). :class:`ExactGate` watches those reports: once the
 search holds at least :data:`ESTIMATE_AFTER` labels, ``labels / fraction`` estimates what the
 whole would need; beyond :data:`ESTIMATE_MARGIN` × the panel's guard it stops the search
 (:class:`ExactOutOfReach`) within seconds instead of letting it run for a minute into the guard,
@@ -10,21 +11,27 @@ and the panel shows the lower hull with what to do instead ("exact around the se
 or the certified cover).
 
 The estimate is coarse, and the margin is set from measurements (labels at the first report,
-the fraction then, the labels of the whole; this machine, the panel's default r and σ):
+the fraction then, the labels of the whole; this machine, the panel's guard of 6 M labels,
+2026-12-22):
 
-=====================  ==========================  =====================  =====================
-scenario               first report                labels / fraction      whole search
-=====================  ==========================  =====================  =====================
-synthetic city (demo)  1.91 M labels at 1.7 %      112 M                  > 70 M (never ends)
-Norrköping B2, r 300   1.30 M labels at 13.1 %     9.9 M                  4.94 M (done)
-norrkoping scenario    0.45 M labels at 45.3 %     1.0 M                  0.59 M (done)
-small ones             —                           —                      done before a report
-=====================  ==========================  =====================  =====================
+=====================  =====  ========================  ==================  ==========================
+scenario               order  first report              labels / fraction   whole search
+=====================  =====  ========================  ==================  ==========================
+synthetic city (demo)  people 1.67 M labels at 9.8 %    17.1 M              > 12 M (43 M estimated
+                                                                            at 11 M labels)
+synthetic city (demo)  length 1.91 M labels at 1.7 %    112 M               > 70 M (never ends)
+norrkoping, r 300 m    people 1.06 M labels at 49.8 %   2.1 M               2.27 M (done, 3.1 s)
+norrkoping, r 300 m    length 0.66 M labels at 15.2 %   4.4 M               9.13 M (the guard, 6 s)
+norrkoping, r 120 m    people —                         —                   0.30 M (done)
+norrkoping, r 120 m    length 0.45 M labels at 45.3 %   1.0 M               0.59 M (done)
+small ones             both   —                         —                   done before a report
+=====================  =====  ========================  ==================  ==========================
 
-The front speeds up as the search goes on (B2's estimate is twice its real need), so the margin
-is 4: a search estimated under four guards runs on, and may still stop at the guard with the
-message it always had; one estimated beyond stops early. No search that fits the guard in these
-measurements is stopped.
+The front slows down as the search goes on, so an early estimate is low (by people first the
+demo's grows from 17 M to 43 M; by length first Norrköping's at r = 300 m is 4.4 M against the
+9.1 M it needs). The margin is 2: a search estimated under two guards runs on, and may still stop
+at the guard with the message it always had; one estimated beyond stops early (the demo, at its
+first report, in about 2.5 s). No search that fits the guard in these measurements is stopped.
 """
 
 from __future__ import annotations
@@ -37,7 +44,7 @@ __all__ = ["ESTIMATE_AFTER", "ESTIMATE_MARGIN", "ExactGate", "ExactOutOfReach", 
 ESTIMATE_AFTER = 400_000
 """Labels the search must hold before its estimate is trusted."""
 
-ESTIMATE_MARGIN = 4.0
+ESTIMATE_MARGIN = 2.0
 """The estimate may exceed the guard by this factor before the search is stopped."""
 
 _LABELS = re.compile(r"([\d,]+) labels")

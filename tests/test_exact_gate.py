@@ -37,7 +37,10 @@ def test_the_gate_by_hand():
         gate(0.0171, "exact frontier: 50 routes, 1,910,212 labels (117 MiB of 366 MiB)")
     assert stopped.value.estimate == pytest.approx(1_910_212 / 0.0171)
     assert "too large to compute here" in stopped.value.words and "labels" not in stopped.value.words
-    # … B2's (1.30 M labels at 13.1 %: 9.9 M, under four guards) runs on, and so does a finished one.
+    # … and so does its first report by people first (1.67 M labels at 9.8 %: 17 M, beyond two guards) …
+    with pytest.raises(ExactOutOfReach):
+        gate(0.098, "exact frontier: 120 routes, 1,670,000 labels")
+    # … B2's (1.30 M labels at 13.1 %: 9.9 M, under two guards) runs on, and so does a finished one.
     assert gate(0.131, "exact frontier: 300 routes, 1,296,283 labels") is False
     assert gate(1.0, "exact frontier: 1,395 routes, 4,936,082 labels") is True  # progress's answer passed on
     assert seen == [0.0, 0.131, 1.0]
@@ -70,8 +73,11 @@ def test_exact_on_the_demo_city_stops_early_and_shows_the_hull_with_advice():
 
 @pytest.mark.slow
 def test_a_search_that_fits_runs_to_the_end(shared_data):
-    sc = get_scenario("norrkoping")  # its first report: 0.45 M labels at 45 %
-    s = AppState(sc, compute=LocalCompute(), method="exact")
+    # Norrköping at r = 300 m by people first: its first report 1.06 M labels at 50 % of the
+    # length range (2.1 M estimated), the whole 2.27 M labels (by length first: beyond the guard).
+    s = AppState(get_scenario("norrkoping"), compute=LocalCompute(), method="exact")
+    s.r = 300.0
     s.compute_frontier().join(TIMEOUT)
     assert s.frontier is not None and s.frontier.method == "exact", s.message
-    assert "note" not in s.frontier.stats and s.frontier.stats["labels"] > ESTIMATE_AFTER
+    assert "note" not in s.frontier.stats and ESTIMATE_AFTER < s.frontier.stats["labels"] < MAX_LABELS
+    assert len(s.frontier.routes) > 3000

@@ -145,3 +145,29 @@ def test_the_meeting_s_stopping_rule_by_hand():
     meeting.publish(0, 112.0)
     meeting.publish(0, 200.0)  # a worse route does not move it back
     assert meeting.stop_at(1) == pytest.approx(100.0, rel=2e-9) and meeting.stop_at(1) > 100.0
+
+
+def test_progress_counts_along_the_length_range_in_either_order(monkeypatch):
+    # By hand on a three-route bracket: length first reads the front's length, people first the
+    # hull's length where it has the front's people (its routes still to find are no longer).
+    from skyrisk.routing.exact import _progress_along
+
+    hull = [(100.0, 50.0, None), (200.0, 20.0, None), (300.0, 10.0, None)]
+    by_length, by_people = _progress_along(hull, False), _progress_along(hull, True)
+    assert [by_length(x) for x in (50.0, 100.0, 150.0, 300.0, 400.0)] == [0.0, 0.0, 0.25, 1.0, 1.0]
+    assert [by_people(w) for w in (5.0, 10.0, 15.0, 20.0, 50.0, 80.0)] == [0.0, 0.0, 0.25, 0.5, 1.0, 1.0]
+    # A real search's reports, one every 5 pops: in [0, 1], never going back, 1 at the end.
+    from skyrisk.routing import exact
+
+    monkeypatch.setattr(exact, "PROGRESS_CHUNK", 5)
+    reports = 0
+    for seed in range(0, N_RANDOM, 9):
+        graph, start, goal, *_ = random_instance(seed)
+        for order in ("length", "people"):
+            seen = []
+            exact_frontier(graph, start, goal, order=order, progress=lambda f, _t: seen.append(f) and False)
+            seen = [f for f in seen if f is not None]  # None: a report without a fraction (the hull's)
+            assert all(0.0 <= a <= b + 1e-12 <= 1.0 + 1e-12 for a, b in zip(seen, seen[1:])), (seed, order, seen)
+            assert seen[-1] == 1.0 or seen == [0.0], (seed, order, seen)  # [0.0]: the hull alone is the frontier
+            reports += len(seen)
+    assert reports > 100, reports

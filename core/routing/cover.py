@@ -214,6 +214,6 @@ def certified_cover(graph: Graph, start, goal, relative_tolerance: float = COVER
     cert = certificate(front.points, hull_pts, eps, eps_l, searched)
     stats = {"certificate": cert, "cover_edges": figures, "hull_points": len(hull_pts),
              "hull_certificate": first, "hull_seconds": hull.seconds,
-             "labels": max((f.get("labels", 0) for f in figures), default=0), "workers": n_workers}
+             "labels": max((f.get("labels", 0) for f in figures), default=0), "workers": n_workers, "order": order}
     return Frontier("cover", front.routes, time.perf_counter() - t0, hull.start, hull.goal, hull.start_snap_m,
                     hull.goal_snap_m, stats)

@@ -325,7 +325,7 @@ def exact_frontier(
     warm_start: tuple = (),
     split: bool = False,
     completions: bool = False,
-    order: str = "length",
+    order: str = "people",
 ) -> Frontier:
     """Every non-dominated (length, people) pair from start to goal, with one route each.
 
@@ -391,16 +391,20 @@ def exact_frontier(
         search goes (an early solution update after BOBA* [5]_), and the ones kept are returned
         too. The same frontier, or cover at the tolerances; on the synthetic city's widest hull
         edge at ε = 0.5 %, ε_l = 0.1 %, 30 M labels → 15 M in one pass.
-    order : {"length", "people", "both"}, default "length"
-        The order the labels are expanded in: by length first (BOA*'s), by people first (the
-        same search with the objectives' roles swapped), or both at once on two threads, each
+    order : {"people", "length", "both"}, default "people"
+        The order the labels are expanded in: by people first (the same search as BOA*'s with
+        the objectives' roles swapped), by length first (BOA*'s own), or both at once on two threads, each
         stopping where the other's routes cover the rest (BOBA*'s meeting in the middle [5]_;
         ``max_labels`` shared half each). The same frontier, or a cover at the same tolerances,
         from each (with a tolerance, not the same routes: "both" may differ from run to run).
         By people first, a route found bounds every later label's length, and the length
         bounds are tight, so it needs fewer labels where the frontier is long and flat: on the
         synthetic city's widest hull edge at ε = 0.5 %, ε_l = 0.1 %, with completions, 9.4 M
-        labels instead of 11.6 M (10.9 s instead of 16.3 s on one thread).
+        labels instead of 11.6 M (10.9 s instead of 16.3 s on one thread); Norrköping's exact
+        frontier at r = 300 m in 2.3 M labels instead of 9.1 M (3.6 s instead of 10.2 s), and
+        as fast or faster on every scenario (benchmarks/exact_order.py). Only the paths of
+        routes with equal costs may differ between the orders; "length" was the default until
+        2026-12-22.
 
     Returns
     -------
@@ -492,7 +496,7 @@ def exact_frontier(
     routes = tuple(make_route(graph, candidates[k][2], *candidates[k][:2], bool(f)) for k, f in zip(keep, flags))
     stats = {"labels": int(state[1]), "pops": int(state[3]), "cut": int(state[4]), "merged": int(state[5]),
              "label_bytes": int(state[1]) * LABEL_BYTES, "hull_points": len(hull), "hull_solves": solves,
-             "hull_and_cuts_seconds": t_hull, **extra}
+             "hull_and_cuts_seconds": t_hull, "order": order, **extra}
     method = "exact" if not any(tol) else "tolerance"
     return Frontier(method, routes, time.perf_counter() - t0, tuple(map(float, start)), tuple(map(float, goal)),
                     s_snap, t_snap, stats)
@@ -508,7 +512,7 @@ SPLIT_WARM_START = (1e-1, 3e-2, 1e-2, 1e-3, 1e-4)
 
 
 def _split_search(graph: Graph, s: int, t: int, hl, hw, hull: list, upper, tol, max_labels, workers: int,
-                  progress, warm_start=SPLIT_WARM_START, completions: bool = False, order: str = "length"):
+                  progress, warm_start=SPLIT_WARM_START, completions: bool = False, order: str = "people"):
     """:func:`_label_search` one hull edge at a time, ``workers`` edges at once (``split``)."""
     n = len(hull) - 1
     budget = None if max_labels is None else max(graph.offsets.shape[0] + 1, int(max_labels) // workers)
@@ -600,6 +604,9 @@ fraction of the tolerance: fewer routes returned, a little less pruning."""
 COMPLETION_BUFFER = 1 << 16
 """Completions queued by the kernel before the bound set is rebuilt."""
 
+
+PROGRESS_CHUNK = 1_000_000
+"""Pops between two progress reports (and checks for a cancel) of a search without completions."""
 
 COMPLETION_CHUNK = 200_000
 """Pops between two rebuilds of the bound set at most."""
@@ -748,6 +755,27 @@ class _Meeting:
         return at + 1e-9 * abs(at)
 
 
+def _progress_along(hull: list, people_first: bool):
+    """``front → fraction``: how much of the bracket's length range ``hull`` [(length, people, ·)]
+    a search has done once its front (least primary key in its queue) reaches ``front``.
+
+    By length first the routes still to find are at least ``front`` long; by people first they
+    have at least ``front`` people, so (the hull bounding them from below) they are at most as
+    long as the hull is where it has that many people: the hull's length there, read off its
+    vertices, scales the fraction. Both then count along the length range, the scale on which
+    the labels grow about evenly (people first's own key runs through most of its range in the
+    last few labels: 0.1 % of Norrköping's range at r = 300 m at half its labels)."""
+    lengths = np.array([p[0] for p in hull], float)
+    l_lo, l_hi = lengths[0], lengths[-1]
+    if not l_hi > l_lo:
+        return lambda front: 1.0
+    if not people_first:
+        return lambda front: min(1.0, max(0.0, (front - l_lo) / (l_hi - l_lo)))
+    people = np.array([p[1] for p in hull], float)[::-1]  # increasing, for np.interp
+    longest_left = lengths[::-1]
+    return lambda front: min(1.0, max(0.0, (l_hi - float(np.interp(front, people, longest_left))) / (l_hi - l_lo)))
+
+
 def _label_search(graph: Graph, s: int, t: int, hl, hw, tol, cut_arrays, max_labels, progress, hull: list,
                   bounds: _BoundSet | None = None, shared: str = "", meeting: _Meeting | None = None,
                   side: int = 0):
@@ -770,8 +798,7 @@ def _label_search(graph: Graph, s: int, t: int, hl, hw, tol, cut_arrays, max_lab
     rest (:class:`_Meeting`)."""
     people_first = side == 1
     h1, h2 = (hw, hl) if people_first else (hl, hw)
-    # The progress fraction: how far the front's primary key has come from one end of the bracket.
-    lo, hi = (hull[-1][1], hull[0][1]) if people_first else (hull[0][0], hull[-1][0])
+    along = _progress_along(hull, people_first)
     nk = graph.offsets.shape[0]
     limit = max(nk + 1, _label_limit(max_labels))
     arrays = None
@@ -799,7 +826,7 @@ def _label_search(graph: Graph, s: int, t: int, hl, hw, tol, cut_arrays, max_lab
     if bounds is None:
         none = np.empty(0, np.int64)
         extra = (np.empty((0, 1)), np.empty((0, 1)), np.empty(0), np.empty(0), none, none, np.inf, 0.0)
-        chunk = 1_000_000
+        chunk = PROGRESS_CHUNK
     else:
         extra = bounds.kernel_args()
         chunk = COMPLETION_CHUNK
@@ -837,8 +864,7 @@ def _label_search(graph: Graph, s: int, t: int, hl, hw, tol, cut_arrays, max_lab
                     sols = grown_array(sols, 2 * sols.shape[0])
                 except MemoryError:
                     raise _refused_error(int(state[1]), int(state[1]), limit) from None
-        front = float(queue[0]["f1"]) if state[0] > 0 else hi
-        fraction = min(1.0, max(0.0, (front - lo) / (hi - lo))) if hi > lo else 1.0
+        fraction = along(float(queue[0]["f1"])) if state[0] > 0 else 1.0
         report_progress(progress, fraction, f"exact frontier: {int(state[2])} routes, {int(state[1]):,} labels "
                                             f"({_size(int(state[1]) * LABEL_BYTES)} of {_size(limit * LABEL_BYTES)})")
 
@@ -869,7 +895,7 @@ def _warm_steps(warm_start, length_tolerance: float) -> list[float]:
 
 def _passes(graph: Graph, s: int, t: int, hl, hw, hull: list, known: list, tol, steps: list, cap, progress,
             pool, max_cuts: int, cut_c=None, l_max: float = math.inf, completions: bool = False, shared: str = "",
-            order: str = "length"):
+            order: str = "people"):
     """:func:`_label_search` once per length tolerance of ``steps`` (the last one ``tol``'s), each
     pass's routes known to the next (a warm start). Completions longer than ``l_max`` [m] are
     not sought (the nadirs' lengths are capped there). With ``completions`` each pass's bound
@@ -971,9 +997,10 @@ def _met_search(args: tuple, bounds: dict, shared: str):
 def pareto_frontier(graph: Graph, start, goal, method: str = "hull", tolerance: float = 0.0,
                     relative_tolerance: float = 0.0, progress=None, length_tolerance: float = 0.0,
                     length_range: tuple[float, float] | None = None, split: bool = False,
-                    max_labels: int | None = DEFAULT_MAX_LABELS) -> Frontier:
+                    max_labels: int | None = DEFAULT_MAX_LABELS, order: str = "people") -> Frontier:
     """:func:`lower_hull` or :func:`exact_frontier` chosen by name (``FRONTIER_METHODS``);
-    ``max_labels`` is the exact search's label memory bound (see :func:`exact_frontier`)."""
+    ``max_labels`` is the exact search's label memory bound and ``order`` the order it expands
+    its labels in (see :func:`exact_frontier`)."""
     if method not in FRONTIER_METHODS:
         raise ValueError(f"method must be one of {', '.join(map(repr, FRONTIER_METHODS))}; got {method!r}")
     if method == "hull":
@@ -983,4 +1010,4 @@ def pareto_frontier(graph: Graph, start, goal, method: str = "hull", tolerance: 
             raise ValueError("length_range and split apply to method 'exact' only; the hull is always whole")
         return lower_hull(graph, start, goal, progress)
     return exact_frontier(graph, start, goal, tolerance, relative_tolerance, progress, max_labels=max_labels,
-                          length_tolerance=length_tolerance, length_range=length_range, split=split)
+                          length_tolerance=length_tolerance, length_range=length_range, split=split, order=order)
