@@ -281,6 +281,10 @@ def _cmd_pareto(args) -> int:
         args.max_labels = DEFAULT_MAX_LABELS
     elif args.max_labels < 1:
         raise ValueError(f"--max-labels must be a whole number ≥ 1, got {args.max_labels}")
+    if args.order is not None and args.method == "hull":
+        raise ValueError(f"--order applies to --method exact or cover; the hull has no labels to order "
+                         f"(got --order {args.order})")
+    order = args.order or "people"
     if args.method == "cover":
         from skyrisk.routing.cover import COVER_LENGTH_TOLERANCE, COVER_RELATIVE_TOLERANCE, certified_cover
 
@@ -291,13 +295,14 @@ def _cmd_pareto(args) -> int:
         eps_l = COVER_LENGTH_TOLERANCE if args.length_tolerance is None else args.length_tolerance
         with _label_memory("cover"):
             frontier = certified_cover(graph, tuple(args.start), tuple(args.goal), eps, eps_l, progress=progress,
-                                       max_labels=args.max_labels)
+                                       max_labels=args.max_labels, order=order)
     else:
         with _label_memory(args.method):
             frontier = pareto_frontier(graph, tuple(args.start), tuple(args.goal), method=args.method,
                                        tolerance=args.tolerance, relative_tolerance=args.relative_tolerance or 0.0,
                                        length_tolerance=args.length_tolerance or 0.0, length_range=args.length_range,
-                                       split=args.split, progress=progress, max_labels=args.max_labels)
+                                       split=args.split, progress=progress, max_labels=args.max_labels,
+                                       order=order)
     # A cover's certificate, or what the hull alone proves at the cover's default tolerances;
     # an exact search (with or without tolerances) reports none.
     cert = frontier_certificate(frontier) if args.method in ("hull", "cover") else None
@@ -322,7 +327,9 @@ def _cmd_pareto(args) -> int:
     if args.plan_out:
         _write_route_plan(args, grid, frontier, routes)
     if args.json:
-        out = {"method": frontier.method, "weight": graph.weight, "seconds": frontier.seconds,
+        # "order": the order an exact search or a cover expanded its labels in (the hull has none)
+        expanded = {"order": frontier.stats["order"]} if "order" in frontier.stats else {}
+        out = {"method": frontier.method, "weight": graph.weight, **expanded, "seconds": frontier.seconds,
                "start_snap_m": frontier.start_snap_m, "goal_snap_m": frontier.goal_snap_m, "routes": routes}
         if cert is not None:
             out["certificate"] = {k: _json_value(v) for k, v in cert.as_dict().items()}
@@ -661,6 +668,10 @@ def _parser() -> argparse.ArgumentParser:
                         "(default 33,554,432 = 2 GiB)")
     p.add_argument("--split", action="store_true",
                    help="with --method exact: search one hull edge at a time (bounded memory, same frontier)")
+    p.add_argument("--order", choices=("people", "length", "both"), default=None,
+                   help="with --method exact or cover: expand the labels by people first (default), by length first "
+                        "(BOA*'s order, the default before 2026-12-22), or both at once on two threads (exact only); "
+                        "the same frontier from each")
     p.add_argument("--smooth", action="store_true", help="also report each route after any-angle smoothing")
     p.add_argument("--geojson", metavar="OUT", help="write the routes as a lon/lat FeatureCollection")
     p.add_argument("--geozones", metavar="FILE",

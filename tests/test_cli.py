@@ -213,6 +213,31 @@ def test_pareto_length_range_and_tolerances(grid_file, capsys):
     assert status == 2 and "length_range" in err and "Traceback" not in err
 
 
+def test_pareto_order(grid_file, capsys):
+    # --order: the same exact frontier by people first (the default), by length first and by
+    # both; a cover by either single order; refused where it means nothing, in one line.
+    path, _ = grid_file
+    common = ["pareto", "--grid", path, "--start", X0 + 20, Y0 - 260, "--goal", X0 + 500, Y0 - 260,
+              "--r", 30, "--sigma", 3 * D, "--json"]
+    points = {}
+    for order in (None, "people", "length", "both"):
+        status, out, err = run(capsys, *common, "--method", "exact", *(["--order", order] if order else []))
+        assert status == 0, err
+        assert json.loads(out)["order"] == (order or "people")  # as the search reports it
+        points[order] = [v for r in json.loads(out)["routes"] for v in (r["length_m"], r["people"])]
+    assert len(points[None]) > 3
+    for order in ("people", "length", "both"):
+        assert points[order] == pytest.approx(points[None], rel=1e-9), order
+    for order in ("people", "length"):
+        status, out, err = run(capsys, *common, "--method", "cover", "--order", order)
+        assert status == 0 and json.loads(out)["certificate"]["certified"] is True, err
+        assert json.loads(out)["order"] == order
+    status, out, err = run(capsys, *common, "--method", "cover", "--order", "both")
+    assert status == 2 and "order must be 'people' or 'length', got 'both'" in err and "Traceback" not in err
+    status, out, err = run(capsys, *common, "--order", "length")
+    assert status == 2 and "--order applies to --method exact or cover" in err and "Traceback" not in err
+
+
 def test_pareto_hull_table(grid_file, capsys):
     path, _ = grid_file
     status, out, _ = run(capsys, "pareto", "--grid", path, "--start", X0 + 20, Y0 - 260, "--goal", X0 + 500, Y0 - 260,
