@@ -25,8 +25,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import table  # noqa: E402
 
 from skyrisk.assessment.model import RiskModel  # noqa: E402
-from skyrisk.datasets import MissingDataError, data_file  # noqa: E402
 from skyrisk.assessment.risk import assess, assessment_totals  # noqa: E402
+from skyrisk.datasets import MissingDataError, data_file  # noqa: E402
 from skyrisk.flightplan.plan import FlightPlan  # noqa: E402
 from skyrisk.scenarios.registry import get_scenario  # noqa: E402
 

@@ -40,6 +40,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _common import fmt_seconds, median_seconds, table  # noqa: E402
 
+from skyrisk.datasets import MissingDataError, data_file  # noqa: E402
 from skyrisk.exposure import (  # noqa: E402  # noqa: E402
     Correlator,
     direct_correlation,
@@ -57,7 +58,6 @@ from skyrisk.routing import (  # noqa: E402  # noqa: E402
     exact_frontier,
     lower_hull,
 )
-from skyrisk.datasets import MissingDataError, data_file  # noqa: E402
 from skyrisk.scenarios import synthetic_city  # noqa: E402
 
 LABEL_BUDGET = DEFAULT_MAX_LABELS

@@ -42,9 +42,9 @@ Coordinates are the grid's CRS in metres throughout; the map view converts at it
 from __future__ import annotations
 
 import contextlib
-from dataclasses import replace
 import math
 import threading
+from dataclasses import replace
 
 import numpy as np
 from traitlets import (

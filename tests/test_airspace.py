@@ -10,7 +10,6 @@ import pytest
 from scipy.integrate import quad
 from shapely.geometry import LineString, Point, Polygon
 
-import skyrisk.models.airspace as asp
 import skyrisk.models.airspace.runways as runways_module
 from skyrisk.geometry import rectangle_corners
 from skyrisk.models import (

@@ -19,8 +19,19 @@ import pandas as pd
 import pytest
 
 from skyrisk import Cancelled, build_graph, expected_fatality_rate, load, lower_hull, synthetic_city, union_exposure
-from skyrisk.batch import (InMemorySource, Lattice, PairParameters, add_batch_parser, batch_command, certified_prefix,
-                        grid_source, outside_length, read_results, run_pairs, vertex_window)
+from skyrisk.batch import (
+    InMemorySource,
+    Lattice,
+    PairParameters,
+    add_batch_parser,
+    batch_command,
+    certified_prefix,
+    grid_source,
+    outside_length,
+    read_results,
+    run_pairs,
+    vertex_window,
+)
 
 PROJECT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # The module's fixtures (the whole-grid graph and its reference routes, a Dask cluster) take tens of
@@ -129,10 +140,10 @@ def assert_same_routes(routes, reference, pairs, max_detour=None, grid=None, r=1
 
 @pytest.fixture(scope="module")
 def cluster():
-    from distributed import Client, LocalCluster
     import logging
-
     import warnings
+
+    from distributed import Client, LocalCluster
 
     with warnings.catch_warnings():  # "port 8787 in use": the cluster takes another
         warnings.simplefilter("ignore")

@@ -21,10 +21,10 @@ import pandas as pd
 import psutil
 import pytest
 
-from skyrisk.routing import Cancelled, NoRouteError
-from skyrisk.scenarios import default_scenario, get_scenario
 from skyrisk.dashboard.compute import LocalCompute, ScenarioRef, WorkerCompute, WorkerGone, default_compute
 from skyrisk.dashboard.state import EXPOSURE_KEYS, AppState
+from skyrisk.routing import Cancelled, NoRouteError
+from skyrisk.scenarios import default_scenario, get_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 TIMEOUT = 120  # s, hang guard

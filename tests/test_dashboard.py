@@ -19,11 +19,11 @@ import numpy as np
 import pytest
 from traitlets import TraitError
 
+from skyrisk.dashboard.app import Dashboard
+from skyrisk.dashboard.state import MAX_UPLOAD_BYTES, REFINE_WARM_START, REFINED, AppState
 from skyrisk.exposure import path_exposure
 from skyrisk.flightplan import FlightPlan
 from skyrisk.scenarios import Scenario, default_scenario, get_scenario
-from skyrisk.dashboard.app import Dashboard
-from skyrisk.dashboard.state import MAX_UPLOAD_BYTES, REFINE_WARM_START, REFINED, AppState
 
 NOW = datetime.datetime.now(datetime.timezone.utc)
 TIMEOUT = 120  # seconds to wait for a background computation

@@ -285,9 +285,9 @@ def test_the_worker_routes_around_and_lists_the_zones_as_the_kernel_does(small_c
 
 
 def test_the_map_draws_at_most_its_bound_and_says_so(small_city):
-    from skyrisk.models.airspace.geozones import read_geozones
     from skyrisk.dashboard._risk_style import geozone_legend_html
     from skyrisk.dashboard.map_view import geozone_features
+    from skyrisk.models.airspace.geozones import read_geozones
 
     zones = read_geozones(_file(_zone(small_city), _zone(small_city, "TEST-2", "REQ_AUTHORISATION", 30.0,
                                                         (150.0, 0.0))))
@@ -299,10 +299,9 @@ def test_the_map_draws_at_most_its_bound_and_says_so(small_city):
 
 
 def test_the_risk_csv_carries_the_zones_while_they_are_loaded():
-    from skyrisk.dashboard.exports import risk_table_csv
     import pandas as pd
 
-    from skyrisk.dashboard.exports import RISK_TABLE_COLUMNS
+    from skyrisk.dashboard.exports import RISK_TABLE_COLUMNS, risk_table_csv
 
     table = pd.DataFrame({c: [0, 1] if c == "segment" else [False, True] if c == "over_threshold" else [0.5, 1.5]
                           for c in RISK_TABLE_COLUMNS})

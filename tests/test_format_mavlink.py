@@ -17,11 +17,11 @@ from skyrisk.flightplan.formats import (
     ReadOptions,
     Terrain,
     WriteOptions,
-    mission as mission_rules,
     plan_bytes,
     read_plan,
     read_plan_bytes,
 )
+from skyrisk.flightplan.formats import mission as mission_rules
 from skyrisk.flightplan.plan import FlightPlan, Waypoint
 
 HOME = (8.545594, 47.397742)  # lon, lat of QGC's simple square

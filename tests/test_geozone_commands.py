@@ -8,7 +8,6 @@ import json
 
 import numpy as np
 import pytest
-import shapely
 from shapely.geometry import LineString, Point
 
 from skyrisk.cli import main

@@ -8,8 +8,14 @@ import pytest
 from shapely.geometry import Point, box
 
 import skyrisk.scenarios.city as built
-import skyrisk.scenarios.registry as sc
-from skyrisk.scenarios import SCENARIOS, Scenario, default_scenario, get_scenario, scenarios_table, synthetic_city_layers
+from skyrisk.scenarios import (
+    SCENARIOS,
+    Scenario,
+    default_scenario,
+    get_scenario,
+    scenarios_table,
+    synthetic_city_layers,
+)
 
 BUILT_BY_CODE = ("synthetic-city", "paper-instance")
 

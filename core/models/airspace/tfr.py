@@ -12,7 +12,12 @@ from shapely.geometry import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
 from skyrisk.crs import check_metric_crs, transformer, utm_epsg_for
-from skyrisk.models.airspace._checks import checked_altitude, checked_altitude_range, checked_area_geometry, checked_lonlat
+from skyrisk.models.airspace._checks import (
+    checked_altitude,
+    checked_altitude_range,
+    checked_area_geometry,
+    checked_lonlat,
+)
 from skyrisk.models.airspace.collision import AIR_RISK_DEFAULTS, composition, nonnegative_array
 from skyrisk.models.airspace.zones import Zone
 from skyrisk.models.vehicles import Vehicle, as_vehicle

@@ -14,7 +14,12 @@ from shapely.geometry.base import BaseGeometry
 
 from skyrisk.crs import check_metric_crs, transformer, utm_epsg_for
 from skyrisk.geometry.rectangle import rectangle_corners
-from skyrisk.models.airspace._checks import checked_altitude, checked_altitude_range, checked_area_geometry, checked_point
+from skyrisk.models.airspace._checks import (
+    checked_altitude,
+    checked_altitude_range,
+    checked_area_geometry,
+    checked_point,
+)
 from skyrisk.models.airspace.runways import Runway, runways_for
 from skyrisk.validate import finite_scalar, nonnegative_scalar, positive_scalar
 
