@@ -2,8 +2,10 @@
 
 The server does not know the size of the map in a visitor's browser until the browser reports its
 pixel bounds: the first view is a guess for a 640×520 map (:func:`initial_zoom`), then
-:func:`fit_view` fits the grid to the reported size, once. On a phone the map is 360 px wide and
-the guess put the path's start under the draw button.
+:func:`fit_view` fits the grid to the reported size, and again when the size changes (a phone
+turned, a scroll bar come or gone) for as long as the view is still the fitted one
+(:func:`same_view`): once the user has zoomed or panned, the map stays where they put it. On a
+phone the map is 360 px wide and the guess put the path's start under the draw button.
 """
 
 from __future__ import annotations
@@ -70,3 +72,13 @@ def fit_view(bounds, size_px: tuple[float, float], padding_px=FIT_PADDING_PX,
     cy = (y0 + y1) / 2 + (top - bottom) / 2 * metres_per_px
     lon, lat = pyproj.Transformer.from_crs(3857, 4326, always_xy=True).transform(cx, cy)
     return (float(lat), float(lon)), zoom
+
+
+def same_view(a: tuple[tuple[float, float], float], b: tuple[tuple[float, float], float], px: float = 2.0) -> bool:
+    """Whether two views ((lat, lon) [deg], zoom) are the same zoom with centres within ``px``
+    pixels of each other: the browser echoes a centre it was sent a fraction of a pixel off."""
+    (ca, za), (cb, zb) = a, b
+    if abs(za - zb) > 1e-9:
+        return False
+    x0, y0, x1, y1 = _mercator((tuple(ca), tuple(cb)))
+    return math.hypot(x1 - x0, y1 - y0) <= px * WORLD_M / (256 * 2**za)

@@ -71,7 +71,7 @@ from ._risk_style import (
 )
 from .density import DENSITY_COLORMAP, density_range, png_data_url
 from .legend import MapInspector, layers_legend_html
-from .map_fit import ZOOM_SNAP, fit_view, initial_zoom
+from .map_fit import ZOOM_SNAP, fit_view, initial_zoom, same_view
 from .palette import (
     AIRPORT_COLOUR,
     PATH_COLOUR,
@@ -341,6 +341,9 @@ class Projection:
 MIN_FIT_PX = 120
 """A map reported smaller than this [px] is not laid out yet (hidden): it is fitted when shown."""
 
+REFIT_PX = 8
+"""A fitted map is fitted again when its size changes by more than this [px]."""
+
 _EMPTY = {"type": "FeatureCollection", "features": []}
 
 _PATH_STYLE = {"color": PATH_COLOUR, "weight": 4, "opacity": 0.95, "className": "skyrisk-path"}
@@ -507,18 +510,29 @@ class MapView:
         self.inspector.attach(self)
 
     def _fit_to_page(self, change):
-        """Once the browser reports the map's size in pixels, fit the grid to it, clear of the buttons."""
+        """When the browser reports the map's size in pixels, fit the grid to it, clear of the
+        buttons: the first time, and after a change of size while the view is still the fitted one
+        and the map has not been clicked or dragged."""
         m = change["owner"]
         size = (m.right - m.left, m.bottom - m.top)
-        if m is not self.map or getattr(m, "_skyrisk_fitted", False) or min(size) < MIN_FIT_PX:
-            return  # an old map, fitted already, or not laid out yet (hidden, or the traits' defaults)
-        m._skyrisk_fitted = True
+        if m is not self.map or min(size) < MIN_FIT_PX:
+            return  # an old map, or not laid out yet (hidden, or the traits' defaults)
+        fitted = getattr(m, "_skyrisk_fit", None)  # (size, view) of the last fit
+        if getattr(m, "_skyrisk_touched", False):
+            return  # clicked or dragged: the view must not move under the user's pointer
+        if fitted is not None:
+            resized = max(abs(a - b) for a, b in zip(size, fitted[0])) > REFIT_PX
+            if not resized or not same_view((tuple(m.center), m.zoom), fitted[1]):
+                return  # the same size, or the user has moved the map since
         center, zoom = fit_view(self.overlay.bounds, size)
+        m._skyrisk_fit = (size, (center, zoom))
         with m.hold_sync():
             m.center, m.zoom = center, zoom
 
     # --- user actions → state -------------------------------------------------------------
     def _on_interaction(self, **event):
+        if event.get("type") in ("mousedown", "click") and self.map is not None:
+            self.map._skyrisk_touched = True  # no more fitting to the page (see _fit_to_page)
         if event.get("type") != "click" or not self.click_mode.value or self.projection is None:
             return
         lat, lon = event["coordinates"]

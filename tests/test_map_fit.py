@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from skyrisk.dashboard.map_fit import FIT_PADDING_PX, MAX_ZOOM, ZOOM_SNAP, fit_view, initial_zoom
+from skyrisk.dashboard.map_fit import FIT_PADDING_PX, MAX_ZOOM, ZOOM_SNAP, fit_view, initial_zoom, same_view
 
 R = 6378137.0
 
@@ -75,3 +75,50 @@ def test_the_first_view_is_a_whole_zoom_that_fits_640_by_520():
 def test_a_map_smaller_than_its_margins_is_refused():
     with pytest.raises(ValueError, match=r"size_px=\(60, 400\): the map must be larger than its margins"):
         fit_view(((58.0, 16.0), (58.1, 16.2)), (60, 400))
+
+
+def test_same_view_means_the_same_zoom_and_centres_within_two_pixels():
+    view = ((58.59, 16.18), 14.25)
+    px_deg = 360 / (256 * 2**14.25)  # one pixel's longitude at that zoom [deg]
+    assert same_view(view, ((58.59, 16.18 + 1.5 * px_deg), 14.25))
+    assert not same_view(view, ((58.59, 16.18 + 2.5 * px_deg), 14.25))
+    assert not same_view(view, ((58.59, 16.18), 14.5))
+
+
+def test_the_map_is_fitted_once_laid_out_and_again_when_resized_until_moved(small_city):
+    from skyrisk.dashboard.app import Dashboard
+    from skyrisk.dashboard.map_view import REFIT_PX
+
+    view = Dashboard(small_city).map_view
+    m = view.map
+    first = (tuple(m.center), m.zoom)
+
+    def report(width, height, left=1000.0, top=500.0):  # what the browser sends after a layout
+        with m.hold_trait_notifications():
+            m.set_trait("left", left)
+            m.set_trait("top", top)
+            m.set_trait("right", left + width)
+            m.set_trait("bottom", top + height)
+
+    def fitted(width, height):
+        center, zoom = fit_view(view.overlay.bounds, (width, height))
+        return tuple(m.center) == pytest.approx(center, abs=1e-12) and m.zoom == zoom
+
+    report(60, 40)  # not laid out yet: the first guess stays
+    assert (tuple(m.center), m.zoom) == first
+    report(360, 523)
+    assert fitted(360, 523)
+    report(360 + REFIT_PX, 523, left=1200.0)  # panned by the fit's echo, resized by a scroll bar's width
+    assert fitted(360, 523)
+    report(800, 523)  # a phone turned: fitted again
+    assert fitted(800, 523)
+    m.zoom += 1  # the user zooms in: the map stays where they put it
+    report(360, 523)
+    assert not fitted(360, 523) and not fitted(800, 523)
+    # A click (here on a fresh map, before any move) holds the view too.
+    view = Dashboard(small_city).map_view
+    m = view.map
+    report(360, 523)
+    view._on_interaction(type="mousedown", coordinates=list(m.center))
+    report(800, 523)
+    assert fitted(360, 523)
