@@ -885,6 +885,10 @@ def test_tolerance_with_the_hull_is_refused():
     _, graph = small_setup()
     with pytest.raises(ValueError, match="tolerance applies to method 'exact' only"):
         pareto_frontier(graph, (5.0, 35.0), (75.0, 35.0), method="hull", tolerance=1.0)
+    with pytest.raises(ValueError, match=r"order applies to method 'exact' only; .* \(got 'length'\)"):
+        pareto_frontier(graph, (5.0, 35.0), (75.0, 35.0), method="hull", order="length")
+    exact = pareto_frontier(graph, (5.0, 35.0), (75.0, 35.0), method="exact", order="length")
+    assert exact.stats["order"] == "length"  # passed on to the exact search
 
 
 # --- progress and cancelling -------------------------------------------------------------

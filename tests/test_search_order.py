@@ -149,7 +149,8 @@ def test_the_meeting_s_stopping_rule_by_hand():
 
 def test_progress_counts_along_the_length_range_in_either_order(monkeypatch):
     # By hand on a three-route bracket: length first reads the front's length, people first the
-    # hull's length where it has the front's people (its routes still to find are no longer).
+    # hull's length where it has the front's people (an estimate: the routes still to find are
+    # shorter than the frontier there, which lies above the hull).
     from skyrisk.routing.exact import _progress_along
 
     hull = [(100.0, 50.0, None), (200.0, 20.0, None), (300.0, 10.0, None)]

@@ -402,7 +402,8 @@ def exact_frontier(
         synthetic city's widest hull edge at ε = 0.5 %, ε_l = 0.1 %, with completions, 9.4 M
         labels instead of 11.6 M (10.9 s instead of 16.3 s on one thread); Norrköping's exact
         frontier at r = 300 m in 2.3 M labels instead of 9.1 M (3.6 s instead of 10.2 s), and
-        as fast or faster on every scenario (benchmarks/exact_order.py). Only the paths of
+        faster on every scenario but for searches of a fifth of a second, which take up to
+        8 % longer (benchmarks/exact_order.py). Only the paths of
         routes with equal costs may differ between the orders; "length" was the default until
         2026-12-22.
 
@@ -759,12 +760,15 @@ def _progress_along(hull: list, people_first: bool):
     """``front → fraction``: how much of the bracket's length range ``hull`` [(length, people, ·)]
     a search has done once its front (least primary key in its queue) reaches ``front``.
 
-    By length first the routes still to find are at least ``front`` long; by people first they
-    have at least ``front`` people, so (the hull bounding them from below) they are at most as
-    long as the hull is where it has that many people: the hull's length there, read off its
-    vertices, scales the fraction. Both then count along the length range, the scale on which
-    the labels grow about evenly (people first's own key runs through most of its range in the
-    last few labels: 0.1 % of Norrköping's range at r = 300 m at half its labels)."""
+    By length first the routes still to find are at least ``front`` long, so the fraction is
+    the front's own place in the length range. By people first they have at least ``front``
+    people, so they are shorter than the frontier is where it has that many people; the hull,
+    below the frontier, is read there instead (its length at ``front`` people, between its
+    vertices): an estimate that runs ahead of the search by at most the frontier's gap to the
+    hull, not a bound. Both count along the length range, the scale on which the labels grow
+    about evenly (people first's own key runs through 0.1 % of its range in the first half of
+    Norrköping's labels at r = 300 m), which :class:`skyrisk.dashboard.exact_gate.ExactGate`
+    divides the labels by."""
     lengths = np.array([p[0] for p in hull], float)
     l_lo, l_hi = lengths[0], lengths[-1]
     if not l_hi > l_lo:
@@ -1008,6 +1012,8 @@ def pareto_frontier(graph: Graph, start, goal, method: str = "hull", tolerance: 
             raise ValueError("tolerance applies to method 'exact' only; the hull is always exact")
         if length_range is not None or split:
             raise ValueError("length_range and split apply to method 'exact' only; the hull is always whole")
+        if order != "people":
+            raise ValueError(f"order applies to method 'exact' only; the hull has no labels to order (got {order!r})")
         return lower_hull(graph, start, goal, progress)
     return exact_frontier(graph, start, goal, tolerance, relative_tolerance, progress, max_labels=max_labels,
                           length_tolerance=length_tolerance, length_range=length_range, split=split, order=order)
