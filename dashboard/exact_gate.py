@@ -14,24 +14,28 @@ The estimate is coarse, and the margin is set from measurements (labels at the f
 the fraction then, the labels of the whole; this machine, the panel's guard of 6 M labels,
 2026-12-22):
 
-=====================  =====  ========================  ==================  ==========================
-scenario               order  first report              labels / fraction   whole search
-=====================  =====  ========================  ==================  ==========================
-synthetic city (demo)  people 1.67 M labels at 9.8 %    17.1 M              > 12 M (43 M estimated
-                                                                            at 11 M labels)
-synthetic city (demo)  length 1.91 M labels at 1.7 %    112 M               > 70 M (never ends)
-norrkoping, r 300 m    people 1.06 M labels at 49.8 %   2.1 M               2.27 M (done, 3.1 s)
-norrkoping, r 300 m    length 0.66 M labels at 15.2 %   4.4 M               9.13 M (the guard, 6 s)
-norrkoping, r 120 m    people —                         —                   0.30 M (done)
-norrkoping, r 120 m    length 0.45 M labels at 45.3 %   1.0 M               0.59 M (done)
-small ones             both   —                         —                   done before a report
-=====================  =====  ========================  ==================  ==========================
+======================  ======  ========================  ==================  =======================
+instance                order   first report              labels / fraction   whole search
+======================  ======  ========================  ==================  =======================
+synthetic city (demo)   people  1.67 M labels at 9.8 %    17.1 M              > 12 M (43 M estimated
+                                                                              at 11 M labels)
+synthetic city (demo)   length  1.91 M labels at 1.7 %    112 M               > 70 M (never ends)
+norrkoping, r 300 m     people  1.06 M labels at 49.8 %   2.1 M               2.27 M (done, 3.1 s)
+norrkoping, r 300 m     length  0.66 M labels at 15.2 %   4.4 M               9.13 M (the guard)
+Norrköping B2, r 300 m  people  1.08 M labels at 89.3 %   1.2 M               1.32 M (done, 2.3 s)
+Norrköping B2, r 300 m  length  1.30 M labels at 13.1 %   9.9 M               4.94 M (done, 5.4 s)
+norrkoping, r 120 m     people  —                         —                   0.30 M (done)
+norrkoping, r 120 m     length  0.45 M labels at 45.3 %   1.0 M               0.59 M (done)
+small ones              both    —                         —                   done before a report
+======================  ======  ========================  ==================  =======================
 
-The front slows down as the search goes on, so an early estimate is low (by people first the
-demo's grows from 17 M to 43 M; by length first Norrköping's at r = 300 m is 4.4 M against the
-9.1 M it needs). The margin is 2: a search estimated under two guards runs on, and may still stop
-at the guard with the message it always had; one estimated beyond stops early (the demo, at its
-first report, in about 2.5 s). No search that fits the guard in these measurements is stopped.
+(B2 is benchmarks/pareto.py's instance: start and goal 6 km west and east of Norrköping's densest
+cell, σ 500 m; the norrkoping scenario has the paper's start and goal.) An early estimate may be
+low (the front slows down as the search goes on: by people first the demo's estimate grows from
+17 M to 43 M) or high (by length first B2's is twice its need). The margin is 2: a search
+estimated under two guards runs on, and may still stop at the guard with the message it always
+had; one estimated beyond stops early (the demo, at its first report, in about 2.5 s). No search
+that fits the guard in these measurements is stopped, by either order.
 """
 
 from __future__ import annotations
