@@ -4,7 +4,8 @@
 
 The search is the one :func:`skyrisk.routing.cover.certified_cover` runs for that hull edge of
 B1 (buffer weight, ε = 0.5 %, ε_l = 0.1 %): ``exact_frontier(graph, s, t, length_range=window,
-relative_tolerance=ε, length_tolerance=ε_l, hull=hull, workers=1, completions=True)``, where
+relative_tolerance=ε, length_tolerance=ε_l, hull=hull, workers=1, completions=True)`` by length
+first (``order="length"``, as measured; the cover now searches by people first), where
 ``window`` is the edge's two hull routes' lengths. Edge 55 (4,648–5,199 m) holds 14.8 M of the
 cover's 24.1 M labels, so its time per label is the cover's.
 
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import inspect
 import json
 import os
 import statistics
@@ -53,6 +55,8 @@ def child(edge: int) -> None:
     window = (float(pts[edge, 0]), float(pts[edge + 1, 0]))
     args = {"length_range": window, "relative_tolerance": COVER_RELATIVE_TOLERANCE,
             "length_tolerance": COVER_LENGTH_TOLERANCE, "hull": hull, "workers": 1, "completions": True}
+    if "order" in inspect.signature(exact_frontier).parameters:
+        args["order"] = "length"  # as measured (the default until 2026-12-22; code before had no other)
     try:
         exact_frontier(graph, s, t, max_labels=10_000, **args)  # compiles (or loads) the kernels
     except LabelBudgetExceeded:

@@ -1,6 +1,6 @@
 """B1's exact frontier with the buffer weight, from what the certified cover has learnt.
 
-    .venv/bin/python benchmarks/exact_b1.py [--samples N] [--edge-labels N] [--no-whole]
+    .venv/bin/python benchmarks/exact_b1.py [--samples N] [--edge-labels N] [--no-whole] [--order O]
 
 The cover (:func:`skyrisk.routing.cover.certified_cover`, ε = 0.5 %, ε_l = 0.1 %) is computed
 first; its routes are then the known routes (``known_routes``) that prune every exact search:
@@ -13,6 +13,9 @@ first; its routes are then the known routes (``known_routes``) that prune every 
   of the edges the hull line certifies for the cover, evenly spread, and every edge the cover had
   to search. The routes strictly inside the sampled edges, scaled to all of them, plus those of the
   searched edges, estimate the size of the whole frontier.
+
+Every exact search expands its labels in ``--order`` (default people, exact_frontier's default
+since 2026-12-22; the tables of docs/benchmarks.md before that were measured by length first).
 """
 
 from __future__ import annotations
@@ -44,7 +47,7 @@ def setup():
     return graph, s, t, hull, cover
 
 
-def whole(max_labels=None) -> dict:
+def whole(max_labels=None, order: str = "people") -> dict:
     """The whole exact frontier with the cover's routes known (run in a fresh process)."""
     from skyrisk.routing import DEFAULT_MAX_LABELS, LabelBudgetExceeded, exact_frontier
 
@@ -54,7 +57,7 @@ def whole(max_labels=None) -> dict:
     out = {"cover_routes": len(cover.routes), "rss_before_gib": before}
     try:
         front = exact_frontier(graph, s, t, hull=hull, known_routes=cover.routes,
-                               max_labels=max_labels or DEFAULT_MAX_LABELS)
+                               max_labels=max_labels or DEFAULT_MAX_LABELS, order=order)
         out.update(routes=len(front.routes), labels=front.stats["labels"])
     except LabelBudgetExceeded as exc:
         out.update(routes=None, labels=getattr(exc, "labels", None), error=str(exc).split(";")[0])
@@ -63,7 +66,7 @@ def whole(max_labels=None) -> dict:
     return out
 
 
-def edge_frontier(graph, s, t, hull, cover, k: int, max_labels: int) -> dict:
+def edge_frontier(graph, s, t, hull, cover, k: int, max_labels: int, order: str = "people") -> dict:
     """The exact frontier of hull edge k, the cover's routes of it known."""
     from skyrisk.routing import LabelBudgetExceeded, exact_frontier
 
@@ -74,7 +77,7 @@ def edge_frontier(graph, s, t, hull, cover, k: int, max_labels: int) -> dict:
     row = {"edge": k, "range": (lo, hi), "people": (float(pts[k, 1]), float(pts[k + 1, 1])), "known": len(known)}
     try:
         part = exact_frontier(graph, s, t, length_range=(lo, hi), hull=hull, known_routes=known, workers=1,
-                              max_labels=max_labels)
+                              max_labels=max_labels, order=order)
         row.update(inside=len(part.routes) - 2, labels=part.stats["labels"])
     except LabelBudgetExceeded as exc:
         row.update(inside=None, labels=getattr(exc, "labels", None))
@@ -87,10 +90,11 @@ def main(argv=None) -> None:
     parser.add_argument("--samples", type=int, default=12, help="hull-certified edges sampled")
     parser.add_argument("--edge-labels", type=int, default=6_000_000, help="label guard of each edge's search")
     parser.add_argument("--no-whole", action="store_true", help="skip the whole search")
+    parser.add_argument("--order", choices=("people", "length"), default="people", help="the exact searches' order")
     args = parser.parse_args(argv)
     if not args.no_whole:
         with multiprocessing.get_context("spawn").Pool(1) as pool:
-            w = pool.apply(whole)
+            w = pool.apply(whole, (None, args.order))
         print("Whole exact frontier, the hull's and the cover's routes known, default 2 GiB label guard:\n")
         print(table(["cover routes", "exact routes", "labels", "time", "peak RSS (before the search)", "stopped"],
                     [[f"{w['cover_routes']:,}", "—" if w["routes"] is None else f"{w['routes']:,}",
@@ -103,7 +107,7 @@ def main(argv=None) -> None:
     by_hull = [k for k in range(cert.edges) if k not in searched]
     sample = [by_hull[j] for j in np.unique(np.linspace(0, len(by_hull) - 1, args.samples).round().astype(int))]
     with ThreadPoolExecutor(max_workers=2) as pool:
-        rows = list(pool.map(lambda k: edge_frontier(graph, s, t, hull, cover, k, args.edge_labels),
+        rows = list(pool.map(lambda k: edge_frontier(graph, s, t, hull, cover, k, args.edge_labels, args.order),
                              sorted(sample + searched)))
     out = []
     for r in rows:

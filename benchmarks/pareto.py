@@ -95,10 +95,16 @@ def networkx_hull_seconds_per_solve(graph, start, goal, n_solves: int = 2) -> fl
     return float(np.median(times))
 
 
+ORDER = "length"
+"""The exact searches' order (``--order``): the tables in docs/benchmarks.md that this script
+printed were measured by length first, the default before 2026-12-22 (benchmarks/exact_order.py
+sets the two orders side by side)."""
+
+
 def exact_row(name, graph, start, goal):
     tic = time.perf_counter()
     try:
-        f = exact_frontier(graph, start, goal, max_labels=LABEL_BUDGET)
+        f = exact_frontier(graph, start, goal, max_labels=LABEL_BUDGET, order=ORDER)
     except ValueError as exc:
         return [name, "—", f"stopped after {fmt_seconds(time.perf_counter() - tic)}: {exc}".replace("|", "/"), "—"]
     return [name, f"{len(f.routes):,} ({sum(r.on_hull for r in f.routes)} on the hull)", fmt_seconds(f.seconds),
@@ -117,9 +123,10 @@ def b1_size_estimate(graph, start, goal, samples: int = 12):
     rows, inner, seconds, labels, known_labels, warm_seconds = [], [], [], [], [], []
     for i in edges:
         window = (pts[i, 0], pts[i + 1, 0])
-        part = exact_frontier(graph, start, goal, length_range=window, hull=hull)
-        again = exact_frontier(graph, start, goal, length_range=window, hull=hull, known_routes=part.routes)
-        warm = exact_frontier(graph, start, goal, length_range=window, hull=hull, warm_start=WARM_START)
+        part = exact_frontier(graph, start, goal, length_range=window, hull=hull, order=ORDER)
+        again = exact_frontier(graph, start, goal, length_range=window, hull=hull, known_routes=part.routes,
+                               order=ORDER)
+        warm = exact_frontier(graph, start, goal, length_range=window, hull=hull, warm_start=WARM_START, order=ORDER)
         for other in (again, warm):
             assert np.allclose(other.points, part.points, rtol=1e-9, atol=0)
         n = len(part.routes) - 2  # routes strictly between the two hull routes
@@ -201,10 +208,14 @@ def weight_rows(instances, cover: bool = True):
 
 
 def main(argv=None) -> None:
+    global ORDER
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--skip-exact-b1", action="store_true", help="do not attempt B1's exact frontier")
     parser.add_argument("--weights-only", action="store_true", help="only the table of both weights and the cover")
+    parser.add_argument("--order", choices=("length", "people"), default=ORDER,
+                        help="the exact searches' order (default length: as the published tables were measured)")
     args = parser.parse_args(argv)
+    ORDER = args.order
 
     grid, start, goal = b1()
     instances = [("B1 synthetic city, r = 120 m", grid, 120.0, 5 * 13.0, start, goal)]
