@@ -189,7 +189,8 @@ def _cmd_app(args) -> int:
     if extra and extra[0] != "--":
         raise ValueError(f"options for Voila go after --; got {extra[0]!r} (skyrisk app --help lists its own)")
     env = server_environment(args, os.environ)
-    if args.token is None and not _is_loopback(args.host):
+    asked = args.token is not None or any(a == "--token" or a.startswith("--token=") for a in extra)
+    if not asked and not _is_loopback(args.host):
         log.warning("skyrisk app: warning: --host %s serves every visitor who can reach this machine, and no --token "
                     "is asked for: anyone with the URL can run the app's computations here", args.host)
     print(f"skyrisk dashboard: http://{args.host}:{args.port}/", flush=True)

@@ -48,11 +48,13 @@ def copy_app_notebook(folder: str | os.PathLike) -> Path:
 def start_worker() -> tuple[subprocess.Popen, str]:
     """Start the compute worker on a socket in a new private folder; the process and the socket's path.
 
-    The worker stops when this process ends and removes the folder (``--parent``, ``--remove-dir``)."""
+    The worker stops when this process ends and removes the folder (``--parent``, ``--remove-dir``);
+    it does not get the server's token (``JUPYTER_TOKEN``, ``JUPYTER_TOKEN_FILE``)."""
     folder = tempfile.mkdtemp(prefix="skyrisk-")
     socket = os.path.join(folder, "worker.sock")
+    env = {k: v for k, v in os.environ.items() if k not in ("JUPYTER_TOKEN", "JUPYTER_TOKEN_FILE")}
     proc = subprocess.Popen([sys.executable, "-m", "skyrisk.dashboard.worker", "--socket", socket,
-                             "--parent", str(os.getpid()), "--remove-dir"])
+                             "--parent", str(os.getpid()), "--remove-dir"], env=env)
     return proc, socket
 
 

@@ -31,6 +31,7 @@ which Voila's pool wraps as it wraps any ``VoilaConfiguration.multi_kernel_manag
 
 from __future__ import annotations
 
+import os
 import re
 import time
 import uuid
@@ -320,10 +321,23 @@ class SkyriskVoila(Voila):
 
     def initialize(self, argv=None):
         super().initialize(argv)
+        self._take_token_from_environment()
         configured = self.voila_configuration.multi_kernel_manager_class
         if not (isinstance(configured, type) and issubclass(configured, SkyriskKernelManager)):
             # The cap and the culling live in the kernel manager: another one would drop them unsaid.
             self.voila_configuration.multi_kernel_manager_class = SkyriskKernelManager
+
+    def _take_token_from_environment(self):
+        """``--token`` with the secret in ``JUPYTER_TOKEN`` (or a file named by ``JUPYTER_TOKEN_FILE``),
+        as ``skyrisk app --token SECRET`` passes it: the token is taken as Voila's own and the two
+        variables leave the environment, so that no kernel, started later from it, inherits the secret."""
+        secret = os.environ.pop("JUPYTER_TOKEN", None)
+        path = os.environ.pop("JUPYTER_TOKEN_FILE", None)
+        if secret is None and path:
+            with open(path, encoding="utf-8") as fh:
+                secret = fh.read()
+        if secret and self.token is None and self.auto_token:
+            self.token = secret
 
     def init_handlers(self):
         out = []

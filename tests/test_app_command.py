@@ -60,6 +60,8 @@ def test_defaults_are_make_app_s_server(launched, capsys):
 @pytest.mark.parametrize("host, token, warned", [
     ("127.0.0.1", [], False), ("localhost", [], False), ("::1", [], False),
     ("0.0.0.0", [], True), ("192.0.2.7", [], True), ("0.0.0.0", ["--token"], False),
+    ("0.0.0.0", ["--", "--token"], False), ("0.0.0.0", ["--", "--token=s3cret"], False),  # make app's VOILA_ARGS
+    ("0.0.0.0", ["--", "--Voila.base_url=/x/"], True),
 ])
 def test_serving_beyond_this_machine_without_a_token_is_warned_of(launched, caplog, host, token, warned):
     with caplog.at_level("WARNING", logger="skyrisk"):
@@ -142,3 +144,24 @@ def test_make_app_calls_skyrisk_app_with_its_variables():
     line = " ".join(run.stdout.replace("\\\n", " ").split())
     assert ("skyrisk app --port 9123 --host 0.0.0.0 --pool 3 --fill-delay 10 --cull-idle 600 --cull-interval 60 "
             "--connect-timeout 40 --max-kernels 5 --no-worker -- --token") in line
+
+
+@pytest.mark.parametrize("source", ["env", "file"])
+def test_the_server_takes_the_token_out_of_the_kernels_environment(monkeypatch, tmp_path, source):
+    # skyrisk app --token SECRET hands the secret over in JUPYTER_TOKEN: the server takes it as its
+    # token and removes it (and JUPYTER_TOKEN_FILE) from the environment its kernels copy.
+    from skyrisk.dashboard.serve import SkyriskVoila
+
+    if source == "env":
+        monkeypatch.setenv("JUPYTER_TOKEN", "s3cret")
+    else:
+        (tmp_path / "token").write_text("s3cret", encoding="utf-8")
+        monkeypatch.setenv("JUPYTER_TOKEN_FILE", str(tmp_path / "token"))
+    app = SkyriskVoila()
+    app.auto_token = True  # Voila's --token flag
+    app._take_token_from_environment()
+    assert app.token == "s3cret"
+    assert "JUPYTER_TOKEN" not in os.environ and "JUPYTER_TOKEN_FILE" not in os.environ
+    other = SkyriskVoila()  # no --token: no token is made up from a leftover variable
+    other._take_token_from_environment()
+    assert other.token is None
