@@ -392,20 +392,19 @@ def exact_frontier(
         too. The same frontier, or cover at the tolerances; on the synthetic city's widest hull
         edge at ε = 0.5 %, ε_l = 0.1 %, 30 M labels → 15 M in one pass.
     order : {"people", "length", "both"}, default "people"
-        The order the labels are expanded in: by people first (the same search as BOA*'s with
-        the objectives' roles swapped), by length first (BOA*'s own), or both at once on two threads, each
-        stopping where the other's routes cover the rest (BOBA*'s meeting in the middle [5]_;
-        ``max_labels`` shared half each). The same frontier, or a cover at the same tolerances,
-        from each (with a tolerance, not the same routes: "both" may differ from run to run).
-        By people first, a route found bounds every later label's length, and the length
-        bounds are tight, so it needs fewer labels where the frontier is long and flat: on the
-        synthetic city's widest hull edge at ε = 0.5 %, ε_l = 0.1 %, with completions, 9.4 M
-        labels instead of 11.6 M (10.9 s instead of 16.3 s on one thread); Norrköping's exact
-        frontier at r = 300 m in 2.3 M labels instead of 9.1 M (3.6 s instead of 10.2 s), and
-        faster on every scenario but for searches of a fifth of a second, which take up to
-        8 % longer (benchmarks/exact_order.py). Only the paths of
-        routes with equal costs may differ between the orders; "length" was the default until
-        2026-12-22.
+        The order the labels are expanded in: by people first (BOA*'s search with the
+        objectives' roles swapped), by length first (BOA*'s own order, the default until
+        2026-12-22), or both at once on two threads, each stopping where the other's routes
+        cover the rest (BOBA*'s meeting in the middle [5]_; ``max_labels`` shared half each).
+        The same frontier, or a cover at the same tolerances, from each (only the paths of
+        routes with equal costs may differ; with a tolerance, not the same routes, and "both"
+        may differ from run to run). By people first, a route found bounds every later label's
+        length, and the length bounds are tight, so it needs fewer labels where the frontier is
+        long and flat: on the synthetic city's widest hull edge at ε = 0.5 %, ε_l = 0.1 %, with
+        completions, 9.4 M labels instead of 11.6 M (10.9 s instead of 16.3 s on one thread);
+        Norrköping's exact frontier at r = 300 m in 2.3 M labels instead of 9.1 M (3.6 s
+        instead of 10.2 s); faster on every scenario but for searches of a fifth of a second,
+        which take up to 8 % longer (benchmarks/exact_order.py).
 
     Returns
     -------
