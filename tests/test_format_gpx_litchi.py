@@ -9,7 +9,7 @@ from datetime import UTC, datetime
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from skyrisk.flightplan.formats import PlanFileError, ReadOptions, WriteOptions, gpx, litchi, read_plan, write_plan
@@ -64,7 +64,11 @@ def plans(draw, timed=None, max_speed=150.0):
     name = draw(st.one_of(st.none(), st.text(st.characters(codec="utf-8", exclude_categories=("Cs", "Cc")),
                                              min_size=1, max_size=12) | st.just("a\r\nb")))
     timed = draw(st.booleans()) if timed is None else timed
-    plan = FlightPlan.from_points([Waypoint(*p) for p in pts], speeds, name=name, vehicle="quad")
+    try:
+        plan = FlightPlan.from_points([Waypoint(*p) for p in pts], speeds, name=name, vehicle="quad")
+    except ValueError as exc:  # seven 100 km legs at 0.5 m/s: longer than the 7 days skyrisk assesses
+        assume("the longest flight skyrisk assesses" not in str(exc))
+        raise
     if timed:  # times from the speeds, on a Unix clock
         t = [draw(st.floats(1.6e9, 1.8e9))]
         for s in plan.segments():
