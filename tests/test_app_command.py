@@ -146,6 +146,7 @@ def test_make_app_calls_skyrisk_app_with_its_variables():
             "--connect-timeout 40 --max-kernels 5 --no-worker -- --token") in line
 
 
+@pytest.mark.slow  # imports Voila and the Jupyter server (3 s), which the quick tier's other tests here need not
 @pytest.mark.parametrize("source", ["env", "file"])
 def test_the_server_takes_the_token_out_of_the_kernels_environment(monkeypatch, tmp_path, source):
     # skyrisk app --token SECRET hands the secret over in JUPYTER_TOKEN: the server takes it as its
