@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import math
 
+from skyrisk.crs import transformer
+
 WORLD_M = 2 * math.pi * 6378137.0
 """The Web Mercator world's width [m] (EPSG:3857): 256 px at zoom 0."""
 
@@ -27,11 +29,8 @@ MAX_ZOOM = 18
 
 def _mercator(bounds) -> tuple[float, float, float, float]:
     """((south, west), (north, east)) [deg] → x0, y0, x1, y1 in Web Mercator [m]."""
-    import pyproj
-
     (lat0, lon0), (lat1, lon1) = bounds
-    merc = pyproj.Transformer.from_crs(4326, 3857, always_xy=True)
-    (x0, x1), (y0, y1) = merc.transform([lon0, lon1], [lat0, lat1])
+    (x0, x1), (y0, y1) = transformer(4326, 3857).transform([lon0, lon1], [lat0, lat1])
     return x0, y0, x1, y1
 
 
@@ -56,8 +55,6 @@ def fit_view(bounds, size_px: tuple[float, float], padding_px=FIT_PADDING_PX,
 
     Raises ValueError when the padded box is empty (a map narrower than its margins).
     """
-    import pyproj
-
     width, height = size_px
     top, right, bottom, left = padding_px
     inner = (width - left - right, height - top - bottom)
@@ -70,7 +67,7 @@ def fit_view(bounds, size_px: tuple[float, float], padding_px=FIT_PADDING_PX,
     # centre and (top - bottom) / 2 px below it (Mercator y grows north, pixels grow south).
     cx = (x0 + x1) / 2 - (left - right) / 2 * metres_per_px
     cy = (y0 + y1) / 2 + (top - bottom) / 2 * metres_per_px
-    lon, lat = pyproj.Transformer.from_crs(3857, 4326, always_xy=True).transform(cx, cy)
+    lon, lat = transformer(3857, 4326).transform(cx, cy)
     return (float(lat), float(lon)), zoom
 
 

@@ -517,9 +517,9 @@ class MapView:
         size = (m.right - m.left, m.bottom - m.top)
         if m is not self.map or min(size) < MIN_FIT_PX:
             return  # an old map, or not laid out yet (hidden, or the traits' defaults)
-        fitted = getattr(m, "_skyrisk_fit", None)  # (size, view) of the last fit
         if getattr(m, "_skyrisk_touched", False):
             return  # clicked or dragged: the view must not move under the user's pointer
+        fitted = getattr(m, "_skyrisk_fit", None)  # (size, view) of the last fit
         if fitted is not None:
             resized = max(abs(a - b) for a, b in zip(size, fitted[0])) > REFIT_PX
             if not resized or not same_view((tuple(m.center), m.zoom), fitted[1]):

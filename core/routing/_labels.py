@@ -109,6 +109,17 @@ def _cut_off(f1, f2, g1, g2, v, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, 
 
 
 @numba.njit(cache=True, inline="always")
+def _cut_off_in_order(people_first, f1, f2, g1, g2, v, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, cut_rng,
+                      cover):
+    """:func:`_cut_off` of a label whose keys ``f`` and costs ``g`` are in the search's order
+    (primary first): given (length, people) back, and by people first without the cap ``cover``,
+    which is then a length and the cut test caps people."""
+    if people_first:
+        return _cut_off(f2, f1, g2, g1, v, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, cut_rng, np.inf)
+    return _cut_off(f1, f2, g1, g2, v, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, cut_rng, cover)
+
+
+@numba.njit(cache=True, inline="always")
 def _within(r1, r2, a1, a2, e1, d1, e2, d2):
     """Whether a representative (r1, r2) stands for the apex (a1, a2) within the tolerance:
     ``r_i ≤ (1 + e_i)·a_i + d_i``."""
@@ -219,13 +230,8 @@ def boa_search(weights, offsets, lengths, h1, h2, target, delta, eps, eps_l, lab
                 continue
         a1 = lab_c[lab, A1]
         if nd > 0 and v != target:
-            if people_first:
-                gone = _cut_off(f2, f1, a2, a1, v, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, cut_rng,
-                                np.inf)
-            else:
-                gone = _cut_off(f1, f2, a1, a2, v, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, cut_rng,
-                                cover)
-            if gone:
+            if _cut_off_in_order(people_first, f1, f2, a1, a2, v, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k,
+                                 cut_rng, cover):
                 ncut += 1  # the bound set has grown since the label was queued
                 continue
         g2min[v] = a2
@@ -269,13 +275,8 @@ def boa_search(weights, offsets, lengths, h1, h2, target, delta, eps, eps_l, lab
                 continue
             n1 = a1 + c1
             f1u = n1 + h1[u]
-            if people_first:
-                gone = _cut_off(f2u, f1u, n2, n1, u, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, cut_rng,
-                                np.inf)
-            else:
-                gone = _cut_off(f1u, f2u, n1, n2, u, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k, cut_rng,
-                                cover)
-            if gone:
+            if _cut_off_in_order(people_first, f1u, f2u, n1, n2, u, nad_l, nad_w, cut_a, cut_b, cut_c, rmq, edge_k,
+                                 cut_rng, cover):
                 ncut += 1
                 continue
             m1 = r1 + c1
